@@ -1,0 +1,26 @@
+"""depthnav: a tilted depth camera as a laser scanner, and a 2D navigation stack around it.
+
+Frames follow REP 103 (floor frame x forward, y left, z up; optical frame x right, y down,
+z forward), ranges follow REP 117, angles are radians and lengths metres throughout the
+Python API (degrees only at the CLI / YAML edges).
+"""
+
+from depthnav.core.errors import ConfigError, DepthnavError, InputError
+from depthnav.core.laserscan import LaserScan
+from depthnav.geometry.camera import CameraModel
+from depthnav.geometry.mount import SensorMount
+from depthnav.perception.scan import DepthToScan, ScanConfig
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "CameraModel",
+    "ConfigError",
+    "DepthToScan",
+    "DepthnavError",
+    "InputError",
+    "LaserScan",
+    "ScanConfig",
+    "SensorMount",
+    "__version__",
+]

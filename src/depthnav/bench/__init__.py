@@ -1,0 +1,1 @@
+"""Benchmarks behind ``depthnav bench``: they measure and report, never assert timings."""

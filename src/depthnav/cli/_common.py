@@ -1,0 +1,55 @@
+"""Argument helpers shared by CLI commands (degrees converted here, once)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from depthnav.core.errors import ConfigError
+
+__all__ = ["add_mount_arguments", "mount_from_args", "positive_float"]
+
+
+def positive_float(text: str) -> float:
+    """argparse type: a float > 0."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (v > 0 and math.isfinite(v)):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return v
+
+
+def add_mount_arguments(p: argparse.ArgumentParser, required: bool = False) -> None:
+    """--height (m), --tilt (deg, positive down), --roll (deg, right side down), --mount YAML."""
+    g = p.add_argument_group("camera mount")
+    g.add_argument("--height", type=float, metavar="M", help="optical centre above floor, m")
+    g.add_argument("--tilt", type=float, metavar="DEG", help="tilt in degrees, positive down")
+    g.add_argument("--roll", type=float, default=None, metavar="DEG",
+                   help="roll in degrees, positive when the image's right side dips (default 0)")
+    g.add_argument("--mount", metavar="MOUNT.yaml",
+                   help="mount file (sensor_mount_height, sensor_tilt_angle [deg], "
+                        "sensor_roll_angle [deg]), e.g. written by 'depthnav calibrate --out'")
+
+
+def mount_from_args(args: argparse.Namespace, required: bool = True):
+    """Build a SensorMount from --mount and/or --height/--tilt/--roll (flags override file)."""
+    from depthnav.geometry.mount import SensorMount
+    from depthnav.io.params import load_mount_yaml
+
+    height = tilt_deg = roll_deg = None
+    if getattr(args, "mount", None):
+        m = load_mount_yaml(args.mount)
+        height, tilt_deg, roll_deg = m.height_m, m.tilt_deg, m.roll_deg
+    if args.height is not None:
+        height = args.height
+    if args.tilt is not None:
+        tilt_deg = args.tilt
+    if getattr(args, "roll", None) is not None:
+        roll_deg = args.roll
+    if height is None or tilt_deg is None:
+        if not required:
+            return None
+        raise ConfigError("the camera mount is needed: give --height and --tilt, or --mount")
+    return SensorMount.from_degrees(height, tilt_deg, roll_deg or 0.0)

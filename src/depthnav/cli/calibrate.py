@@ -1,0 +1,5 @@
+"""``depthnav calibrate``: PLACEHOLDER - being written."""
+
+
+def register(sub) -> None:  # noqa: ANN001
+    pass

@@ -1,0 +1,102 @@
+"""``depthnav`` command-line entry point: a thin dispatcher over the command modules.
+
+Each command lives in its own module ``depthnav.cli.<name>`` exposing
+``register(subparsers)``, which adds the sub-parser and sets ``func`` to a
+``run(args) -> int`` function.  User errors (:class:`DepthnavError`, missing files)
+become one line on stderr and exit code 2; Ctrl-C exits with 130.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import sys
+from collections.abc import Sequence
+
+from depthnav.core.errors import DepthnavError
+
+__all__ = ["main", "build_parser"]
+
+#: command name -> module; the order is the order of ``depthnav --help``.
+COMMAND_MODULES: dict[str, str] = {
+    "demo": "depthnav.cli.demo",
+    "scan": "depthnav.cli.scan",
+    "mount": "depthnav.cli.mount",
+    "calibrate": "depthnav.cli.calibrate",
+    "cliff": "depthnav.cli.cliff",
+    "info": "depthnav.cli.info",
+    "sim": "depthnav.cli.sim",
+    "navigate": "depthnav.cli.navigate",
+    "experiment": "depthnav.cli.experiment",
+    "bench": "depthnav.cli.bench",
+}
+
+EPILOG = """examples:
+  depthnav demo                                   built-in scene -> pictures in ./depthnav-demo/
+  depthnav scan frame.png --camera-info cam.yaml --height 0.8 --tilt 30 -o scan.json
+  depthnav mount --height 1.4 --tilt 30 --distance 0.5 1.0
+  depthnav mount --thesis-table
+  depthnav calibrate frame.png --camera-info cam.yaml --out mount.yaml
+  depthnav cliff frame.png --camera-info cam.yaml --mount mount.yaml -o cliff.json
+  depthnav info run.bag
+  depthnav sim render --scene table_room --robot remedi --pose 0 0 0 -o out/
+  depthnav navigate --scene table_room --robot remedi --goal 4 0 -o run/
+  depthnav experiment table
+  depthnav bench scan
+run 'depthnav COMMAND --help' for a command's options."""
+
+
+class _Formatter(argparse.RawDescriptionHelpFormatter):
+    pass
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="depthnav",
+        description="Depth camera -> LaserScan conversion, floor calibration, mount analysis, "
+        "simulation and 2D navigation, without ROS.",
+        epilog=EPILOG,
+        formatter_class=_Formatter,
+    )
+    from depthnav import __version__
+
+    parser.add_argument("--version", action="version", version=f"depthnav {__version__}")
+    parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for module_name in COMMAND_MODULES.values():
+        importlib.import_module(module_name).register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(
+        level=logging.INFO if args.verbose else logging.WARNING,
+        format="depthnav: %(levelname)s: %(message)s",
+    )
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except DepthnavError as err:
+        print(f"depthnav: error: {err}", file=sys.stderr)
+        return 2
+    except FileNotFoundError as err:
+        print(f"depthnav: error: file not found: {err.filename}", file=sys.stderr)
+        return 2
+    except IsADirectoryError as err:
+        print(f"depthnav: error: is a directory: {err.filename}", file=sys.stderr)
+        return 2
+    except PermissionError as err:
+        print(f"depthnav: error: permission denied: {err.filename}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("depthnav: interrupted; no partial output was left behind", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

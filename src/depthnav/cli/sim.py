@@ -1,0 +1,5 @@
+"""``depthnav sim``: PLACEHOLDER - being written."""
+
+
+def register(sub) -> None:  # noqa: ANN001
+    pass

@@ -1,0 +1,534 @@
+"""Depth image -> sensor_msgs/LaserScan for a tilted (and rolled) camera.
+
+Two projections:
+
+``"exact"`` (default)
+    Every pixel of the band goes through its ray and the mount into the floor frame
+    (x forward, y left, z up; origin on the floor below the optical centre).  A pixel is an
+    obstacle when its height above the floor lies in ``(ground_margin, obstacle_height_max)``
+    (``ground_remove``; without it, anything below ``obstacle_height_max``); its range is the
+    horizontal distance from the camera's foot and its bearing ``atan2(y, x)``.  Each pixel
+    covers every bin between the bearings of its left and right edges, so no bin between two
+    neighbouring columns stays empty, and each bin keeps its nearest obstacle.
+
+``"column"``
+    The thesis' method (digest section 2) with the exact ray angle: one bearing per column
+    ``atan(-(u - cx) / fx)``; floor removal by the per-row floor depth ``d_g(v) - ground_margin``;
+    tilt compensation ``x = z cos(delta + alpha) / cos(delta)``, ``y = (u - cx) x / fx``;
+    per-bin minimum.  Exact only for a level camera; kept for comparison with the thesis.
+
+Everything that depends only on the camera, the mount and the config (per-pixel depth
+intervals, range factors, bin spans) is computed once in :class:`DepthToScan`; the
+per-frame path reads each band pixel once.
+
+Output ranges follow REP 117 (see :mod:`depthnav.core.laserscan`): NaN when a bin had no
+valid reading, +Inf when it saw only floor, readings above the height band or beyond
+``range_max``, -Inf when its nearest obstacle is closer than ``range_min`` (or the input
+said -Inf) and nothing lies within range.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from depthnav.core.errors import ConfigError
+from depthnav.core.laserscan import LaserScan
+from depthnav.core.validate import require_int_range, require_positive
+from depthnav.geometry.camera import CameraModel
+from depthnav.geometry.mount import SensorMount
+from depthnav.geometry.rays import floor_depth_m, floor_rays
+from depthnav.io.depth_image import infer_encoding
+
+__all__ = ["PROJECTIONS", "DepthToScan", "ScanConfig", "ScanTables"]
+
+PROJECTIONS = ("exact", "column")
+
+# pixel classes of DepthToScan.classify()
+INVALID, FLOOR, OBSTACLE, ABOVE_BAND, OUT_OF_RANGE, BELOW_FLOOR = 0, 1, 2, 3, 4, 5
+
+
+@dataclass(frozen=True)
+class ScanConfig:
+    """Parameters of the conversion, named as in the thesis' ROS package (laserscan_kinect).
+
+    Parameters
+    ----------
+    range_min, range_max : float
+        Limits of the output ranges, metres (0 <= range_min < range_max).
+    scan_height : int or None
+        Number of image rows of the band, centred on ``cy``: rows ``int(cy - scan_height/2)``
+        to that plus ``scan_height - 1``, clipped to the image.  None: every row.
+    row_step : int
+        Use every ``row_step``-th row of the band (>= 1).
+    ground_remove : bool
+        Drop floor pixels (height within ``ground_margin`` of the floor, or below it).
+    ground_margin : float
+        Height above the floor (exact) or depth before the floor (column), metres, under
+        which a pixel counts as floor.
+    tilt_compensation : bool
+        Column projection only: project distances with the tilt (4.5).  The exact projection
+        always uses the whole mount.
+    obstacle_height_max : float or None
+        Ignore points higher than this above the floor, metres (None: no limit).
+    projection : {"exact", "column"}
+    angle_increment : float or None
+        Bin width, rad.  None: exact -> the camera's angular pitch at the image centre
+        ``2 atan(1 / (2 fx))``; column -> depthimage_to_laserscan's one bin per column.
+    output_frame_id : str
+        ``header.frame_id`` of the scans.
+    scan_time : float
+        Seconds between scans written into the message (1/30 for a Kinect).
+    """
+
+    range_min: float = 0.4
+    range_max: float = 5.0
+    scan_height: int | None = None
+    row_step: int = 1
+    ground_remove: bool = True
+    ground_margin: float = 0.05
+    tilt_compensation: bool = True
+    obstacle_height_max: float | None = None
+    projection: str = "exact"
+    angle_increment: float | None = None
+    output_frame_id: str = "camera_depth_frame"
+    scan_time: float = 1.0 / 30.0
+
+    def __post_init__(self) -> None:
+        rmin = require_positive("range_min", self.range_min, allow_zero=True)
+        rmax = require_positive("range_max", self.range_max)
+        if rmin >= rmax:
+            raise ConfigError(f"range_min ({rmin:g}) must be < range_max ({rmax:g})")
+        object.__setattr__(self, "range_min", rmin)
+        object.__setattr__(self, "range_max", rmax)
+        if self.scan_height is not None:
+            object.__setattr__(
+                self, "scan_height", require_int_range("scan_height", self.scan_height, 1)
+            )
+        object.__setattr__(self, "row_step", require_int_range("row_step", self.row_step, 1))
+        object.__setattr__(
+            self, "ground_margin",
+            require_positive("ground_margin", self.ground_margin, allow_zero=True),
+        )
+        if self.obstacle_height_max is not None:
+            hmax = require_positive("obstacle_height_max", self.obstacle_height_max)
+            if self.ground_remove and hmax <= self.ground_margin:
+                raise ConfigError(
+                    f"obstacle_height_max ({hmax:g}) must be above ground_margin "
+                    f"({self.ground_margin:g})"
+                )
+            object.__setattr__(self, "obstacle_height_max", hmax)
+        if self.projection not in PROJECTIONS:
+            raise ConfigError(f"projection must be one of {PROJECTIONS}, got {self.projection!r}")
+        if self.angle_increment is not None:
+            inc = require_positive("angle_increment", self.angle_increment)
+            if inc > math.pi / 4:
+                raise ConfigError(f"angle_increment must be <= pi/4 rad, got {inc}")
+            object.__setattr__(self, "angle_increment", inc)
+        object.__setattr__(
+            self, "scan_time", require_positive("scan_time", self.scan_time, allow_zero=True)
+        )
+        for name in ("ground_remove", "tilt_compensation"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"{name} must be true or false, got {getattr(self, name)!r}")
+
+
+@dataclass(frozen=True)
+class ScanTables:
+    """Per-camera, per-mount, per-config tables of the conversion (computed once).
+
+    Attributes
+    ----------
+    rows : ndarray, shape (R,), int64
+        Image rows of the band.
+    zlo, zhi : ndarray, float32
+        Open depth interval (metres) in which a pixel is an obstacle by height; shape (R, W)
+        (exact) or (R,) (column).
+    k : ndarray, float32
+        Exact: horizontal range per metre of depth, shape (R, W).  Column: per-row
+        compensation factor, shape (R,).
+    colf : ndarray, shape (W,), float32 or None
+        Column: range per unit of compensated distance ``sqrt(1 + ((u - cx)/fx)^2)``.
+    b0, b1 : ndarray, int32
+        First and last bin each pixel (exact, (R, W)) or column (column, (W,)) covers;
+        ``b0 > b1`` marks a pixel that is never used (ray looking backward).
+    bearing : ndarray, float64
+        Bearing of each pixel centre (exact, (R, W)) or column (column, (W,)), rad.
+    angle_min, angle_increment : float
+    n_bins : int
+    """
+
+    rows: np.ndarray
+    zlo: np.ndarray
+    zhi: np.ndarray
+    k: np.ndarray
+    colf: np.ndarray | None
+    b0: np.ndarray
+    b1: np.ndarray
+    bearing: np.ndarray
+    angle_min: float
+    angle_increment: float
+    n_bins: int
+
+
+def band_rows(camera: CameraModel, config: ScanConfig) -> np.ndarray:
+    """Rows of the band: ``int(cy - scan_height/2)`` .. ``+ scan_height - 1`` by ``row_step``."""
+    if config.scan_height is None:
+        first, last = 0, camera.height - 1
+    else:
+        first = int(camera.cy - config.scan_height / 2)
+        last = first + config.scan_height - 1
+    first, last = max(first, 0), min(last, camera.height - 1)
+    return np.arange(first, last + 1, config.row_step, dtype=np.int64)
+
+
+def _depth_interval(rz: np.ndarray, height_m: float, lo_h: float, hi_h: float):
+    """Open depth interval (zlo, zhi) in which ``lo_h < height_m + z * rz < hi_h``."""
+    rz = np.asarray(rz, dtype=np.float64)
+    zlo = np.full(rz.shape, -np.inf)
+    zhi = np.full(rz.shape, np.inf)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        neg = rz < 0
+        pos = rz > 0
+        # rz < 0: height falls with depth
+        zhi = np.where(neg, (height_m - lo_h) / -rz, zhi)
+        zlo = np.where(neg, (height_m - hi_h) / -rz, zlo)
+        # rz > 0: height grows with depth
+        zlo = np.where(pos, (lo_h - height_m) / rz, zlo)
+        zhi = np.where(pos, (hi_h - height_m) / rz, zhi)
+    flat = ~(neg | pos)
+    inside = lo_h < height_m < hi_h
+    if not inside:
+        zlo = np.where(flat, np.inf, zlo)
+        zhi = np.where(flat, -np.inf, zhi)
+    zlo = np.nan_to_num(zlo, nan=-np.inf)
+    zhi = np.nan_to_num(zhi, nan=np.inf)
+    return np.maximum(zlo, 0.0), zhi
+
+
+def _bins(theta: np.ndarray, angle_min: float, inc: float, n: int) -> np.ndarray:
+    return np.clip(np.floor((theta - angle_min) / inc + 0.5), 0, n - 1).astype(np.int32)
+
+
+def build_tables(camera: CameraModel, config: ScanConfig, mount: SensorMount) -> ScanTables:
+    """Compute the conversion tables for one camera, mount and config."""
+    rows = band_rows(camera, config)
+    h = mount.height_m
+    lo_h = config.ground_margin if config.ground_remove else -np.inf
+    hi_h = np.inf if config.obstacle_height_max is None else config.obstacle_height_max
+    w = camera.width
+    if config.projection == "exact":
+        uu, vv = np.meshgrid(np.arange(w, dtype=np.float64), rows.astype(np.float64))
+        rays = floor_rays(camera, mount, uu, vv)
+        zlo, zhi = _depth_interval(rays[..., 2], h, lo_h, hi_h)
+        k = np.hypot(rays[..., 0], rays[..., 1])
+        bearing = np.arctan2(rays[..., 1], rays[..., 0])
+        ue, ve = np.meshgrid(np.arange(w + 1, dtype=np.float64) - 0.5, rows.astype(np.float64))
+        edges = floor_rays(camera, mount, ue, ve)
+        theta_e = np.arctan2(edges[..., 1], edges[..., 0])
+        forward = (rays[..., 0] > 1e-6) & (edges[..., :-1, 0] > 1e-6) & (edges[..., 1:, 0] > 1e-6)
+        th_lo = np.minimum(theta_e[:, :-1], theta_e[:, 1:])
+        th_hi = np.maximum(theta_e[:, :-1], theta_e[:, 1:])
+        inc = config.angle_increment or 2.0 * math.atan(0.5 / camera.fx)
+        if not forward.any():
+            raise ConfigError("no pixel of the band looks forward; check the mount's tilt")
+        i_min = round(float(th_lo[forward].min()) / inc)
+        i_max = round(float(th_hi[forward].max()) / inc)
+        n = i_max - i_min + 1
+        amin = i_min * inc
+        b0 = _bins(th_lo, amin, inc, n)
+        b1 = _bins(th_hi, amin, inc, n)
+        b0 = np.where(forward, b0, 1).astype(np.int32)
+        b1 = np.where(forward, b1, 0).astype(np.int32)
+        return ScanTables(
+            rows=rows, zlo=zlo.astype(np.float32), zhi=zhi.astype(np.float32),
+            k=k.astype(np.float32), colf=None, b0=b0, b1=b1, bearing=bearing,
+            angle_min=amin, angle_increment=inc, n_bins=n,
+        )
+    # --- column projection (thesis), exact ray angle, no roll
+    if mount.roll_rad != 0.0:
+        raise ConfigError(
+            f"projection='column' assumes no roll (roll is {mount.roll_deg:.3g} deg); "
+            "use projection='exact'"
+        )
+    _, yn = camera.normalized_coords(np.full(rows.shape, camera.cx), rows.astype(np.float64))
+    xn_c, _ = camera.normalized_coords(np.arange(w, dtype=np.float64), np.full(w, camera.cy))
+    xn_e, _ = camera.normalized_coords(np.arange(w + 1, dtype=np.float64) - 0.5,
+                                       np.full(w + 1, camera.cy))
+    delta = np.arctan(yn)
+    a = mount.tilt_rad
+    rowf = np.cos(delta + a) / np.cos(delta) if config.tilt_compensation else np.ones_like(delta)
+    colf = np.sqrt(1.0 + xn_c**2)
+    # exact height of a point on row v (no roll): h + z * rz(v)
+    rz = -yn * math.cos(a) - math.sin(a)
+    zlo, zhi = _depth_interval(rz, h, -np.inf, hi_h)
+    if config.ground_remove:
+        zhi = np.minimum(zhi, floor_depth_m(delta, h, a) - config.ground_margin)
+    bearing = np.arctan(-xn_c)
+    theta_e = np.arctan(-xn_e)
+    amax_c, amin_c = float(bearing[0]), float(bearing[-1])
+    if config.angle_increment is None:
+        inc = (amax_c - amin_c) / max(w - 1, 1)
+        n = w
+    else:
+        inc = config.angle_increment
+        n = int(round((amax_c - amin_c) / inc)) + 1
+    th_lo = np.minimum(theta_e[:-1], theta_e[1:])
+    th_hi = np.maximum(theta_e[:-1], theta_e[1:])
+    b0 = _bins(th_lo, amin_c, inc, n)
+    b1 = _bins(th_hi, amin_c, inc, n)
+    return ScanTables(
+        rows=rows, zlo=zlo.astype(np.float32), zhi=zhi.astype(np.float32),
+        k=rowf.astype(np.float32), colf=colf.astype(np.float32), b0=b0, b1=b1,
+        bearing=bearing, angle_min=amin_c, angle_increment=inc, n_bins=n,
+    )
+
+
+class DepthToScan:
+    """Converter from depth frames to :class:`LaserScan` for one camera, config and mount.
+
+    Parameters
+    ----------
+    camera : CameraModel
+    config : ScanConfig
+    mount : SensorMount
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from depthnav import CameraModel, DepthToScan, ScanConfig, SensorMount
+    >>> cam = CameraModel(64, 48, 57.0, 57.0, 31.5, 23.5)
+    >>> conv = DepthToScan(cam, ScanConfig(), SensorMount.from_degrees(0.5, 0.0))
+    >>> scan = conv.convert(np.full((48, 64), 2000, np.uint16))  # a wall 2 m ahead
+    >>> round(float(scan.ranges[len(scan) // 2]), 3)
+    2.0
+    """
+
+    def __init__(self, camera: CameraModel, config: ScanConfig, mount: SensorMount) -> None:
+        if config.scan_height is not None and config.scan_height > camera.height:
+            raise ConfigError(
+                f"scan_height ({config.scan_height}) is larger than the image height "
+                f"({camera.height})"
+            )
+        self.camera = camera
+        self.config = config
+        self.mount = mount
+        self.tables = build_tables(camera, config, mount)
+
+    # ------------------------------------------------------------------ public API
+    @property
+    def n_bins(self) -> int:
+        return self.tables.n_bins
+
+    def with_mount(self, mount: SensorMount) -> DepthToScan:
+        """A converter for the same camera and config with another mount (tables rebuilt)."""
+        return DepthToScan(self.camera, self.config, mount)
+
+    def convert(
+        self,
+        depth: np.ndarray,
+        encoding: str | None = None,
+        stamp: int | None = None,
+        depth_scale: float | None = None,
+    ) -> LaserScan:
+        """Convert one depth frame.
+
+        Parameters
+        ----------
+        depth : ndarray, shape (H, W), uint16 or float32
+            uint16: ``depth_scale`` units per metre (default 1000, millimetres), 0 = no
+            reading.  float32: metres; NaN, 0 and negative = no reading, -Inf = too close.
+        encoding : {"16UC1", "mono16", "32FC1"}, optional
+            Checked against the dtype; inferred from it when omitted.
+        stamp : int, optional
+            Header stamp in ns, copied into the scan.
+        depth_scale : float, optional
+            Units per metre of integer depth (TUM PNGs: 5000).
+        """
+        keys = self.keys(depth, encoding, depth_scale)
+        return self._make_scan(decode_keys(keys, self.config), stamp)
+
+    def keys(
+        self, depth: np.ndarray, encoding: str | None = None, depth_scale: float | None = None
+    ) -> np.ndarray:
+        """Per-bin keys (see ``_scan_kernels``) of one frame via the compiled kernels."""
+        from depthnav.perception import _scan_kernels as K
+
+        enc, inv_scale = self._check(depth, encoding, depth_scale)
+        t = self.tables
+        keys = np.full(t.n_bins, K.KEY_NONE, dtype=np.float32)
+        rmin = np.float32(self.config.range_min)
+        rmax = np.float32(self.config.range_max)
+        if self.config.projection == "exact":
+            if enc == "16UC1":
+                K.exact_kernel_u16(depth, t.rows, inv_scale, t.zlo, t.zhi, t.k, t.b0, t.b1,
+                                   rmin, rmax, keys)
+            else:
+                K.exact_kernel_f32(depth, t.rows, t.zlo, t.zhi, t.k, t.b0, t.b1, rmin, rmax, keys)
+        else:
+            colkeys = np.full(self.camera.width, K.KEY_NONE, dtype=np.float32)
+            if enc == "16UC1":
+                K.column_kernel_u16(depth, t.rows, inv_scale, t.zlo, t.zhi, t.k, t.colf,
+                                    rmin, rmax, colkeys)
+            else:
+                K.column_kernel_f32(depth, t.rows, t.zlo, t.zhi, t.k, t.colf, rmin, rmax,
+                                    colkeys)
+            K.scatter_columns(colkeys, t.b0, t.b1, keys)
+        return keys
+
+    def convert_reference(
+        self,
+        depth: np.ndarray,
+        encoding: str | None = None,
+        stamp: int | None = None,
+        depth_scale: float | None = None,
+    ) -> tuple[LaserScan, np.ndarray]:
+        """Plain-NumPy conversion (the kernels' reference), also returning the winning pixel.
+
+        Returns the scan and ``pixel``: shape (N, 2) int64, the ``(row, col)`` of the pixel
+        that set each bin's range (-1 where the bin holds no finite range).
+        """
+        from depthnav.perception import _scan_kernels as K
+
+        enc, inv_scale = self._check(depth, encoding, depth_scale)
+        key = self._pixel_keys(depth, enc, inv_scale)
+        t = self.tables
+        n = t.n_bins
+        if self.config.projection == "exact":
+            b0, b1 = t.b0, t.b1
+        else:
+            b0 = np.broadcast_to(t.b0, key.shape)
+            b1 = np.broadcast_to(t.b1, key.shape)
+        keys = np.full(n, K.KEY_NONE, dtype=np.float32)
+        flat_pix = np.full(n, -1, dtype=np.int64)
+        span = int((b1 - b0).max(initial=0))
+        rr, cc = np.meshgrid(t.rows, np.arange(self.camera.width), indexing="ij")
+        pix_id = (rr * self.camera.width + cc).ravel()
+        kflat, b0f, b1f = key.ravel(), b0.ravel(), b1.ravel()
+        order = np.argsort(kflat, kind="stable")[::-1]  # far first, nearest written last
+        for j in range(span + 1):
+            idx = b0f + j
+            use = idx <= b1f
+            np.minimum.at(keys, idx[use], kflat[use])
+            sel = order[use[order]]
+            fin = kflat[sel] < K.KEY_CLOSE
+            flat_pix[idx[sel][fin]] = pix_id[sel][fin]
+        ranges = decode_keys(keys, self.config)
+        fin_bins = np.isfinite(ranges)
+        flat_pix[~fin_bins] = -1
+        pixel = np.stack([flat_pix // self.camera.width, flat_pix % self.camera.width], axis=1)
+        pixel[flat_pix < 0] = -1
+        return self._make_scan(ranges, stamp), pixel
+
+    def classify(
+        self, depth: np.ndarray, encoding: str | None = None, depth_scale: float | None = None
+    ) -> np.ndarray:
+        """Label every pixel of the image, shape (H, W), uint8.
+
+        0 invalid / outside the band, 1 floor, 2 obstacle (within range), 3 above the height
+        band, 4 out of range, 5 below the floor (cliff evidence, exact projection only).
+        """
+        enc, inv_scale = self._check(depth, encoding, depth_scale)
+        z = self._band_depth_m(depth, enc, inv_scale)
+        t = self.tables
+        cfg = self.config
+        labels = np.zeros(self.camera.shape, np.uint8)
+        valid = np.isfinite(z) & (z > 0)
+        if cfg.projection == "exact":
+            rays = floor_rays(self.camera, self.mount)[t.rows]
+            height = self.mount.height_m + z * rays[..., 2]
+            r = z * t.k
+        else:
+            _, yn = self.camera.normalized_coords(np.full(t.rows.shape, self.camera.cx),
+                                                  t.rows.astype(np.float64))
+            a = self.mount.tilt_rad
+            height = self.mount.height_m + z * (-yn * math.cos(a) - math.sin(a))[:, None]
+            r = z * t.k[:, None] * t.colf[None, :]
+        zlo = t.zlo if t.zlo.ndim == 2 else t.zlo[:, None]
+        zhi = t.zhi if t.zhi.ndim == 2 else t.zhi[:, None]
+        obst = valid & (z > zlo) & (z < zhi)
+        lab = np.zeros(z.shape, np.uint8)
+        lab[valid] = FLOOR
+        hmax = cfg.obstacle_height_max
+        if hmax is not None:
+            lab[valid & (height >= hmax)] = ABOVE_BAND
+        if cfg.ground_remove and cfg.projection == "exact":
+            lab[valid & (height < -cfg.ground_margin)] = BELOW_FLOOR
+        in_range = (r >= cfg.range_min) & (r <= cfg.range_max)
+        lab[obst & in_range] = OBSTACLE
+        lab[obst & ~in_range] = OUT_OF_RANGE
+        labels[t.rows] = lab
+        return labels
+
+    # ------------------------------------------------------------------ internals
+    def _check(
+        self, depth: np.ndarray, encoding: str | None, depth_scale: float | None
+    ) -> tuple[str, np.float32]:
+        if not isinstance(depth, np.ndarray):
+            raise ConfigError(f"depth must be a numpy array, got {type(depth).__name__}")
+        enc = infer_encoding(depth, encoding)
+        self.camera.check_frame(depth.shape)
+        scale = 1000.0 if depth_scale is None else float(depth_scale)
+        if not (scale > 0 and math.isfinite(scale)):
+            raise ConfigError(f"depth_scale must be > 0 units per metre, got {depth_scale!r}")
+        return enc, np.float32(1.0 / scale)
+
+    def _band_depth_m(self, depth: np.ndarray, enc: str, inv_scale: np.float32) -> np.ndarray:
+        band = depth[self.tables.rows]
+        if enc == "16UC1":
+            z = band.astype(np.float32) * inv_scale
+            z[band == 0] = np.nan
+            return z
+        z = band.astype(np.float32)
+        z[~(z > 0) & ~(z == -np.inf)] = np.nan
+        return z
+
+    def _pixel_keys(self, depth: np.ndarray, enc: str, inv_scale: np.float32) -> np.ndarray:
+        from depthnav.perception import _scan_kernels as K
+
+        t = self.tables
+        z = self._band_depth_m(depth, enc, inv_scale)
+        if self.config.projection == "exact":
+            r = z * t.k
+            zlo, zhi = t.zlo, t.zhi
+        else:
+            r = z * t.k[:, None] * t.colf[None, :]
+            zlo, zhi = t.zlo[:, None], t.zhi[:, None]
+        with np.errstate(invalid="ignore"):
+            obst = (z > zlo) & (z < zhi)
+            key = np.where(r <= self.config.range_max, r, K.KEY_FAR)
+            key = np.where(r < self.config.range_min, K.KEY_CLOSE, key)
+            key = np.where(obst, key, K.KEY_FAR)
+            key = np.where(z == -np.inf, K.KEY_CLOSE, key)
+            key = np.where(np.isnan(z), K.KEY_NONE, key).astype(np.float32)
+        if self.config.projection == "exact":
+            key = np.where(t.b0 > t.b1, K.KEY_NONE, key).astype(np.float32)
+        return key
+
+    def _make_scan(self, ranges: np.ndarray, stamp: int | None) -> LaserScan:
+        t = self.tables
+        return LaserScan(
+            angle_min=t.angle_min,
+            angle_max=t.angle_min + (t.n_bins - 1) * t.angle_increment,
+            angle_increment=t.angle_increment,
+            time_increment=0.0,
+            scan_time=self.config.scan_time,
+            range_min=self.config.range_min,
+            range_max=self.config.range_max,
+            ranges=ranges,
+            frame_id=self.config.output_frame_id,
+            stamp=stamp,
+        )
+
+
+def decode_keys(keys: np.ndarray, config: ScanConfig) -> np.ndarray:
+    """Keys -> REP 117 ranges (float32)."""
+    from depthnav.perception import _scan_kernels as K
+
+    out = keys.astype(np.float32, copy=True)
+    out[keys == K.KEY_CLOSE] = -np.inf
+    out[keys == K.KEY_FAR] = np.inf
+    out[keys == K.KEY_NONE] = np.nan
+    return out
