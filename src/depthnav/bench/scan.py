@@ -1,9 +1,126 @@
-"""PLACEHOLDER benchmark module - being written."""
+"""``depthnav bench scan``: ms per 640x480 16UC1 frame of the depth-to-scan conversion.
+
+Cases (issue 2, item 8):
+(a) column projection, floor removal + tilt compensation, 400-row band;
+(b) exact projection, floor removal + height band, full image;
+plus a straightforward NumPy implementation of (a) with per-row tables, as a reference.
+Frames: a Kinect v1 at 1.25 m, 30 deg down, seeing floor, a wall and boxes (ray cast here
+from the core's floor rays), with depth noise so that no two frames are alike.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+
+import numpy as np
+
+from depthnav.geometry.camera import CameraModel
+from depthnav.geometry.mount import SensorMount
+from depthnav.geometry.rays import floor_depth_m, floor_rays, tilt_compensation_factor
+from depthnav.perception.scan import DepthToScan, ScanConfig, band_rows
+
+__all__ = ["add_arguments", "run", "synthetic_frames"]
 
 
-def add_arguments(parser) -> None:  # noqa: ANN001
-    pass
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--frames", type=int, default=300, help="frames timed per case (300)")
+    p.add_argument("--seed", type=int, default=0)
 
 
-def run(args) -> int:  # noqa: ANN001
-    raise SystemExit("not yet written")
+def synthetic_frames(camera: CameraModel, mount: SensorMount, n: int, seed: int = 0):
+    """``n`` uint16 (mm) frames: floor, a wall at 3.5 m, two boxes; ~1% noise, 3% holes."""
+    rays = floor_rays(camera, mount)
+    h = mount.height_m
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_floor = np.where(rays[..., 2] < 0, h / -rays[..., 2], np.inf)
+        t_wall = np.where(rays[..., 0] > 0, 3.5 / rays[..., 0], np.inf)
+    t = np.minimum(t_floor, t_wall)
+    for x0, y0, top in ((1.6, 0.5, 0.75), (2.2, -0.7, 0.4)):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tb = x0 / rays[..., 0]
+        y = tb * rays[..., 1]
+        z = h + tb * rays[..., 2]
+        hit = (tb > 0) & (np.abs(y - y0) < 0.3) & (z > 0) & (z < top)
+        t = np.where(hit & (tb < t), tb, t)
+    rng = np.random.default_rng(seed)
+    base = np.where(np.isfinite(t) & (t < 8.0), t, 0.0)
+    frames = []
+    for _ in range(n):
+        noisy = base * (1 + 0.01 * rng.standard_normal(base.shape))
+        noisy[rng.random(base.shape) < 0.03] = 0
+        frames.append(np.clip(np.rint(noisy * 1000), 0, 65535).astype(np.uint16))
+    return frames
+
+
+class NumpyColumnReference:
+    """Plain NumPy version of case (a): per-row tables, per-column minimum, one bin per column."""
+
+    def __init__(self, camera: CameraModel, config: ScanConfig, mount: SensorMount) -> None:
+        self.rows = band_rows(camera, config)
+        delta = np.arctan((self.rows - camera.cy) / camera.fy)
+        self.row_factor = (tilt_compensation_factor(delta, mount.tilt_rad) / 1000.0)[:, None]
+        self.floor_mm = ((floor_depth_m(delta, mount.height_m, mount.tilt_rad)
+                          - config.ground_margin) * 1000.0)[:, None]
+        self.col_factor = np.sqrt(1 + ((np.arange(camera.width) - camera.cx) / camera.fx) ** 2)
+        self.rmin, self.rmax = config.range_min, config.range_max
+
+    def convert(self, depth: np.ndarray) -> np.ndarray:
+        band = depth[self.rows].astype(np.float32)
+        x = band * self.row_factor.astype(np.float32)
+        r = x * self.col_factor.astype(np.float32)
+        ok = (band > 0) & (band < self.floor_mm) & (r >= self.rmin) & (r <= self.rmax)
+        return np.where(ok, r, np.inf).min(axis=0)
+
+
+def _time(fn, frames) -> np.ndarray:
+    for f in frames[:5]:
+        fn(f)  # warm caches (and JIT) outside the timed loop
+    out = np.empty(len(frames))
+    for i, f in enumerate(frames):
+        t0 = time.perf_counter()
+        fn(f)
+        out[i] = time.perf_counter() - t0
+    return out * 1e3
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.frames < 10:
+        print("depthnav bench scan: --frames must be >= 10")
+        return 2
+    camera = CameraModel.kinect_v1()
+    mount = SensorMount.from_degrees(1.25, 30.0)
+    frames = synthetic_frames(camera, mount, args.frames, args.seed)
+    t0 = time.perf_counter()
+    cfg_a = ScanConfig(projection="column", scan_height=400, ground_remove=True,
+                       tilt_compensation=True)
+    conv_a = DepthToScan(camera, cfg_a, mount)
+    conv_a.convert(frames[0])
+    first_a = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    cfg_b = ScanConfig(projection="exact", ground_remove=True, obstacle_height_max=1.5)
+    conv_b = DepthToScan(camera, cfg_b, mount)
+    conv_b.convert(frames[0])
+    first_b = time.perf_counter() - t0
+    ref = NumpyColumnReference(camera, cfg_a, mount)
+    read = _time(lambda f: f[39:439].sum(dtype=np.uint64), frames)
+    cases = [
+        ("(a) column, floor removal + tilt comp., 400 rows", _time(conv_a.convert, frames)),
+        ("(a) plain NumPy reference, per-row tables", _time(ref.convert, frames)),
+        ("(b) exact, floor removal + height band, 480 rows", _time(conv_b.convert, frames)),
+        ("reading the 400-row band once (sum)", read),
+    ]
+    print(f"depthnav bench scan: {args.frames} frames 640x480 16UC1, Kinect at 1.25 m, "
+          f"30 deg down; {platform.processor() or platform.machine()}, "
+          f"Python {platform.python_version()}, numpy {np.__version__}")
+    print(f"{'case':52s} {'median ms':>9s} {'p10 ms':>8s} {'p90 ms':>8s} {'frames/s':>9s}")
+    for name, t in cases:
+        med = float(np.median(t))
+        print(f"{name:52s} {med:9.3f} {np.percentile(t, 10):8.3f} {np.percentile(t, 90):8.3f} "
+              f"{1e3 / med:9.0f}")
+    ratio = float(np.median(cases[1][1]) / np.median(cases[0][1]))
+    print(f"speed-up of (a) over the NumPy reference: {ratio:.1f}x")
+    print(f"set-up incl. tables and first call (JIT or cache load): (a) {first_a * 1e3:.0f} ms, "
+          f"(b) {first_b * 1e3:.0f} ms")
+    return 0

@@ -111,7 +111,9 @@ class CameraModel:
             width = info["width"] if "width" in info else info["image_width"]
             height = info["height"] if "height" in info else info["image_height"]
         except KeyError:
-            raise InputError("camera info has no width/height (or image_width/image_height)")
+            raise InputError(
+                "camera info has no width/height (or image_width/image_height)"
+            ) from None
         k = _first(info, ("k", "K"))
         if k is None and isinstance(info.get("camera_matrix"), Mapping):
             k = info["camera_matrix"].get("data")
@@ -167,7 +169,9 @@ class CameraModel:
     @property
     def fov_h_rad(self) -> float:
         """Horizontal field of view between the outer pixel edges, rad (pinhole)."""
-        return math.atan((self.cx + 0.5) / self.fx) + math.atan((self.width - 0.5 - self.cx) / self.fx)
+        return math.atan((self.cx + 0.5) / self.fx) + math.atan(
+            (self.width - 0.5 - self.cx) / self.fx
+        )
 
     @property
     def fov_v_rad(self) -> float:

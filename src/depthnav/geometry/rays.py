@@ -28,7 +28,9 @@ def ray_angle_rad(v: np.ndarray | float, camera: CameraModel) -> np.ndarray:
     return np.arctan((np.asarray(v, dtype=np.float64) - camera.cy) / camera.fy)
 
 
-def ray_angle_linear_rad(v: np.ndarray | float, camera: CameraModel, fov_v_rad: float) -> np.ndarray:
+def ray_angle_linear_rad(
+    v: np.ndarray | float, camera: CameraModel, fov_v_rad: float
+) -> np.ndarray:
     """The thesis' linear approximation (4.6): ``theta_v (v - cy - 1/2) / (H - 1)``."""
     v = np.asarray(v, dtype=np.float64)
     return fov_v_rad * (v - camera.cy - 0.5) / (camera.height - 1)

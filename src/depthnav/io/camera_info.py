@@ -34,7 +34,9 @@ def load_camera_info_yaml(path: str | Path) -> CameraModel:
         raise InputError(f"camera info {p}: {err}") from err
 
 
-def save_camera_info_yaml(camera: CameraModel, path: str | Path, camera_name: str = "depth") -> None:
+def save_camera_info_yaml(
+    camera: CameraModel, path: str | Path, camera_name: str = "depth"
+) -> None:
     """Write a camera_calibration-style YAML that :func:`load_camera_info_yaml` reads back."""
     info = camera.to_camera_info()
     doc = {

@@ -116,6 +116,8 @@ def write_depth_png(path: str | Path, depth: np.ndarray) -> None:
     from depthnav.io.atomic import atomic_path
 
     if depth.dtype != np.uint16 or depth.ndim != 2:
-        raise InputError(f"write_depth_png needs a 2-D uint16 array, got {depth.dtype} {depth.shape}")
+        raise InputError(
+            f"write_depth_png needs a 2-D uint16 array, got {depth.dtype} {depth.shape}"
+        )
     with atomic_path(path) as tmp:
         Image.fromarray(depth).save(tmp, format="PNG")

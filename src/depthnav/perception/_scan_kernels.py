@@ -4,6 +4,11 @@ Every pixel is reduced to one float32 *key*: its range in metres when it is an o
 within [range_min, range_max], else one of the sentinels below, ordered so that a plain
 minimum gives REP 117's priority: a finite range beats "too close" (-Inf) beats "only
 floor / far" (+Inf) beats "no data" (NaN).
+
+The kernels are generic over the depth dtype (numba compiles one version for uint16 and one
+for float32): ``z = raw * inv_scale`` (``inv_scale = 1`` for metres); ``z > 0`` is a reading
+(false for 0, NaN, negatives and -Inf); -Inf means "too close"; +Inf falls out as "far".
+Fast-math is limited to flags that keep IEEE NaN / Inf semantics.
 """
 
 from __future__ import annotations
@@ -15,125 +20,146 @@ KEY_CLOSE = np.float32(1.0e36)
 KEY_FAR = np.float32(2.0e36)
 KEY_NONE = np.float32(3.0e36)
 
+_FM = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
-@njit(cache=True, fastmath=False, nogil=True, boundscheck=False)
-def exact_kernel_u16(depth, rows, inv_scale, zlo, zhi, k, b0, b1, rmin, rmax, keys):  # pragma: no cover
-    """Exact projection of a uint16 frame: per-pixel interval test and footprint scatter."""
-    close = np.float32(1.0e36)
-    far = np.float32(2.0e36)
+
+@njit(fastmath=_FM, inline="always", nogil=True)
+def _pixel_key(z, rx, ry, rz, height_m, lo_h, hi_h, rmin, rmax):
+    """Key of one pixel with depth z (m) on a floor-frame ray (rx, ry, rz) per metre.
+
+    Written with selects only, so that the row loop vectorises.
+    """
+    hz = height_m + z * rz
+    r = z * np.sqrt(rx * rx + ry * ry)
+    key = r if r <= rmax else KEY_FAR
+    key = KEY_CLOSE if r < rmin else key
+    key = key if (hz > lo_h) & (hz < hi_h) else KEY_FAR
+    key = key if z > 0.0 else KEY_NONE
+    return KEY_CLOSE if z == -np.inf else key
+
+
+@njit(fastmath=_FM, inline="always", nogil=True)
+def _scatter_row(buf, b0, b1, keys):
+    for u in range(buf.shape[0]):
+        key = buf[u]
+        for b in range(b0[u], b1[u] + 1):
+            if key < keys[b]:
+                keys[b] = key
+
+
+@njit(fastmath=_FM, inline="always", nogil=True)
+def _pixel_key_sq(z, rx, ry, rz, height_m, lo_h, hi_h, rmin2, rmax2):
+    """As :func:`_pixel_key` but the finite key is the squared range (no square root)."""
+    hz = height_m + z * rz
+    r2 = (z * z) * (rx * rx + ry * ry)
+    key = r2 if r2 <= rmax2 else KEY_FAR
+    key = KEY_CLOSE if r2 < rmin2 else key
+    key = key if (hz > lo_h) & (hz < hi_h) else KEY_FAR
+    key = key if z > 0.0 else KEY_NONE
+    return KEY_CLOSE if z == -np.inf else key
+
+
+@njit(cache=True, fastmath=_FM, nogil=True, boundscheck=False)
+def exact_separable(depth, rows, inv_scale, height_m, lo_h, hi_h,
+                    ax, ay, az, bx, by, bz, code, rmin2, rmax2, keys, buf):
+    """Exact projection, undistorted camera (the fast path); finite keys are squared ranges.
+
+    The floor-frame ray of pixel (i, u) is ``a[u] + b[i]``.  ``code[i, u] = 2 b0 + (b1 - b0)``
+    with ``b1 - b0`` in {0, 1}; along a row the first bin never increases, so runs of pixels
+    sharing it are reduced in a register before touching ``keys``.
+    Pass 1 computes the row's keys with selects only (vectorised), pass 2 scatters them.
+    """
     width = depth.shape[1]
     for i in range(rows.shape[0]):
-        v = rows[i]
+        row = depth[rows[i]]
+        cx, cy, cz = bx[i], by[i], bz[i]
         for u in range(width):
-            raw = depth[v, u]
-            if raw == 0:
-                continue
-            z = np.float32(raw) * inv_scale
-            key = far
-            if z > zlo[i, u] and z < zhi[i, u]:
-                r = z * k[i, u]
-                if r < rmin:
-                    key = close
-                elif r <= rmax:
-                    key = r
-            lo = b0[i, u]
-            hi = b1[i, u]
-            for b in range(lo, hi + 1):
-                if key < keys[b]:
-                    keys[b] = key
-
-
-@njit(cache=True, fastmath=False, nogil=True, boundscheck=False)
-def exact_kernel_f32(depth, rows, zlo, zhi, k, b0, b1, rmin, rmax, keys):  # pragma: no cover
-    """Exact projection of a float32 (metres) frame; NaN/0/negative = no reading, -Inf = close."""
-    close = np.float32(1.0e36)
-    far = np.float32(2.0e36)
-    width = depth.shape[1]
-    for i in range(rows.shape[0]):
-        v = rows[i]
+            z = np.float32(row[u]) * inv_scale
+            buf[u] = _pixel_key_sq(z, ax[u] + cx, ay[u] + cy, az[u] + cz,
+                                   height_m, lo_h, hi_h, rmin2, rmax2)
+        cc = code[i]
+        cur = cc[0] >> 1
+        run = KEY_NONE
         for u in range(width):
-            z = depth[v, u]
-            if not z > 0.0:
-                if z == -np.inf:
-                    key = close
-                else:
-                    continue
+            key = buf[u]
+            c = cc[u]
+            lo = c >> 1
+            if lo != cur:
+                keys[cur] = min(keys[cur], run)
+                cur = lo
+                run = key
             else:
-                key = far
-                if z > zlo[i, u] and z < zhi[i, u]:
-                    r = z * k[i, u]
-                    if r < rmin:
-                        key = close
-                    elif r <= rmax:
-                        key = r
-            lo = b0[i, u]
-            hi = b1[i, u]
-            for b in range(lo, hi + 1):
-                if key < keys[b]:
-                    keys[b] = key
+                run = min(run, key)
+            if c & 1:
+                keys[lo + 1] = min(keys[lo + 1], key)
+        keys[cur] = min(keys[cur], run)
 
 
-@njit(cache=True, fastmath=True, nogil=True, boundscheck=False)
-def column_kernel_u16(depth, rows, inv_scale, zlo, zhi, rowf, colf, rmin, rmax, colkeys):  # pragma: no cover
-    """Column projection of a uint16 frame: branch-free per-column minimum over the band."""
-    close = np.float32(1.0e36)
-    far = np.float32(2.0e36)
-    none = np.float32(3.0e36)
+@njit(cache=True, fastmath=_FM, nogil=True, boundscheck=False)
+def exact_general(depth, rows, inv_scale, height_m, lo_h, hi_h, rays, b0, b1,
+                  rmin, rmax, keys, buf):
+    """Exact projection with a per-pixel ray table ``rays[i, u, :]`` (distorted cameras)."""
     width = depth.shape[1]
     for i in range(rows.shape[0]):
-        v = rows[i]
-        zl = zlo[i]
-        zh = zhi[i]
-        rf = rowf[i] * inv_scale
+        row = depth[rows[i]]
         for u in range(width):
-            raw = depth[v, u]
-            zf = np.float32(raw)
-            z = zf * inv_scale
-            r = zf * rf * colf[u]
-            obst = (z > zl) & (z < zh)
-            inner = np.float32(r) if r <= rmax else far
-            inner = close if r < rmin else inner
-            key = inner if obst else far
-            key = key if raw != 0 else none
-            if key < colkeys[u]:
-                colkeys[u] = key
+            z = np.float32(row[u]) * inv_scale
+            buf[u] = _pixel_key(z, rays[i, u, 0], rays[i, u, 1], rays[i, u, 2],
+                                height_m, lo_h, hi_h, rmin, rmax)
+        _scatter_row(buf, b0[i], b1[i], keys)
 
 
-@njit(cache=True, fastmath=False, nogil=True, boundscheck=False)
-def column_kernel_f32(depth, rows, zlo, zhi, rowf, colf, rmin, rmax, colkeys):  # pragma: no cover
-    """Column projection of a float32 (metres) frame."""
-    close = np.float32(1.0e36)
-    far = np.float32(2.0e36)
+@njit(fastmath=_FM, inline="always", nogil=True)
+def _column_key(raw, inv_scale, zl, zh, rf, xmn, xmx):
+    z = np.float32(raw) * inv_scale
+    x = z * rf
+    key = KEY_CLOSE if x < xmn else x
+    key = KEY_FAR if x > xmx else key
+    key = key if (z > zl) & (z < zh) else KEY_FAR
+    key = key if z > 0.0 else KEY_NONE
+    return KEY_CLOSE if z == -np.inf else key
+
+
+@njit(cache=True, fastmath=_FM, nogil=True, boundscheck=False)
+def column_band(depth, rows, inv_scale, zlo, zhi, rowf, xmin, xmax, colkeys):
+    """Column projection: per-column minimum of the compensated forward distance x.
+
+    A pixel is an obstacle when ``zlo[i] < z < zhi[i]`` (per-row floor / height test) and in
+    range when ``xmin[u] <= x <= xmax[u]`` (``x = z rowf[i]``; range = ``x colf[u]``).
+    Four rows per pass so each column's running minimum is loaded and stored once per four.
+    """
     width = depth.shape[1]
-    for i in range(rows.shape[0]):
-        v = rows[i]
-        zl = zlo[i]
-        zh = zhi[i]
-        rf = rowf[i]
+    n = rows.shape[0]
+    i = 0
+    while i + 3 < n:
+        r0 = depth[rows[i]]
+        r1 = depth[rows[i + 1]]
+        r2 = depth[rows[i + 2]]
+        r3 = depth[rows[i + 3]]
         for u in range(width):
-            z = depth[v, u]
-            if not z > 0.0:
-                if z == -np.inf:
-                    key = close
-                else:
-                    continue
-            else:
-                key = far
-                if z > zl and z < zh:
-                    r = z * rf * colf[u]
-                    if r < rmin:
-                        key = close
-                    elif r <= rmax:
-                        key = np.float32(r)
-            if key < colkeys[u]:
-                colkeys[u] = key
+            xmn = xmin[u]
+            xmx = xmax[u]
+            k0 = _column_key(r0[u], inv_scale, zlo[i], zhi[i], rowf[i], xmn, xmx)
+            k1 = _column_key(r1[u], inv_scale, zlo[i + 1], zhi[i + 1], rowf[i + 1], xmn, xmx)
+            k2 = _column_key(r2[u], inv_scale, zlo[i + 2], zhi[i + 2], rowf[i + 2], xmn, xmx)
+            k3 = _column_key(r3[u], inv_scale, zlo[i + 3], zhi[i + 3], rowf[i + 3], xmn, xmx)
+            colkeys[u] = min(min(min(k0, k1), min(k2, k3)), colkeys[u])
+        i += 4
+    while i < n:
+        r0 = depth[rows[i]]
+        for u in range(width):
+            k0 = _column_key(r0[u], inv_scale, zlo[i], zhi[i], rowf[i], xmin[u], xmax[u])
+            colkeys[u] = min(k0, colkeys[u])
+        i += 1
 
 
 @njit(cache=True, nogil=True, boundscheck=False)
-def scatter_columns(colkeys, cb0, cb1, keys):  # pragma: no cover
-    """Spread each column's key over the bins its footprint spans (per-bin minimum)."""
+def scatter_columns(colkeys, colf, cb0, cb1, keys):
+    """Spread each column's key over the bins it spans; finite x becomes range x colf[u]."""
     for u in range(colkeys.shape[0]):
         key = colkeys[u]
+        if key < KEY_CLOSE:
+            key = key * colf[u]
         for b in range(cb0[u], cb1[u] + 1):
             if key < keys[b]:
                 keys[b] = key

@@ -143,34 +143,59 @@ class ScanTables:
     ----------
     rows : ndarray, shape (R,), int64
         Image rows of the band.
-    zlo, zhi : ndarray, float32
-        Open depth interval (metres) in which a pixel is an obstacle by height; shape (R, W)
-        (exact) or (R,) (column).
-    k : ndarray, float32
-        Exact: horizontal range per metre of depth, shape (R, W).  Column: per-row
-        compensation factor, shape (R,).
-    colf : ndarray, shape (W,), float32 or None
-        Column: range per unit of compensated distance ``sqrt(1 + ((u - cx)/fx)^2)``.
     b0, b1 : ndarray, int32
-        First and last bin each pixel (exact, (R, W)) or column (column, (W,)) covers;
-        ``b0 > b1`` marks a pixel that is never used (ray looking backward).
+        First and last bin of each pixel (exact: shape (R, W)) or column (column: (W,)):
+        the bins whose centre bearing lies within the pixel's footprint (left to right
+        edge), or the bin of the pixel's centre when its footprint holds no bin centre.
+        ``b0 > b1`` marks a pixel that is never used (its ray looks backward).
     bearing : ndarray, float64
         Bearing of each pixel centre (exact, (R, W)) or column (column, (W,)), rad.
     angle_min, angle_increment : float
+        Bin ``i`` is centred on ``angle_min + i * angle_increment``.
     n_bins : int
+    ray_a, ray_b : ndarray or None
+        Exact, undistorted camera: the floor-frame ray per metre of depth of pixel (i, u) is
+        ``ray_a[:, u] + ray_b[:, i]``, shapes (3, W) and (3, R), float32 (C-contiguous rows).
+    code : ndarray or None
+        Exact fast path (undistorted, every pixel usable, at most two bins per pixel):
+        ``2 b0 + (b1 - b0)``, shape (R, W), int16.
+    rays : ndarray or None
+        Exact, other cases: per-pixel rays, shape (R, W, 3), float32.
+    height_lo_m, height_hi_m : float
+        Exact: a pixel is an obstacle when its height lies in (lo, hi).
+    zlo, zhi, rowf : ndarray or None
+        Column: per-row open depth interval of obstacles (m) and tilt-compensation factor.
+    colf, xmin, xmax : ndarray or None
+        Column: range per unit forward distance, and the forward-distance limits that
+        correspond to range_min / range_max, per column.
     """
 
     rows: np.ndarray
-    zlo: np.ndarray
-    zhi: np.ndarray
-    k: np.ndarray
-    colf: np.ndarray | None
     b0: np.ndarray
     b1: np.ndarray
     bearing: np.ndarray
     angle_min: float
     angle_increment: float
     n_bins: int
+    ray_a: np.ndarray | None = None
+    ray_b: np.ndarray | None = None
+    code: np.ndarray | None = None
+    rays: np.ndarray | None = None
+    height_lo_m: float = 0.0
+    height_hi_m: float = np.inf
+    zlo: np.ndarray | None = None
+    zhi: np.ndarray | None = None
+    rowf: np.ndarray | None = None
+    colf: np.ndarray | None = None
+    xmin: np.ndarray | None = None
+    xmax: np.ndarray | None = None
+
+    def band_rays(self) -> np.ndarray:
+        """Exact projection: floor-frame ray per metre of every band pixel, (R, W, 3) float32."""
+        if self.rays is not None:
+            return self.rays
+        assert self.ray_a is not None and self.ray_b is not None
+        return (self.ray_a.T[None, :, :] + self.ray_b.T[:, None, :]).astype(np.float32)
 
 
 def band_rows(camera: CameraModel, config: ScanConfig) -> np.ndarray:
@@ -192,24 +217,34 @@ def _depth_interval(rz: np.ndarray, height_m: float, lo_h: float, hi_h: float):
     with np.errstate(divide="ignore", invalid="ignore"):
         neg = rz < 0
         pos = rz > 0
-        # rz < 0: height falls with depth
         zhi = np.where(neg, (height_m - lo_h) / -rz, zhi)
         zlo = np.where(neg, (height_m - hi_h) / -rz, zlo)
-        # rz > 0: height grows with depth
         zlo = np.where(pos, (lo_h - height_m) / rz, zlo)
         zhi = np.where(pos, (hi_h - height_m) / rz, zhi)
     flat = ~(neg | pos)
-    inside = lo_h < height_m < hi_h
-    if not inside:
+    if not lo_h < height_m < hi_h:
         zlo = np.where(flat, np.inf, zlo)
         zhi = np.where(flat, -np.inf, zhi)
-    zlo = np.nan_to_num(zlo, nan=-np.inf)
-    zhi = np.nan_to_num(zhi, nan=np.inf)
+    zlo = np.nan_to_num(zlo, nan=-np.inf, posinf=np.inf, neginf=-np.inf)
+    zhi = np.nan_to_num(zhi, nan=np.inf, posinf=np.inf, neginf=-np.inf)
     return np.maximum(zlo, 0.0), zhi
 
 
-def _bins(theta: np.ndarray, angle_min: float, inc: float, n: int) -> np.ndarray:
-    return np.clip(np.floor((theta - angle_min) / inc + 0.5), 0, n - 1).astype(np.int32)
+def _f32(x: np.ndarray) -> np.ndarray:
+    """float64 -> float32 with magnitudes beyond float32 mapped to +-inf (no overflow warning)."""
+    x = np.asarray(x, dtype=np.float64)
+    return np.where(np.abs(x) > 1e38, np.copysign(np.inf, x), x).astype(np.float32)
+
+
+def _footprint_bins(th_lo, th_hi, th_c, angle_min, inc, n):
+    """Bins whose centre lies in [th_lo, th_hi); the centre's bin when there is none."""
+    b0 = np.ceil((th_lo - angle_min) / inc)
+    b1 = np.ceil((th_hi - angle_min) / inc) - 1
+    own = np.floor((th_c - angle_min) / inc + 0.5)
+    empty = b1 < b0
+    b0 = np.where(empty, own, b0)
+    b1 = np.where(empty, own, b1)
+    return (np.clip(b0, 0, n - 1).astype(np.int32), np.clip(b1, 0, n - 1).astype(np.int32))
 
 
 def build_tables(camera: CameraModel, config: ScanConfig, mount: SensorMount) -> ScanTables:
@@ -219,41 +254,50 @@ def build_tables(camera: CameraModel, config: ScanConfig, mount: SensorMount) ->
     lo_h = config.ground_margin if config.ground_remove else -np.inf
     hi_h = np.inf if config.obstacle_height_max is None else config.obstacle_height_max
     w = camera.width
+    rv = rows.astype(np.float64)
     if config.projection == "exact":
-        uu, vv = np.meshgrid(np.arange(w, dtype=np.float64), rows.astype(np.float64))
+        R = mount.rotation_floor_from_optical()
+        uu, vv = np.meshgrid(np.arange(w, dtype=np.float64), rv)
         rays = floor_rays(camera, mount, uu, vv)
-        zlo, zhi = _depth_interval(rays[..., 2], h, lo_h, hi_h)
-        k = np.hypot(rays[..., 0], rays[..., 1])
         bearing = np.arctan2(rays[..., 1], rays[..., 0])
-        ue, ve = np.meshgrid(np.arange(w + 1, dtype=np.float64) - 0.5, rows.astype(np.float64))
+        ue, ve = np.meshgrid(np.arange(w + 1, dtype=np.float64) - 0.5, rv)
         edges = floor_rays(camera, mount, ue, ve)
         theta_e = np.arctan2(edges[..., 1], edges[..., 0])
         forward = (rays[..., 0] > 1e-6) & (edges[..., :-1, 0] > 1e-6) & (edges[..., 1:, 0] > 1e-6)
+        if not forward.any():
+            raise ConfigError("no pixel of the band looks forward; check the mount's tilt")
         th_lo = np.minimum(theta_e[:, :-1], theta_e[:, 1:])
         th_hi = np.maximum(theta_e[:, :-1], theta_e[:, 1:])
         inc = config.angle_increment or 2.0 * math.atan(0.5 / camera.fx)
-        if not forward.any():
-            raise ConfigError("no pixel of the band looks forward; check the mount's tilt")
         i_min = round(float(th_lo[forward].min()) / inc)
         i_max = round(float(th_hi[forward].max()) / inc)
         n = i_max - i_min + 1
         amin = i_min * inc
-        b0 = _bins(th_lo, amin, inc, n)
-        b1 = _bins(th_hi, amin, inc, n)
+        b0, b1 = _footprint_bins(th_lo, th_hi, bearing, amin, inc, n)
         b0 = np.where(forward, b0, 1).astype(np.int32)
         b1 = np.where(forward, b1, 0).astype(np.int32)
-        return ScanTables(
-            rows=rows, zlo=zlo.astype(np.float32), zhi=zhi.astype(np.float32),
-            k=k.astype(np.float32), colf=None, b0=b0, b1=b1, bearing=bearing,
-            angle_min=amin, angle_increment=inc, n_bins=n,
-        )
+        common = dict(rows=rows, b0=b0, b1=b1, bearing=bearing, angle_min=amin,
+                      angle_increment=inc, n_bins=n, height_lo_m=float(lo_h),
+                      height_hi_m=float(hi_h))
+        fast = camera.distortion is None and bool(forward.all()) and n < 16000 and bool(
+            (b1 - b0).max() <= 1)
+        if fast:
+            xn = (np.arange(w, dtype=np.float64) - camera.cx) / camera.fx
+            yn = (rv - camera.cy) / camera.fy
+            ray_a = xn[:, None] * R[:, 0][None, :]
+            ray_b = yn[:, None] * R[:, 1][None, :] + R[:, 2][None, :]
+            code = (2 * b0 + (b1 - b0)).astype(np.int16)
+            return ScanTables(ray_a=np.ascontiguousarray(ray_a.T, np.float32),
+                              ray_b=np.ascontiguousarray(ray_b.T, np.float32), code=code,
+                              **common)
+        return ScanTables(rays=rays.astype(np.float32), **common)
     # --- column projection (thesis), exact ray angle, no roll
     if mount.roll_rad != 0.0:
         raise ConfigError(
             f"projection='column' assumes no roll (roll is {mount.roll_deg:.3g} deg); "
             "use projection='exact'"
         )
-    _, yn = camera.normalized_coords(np.full(rows.shape, camera.cx), rows.astype(np.float64))
+    _, yn = camera.normalized_coords(np.full(rows.shape, camera.cx), rv)
     xn_c, _ = camera.normalized_coords(np.arange(w, dtype=np.float64), np.full(w, camera.cy))
     xn_e, _ = camera.normalized_coords(np.arange(w + 1, dtype=np.float64) - 0.5,
                                        np.full(w + 1, camera.cy))
@@ -277,12 +321,14 @@ def build_tables(camera: CameraModel, config: ScanConfig, mount: SensorMount) ->
         n = int(round((amax_c - amin_c) / inc)) + 1
     th_lo = np.minimum(theta_e[:-1], theta_e[1:])
     th_hi = np.maximum(theta_e[:-1], theta_e[1:])
-    b0 = _bins(th_lo, amin_c, inc, n)
-    b1 = _bins(th_hi, amin_c, inc, n)
+    b0, b1 = _footprint_bins(th_lo, th_hi, bearing, amin_c, inc, n)
+    with np.errstate(divide="ignore"):
+        xmin = config.range_min / colf
+        xmax = config.range_max / colf
     return ScanTables(
-        rows=rows, zlo=zlo.astype(np.float32), zhi=zhi.astype(np.float32),
-        k=rowf.astype(np.float32), colf=colf.astype(np.float32), b0=b0, b1=b1,
-        bearing=bearing, angle_min=amin_c, angle_increment=inc, n_bins=n,
+        rows=rows, b0=b0, b1=b1, bearing=bearing, angle_min=amin_c, angle_increment=inc,
+        n_bins=n, zlo=_f32(zlo), zhi=_f32(zhi), rowf=rowf.astype(np.float32),
+        colf=colf.astype(np.float32), xmin=_f32(xmin), xmax=_f32(xmax),
     )
 
 
@@ -357,25 +403,30 @@ class DepthToScan:
         from depthnav.perception import _scan_kernels as K
 
         enc, inv_scale = self._check(depth, encoding, depth_scale)
+        if enc == "32FC1":
+            inv_scale = np.float32(1.0)
         t = self.tables
         keys = np.full(t.n_bins, K.KEY_NONE, dtype=np.float32)
         rmin = np.float32(self.config.range_min)
         rmax = np.float32(self.config.range_max)
         if self.config.projection == "exact":
-            if enc == "16UC1":
-                K.exact_kernel_u16(depth, t.rows, inv_scale, t.zlo, t.zhi, t.k, t.b0, t.b1,
-                                   rmin, rmax, keys)
+            buf = np.empty(self.camera.width, np.float32)
+            h = np.float32(self.mount.height_m)
+            lo, hi = np.float32(t.height_lo_m), np.float32(t.height_hi_m)
+            if t.code is not None:
+                a, b = t.ray_a, t.ray_b
+                K.exact_separable(depth, t.rows, inv_scale, h, lo, hi, a[0], a[1], a[2],
+                                  b[0], b[1], b[2], t.code, rmin * rmin, rmax * rmax, keys, buf)
+                fin = keys < K.KEY_CLOSE
+                keys[fin] = np.sqrt(keys[fin])
             else:
-                K.exact_kernel_f32(depth, t.rows, t.zlo, t.zhi, t.k, t.b0, t.b1, rmin, rmax, keys)
+                K.exact_general(depth, t.rows, inv_scale, h, lo, hi, t.rays, t.b0, t.b1,
+                                rmin, rmax, keys, buf)
         else:
             colkeys = np.full(self.camera.width, K.KEY_NONE, dtype=np.float32)
-            if enc == "16UC1":
-                K.column_kernel_u16(depth, t.rows, inv_scale, t.zlo, t.zhi, t.k, t.colf,
-                                    rmin, rmax, colkeys)
-            else:
-                K.column_kernel_f32(depth, t.rows, t.zlo, t.zhi, t.k, t.colf, rmin, rmax,
-                                    colkeys)
-            K.scatter_columns(colkeys, t.b0, t.b1, keys)
+            K.column_band(depth, t.rows, inv_scale, t.zlo, t.zhi, t.rowf, t.xmin, t.xmax,
+                          colkeys)
+            K.scatter_columns(colkeys, t.colf, t.b0, t.b1, keys)
         return keys
 
     def convert_reference(
@@ -428,38 +479,23 @@ class DepthToScan:
         """Label every pixel of the image, shape (H, W), uint8.
 
         0 invalid / outside the band, 1 floor, 2 obstacle (within range), 3 above the height
-        band, 4 out of range, 5 below the floor (cliff evidence, exact projection only).
+        band, 4 obstacle out of range, 5 below the floor (cliff evidence, exact projection).
         """
         enc, inv_scale = self._check(depth, encoding, depth_scale)
-        z = self._band_depth_m(depth, enc, inv_scale)
-        t = self.tables
+        z, obst, in_range, close, _, hz = self._band_terms(depth, enc, inv_scale)
         cfg = self.config
-        labels = np.zeros(self.camera.shape, np.uint8)
-        valid = np.isfinite(z) & (z > 0)
-        if cfg.projection == "exact":
-            rays = floor_rays(self.camera, self.mount)[t.rows]
-            height = self.mount.height_m + z * rays[..., 2]
-            r = z * t.k
-        else:
-            _, yn = self.camera.normalized_coords(np.full(t.rows.shape, self.camera.cx),
-                                                  t.rows.astype(np.float64))
-            a = self.mount.tilt_rad
-            height = self.mount.height_m + z * (-yn * math.cos(a) - math.sin(a))[:, None]
-            r = z * t.k[:, None] * t.colf[None, :]
-        zlo = t.zlo if t.zlo.ndim == 2 else t.zlo[:, None]
-        zhi = t.zhi if t.zhi.ndim == 2 else t.zhi[:, None]
-        obst = valid & (z > zlo) & (z < zhi)
+        valid = (z > 0) | (z == -np.inf)
         lab = np.zeros(z.shape, np.uint8)
         lab[valid] = FLOOR
-        hmax = cfg.obstacle_height_max
-        if hmax is not None:
-            lab[valid & (height >= hmax)] = ABOVE_BAND
-        if cfg.ground_remove and cfg.projection == "exact":
-            lab[valid & (height < -cfg.ground_margin)] = BELOW_FLOOR
-        in_range = (r >= cfg.range_min) & (r <= cfg.range_max)
+        with np.errstate(invalid="ignore"):
+            if cfg.obstacle_height_max is not None:
+                lab[valid & (hz >= cfg.obstacle_height_max)] = ABOVE_BAND
+            if cfg.ground_remove and cfg.projection == "exact":
+                lab[valid & (hz < -cfg.ground_margin)] = BELOW_FLOOR
         lab[obst & in_range] = OBSTACLE
-        lab[obst & ~in_range] = OUT_OF_RANGE
-        labels[t.rows] = lab
+        lab[(obst & ~in_range) | close] = OUT_OF_RANGE
+        labels = np.zeros(self.camera.shape, np.uint8)
+        labels[self.tables.rows] = lab
         return labels
 
     # ------------------------------------------------------------------ internals
@@ -475,36 +511,56 @@ class DepthToScan:
             raise ConfigError(f"depth_scale must be > 0 units per metre, got {depth_scale!r}")
         return enc, np.float32(1.0 / scale)
 
-    def _band_depth_m(self, depth: np.ndarray, enc: str, inv_scale: np.float32) -> np.ndarray:
-        band = depth[self.tables.rows]
+    def _band_terms(self, depth: np.ndarray, enc: str, inv_scale: np.float32):
+        """NumPy per-pixel terms of the band, as the kernels compute them (float32).
+
+        Returns ``z`` (m; NaN = no reading, -Inf kept), ``obst`` (obstacle by height),
+        ``in_range``, ``close`` (-Inf input), the finite range ``r`` and the height ``hz``.
+        """
+        t = self.tables
+        band = depth[t.rows]
         if enc == "16UC1":
             z = band.astype(np.float32) * inv_scale
-            z[band == 0] = np.nan
-            return z
-        z = band.astype(np.float32)
-        z[~(z > 0) & ~(z == -np.inf)] = np.nan
-        return z
+        else:
+            z = band.astype(np.float32)
+        close = z == -np.inf
+        z = np.where((z > 0) | close, z, np.float32(np.nan)).astype(np.float32)
+        cfg = self.config
+        with np.errstate(invalid="ignore", over="ignore"):
+            if cfg.projection == "exact":
+                rays = t.band_rays()
+                hz = np.float32(self.mount.height_m) + z * rays[..., 2]
+                r = z * np.sqrt(rays[..., 0] ** 2 + rays[..., 1] ** 2)
+                obst = (hz > np.float32(t.height_lo_m)) & (hz < np.float32(t.height_hi_m))
+                in_range = (r >= np.float32(cfg.range_min)) & (r <= np.float32(cfg.range_max))
+                usable = (t.b0 <= t.b1)
+                obst &= usable
+            else:
+                x = z * t.rowf[:, None]
+                obst = (z > t.zlo[:, None]) & (z < t.zhi[:, None])
+                in_range = (x >= t.xmin[None, :]) & (x <= t.xmax[None, :])
+                r = x * t.colf[None, :]
+                _, yn = self.camera.normalized_coords(np.full(t.rows.shape, self.camera.cx),
+                                                      t.rows.astype(np.float64))
+                a = self.mount.tilt_rad
+                rz = (-yn * math.cos(a) - math.sin(a)).astype(np.float32)
+                hz = np.float32(self.mount.height_m) + z * rz[:, None]
+        return z, obst, in_range, close, r, hz
 
     def _pixel_keys(self, depth: np.ndarray, enc: str, inv_scale: np.float32) -> np.ndarray:
         from depthnav.perception import _scan_kernels as K
 
-        t = self.tables
-        z = self._band_depth_m(depth, enc, inv_scale)
-        if self.config.projection == "exact":
-            r = z * t.k
-            zlo, zhi = t.zlo, t.zhi
-        else:
-            r = z * t.k[:, None] * t.colf[None, :]
-            zlo, zhi = t.zlo[:, None], t.zhi[:, None]
+        z, obst, in_range, close, r, _ = self._band_terms(depth, enc, inv_scale)
         with np.errstate(invalid="ignore"):
-            obst = (z > zlo) & (z < zhi)
-            key = np.where(r <= self.config.range_max, r, K.KEY_FAR)
-            key = np.where(r < self.config.range_min, K.KEY_CLOSE, key)
-            key = np.where(obst, key, K.KEY_FAR)
-            key = np.where(z == -np.inf, K.KEY_CLOSE, key)
+            key = np.where(obst & in_range, r, K.KEY_FAR)
+            too_close = r < np.float32(self.config.range_min)
+            if self.config.projection == "column":
+                too_close = (z * self.tables.rowf[:, None]) < self.tables.xmin[None, :]
+            key = np.where(obst & too_close, K.KEY_CLOSE, key)
+            key = np.where(close, K.KEY_CLOSE, key)
             key = np.where(np.isnan(z), K.KEY_NONE, key).astype(np.float32)
         if self.config.projection == "exact":
-            key = np.where(t.b0 > t.b1, K.KEY_NONE, key).astype(np.float32)
+            key = np.where(self.tables.b0 > self.tables.b1, K.KEY_NONE, key).astype(np.float32)
         return key
 
     def _make_scan(self, ranges: np.ndarray, stamp: int | None) -> LaserScan:

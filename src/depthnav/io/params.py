@@ -1,0 +1,256 @@
+"""ROS parameter files -> depthnav configs.
+
+Accepts the layouts ROS users have: ROS 1 flat (``range_min: 0.45``), ROS 1 namespaced
+(``laserscan_kinect: {range_min: ...}``) and ROS 2 (``node: {ros__parameters: {...}}``,
+nested parameter groups joined with dots).  Keys are those of the thesis' ROS package
+laserscan_kinect and of depthimage_to_laserscan; angles are in degrees there
+(``sensor_tilt_angle``, positive when the camera looks down) and converted here, once.
+
+In a ROS file an unknown key is not an error (such files configure other nodes too): it
+is returned in the warnings list, naming it.  A known key with a wrong type is a
+ConfigError naming the key and the file.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from depthnav.core.errors import ConfigError, InputError
+from depthnav.geometry.mount import SensorMount
+from depthnav.io.atomic import atomic_write_text
+
+__all__ = [
+    "SCAN_PARAM_MAP",
+    "ScanParams",
+    "flatten_ros_params",
+    "load_mount_yaml",
+    "load_scan_params",
+    "read_yaml_mapping",
+    "save_mount_yaml",
+    "scan_params_from_mapping",
+]
+
+#: ROS key -> (ScanConfig field, python type).  ``float`` accepts ints too.
+SCAN_PARAM_MAP: dict[str, tuple[str, type]] = {
+    # laserscan_kinect (thesis package)
+    "range_min": ("range_min", float),
+    "range_max": ("range_max", float),
+    "scan_height": ("scan_height", int),
+    "depth_img_row_step": ("row_step", int),
+    "ground_remove_en": ("ground_remove", bool),
+    "ground_margin": ("ground_margin", float),
+    "tilt_compensation_en": ("tilt_compensation", bool),
+    "output_frame_id": ("output_frame_id", str),
+    # depthimage_to_laserscan
+    "output_frame": ("output_frame_id", str),
+    "scan_time": ("scan_time", float),
+    # depthnav's own names (a depthnav params file may use the field names directly)
+    "row_step": ("row_step", int),
+    "ground_remove": ("ground_remove", bool),
+    "tilt_compensation": ("tilt_compensation", bool),
+    "obstacle_height_max": ("obstacle_height_max", float),
+    "projection": ("projection", str),
+    "angle_increment": ("angle_increment", float),
+}
+
+#: mount keys (laserscan_kinect / depth_sensor_pose names; angles in degrees)
+MOUNT_PARAM_MAP: dict[str, str] = {
+    "sensor_mount_height": "height_m",
+    "sensor_tilt_angle": "tilt_deg",
+    "sensor_roll_angle": "roll_deg",
+}
+
+#: keys of those packages that have no meaning offline (accepted with a note)
+NO_EFFECT_KEYS = {
+    "cam_model_update",
+    "publish_dbg_info",
+    "threads_num",
+    "use_sim_time",
+    "scan_offset",
+    "qos_overrides",
+}
+
+
+@dataclass
+class ScanParams:
+    """What a parameter file says: ScanConfig fields, mount fields (degrees), warnings."""
+
+    scan: dict[str, Any] = field(default_factory=dict)
+    mount: dict[str, float] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+    source: str = ""
+
+
+def read_yaml_mapping(path: str | Path) -> dict[str, Any]:
+    """Read a YAML file that must hold a mapping; InputError naming the file otherwise."""
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except FileNotFoundError:
+        raise InputError(f"parameter file not found: {p}") from None
+    except OSError as err:
+        raise InputError(f"cannot read {p}: {err.strerror}") from err
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        raise InputError(f"{p} is not valid YAML: {err}") from err
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise InputError(f"{p} must hold a YAML mapping of parameters")
+    return data
+
+
+def flatten_ros_params(data: Mapping[str, Any]) -> dict[str, Any]:
+    """Flatten a ROS 1 or ROS 2 parameter mapping into ``{name: value}``.
+
+    ROS 2: every ``ros__parameters`` block found (at any depth) is merged, nested groups
+    joined with dots.  ROS 1: top-level scalars, and one level of namespaces.
+    """
+    found: list[Mapping[str, Any]] = []
+
+    def find(node: Any) -> None:
+        if isinstance(node, Mapping):
+            for k, v in node.items():
+                if k == "ros__parameters" and isinstance(v, Mapping):
+                    found.append(v)
+                else:
+                    find(v)
+
+    find(data)
+    out: dict[str, Any] = {}
+
+    def put(prefix: str, node: Mapping[str, Any]) -> None:
+        for k, v in node.items():
+            name = f"{prefix}{k}"
+            if isinstance(v, Mapping):
+                put(name + ".", v)
+            else:
+                out[name] = v
+
+    if found:
+        for block in found:
+            put("", block)
+        return out
+    for k, v in data.items():
+        if isinstance(v, Mapping):
+            for k2, v2 in v.items():
+                if isinstance(v2, Mapping):
+                    put(f"{k2}.", v2)
+                else:
+                    out[str(k2)] = v2
+        else:
+            out[str(k)] = v
+    return out
+
+
+def _typed(key: str, value: Any, typ: type, source: str) -> Any:
+    where = f" in {source}" if source else ""
+    if typ is bool:
+        if isinstance(value, bool):
+            return value
+        raise ConfigError(f"parameter {key}{where} must be true or false, got {value!r}")
+    if typ is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"parameter {key}{where} must be an integer, got {value!r}")
+        return value
+    if typ is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ConfigError(f"parameter {key}{where} must be a number, got {value!r}")
+        return float(value)
+    if not isinstance(value, str):
+        raise ConfigError(f"parameter {key}{where} must be a string, got {value!r}")
+    return value
+
+
+def scan_params_from_mapping(data: Mapping[str, Any], source: str = "") -> ScanParams:
+    """Map a (ROS) parameter mapping onto ScanConfig fields and mount values."""
+    flat = flatten_ros_params(data)
+    out = ScanParams(source=source)
+    for key, value in flat.items():
+        base = key.rsplit(".", 1)[-1]
+        if base in SCAN_PARAM_MAP:
+            fname, typ = SCAN_PARAM_MAP[base]
+            if base == "scan_height" and value is None:
+                out.scan["scan_height"] = None
+                continue
+            if base == "obstacle_height_max" and value is None:
+                out.scan[fname] = None
+                continue
+            out.scan[fname] = _typed(key, value, typ, source)
+        elif base in MOUNT_PARAM_MAP:
+            out.mount[MOUNT_PARAM_MAP[base]] = _typed(key, value, float, source)
+        elif base in NO_EFFECT_KEYS:
+            out.warnings.append(f"parameter {key} has no effect in depthnav; ignored")
+        else:
+            out.warnings.append(f"unknown parameter {key} ignored")
+    exact = out.scan.get("projection", "exact") == "exact"
+    if exact and out.scan.get("tilt_compensation") is False:
+        out.warnings.append(
+            "tilt_compensation_en: false has no effect with the exact projection, which always "
+            "uses the mount; set projection: column for the thesis' method"
+        )
+    return out
+
+
+def load_scan_params(path: str | Path) -> ScanParams:
+    """Read a laserscan_kinect / depthimage_to_laserscan / depthnav parameter YAML."""
+    return scan_params_from_mapping(read_yaml_mapping(path), source=str(path))
+
+
+def load_mount_yaml(path: str | Path) -> SensorMount:
+    """Read a mount file: ``sensor_mount_height`` (m), ``sensor_tilt_angle`` (deg, positive
+    down), optional ``sensor_roll_angle`` (deg); ROS 1 / ROS 2 layouts accepted."""
+    flat = flatten_ros_params(read_yaml_mapping(path))
+    vals: dict[str, float] = {}
+    for key, value in flat.items():
+        base = key.rsplit(".", 1)[-1]
+        if base in MOUNT_PARAM_MAP:
+            vals[MOUNT_PARAM_MAP[base]] = _typed(key, value, float, str(path))
+    missing = [k for k, f in MOUNT_PARAM_MAP.items() if f in ("height_m", "tilt_deg")
+               and f not in vals]
+    if missing:
+        raise ConfigError(f"mount file {path} lacks {', '.join(missing)}")
+    try:
+        return SensorMount.from_degrees(
+            vals["height_m"], vals["tilt_deg"], vals.get("roll_deg", 0.0)
+        )
+    except ConfigError as err:
+        raise ConfigError(f"mount file {path}: {err}") from err
+
+
+def save_mount_yaml(
+    path: str | Path,
+    mount: SensorMount,
+    std: Mapping[str, float] | None = None,
+    extra: Mapping[str, Any] | None = None,
+) -> None:
+    """Write a mount file readable by :func:`load_mount_yaml` (and by laserscan_kinect).
+
+    ``std`` may hold ``height_m``, ``tilt_rad``, ``roll_rad`` standard errors; they are
+    written as ``sensor_mount_height_std`` (m) and ``sensor_tilt_angle_std`` /
+    ``sensor_roll_angle_std`` (deg).
+    """
+    doc: dict[str, Any] = {
+        "sensor_mount_height": round(mount.height_m, 6),
+        "sensor_tilt_angle": round(mount.tilt_deg, 6),
+        "sensor_roll_angle": round(mount.roll_deg, 6),
+    }
+    if std:
+        if "height_m" in std:
+            doc["sensor_mount_height_std"] = round(float(std["height_m"]), 6)
+        if "tilt_rad" in std:
+            doc["sensor_tilt_angle_std"] = round(math.degrees(float(std["tilt_rad"])), 6)
+        if "roll_rad" in std:
+            doc["sensor_roll_angle_std"] = round(math.degrees(float(std["roll_rad"])), 6)
+    if extra:
+        doc.update(extra)
+    text = "# depthnav mount: height in metres, angles in degrees (tilt positive down,\n"
+    text += "# roll positive when the image's right side dips)\n"
+    atomic_write_text(path, text + yaml.safe_dump(doc, sort_keys=False))

@@ -1,0 +1,59 @@
+"""Property tests: kernels equal the NumPy reference; finite ranges within the limits."""
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+from depthnav import CameraModel, DepthToScan, ScanConfig, SensorMount
+
+CAM = CameraModel(16, 12, 14.0, 14.0, 7.5, 5.5)
+
+mounts = st.builds(
+    SensorMount,
+    height_m=st.floats(0.2, 1.6),
+    tilt_rad=st.floats(-0.3, 1.1),
+    roll_rad=st.floats(-0.2, 0.2),
+)
+configs = st.builds(
+    ScanConfig,
+    range_min=st.floats(0.0, 1.0),
+    range_max=st.floats(1.5, 8.0),
+    scan_height=st.one_of(st.none(), st.integers(1, 12)),
+    row_step=st.integers(1, 3),
+    ground_remove=st.booleans(),
+    obstacle_height_max=st.one_of(st.none(), st.floats(0.3, 2.0)),
+)
+u16_frames = hnp.arrays(np.uint16, (12, 16), elements=st.integers(0, 9000))
+f32_frames = hnp.arrays(
+    np.float32, (12, 16),
+    elements=st.one_of(st.floats(-1.0, 9.0, width=32), st.sampled_from(
+        [np.nan, np.inf, -np.inf, 0.0])),
+)
+
+
+@settings(max_examples=80, deadline=None)
+@given(mounts, configs, st.one_of(u16_frames, f32_frames))
+def test_exact_kernel_matches_reference_and_limits(mount, config, depth):
+    conv = DepthToScan(CAM, config, mount)
+    scan = conv.convert(depth)
+    ref, _ = conv.convert_reference(depth)
+    np.testing.assert_allclose(scan.ranges, ref.ranges, rtol=2e-6)  # NaN/inf must match
+    fin = scan.ranges[np.isfinite(scan.ranges)]
+    assert np.all(fin >= np.float32(config.range_min))
+    assert np.all(fin <= np.float32(config.range_max))
+    assert len(scan) == round((scan.angle_max - scan.angle_min) / scan.angle_increment) + 1
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(0.2, 1.6), st.floats(-0.3, 1.1), configs, st.one_of(u16_frames, f32_frames))
+def test_column_kernel_matches_reference_and_limits(h, tilt, config, depth):
+    from dataclasses import replace
+
+    conv = DepthToScan(CAM, replace(config, projection="column"), SensorMount(h, tilt))
+    scan = conv.convert(depth)
+    ref, _ = conv.convert_reference(depth)
+    np.testing.assert_allclose(scan.ranges, ref.ranges, rtol=2e-6, equal_nan=True)
+    fin = scan.ranges[np.isfinite(scan.ranges)]
+    assert np.all(fin >= np.float32(config.range_min) * (1 - 1e-6))
+    assert np.all(fin <= np.float32(config.range_max) * (1 + 1e-6))
