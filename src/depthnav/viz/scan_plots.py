@@ -33,7 +33,7 @@ def debug_image(
     converter: _scan.DepthToScan,
     encoding: str | None = None,
     depth_scale: float | None = None,
-    alpha: float = 0.45,
+    alpha: float = 0.35,
 ) -> np.ndarray:
     """RGB debug picture of one conversion, shape (H, W, 3), uint8.
 
@@ -118,10 +118,11 @@ def save_scan_plot(path: str | Path, scans: dict[str, LaserScan], title: str = "
 
     from depthnav.io.atomic import atomic_path
 
-    colors = ["tab:blue", "k", "tab:orange", "tab:green", "tab:red"]
+    colors = ["tab:blue", "tab:orange", "k", "tab:green", "tab:red"]
     fig, ax = plt.subplots(figsize=(6, 6))
-    for (label, sc), col in zip(scans.items(), colors, strict=False):
-        plot_scan_topdown(ax, sc, color=col, label=label)
+    items = list(zip(scans.items(), colors, strict=False))
+    for k, ((label, sc), col) in reversed(list(enumerate(items))):  # first on top
+        plot_scan_topdown(ax, sc, color=col, label=label, marker_size=4.0 + 4.0 * k)
         amin, amax, rmax = sc.angle_min, sc.angle_max, sc.range_max
         for a in (amin, amax):
             ax.plot([0, rmax * np.cos(a)], [0, rmax * np.sin(a)], color=col, lw=0.5, ls=":")

@@ -1,0 +1,93 @@
+import math
+
+import pytest
+import yaml
+
+from depthnav import ConfigError, InputError
+from depthnav.geometry.mount import SensorMount
+from depthnav.io.params import (
+    flatten_ros_params,
+    load_mount_yaml,
+    load_scan_params,
+    save_mount_yaml,
+)
+
+ROS1 = """
+output_frame_id: camera_depth_frame
+range_min: 0.45
+range_max: 6.0
+scan_height: 400
+depth_img_row_step: 2
+ground_remove_en: true
+ground_margin: 0.06
+tilt_compensation_en: true
+sensor_mount_height: 0.82
+sensor_tilt_angle: 25.0
+publish_dbg_info: false
+some_other_node_key: 3
+"""
+
+ROS2 = """
+laserscan_kinect:
+  ros__parameters:
+    range_min: 0.45
+    scan_height: 300
+    ground_remove_en: false
+    sensor_mount_height: 1.2
+    sensor_tilt_angle: 10.0
+"""
+
+
+def test_ros1_flat_laserscan_kinect(tmp_path):
+    p = tmp_path / "p.yaml"
+    p.write_text(ROS1)
+    params = load_scan_params(p)
+    assert params.scan == {"output_frame_id": "camera_depth_frame", "range_min": 0.45,
+                           "range_max": 6.0, "scan_height": 400, "row_step": 2,
+                           "ground_remove": True, "ground_margin": 0.06,
+                           "tilt_compensation": True}
+    assert params.mount == {"height_m": 0.82, "tilt_deg": 25.0}
+    assert any("some_other_node_key" in w for w in params.warnings)
+    assert any("publish_dbg_info" in w for w in params.warnings)
+
+
+def test_ros2_layout(tmp_path):
+    p = tmp_path / "p.yaml"
+    p.write_text(ROS2)
+    params = load_scan_params(p)
+    assert params.scan == {"range_min": 0.45, "scan_height": 300, "ground_remove": False}
+    assert params.mount == {"height_m": 1.2, "tilt_deg": 10.0}
+    assert flatten_ros_params(yaml.safe_load(ROS2))["scan_height"] == 300
+
+
+def test_wrong_type_is_error_naming_key(tmp_path):
+    p = tmp_path / "p.yaml"
+    p.write_text("range_min: fast\n")
+    with pytest.raises(ConfigError, match="range_min.*must be a number"):
+        load_scan_params(p)
+    p.write_text("ground_remove_en: 1\n")
+    with pytest.raises(ConfigError, match="ground_remove_en.*true or false"):
+        load_scan_params(p)
+    p.write_text("[1, 2]\n")
+    with pytest.raises(InputError, match="mapping"):
+        load_scan_params(p)
+
+
+def test_mount_yaml_round_trip(tmp_path):
+    m = SensorMount(0.8123, math.radians(27.5), math.radians(-1.25))
+    p = tmp_path / "mount.yaml"
+    save_mount_yaml(p, m, std={"height_m": 0.002, "tilt_rad": math.radians(0.1)})
+    doc = yaml.safe_load(p.read_text())
+    assert doc["sensor_tilt_angle"] == pytest.approx(27.5)
+    assert doc["sensor_tilt_angle_std"] == pytest.approx(0.1)
+    back = load_mount_yaml(p)
+    assert back.height_m == pytest.approx(0.8123)
+    assert back.tilt_deg == pytest.approx(27.5)
+    assert back.roll_deg == pytest.approx(-1.25)
+    q = tmp_path / "bad.yaml"
+    q.write_text("sensor_mount_height: 0.5\n")
+    with pytest.raises(ConfigError, match="sensor_tilt_angle"):
+        load_mount_yaml(q)
+    q.write_text("sensor_mount_height: -0.5\nsensor_tilt_angle: 10\n")
+    with pytest.raises(ConfigError, match="height_m must be > 0"):
+        load_mount_yaml(q)
