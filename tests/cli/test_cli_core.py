@@ -65,7 +65,7 @@ def test_scan_params_file_and_column(frame, capsys):
 ])
 def test_scan_user_errors_exit_2_nothing_written(frame, capsys, extra, match):
     argv = ["scan", str(frame / "f.png"), "--camera-info", str(frame / "cam.yaml"),
-            "--height", "1.25", "--tilt", "30", "-o", str(frame / "s.json")] + extra
+            "--height", "1.25", "--tilt", "30", "-o", str(frame / "s.json"), *extra]
     # later flags win in argparse, so --tilt 95 overrides
     rc = main(argv)
     err = capsys.readouterr().err
@@ -97,7 +97,8 @@ def test_no_traceback_in_a_real_process(frame):
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 2
     assert "Traceback" not in p.stderr
-    assert p.stderr.strip() == "depthnav: error: height_m must be > 0 (camera above the floor), got 0.0"
+    assert p.stderr.strip() == (
+        "depthnav: error: height_m must be > 0 (camera above the floor), got 0.0")
 
 
 def test_mount_commands(capsys, tmp_path):
