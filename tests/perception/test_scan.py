@@ -257,3 +257,18 @@ def test_scan_metadata_and_stamp():
     assert (scan.frame_id, scan.stamp, scan.scan_time) == ("base_scan", 123456789, 0.1)
     assert (scan.range_min, scan.range_max, scan.time_increment) == (0.5, 4.5, 0.0)
     assert scan.ranges.dtype == np.float32
+
+
+def test_distorted_camera_wall_and_reference_parity():
+    cam = CameraModel(640, 480, 570.0, 570.0, 320.0, 240.0,
+                      distortion=(0.08, -0.15, 0.0005, -0.0008, 0.02))
+    mount = SensorMount.from_degrees(1.0, 20, 2.0)
+    depth = to_u16(render_m(cam, mount, [wall_box(3.0)]))  # the renderer honours distortion
+    conv = DepthToScan(cam, ScanConfig(range_max=8.0), mount)
+    assert conv.tables.rays is not None  # the per-pixel ray kernel
+    scan = conv.convert(depth)
+    ref, _ = conv.convert_reference(depth)
+    np.testing.assert_allclose(scan.ranges, ref.ranges, rtol=1e-6)
+    fin = np.isfinite(scan.ranges)
+    assert fin.mean() > 0.6
+    assert np.abs(scan.ranges[fin] - 3.0 / np.cos(scan.angles()[fin])).max() < 0.01

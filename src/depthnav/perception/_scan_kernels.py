@@ -24,32 +24,12 @@ _FM = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
 
 @njit(fastmath=_FM, inline="always", nogil=True)
-def _pixel_key(z, rx, ry, rz, height_m, lo_h, hi_h, rmin, rmax):
+def _pixel_key_sq(z, rx, ry, rz, height_m, lo_h, hi_h, rmin2, rmax2):
     """Key of one pixel with depth z (m) on a floor-frame ray (rx, ry, rz) per metre.
 
+    The finite key is the squared horizontal range (the square root is taken once per bin).
     Written with selects only, so that the row loop vectorises.
     """
-    hz = height_m + z * rz
-    r = z * np.sqrt(rx * rx + ry * ry)
-    key = r if r <= rmax else KEY_FAR
-    key = KEY_CLOSE if r < rmin else key
-    key = key if (hz > lo_h) & (hz < hi_h) else KEY_FAR
-    key = key if z > 0.0 else KEY_NONE
-    return KEY_CLOSE if z == -np.inf else key
-
-
-@njit(fastmath=_FM, inline="always", nogil=True)
-def _scatter_row(buf, b0, b1, keys):
-    for u in range(buf.shape[0]):
-        key = buf[u]
-        for b in range(b0[u], b1[u] + 1):
-            if key < keys[b]:
-                keys[b] = key
-
-
-@njit(fastmath=_FM, inline="always", nogil=True)
-def _pixel_key_sq(z, rx, ry, rz, height_m, lo_h, hi_h, rmin2, rmax2):
-    """As :func:`_pixel_key` but the finite key is the squared range (no square root)."""
     hz = height_m + z * rz
     r2 = (z * z) * (rx * rx + ry * ry)
     key = r2 if r2 <= rmax2 else KEY_FAR
@@ -59,17 +39,35 @@ def _pixel_key_sq(z, rx, ry, rz, height_m, lo_h, hi_h, rmin2, rmax2):
     return KEY_CLOSE if z == -np.inf else key
 
 
-@njit(cache=True, fastmath=_FM, nogil=True, boundscheck=False)
-def exact_separable(depth, rows, inv_scale, height_m, lo_h, hi_h,
-                    ax, ay, az, bx, by, bz, code, rmin2, rmax2, keys, buf):
-    """Exact projection, undistorted camera (the fast path); finite keys are squared ranges.
+@njit(fastmath=_FM, inline="always", nogil=True)
+def _gather_row(i, buf, first_bin, n_row_bins, gather, extra_ptr, extra_bin, extra_px, keys):
+    """Bin-centric reduction of one row: ``keys[b] = min(keys[b], buf[pixels of b])``.
 
-    The floor-frame ray of pixel (i, u) is ``a[u] + b[i]``.  ``code[i, u] = 2 b0 + (b1 - b0)``
-    with ``b1 - b0`` in {0, 1}; along a row the first bin never increases, so runs of pixels
-    sharing it are reduced in a register before touching ``keys``.
-    Pass 1 computes the row's keys with selects only (vectorised), pass 2 scatters them.
+    ``gather[i, k]`` is the pixel whose footprint holds bin ``first_bin[i] + k``'s centre
+    (``W`` -> the row buffer's no-data slot); the few further pixels of a bin (narrow
+    pixels assigned to the bin of their centre) form the CSR list ``extra_*``.
+    """
+    b0 = first_bin[i]
+    g = gather[i]
+    for k in range(n_row_bins[i]):
+        keys[b0 + k] = min(keys[b0 + k], buf[g[k]])
+    for e in range(extra_ptr[i], extra_ptr[i + 1]):
+        b = extra_bin[e]
+        keys[b] = min(keys[b], buf[extra_px[e]])
+
+
+@njit(cache=True, fastmath=_FM, nogil=True, boundscheck=False)
+def exact_separable(depth, rows, inv_scale, height_m, lo_h, hi_h, ax, ay, az, bx, by, bz,
+                    first_bin, n_row_bins, gather, extra_ptr, extra_bin, extra_px,
+                    rmin2, rmax2, keys, buf):
+    """Exact projection, undistorted camera; finite keys are squared ranges.
+
+    The floor-frame ray of pixel (i, u) is ``a[u] + b[i]``.  Pass 1 computes the row's keys
+    with selects only (vectorised); pass 2 reduces them per bin (:func:`_gather_row`).
+    ``buf`` has ``W + 1`` slots, the last one holding KEY_NONE.
     """
     width = depth.shape[1]
+    buf[width] = KEY_NONE
     for i in range(rows.shape[0]):
         row = depth[rows[i]]
         cx, cy, cz = bx[i], by[i], bz[i]
@@ -77,36 +75,25 @@ def exact_separable(depth, rows, inv_scale, height_m, lo_h, hi_h,
             z = np.float32(row[u]) * inv_scale
             buf[u] = _pixel_key_sq(z, ax[u] + cx, ay[u] + cy, az[u] + cz,
                                    height_m, lo_h, hi_h, rmin2, rmax2)
-        cc = code[i]
-        cur = cc[0] >> 1
-        run = KEY_NONE
-        for u in range(width):
-            key = buf[u]
-            c = cc[u]
-            lo = c >> 1
-            if lo != cur:
-                keys[cur] = min(keys[cur], run)
-                cur = lo
-                run = key
-            else:
-                run = min(run, key)
-            if c & 1:
-                keys[lo + 1] = min(keys[lo + 1], key)
-        keys[cur] = min(keys[cur], run)
+        _gather_row(i, buf, first_bin, n_row_bins, gather, extra_ptr, extra_bin, extra_px,
+                    keys)
 
 
 @njit(cache=True, fastmath=_FM, nogil=True, boundscheck=False)
-def exact_general(depth, rows, inv_scale, height_m, lo_h, hi_h, rays, b0, b1,
-                  rmin, rmax, keys, buf):
+def exact_rays(depth, rows, inv_scale, height_m, lo_h, hi_h, rays,
+               first_bin, n_row_bins, gather, extra_ptr, extra_bin, extra_px,
+               rmin2, rmax2, keys, buf):
     """Exact projection with a per-pixel ray table ``rays[i, u, :]`` (distorted cameras)."""
     width = depth.shape[1]
+    buf[width] = KEY_NONE
     for i in range(rows.shape[0]):
         row = depth[rows[i]]
         for u in range(width):
             z = np.float32(row[u]) * inv_scale
-            buf[u] = _pixel_key(z, rays[i, u, 0], rays[i, u, 1], rays[i, u, 2],
-                                height_m, lo_h, hi_h, rmin, rmax)
-        _scatter_row(buf, b0[i], b1[i], keys)
+            buf[u] = _pixel_key_sq(z, rays[i, u, 0], rays[i, u, 1], rays[i, u, 2],
+                                   height_m, lo_h, hi_h, rmin2, rmax2)
+        _gather_row(i, buf, first_bin, n_row_bins, gather, extra_ptr, extra_bin, extra_px,
+                    keys)
 
 
 @njit(fastmath=_FM, inline="always", nogil=True)

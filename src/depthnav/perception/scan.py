@@ -156,11 +156,13 @@ class ScanTables:
     ray_a, ray_b : ndarray or None
         Exact, undistorted camera: the floor-frame ray per metre of depth of pixel (i, u) is
         ``ray_a[:, u] + ray_b[:, i]``, shapes (3, W) and (3, R), float32 (C-contiguous rows).
-    code : ndarray or None
-        Exact fast path (undistorted, every pixel usable, at most two bins per pixel):
-        ``2 b0 + (b1 - b0)``, shape (R, W), int16.
     rays : ndarray or None
-        Exact, other cases: per-pixel rays, shape (R, W, 3), float32.
+        Exact, distorted camera: per-pixel rays, shape (R, W, 3), float32.
+    first_bin, n_row_bins, gather, extra_ptr, extra_bin, extra_px : ndarray or None
+        Exact: the pixel -> bin incidence of ``b0``/``b1`` turned bin-centric for the kernel:
+        row ``i`` covers bins ``first_bin[i] .. + n_row_bins[i] - 1``; ``gather[i, k]`` is a
+        pixel of bin ``first_bin[i] + k`` (``W``: none); further pixels of a bin are the CSR
+        list ``extra_ptr`` (per row) / ``extra_bin`` / ``extra_px``.
     height_lo_m, height_hi_m : float
         Exact: a pixel is an obstacle when its height lies in (lo, hi).
     zlo, zhi, rowf : ndarray or None
@@ -179,8 +181,13 @@ class ScanTables:
     n_bins: int
     ray_a: np.ndarray | None = None
     ray_b: np.ndarray | None = None
-    code: np.ndarray | None = None
     rays: np.ndarray | None = None
+    first_bin: np.ndarray | None = None
+    n_row_bins: np.ndarray | None = None
+    gather: np.ndarray | None = None
+    extra_ptr: np.ndarray | None = None
+    extra_bin: np.ndarray | None = None
+    extra_px: np.ndarray | None = None
     height_lo_m: float = 0.0
     height_hi_m: float = np.inf
     zlo: np.ndarray | None = None
@@ -247,6 +254,43 @@ def _footprint_bins(th_lo, th_hi, th_c, angle_min, inc, n):
     return (np.clip(b0, 0, n - 1).astype(np.int32), np.clip(b1, 0, n - 1).astype(np.int32))
 
 
+def _gather_tables(b0: np.ndarray, b1: np.ndarray, width: int) -> dict[str, np.ndarray]:
+    """Turn the per-pixel bin spans (R, W) into the kernel's bin-centric gather lists."""
+    n_rows = b0.shape[0]
+    span = np.maximum(b1 - b0 + 1, 0).astype(np.int64)  # 0 for unused pixels
+    flat_span = span.ravel()
+    total = int(flat_span.sum())
+    pix = np.repeat(np.arange(b0.size, dtype=np.int64), flat_span)
+    start = np.repeat(np.cumsum(flat_span) - flat_span, flat_span)
+    bins = b0.ravel().astype(np.int64)[pix] + (np.arange(total, dtype=np.int64) - start)
+    row, col = pix // width, pix % width
+    order = np.lexsort((col, bins, row))
+    row, col, bins = row[order], col[order], bins[order]
+    first = np.ones(total, bool)
+    first[1:] = (row[1:] != row[:-1]) | (bins[1:] != bins[:-1])
+    first_bin = np.full(n_rows, np.iinfo(np.int32).max, np.int64)
+    last_bin = np.full(n_rows, -1, np.int64)
+    np.minimum.at(first_bin, row, bins)
+    np.maximum.at(last_bin, row, bins)
+    has = last_bin >= 0
+    first_bin = np.where(has, first_bin, 0).astype(np.int32)
+    n_row_bins = np.where(has, last_bin - first_bin + 1, 0).astype(np.int32)
+    px_dtype = np.int16 if width < 32767 else np.int32
+    gather = np.full((n_rows, max(int(n_row_bins.max(initial=0)), 1)), width, px_dtype)
+    gather[row[first], bins[first] - first_bin[row[first]]] = col[first]
+    extra = ~first
+    extra_ptr = np.zeros(n_rows + 1, np.int64)
+    np.add.at(extra_ptr, row[extra] + 1, 1)
+    return {
+        "first_bin": first_bin,
+        "n_row_bins": n_row_bins,
+        "gather": gather,
+        "extra_ptr": np.cumsum(extra_ptr),
+        "extra_bin": bins[extra].astype(np.int32),
+        "extra_px": col[extra].astype(px_dtype),
+    }
+
+
 def build_tables(camera: CameraModel, config: ScanConfig, mount: SensorMount) -> ScanTables:
     """Compute the conversion tables for one camera, mount and config."""
     rows = band_rows(camera, config)
@@ -278,18 +322,14 @@ def build_tables(camera: CameraModel, config: ScanConfig, mount: SensorMount) ->
         b1 = np.where(forward, b1, 0).astype(np.int32)
         common = dict(rows=rows, b0=b0, b1=b1, bearing=bearing, angle_min=amin,
                       angle_increment=inc, n_bins=n, height_lo_m=float(lo_h),
-                      height_hi_m=float(hi_h))
-        fast = camera.distortion is None and bool(forward.all()) and n < 16000 and bool(
-            (b1 - b0).max() <= 1)
-        if fast:
+                      height_hi_m=float(hi_h), **_gather_tables(b0, b1, w))
+        if camera.distortion is None:
             xn = (np.arange(w, dtype=np.float64) - camera.cx) / camera.fx
             yn = (rv - camera.cy) / camera.fy
             ray_a = xn[:, None] * R[:, 0][None, :]
             ray_b = yn[:, None] * R[:, 1][None, :] + R[:, 2][None, :]
-            code = (2 * b0 + (b1 - b0)).astype(np.int16)
             return ScanTables(ray_a=np.ascontiguousarray(ray_a.T, np.float32),
-                              ray_b=np.ascontiguousarray(ray_b.T, np.float32), code=code,
-                              **common)
+                              ray_b=np.ascontiguousarray(ray_b.T, np.float32), **common)
         return ScanTables(rays=rays.astype(np.float32), **common)
     # --- column projection (thesis), exact ray angle, no roll
     if mount.roll_rad != 0.0:
@@ -410,18 +450,19 @@ class DepthToScan:
         rmin = np.float32(self.config.range_min)
         rmax = np.float32(self.config.range_max)
         if self.config.projection == "exact":
-            buf = np.empty(self.camera.width, np.float32)
+            buf = np.empty(self.camera.width + 1, np.float32)
             h = np.float32(self.mount.height_m)
             lo, hi = np.float32(t.height_lo_m), np.float32(t.height_hi_m)
-            if t.code is not None:
+            g = (t.first_bin, t.n_row_bins, t.gather, t.extra_ptr, t.extra_bin, t.extra_px)
+            if t.rays is None:
                 a, b = t.ray_a, t.ray_b
                 K.exact_separable(depth, t.rows, inv_scale, h, lo, hi, a[0], a[1], a[2],
-                                  b[0], b[1], b[2], t.code, rmin * rmin, rmax * rmax, keys, buf)
-                fin = keys < K.KEY_CLOSE
-                keys[fin] = np.sqrt(keys[fin])
+                                  b[0], b[1], b[2], *g, rmin * rmin, rmax * rmax, keys, buf)
             else:
-                K.exact_general(depth, t.rows, inv_scale, h, lo, hi, t.rays, t.b0, t.b1,
-                                rmin, rmax, keys, buf)
+                K.exact_rays(depth, t.rows, inv_scale, h, lo, hi, t.rays, *g,
+                             rmin * rmin, rmax * rmax, keys, buf)
+            fin = keys < K.KEY_CLOSE
+            keys[fin] = np.sqrt(keys[fin])
         else:
             colkeys = np.full(self.camera.width, K.KEY_NONE, dtype=np.float32)
             K.column_band(depth, t.rows, inv_scale, t.zlo, t.zhi, t.rowf, t.xmin, t.xmax,
