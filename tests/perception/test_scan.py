@@ -272,3 +272,24 @@ def test_distorted_camera_wall_and_reference_parity():
     fin = np.isfinite(scan.ranges)
     assert fin.mean() > 0.6
     assert np.abs(scan.ranges[fin] - 3.0 / np.cos(scan.angles()[fin])).max() < 0.01
+
+
+def test_real_tum_frame(shared_data):
+    from depthnav.io.depth_image import read_depth_file
+
+    depth = read_depth_file(shared_data / "depth" / "tum" / "TUM_depth.png")
+    cam = CameraModel(640, 480, 525.0, 525.0, 319.5, 239.5)
+    # a plane fit of this frame's floor (MANIFEST: ~26-28 deg down at 1.6-1.8 m)
+    mount = SensorMount.from_degrees(1.75, 28.0, -1.0)
+    conv = DepthToScan(cam, ScanConfig(range_max=5.0), mount)
+    labels = conv.classify(depth, depth_scale=5000)
+    rows = labels[380:466]
+    valid = rows > 0
+    assert (rows[valid] == 1).mean() > 0.6  # the lower rows are mostly floor
+    scan = conv.convert(depth, depth_scale=5000)
+    fin = np.isfinite(scan.ranges)
+    assert fin.mean() > 0.7
+    assert 1.2 < float(scan.ranges[fin].min()) < 1.5  # the nearest chair
+    # ignoring the tilt turns the floor into obstacles
+    flat = DepthToScan(cam, ScanConfig(range_max=5.0), SensorMount.from_degrees(1.75, 0.0))
+    assert (flat.classify(depth, depth_scale=5000)[380:466] == 2).mean() > 0.5
