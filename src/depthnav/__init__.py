@@ -9,18 +9,25 @@ from depthnav.core.errors import ConfigError, DepthnavError, InputError
 from depthnav.core.laserscan import LaserScan
 from depthnav.geometry.camera import CameraModel
 from depthnav.geometry.mount import SensorMount
+from depthnav.perception.cliff import CliffDetector
+from depthnav.perception.floor_calibration import FloorPrior, calibrate_floor
+from depthnav.perception.floor_tracker import FloorTracker
 from depthnav.perception.scan import DepthToScan, ScanConfig
 
 __version__ = "0.1.0"
 
 __all__ = [
     "CameraModel",
+    "CliffDetector",
     "ConfigError",
     "DepthToScan",
     "DepthnavError",
+    "FloorPrior",
+    "FloorTracker",
     "InputError",
     "LaserScan",
     "ScanConfig",
     "SensorMount",
     "__version__",
+    "calibrate_floor",
 ]

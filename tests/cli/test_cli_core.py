@@ -126,3 +126,16 @@ def test_help_lists_every_command(capsys):
 
     for name in COMMAND_MODULES:
         assert f"depthnav {name}" in out
+
+
+def test_scan_auto_calibrate_recovers_the_mount(tmp_path, capsys):
+    mount = SensorMount.from_degrees(0.9, 22, 1.5)
+    box = (1.8, 2.0, -0.3, 0.3, 0.0, 0.5)
+    write_depth_png(tmp_path / "f.png", to_u16(render_m(CAM, mount, [box])))
+    save_camera_info_yaml(CAM, tmp_path / "cam.yaml")
+    rc = main(["scan", str(tmp_path / "f.png"), "--camera-info", str(tmp_path / "cam.yaml"),
+               "--auto-calibrate", "-o", str(tmp_path / "s.json")])
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "auto-calibrated: height 0.900 m, tilt 22.00 deg, roll 1.50 deg (ok)" in out
+    assert "nearest 1.80" in out

@@ -43,9 +43,11 @@ def test_from_camera_info_dict_ros1_ros2_and_yaml(tmp_path):
     assert a == b
     assert (a.fx, a.fy, a.cx, a.cy, a.distortion) == (525.0, 526.0, 319.5, 239.5, None)
     calib = {"image_width": 640, "image_height": 480, "camera_name": "depth",
-             "camera_matrix": {"rows": 3, "cols": 3, "data": [525, 0, 319.5, 0, 526, 239.5, 0, 0, 1]},
+             "camera_matrix": {"rows": 3, "cols": 3,
+                               "data": [525, 0, 319.5, 0, 526, 239.5, 0, 0, 1]},
              "distortion_model": "plumb_bob",
-             "distortion_coefficients": {"rows": 1, "cols": 5, "data": [0.1, -0.2, 0.001, 0.002, 0.0]}}
+             "distortion_coefficients": {"rows": 1, "cols": 5,
+                                         "data": [0.1, -0.2, 0.001, 0.002, 0.0]}}
     p = tmp_path / "cam.yaml"
     p.write_text(yaml.safe_dump(calib))
     c = CameraModel.from_camera_info(p)

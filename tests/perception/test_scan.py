@@ -293,3 +293,22 @@ def test_real_tum_frame(shared_data):
     # ignoring the tilt turns the floor into obstacles
     flat = DepthToScan(cam, ScanConfig(range_max=5.0), SensorMount.from_degrees(1.75, 0.0))
     assert (flat.classify(depth, depth_scale=5000)[380:466] == 2).mean() > 0.5
+
+
+def test_reference_attributes_each_bin_to_its_nearest_pixel():
+    mount = SensorMount.from_degrees(1.25, 30)
+    depth_m = render_m(CAM, mount, [_box_at_bearing(5.0, dist=1.6, size=0.3, height=0.5),
+                                    wall_box(2.8)])
+    depth = to_u16(depth_m)
+    conv = DepthToScan(CAM, ScanConfig(range_max=8.0), mount)
+    scan, pixel = conv.convert_reference(depth)
+    fin = np.isfinite(scan.ranges)
+    assert fin.sum() > 300 and (pixel[fin] >= 0).all() and (pixel[~fin] == -1).all()
+    # the winning pixel's own range equals the bin's range
+    rays = conv.tables.band_rays()
+    row_index = {r: i for i, r in enumerate(conv.tables.rows)}
+    for b in np.flatnonzero(fin):
+        v, u = pixel[b]
+        ray = rays[row_index[v], u]
+        z = depth[v, u] / 1000.0
+        assert z * np.hypot(ray[0], ray[1]) == pytest.approx(scan.ranges[b], rel=1e-5)

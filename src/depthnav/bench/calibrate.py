@@ -5,10 +5,10 @@ Sweep: heights 0.3, 0.4, 0.5, 0.75, 1.0, 1.25, 1.5 m x tilts 0, 5, 10, 20, 30, 4
 up to half of the floor in view; ``table``: a table top - or a low platform for low cameras -
 in the middle of the lower image).  Frames: a Kinect v1 (640 x 480, fx = fy = 570.3) ray cast
 by the simulator (:func:`depthnav.sim.raycast.render_hits` on :mod:`depthnav.sim.scene`
-scenes), then the Kinect noise applied here (:func:`kinect_noise`): axial Gaussian noise
-sigma(z) = 0.0012 + 0.0019 (z - 0.4)^2 m, disparity quantisation (steps z^2 / 348 m), no
-reading below 0.5 m / beyond 8 m, on grazing surfaces (|cos incidence| < 0.06) and at 1% of
-random pixels, millimetre 16UC1 output.
+scenes) with the simulator's Kinect noise (:class:`depthnav.sim.depth_camera.DepthCamera`:
+sigma(z) = 0.0012 + 0.0019 (z - 0.4)^2 m in total, disparity quantisation, lateral jitter,
+dropouts at depth edges and grazing surfaces, 0.5-8 m), millimetre 16UC1 output.
+:func:`kinect_noise` is a simpler stand-in used only when the simulator's camera is missing.
 
 Targets (over the cases where floor nearer than 4 m covers >= 10% of the image): height error
 median <= 3 mm, max <= 10 mm; tilt and roll error median <= 0.2 deg, max <= 0.5 deg; no wrong
@@ -44,6 +44,7 @@ __all__ = [
     "SweepCase",
     "add_arguments",
     "kinect_noise",
+    "noise_source",
     "render_case",
     "run",
     "run_sweep",
@@ -68,6 +69,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="a seeded subset (heights 0.4/1.0/1.5, tilts 10/30, roll 0/3)")
     p.add_argument("--no-open3d", action="store_true", help="skip the Open3D comparison")
     p.add_argument("--csv", metavar="OUT.csv", help="write every case to a CSV file")
+    p.add_argument("--repeat", type=int, default=3,
+                   help="calls per frame; the time is the best of them (3)")
 
 
 # ---------------------------------------------------------------------- frames
@@ -134,17 +137,35 @@ def render_case(camera: CameraModel, mount: SensorMount, scene: str,
     """One frame of a sweep case and the share of the image that is floor between 0.5 m (the
     Kinect's minimum) and 4 m.
 
-    With ``noise`` the frame is uint16 mm (:func:`kinect_noise`); without, float32 metres
-    exactly as ray cast (no reading: NaN).
+    With ``noise`` the frame is uint16 mm from the simulator's depth camera
+    (:class:`depthnav.sim.depth_camera.DepthCamera`: Nguyen axial noise, disparity
+    quantisation, lateral jitter, edge and grazing dropouts); when that module is not
+    importable, :func:`kinect_noise` stands in.  Without noise: float32 metres exactly as ray
+    cast (no reading: NaN).
     """
     from depthnav.sim.raycast import FLOOR, render_hits
 
-    hits = render_hits(_scene(scene, camera, mount), camera, mount)
+    sc = _scene(scene, camera, mount)
+    hits = render_hits(sc, camera, mount)
     cover = float(np.mean((hits.part == FLOOR) & (hits.t >= 0.5) & (hits.t < 4.0)))
     if not noise:
         return np.where(np.isfinite(hits.t), hits.t, np.nan).astype(np.float32), cover
     assert rng is not None
-    return kinect_noise(hits.t, hits.cos_incidence, rng), cover
+    try:
+        from depthnav.sim.depth_camera import DepthCamera, DepthCameraConfig
+    except ImportError:
+        return kinect_noise(hits.t, hits.cos_incidence, rng), cover
+    cam = DepthCamera(sc, DepthCameraConfig(camera=camera))
+    return cam.frame_from_hits(hits, rng=rng), cover
+
+
+def noise_source() -> str:
+    """Which noise model :func:`render_case` uses."""
+    try:
+        import depthnav.sim.depth_camera  # noqa: F401
+    except ImportError:
+        return "depthnav.bench.calibrate.kinect_noise (simulator depth camera not available)"
+    return "depthnav.sim.depth_camera.DepthCamera (simulator noise model)"
 
 
 # ---------------------------------------------------------------------- sweep
@@ -204,7 +225,7 @@ def _open3d():
 def run_sweep(*, heights=HEIGHTS_M, tilts=TILTS_DEG, rolls=ROLLS_DEG, scenes=SCENES,
               seed: int = 0, prior: FloorPrior | None = None,
               config: FloorCalibrationConfig | None = None, open3d: bool = False,
-              progress: bool = False) -> list[SweepCase]:
+              progress: bool = False, repeat: int = 3) -> list[SweepCase]:
     """Run the calibration over every case; returns one :class:`SweepCase` per frame."""
     camera = CameraModel.kinect_v1()
     calib = FloorCalibrator(camera, prior or bench_prior(), config)
@@ -221,10 +242,13 @@ def run_sweep(*, heights=HEIGHTS_M, tilts=TILTS_DEG, rolls=ROLLS_DEG, scenes=SCE
     for h, t, r, s in it:
         true = SensorMount.from_degrees(h, t, r)
         depth, cover = render_case(camera, true, s, rng)
-        calib.calibrate(depth, seed=seed)  # warm caches (first call only matters)
-        t0 = time.perf_counter()
-        res = calib.calibrate(depth, seed=seed)
-        ms = (time.perf_counter() - t0) * 1000.0
+        # best of `repeat` calls: the figure of this code, not of other processes on the box
+        times = []
+        for _ in range(max(1, repeat)):
+            t0 = time.perf_counter()
+            res = calib.calibrate(depth, seed=seed)
+            times.append(time.perf_counter() - t0)
+        ms = min(times) * 1000.0
         if res.has_estimate:
             eh = res.height_m - h
             et = math.degrees(res.tilt_rad) - t
@@ -233,7 +257,8 @@ def run_sweep(*, heights=HEIGHTS_M, tilts=TILTS_DEG, rolls=ROLLS_DEG, scenes=SCE
                           math.degrees(res.roll_std_rad))
         else:
             eh = et = er = sh = st = sr = math.nan
-        wrong = res.status in ("ok", "ill_conditioned") and abs(eh) > 0.1
+        # a confident wrong answer: status ok, but not the floor
+        wrong = res.status == "ok" and (abs(eh) > 0.05 or abs(et) > 2.0)
         case = SweepCase(h, t, r, s, cover, res.status, eh, et, er, sh, st, sr, wrong, ms)
         if o3d is not None and res.candidate_count >= 3:
             case.o3d_err_height_m, case.o3d_err_tilt_deg, case.o3d_ms = _open3d_case(
@@ -259,9 +284,11 @@ def _open3d_case(o3d, camera: CameraModel, depth: np.ndarray, mask: np.ndarray,
 
 
 def summarize(cases: list[SweepCase]) -> dict[str, float]:
-    """Headline figures of a sweep (errors over the target cases, coverage over all)."""
+    """Headline figures of a sweep: errors over the target cases that answered ``ok``,
+    3-sigma coverage over all cases (a case without an answer counts as covered)."""
     tgt = [c for c in cases if c.in_target]
-    ok = [c for c in tgt if np.isfinite(c.err_height_m)]
+    ok = [c for c in tgt if c.status == "ok"]
+
     def arr(f):
         return np.abs(np.array([f(c) for c in ok], dtype=float))
 
@@ -270,7 +297,7 @@ def summarize(cases: list[SweepCase]) -> dict[str, float]:
     return {
         "cases": len(cases),
         "target_cases": len(tgt),
-        "target_ok": sum(c.status == "ok" for c in tgt),
+        "target_ok": len(ok),
         "height_med_mm": float(np.median(eh) * 1000) if eh.size else math.nan,
         "height_max_mm": float(np.max(eh) * 1000) if eh.size else math.nan,
         "tilt_med_deg": float(np.median(et)) if et.size else math.nan,
@@ -278,6 +305,7 @@ def summarize(cases: list[SweepCase]) -> dict[str, float]:
         "roll_med_deg": float(np.median(er)) if er.size else math.nan,
         "roll_max_deg": float(np.max(er)) if er.size else math.nan,
         "wrong_plane": sum(c.wrong_plane for c in cases),
+        "no_answer": sum(c.status not in ("ok", "ill_conditioned") for c in cases),
         "coverage_3sigma": float(np.mean([c.covered for c in cases])) if cases else math.nan,
         "ms_median": float(np.median([c.ms for c in cases])) if cases else math.nan,
         "ms_p90": float(np.percentile([c.ms for c in cases], 90)) if cases else math.nan,
@@ -285,16 +313,16 @@ def summarize(cases: list[SweepCase]) -> dict[str, float]:
 
 
 def format_table(cases: list[SweepCase]) -> str:
-    """Markdown table: per height, errors (median / max) over the target cases."""
+    """Markdown table: per height, errors (median / max) over the target cases answered ok."""
     lines = [
         "| height m | cases (target) | ok | height err mm med / max | tilt err deg med / max "
         "| roll err deg med / max | wrong plane | 3-sigma cover | ms med |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     heights = sorted({c.height_m for c in cases})
-    for h in heights + [None]:
+    for h in [*heights, None]:
         sub = [c for c in cases if h is None or c.height_m == h]
-        tgt = [c for c in sub if c.in_target and np.isfinite(c.err_height_m)]
+        tgt = [c for c in sub if c.in_target and c.status == "ok"]
 
         def mm(f, scale=1.0, tgt=tgt):
             a = np.abs(np.array([f(c) for c in tgt], dtype=float)) * scale
@@ -317,15 +345,15 @@ def run(args: argparse.Namespace) -> int:
         kw = {"heights": (0.4, 1.0, 1.5), "tilts": (10.0, 30.0), "rolls": (0.0, 3.0)}
     t0 = time.perf_counter()
     cases = run_sweep(seed=args.seed, prior=bench_prior(args.prior),
-                      open3d=not args.no_open3d, progress=True, **kw)
+                      open3d=not args.no_open3d, progress=True, repeat=args.repeat, **kw)
     wall = time.perf_counter() - t0
     s = summarize(cases)
     print(f"depthnav bench calibrate: {s['cases']} frames ({wall:.1f} s), prior "
           f"{args.prior}, seed {args.seed}")
     print(f"machine: {platform.platform()}, {platform.processor() or platform.machine()}, "
           f"python {platform.python_version()}, numpy {np.__version__}")
-    print("frames: simulator ray cast (depthnav.sim.raycast.render_hits) + Kinect noise "
-          "(depthnav.bench.calibrate.kinect_noise)")
+    print(f"frames: simulator ray cast (depthnav.sim.raycast.render_hits), noise: "
+          f"{noise_source()}")
     print()
     print(format_table(cases))
     print()
@@ -335,10 +363,11 @@ def run(args: argparse.Namespace) -> int:
           "(targets 3 / 10)")
     print(f"tilt error median {s['tilt_med_deg']:.3f} deg, max {s['tilt_max_deg']:.3f} deg; "
           f"roll median {s['roll_med_deg']:.3f}, max {s['roll_max_deg']:.3f} (targets 0.2 / 0.5)")
-    print(f"wrong plane: {s['wrong_plane']} (target 0); |error| <= 3 sigma in "
-          f"{100 * s['coverage_3sigma']:.1f}% of all cases (target >= 99%)")
-    print(f"time per frame: median {s['ms_median']:.2f} ms, p90 {s['ms_p90']:.2f} ms "
-          "(target <= 10 ms)")
+    print(f"wrong plane (status ok, height off > 5 cm or tilt > 2 deg): {s['wrong_plane']} "
+          f"(target 0); |error| <= 3 sigma in {100 * s['coverage_3sigma']:.1f}% of all cases "
+          f"(target >= 99%; cases without an answer count as covered: {s['no_answer']})")
+    print(f"time per frame (best of {args.repeat} calls): median {s['ms_median']:.2f} ms, "
+          f"p90 {s['ms_p90']:.2f} ms (target <= 10 ms)")
     statuses: dict[str, int] = {}
     for c in cases:
         statuses[c.status] = statuses.get(c.status, 0) + 1
@@ -350,12 +379,19 @@ def run(args: argparse.Namespace) -> int:
         print("Open3D comparison skipped: open3d is not installed (pip install open3d, "
               "~400 MB wheel)")
     else:
-        tg = [c for c in o3 if c.in_target and np.isfinite(c.o3d_err_height_m)]
-        eh = np.abs([c.o3d_err_height_m for c in tg]) * 1000
-        et = np.abs([c.o3d_err_tilt_deg for c in tg])
-        print(f"Open3D segment_plane on the same candidates: height err median "
-              f"{np.median(eh):.2f} / max {np.max(eh):.2f} mm, tilt median {np.median(et):.3f}"
-              f" / max {np.max(et):.3f} deg, {np.median([c.o3d_ms for c in o3]):.2f} ms")
+        import open3d
+
+        tg = [c for c in o3 if c.in_target]
+        eh = np.abs(np.nan_to_num([c.o3d_err_height_m for c in tg], nan=np.inf)) * 1000
+        et = np.abs(np.nan_to_num([c.o3d_err_tilt_deg for c in tg], nan=np.inf))
+        wrong = int(np.sum((eh > 50) | (et > 2.0)))
+        good = (eh <= 50) & (et <= 2.0)
+        print(f"Open3D {open3d.__version__} segment_plane (2 cm, 200 iterations) on the same "
+              f"candidate points, {len(tg)} target cases: wrong plane in {wrong}; on the "
+              f"others height err median {np.median(eh[good]):.2f} / max "
+              f"{np.max(eh[good]):.2f} mm, tilt median {np.median(et[good]):.3f} / max "
+              f"{np.max(et[good]):.3f} deg; {np.median([c.o3d_ms for c in o3]):.2f} ms median "
+              f"(depthnav: {s['ms_median']:.2f} ms incl. candidate selection)")
     if args.csv:
         import csv
         import dataclasses

@@ -1,9 +1,91 @@
-"""PLACEHOLDER benchmark module - being written."""
+"""``depthnav bench sim``: simulator speed on table_room.
+
+Times, one core, on ``table_room`` with ReMeDi's Kinect (1.25 m, 30 deg down) at poses along
+a 360 deg turn: a 640 x 480 depth frame without noise (ray cast + uint16 conversion) and with
+the Kinect noise model, a laser scan (667 beams), and a robot step without rendering.
+Reports median and p10 (the faster tail) in ms; targets (issue 3): frame <= 30 ms, scan
+<= 2 ms.  The first call compiles / loads the numba kernels (reported separately).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import platform
+import time
+
+import numpy as np
+
+__all__ = ["add_arguments", "run", "measure"]
 
 
-def add_arguments(parser) -> None:  # noqa: ANN001
-    pass
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--frames", type=int, default=100, help="frames / scans timed per case (100)")
+    p.add_argument("--scene", default="table_room", help="scene (table_room)")
+    p.add_argument("--seed", type=int, default=0)
 
 
-def run(args) -> int:  # noqa: ANN001
-    raise SystemExit("not yet written")
+def _stats(ts: list[float]) -> tuple[float, float]:
+    a = np.asarray(ts) * 1e3
+    return float(np.median(a)), float(np.percentile(a, 10))
+
+
+def measure(scene_name: str = "table_room", n: int = 100, seed: int = 0) -> dict[str, object]:
+    """Run the timings; returns ``{case: (median_ms, p10_ms)}`` plus ``first_call_s`` and
+    ``primitives``."""
+    from depthnav.sim.depth_camera import DepthCamera
+    from depthnav.sim.laser import Laser
+    from depthnav.sim.robots import RobotSim, robot_preset
+    from depthnav.sim.scene import load_scene
+
+    t0 = time.perf_counter()
+    scene = load_scene(scene_name)
+    spec = robot_preset("remedi")
+    cam = DepthCamera(scene)
+    laser = Laser(scene)
+    mount = spec.camera.mount
+    cam.render(mount, 0.1, 0.0, 0.0, noise=True)
+    laser.scan(0.25, 0.0, 0.25, 0.0)
+    first = time.perf_counter() - t0
+    x0, y0, _ = scene.start
+    yaws = np.linspace(0, 2 * math.pi, n, endpoint=False)
+    rng = np.random.default_rng(seed)
+    res: dict[str, object] = {"first_call_s": first, "primitives": len(scene.primitives)}
+    for name, noise in (("depth frame, no noise", False), ("depth frame, Kinect noise", True)):
+        ts = []
+        for yaw in yaws:
+            t = time.perf_counter()
+            cam.render(mount, x0, y0, float(yaw), noise=noise, rng=rng)
+            ts.append(time.perf_counter() - t)
+        res[name] = _stats(ts)
+    ts = []
+    for yaw in yaws:
+        t = time.perf_counter()
+        laser.scan(x0 + 0.25, y0, 0.25, float(yaw), rng=rng)
+        ts.append(time.perf_counter() - t)
+    res["laser scan (667 beams)"] = _stats(ts)
+    sim = RobotSim(spec, scene, seed=seed)
+    ts = []
+    for i in range(max(n, 100) * 10):
+        t = time.perf_counter()
+        sim.step(0.2, 0.3 * math.sin(i * 0.01), 0.01)
+        ts.append(time.perf_counter() - t)
+    res["robot step (collision check, no rendering)"] = _stats(ts)
+    return res
+
+
+def run(args: argparse.Namespace) -> int:
+    import numba
+
+    res = measure(args.scene, args.frames, args.seed)
+    print(f"depthnav bench sim: scene {args.scene} ({res['primitives']} primitives), "
+          f"640x480 Kinect v1, {args.frames} poses")
+    print(f"machine: {platform.platform()}, {platform.processor() or platform.machine()}, "
+          f"python {platform.python_version()}, numpy {np.__version__}, numba {numba.__version__}")
+    print(f"first call (kernel compile/cache load + scene load): {res['first_call_s']:.2f} s")
+    print(f"{'case':45s} {'median ms':>10s} {'p10 ms':>8s}")
+    for k, v in res.items():
+        if isinstance(v, tuple):
+            print(f"{k:45s} {v[0]:10.3f} {v[1]:8.3f}")
+    print("targets: depth frame <= 30 ms median, laser scan <= 2 ms median (one core)")
+    return 0

@@ -1,5 +1,135 @@
-"""``depthnav cliff``: PLACEHOLDER - being written."""
+"""``depthnav cliff``: negative obstacles (stairs down, holes) in one depth frame."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+from depthnav.cli._common import add_mount_arguments, mount_from_args
+from depthnav.core.errors import ConfigError, InputError
+
+__all__ = ["register", "run", "write_cliff_points"]
 
 
-def register(sub) -> None:  # noqa: ANN001
-    pass
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "cliff",
+        help="find cliffs (stairs down, holes) in a depth frame with a known mount",
+        description="Pixels whose point lies below the floor by more than a margin, or that "
+        "read 'too far' where the floor should be, are cliff evidence; blocks of pixels vote "
+        "(cliff_detector's block_size / block_points_thresh). Writes the cliff points in the "
+        "floor frame (x forward, y left, z up, m; z = 0: where each ray crosses the floor) "
+        "and the nearest cliff edge per bearing as a LaserScan.",
+        epilog="examples:\n"
+        "  depthnav cliff frame.png --camera-info cam.yaml --mount mount.yaml -o cliff.json\n"
+        "  depthnav cliff frame.png --camera-info cam.yaml --height 0.5 --tilt 30 "
+        "-o cliff.csv --scan-out cliff_scan.json --plot cliff.png",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("input", metavar="FRAME", help="depth frame (.png 16-bit or .npy)")
+    p.add_argument("--camera-info", required=True, metavar="CAM.yaml",
+                   help="camera_calibration / CameraInfo YAML")
+    p.add_argument("--depth-scale", type=float, metavar="UNITS",
+                   help="16-bit depth units per metre (default 1000 = mm; TUM: 5000)")
+    add_mount_arguments(p)
+    c = p.add_argument_group("detector (override --params)")
+    c.add_argument("--params", metavar="P.yaml",
+                   help="cliff_detector parameter file (ROS 1 flat or ROS 2 layout)")
+    c.add_argument("--ground-margin", type=float, metavar="M",
+                   help="depth below the floor that counts, m (0.05)")
+    c.add_argument("--block-size", type=int, metavar="PX", help="vote block side, px (8)")
+    c.add_argument("--block-points", type=int, metavar="N",
+                   help="evidence pixels a block needs (10)")
+    c.add_argument("--range-max", type=float, metavar="M", help="farthest reading used, m (4)")
+    c.add_argument("--missing-is-cliff", action="store_true",
+                   help="count missing readings where the floor should be as evidence")
+    o = p.add_argument_group("output")
+    o.add_argument("-o", "--output", metavar="OUT", help="cliff points: .json or .csv")
+    o.add_argument("--scan-out", metavar="SCAN", help="nearest-edge scan (.json/.csv/.npz)")
+    o.add_argument("--plot", metavar="PLOT.png", help="debug image + top view")
+    o.add_argument("--force", action="store_true", help="overwrite existing outputs")
+    p.set_defaults(func=run)
+
+
+def write_cliff_points(path: str | Path, result) -> None:
+    """Write a CliffResult's points: .json (points, pixels, scan) or .csv (x, y, z, u, v)."""
+    from depthnav.io.atomic import atomic_write_text
+
+    p = Path(path)
+    suffix = p.suffix.lower()
+    if suffix == ".json":
+        atomic_write_text(p, json.dumps(result.to_dict(), indent=1) + "\n")
+    elif suffix == ".csv":
+        lines = ["# depthnav cliff points, floor frame (x forward, y left, z up), metres; "
+                 "u, v pixel", "x,y,z,u,v"]
+        for (x, y, z), (u, v) in zip(result.points_floor, result.pixels, strict=True):
+            lines.append(f"{x:.4f},{y:.4f},{z:.4f},{u},{v}")
+        atomic_write_text(p, "\n".join(lines) + "\n")
+    else:
+        raise InputError(f"unsupported cliff output type {suffix!r} ({p}); use .json or .csv")
+
+
+def run(args: argparse.Namespace) -> int:
+    from depthnav.geometry.camera import CameraModel
+    from depthnav.io.atomic import check_writable
+    from depthnav.io.depth_image import read_depth_file
+    from depthnav.perception.cliff import CliffConfig, CliffDetector
+
+    for out in (args.output, args.scan_out, args.plot):
+        if out:
+            check_writable(out, force=args.force)
+    if args.output and Path(args.output).suffix.lower() not in (".json", ".csv"):
+        raise InputError(f"-o must end in .json or .csv, got {args.output}")
+    camera = CameraModel.from_camera_info(args.camera_info)
+    values: dict = {}
+    mount_kw: dict = {}
+    if args.params:
+        from depthnav.io.params import read_yaml_mapping
+        from depthnav.perception.cliff import parse_cliff_params
+
+        values, mount_kw, warnings = parse_cliff_params(read_yaml_mapping(args.params))
+        for w in warnings:
+            print(f"depthnav: warning: {args.params}: {w}")
+    for flag, name in (("ground_margin", "ground_margin_m"), ("block_size", "block_size"),
+                       ("block_points", "block_points_thresh"), ("range_max", "range_max_m")):
+        if getattr(args, flag) is not None:
+            values[name] = getattr(args, flag)
+    if args.missing_is_cliff:
+        values["missing_is_cliff"] = True
+    config = CliffConfig(**values)
+    mount = mount_from_args(args, required=False)
+    if mount is None:
+        if "height_m" in mount_kw and "tilt_deg" in mount_kw:
+            from depthnav.geometry.mount import SensorMount
+
+            mount = SensorMount.from_degrees(mount_kw["height_m"], mount_kw["tilt_deg"],
+                                             mount_kw.get("roll_deg", 0.0))
+        else:
+            raise ConfigError("the camera mount is needed: give --height and --tilt, --mount, "
+                              "or sensor_mount_height / sensor_tilt_angle in --params")
+    depth = read_depth_file(args.input)
+    det = CliffDetector(camera, mount, config)
+    res = det.detect(depth, depth_scale=args.depth_scale)
+    sc = res.scan
+    n_fin = int(sum(1 for r in sc.ranges if math.isfinite(r)))
+    msg = (f"{args.input}: {len(res)} cliff pixels in {res.n_blocks} blocks "
+           f"(mount {mount.height_m:.3f} m, {mount.tilt_deg:.2f} deg down)")
+    if len(res):
+        msg += f"; nearest cliff edge {res.nearest_m:.3f} m; {n_fin} of {len(sc)} bearings"
+    print(msg)
+    if args.output:
+        write_cliff_points(args.output, res)
+        print(f"wrote {args.output}")
+    if args.scan_out:
+        from depthnav.io.scan_files import write_scan
+
+        write_scan(args.scan_out, sc)
+        print(f"wrote {args.scan_out}")
+    if args.plot:
+        from depthnav.viz.calibration import save_cliff_plot
+
+        save_cliff_plot(args.plot, depth, res, args.depth_scale)
+        print(f"wrote {args.plot}")
+    return 0

@@ -1,10 +1,19 @@
-"""``depthnav demo``: the thesis' obstacle-detection experiment in the simulator."""
+"""``depthnav demo``: the thesis' obstacle-detection experiment in the simulator.
+
+The experiment itself is :func:`depthnav.sim.demo.run_demo`; the pictures are drawn by
+:func:`depthnav.viz.demo_plots.save_demo_figures`; this module parses the options and prints
+the comparison.
+"""
 
 from __future__ import annotations
 
 import argparse
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    pass
 
 __all__ = ["register", "run"]
 
@@ -32,7 +41,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from depthnav.sim.demo import run_demo, save_demo_figures
+    from depthnav.sim.demo import run_demo, save_demo_files
 
     t0 = time.perf_counter()
     result = run_demo(args.scene, "remedi", noise=not args.no_noise, seed=args.seed)
@@ -44,7 +53,12 @@ def run(args: argparse.Namespace) -> int:
         except ImportError:
             print("matplotlib is not installed (pip install 'depthnav[viz]'): no pictures")
             plots = False
-    written = save_demo_figures(result, Path(args.output), plots=plots)
+    out = Path(args.output)
+    written = save_demo_files(result, out)
+    if plots:
+        from depthnav.viz.demo_plots import save_demo_figures
+
+        written += save_demo_figures(result, out)
     print(f"wrote {', '.join(p.name for p in written)} to {args.output}/ "
           f"in {time.perf_counter() - t0:.1f} s")
     return 0

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
+import os
 import sys
 from collections.abc import Sequence
 
@@ -93,6 +94,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except PermissionError as err:
         print(f"depthnav: error: permission denied: {err.filename}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # stdout was closed early (``depthnav ... | head``): stop quietly, as cat does
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 1
     except KeyboardInterrupt:
         print("depthnav: interrupted; no partial output was left behind", file=sys.stderr)
         return 130

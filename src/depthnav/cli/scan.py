@@ -153,15 +153,19 @@ def _run_single(args: argparse.Namespace, config, mount) -> int:
     encoding = infer_encoding(depth, args.encoding)
     camera.check_frame(depth.shape)
     if args.auto_calibrate:
+        from depthnav.perception.floor_calibration import FloorPrior
         from depthnav.perception.floor_tracker import FloorTracker
 
-        tracker = FloorTracker(camera, prior=None)
-        est = tracker.update(depth, depth_scale=args.depth_scale)
-        mount = tracker.mount
-        if mount is None:
+        # a given mount is a rough prior (thesis' Algorithm 1); otherwise no prior
+        prior = (FloorPrior.rough(mount.height_m, mount.tilt_rad, mount.roll_rad)
+                 if mount is not None else FloorPrior.none())
+        tracker = FloorTracker(camera, prior=prior)
+        est = tracker.update(depth, depth_scale=args.depth_scale, encoding=encoding)
+        if est.source != "tracked":
             raise InputError(f"auto-calibration failed on {args.inputs[0]}: {est.status}")
+        mount = tracker.mount
         print(f"auto-calibrated: height {mount.height_m:.3f} m, tilt {mount.tilt_deg:.2f} deg, "
-              f"roll {mount.roll_deg:.2f} deg ({getattr(est, 'status', 'ok')})")
+              f"roll {mount.roll_deg:.2f} deg ({est.status})")
     conv = DepthToScan(camera, config, mount)
     scan = conv.convert(depth, encoding=encoding, depth_scale=args.depth_scale)
     write_scan(out, scan)

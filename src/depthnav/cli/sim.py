@@ -70,6 +70,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     d.add_argument("--laser-rate", type=float, default=10.0, metavar="HZ",
                    help="laser scan rate (default 10)")
     d.add_argument("--no-depth", action="store_true", help="record no depth frames")
+    d.add_argument("--stop-on-collision", action="store_true",
+                   help="end the run at the first collision (default: the robot is held, the "
+                        "collision steps are recorded, and the run ends after 3 s stuck)")
     d.add_argument("-o", "--output", required=True, metavar="RUN",
                    help="run folder, or a bag (.bag/.mcap/.db3, needs depthnav.io.sim_bag)")
     _noise(d)
@@ -179,7 +182,8 @@ def run_drive(args: argparse.Namespace) -> int:
     commands = load_commands(args.path or args.teleop_script)
     cfg = DriveConfig(depth_rate_hz=args.depth_rate, laser_rate_hz=args.laser_rate,
                       max_duration_s=args.duration, noise=not args.no_noise, seed=args.seed,
-                      record_depth=not args.no_depth)
+                      record_depth=not args.no_depth,
+                      stop_on_collision=args.stop_on_collision)
     out = Path(args.output)
     to_bag = out.suffix.lower() in BAG_SUFFIXES
     if to_bag:
@@ -199,7 +203,11 @@ def run_drive(args: argparse.Namespace) -> int:
 
         bar = tqdm(total=round(min(total, args.duration), 2), unit="sim s", file=sys.stderr,
                    bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]")
-    progress = None if bar is None else bar.update
+    progress = None
+
+    if bar is not None:
+        def progress(t_s: float) -> None:
+            bar.update(min(t_s, bar.total) - bar.n)
     try:
         if to_bag:
             with tempfile.TemporaryDirectory(prefix=".depthnav-run.", dir=out.parent) as td:
@@ -216,12 +224,15 @@ def run_drive(args: argparse.Namespace) -> int:
             bar.close()
     x, y, yaw = summary.final_pose
     ox, oy, oyaw = summary.final_odom_pose
+    laser = f"{summary.laser_scans} laser scans" if spec.laser else "no laser"
     print(f"recorded {summary.duration_s:.2f} s: {summary.depth_frames} depth frames, "
-          f"{summary.laser_scans} laser scans, {summary.steps} odometry/IMU samples, "
+          f"{laser}, {summary.steps} odometry/IMU samples, "
           f"{summary.collisions} collision steps -> {out}")
     print(f"final pose x={x:.3f} y={y:.3f} yaw={math.degrees(yaw):.1f} deg; "
           f"odometry x={ox:.3f} y={oy:.3f} yaw={math.degrees(oyaw):.1f} deg (odom frame)"
-          + ("" if summary.reached_end else "; stopped at --duration before the end"))
+          + {"end": "", "duration": "; stopped at --duration before the end",
+             "collision": "; stopped at the first collision (--stop-on-collision)",
+             "stuck": "; stopped: held by a collision for 3 s"}[summary.stop_reason])
     if counts:
         print("bag topics: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
     return 0

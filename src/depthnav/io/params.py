@@ -33,6 +33,7 @@ __all__ = [
     "load_scan_params",
     "read_yaml_mapping",
     "save_mount_yaml",
+    "typed_param",
     "scan_params_from_mapping",
 ]
 
@@ -150,7 +151,11 @@ def flatten_ros_params(data: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _typed(key: str, value: Any, typ: type, source: str) -> Any:
+def typed_param(key: str, value: Any, typ: type, source: str = "") -> Any:
+    """Check a parameter value against ``typ`` (bool, int, float accepting ints, str).
+
+    Raises ConfigError naming the key (and the file) on a wrong type.
+    """
     where = f" in {source}" if source else ""
     if typ is bool:
         if isinstance(value, bool):
@@ -183,9 +188,9 @@ def scan_params_from_mapping(data: Mapping[str, Any], source: str = "") -> ScanP
             if base == "obstacle_height_max" and value is None:
                 out.scan[fname] = None
                 continue
-            out.scan[fname] = _typed(key, value, typ, source)
+            out.scan[fname] = typed_param(key, value, typ, source)
         elif base in MOUNT_PARAM_MAP:
-            out.mount[MOUNT_PARAM_MAP[base]] = _typed(key, value, float, source)
+            out.mount[MOUNT_PARAM_MAP[base]] = typed_param(key, value, float, source)
         elif base in NO_EFFECT_KEYS:
             out.warnings.append(f"parameter {key} has no effect in depthnav; ignored")
         else:
@@ -212,7 +217,7 @@ def load_mount_yaml(path: str | Path) -> SensorMount:
     for key, value in flat.items():
         base = key.rsplit(".", 1)[-1]
         if base in MOUNT_PARAM_MAP:
-            vals[MOUNT_PARAM_MAP[base]] = _typed(key, value, float, str(path))
+            vals[MOUNT_PARAM_MAP[base]] = typed_param(key, value, float, str(path))
     missing = [k for k, f in MOUNT_PARAM_MAP.items() if f in ("height_m", "tilt_deg")
                and f not in vals]
     if missing:

@@ -487,31 +487,33 @@ class DepthToScan:
         enc, inv_scale = self._check(depth, encoding, depth_scale)
         key = self._pixel_keys(depth, enc, inv_scale)
         t = self.tables
-        n = t.n_bins
+        width = self.camera.width
         if self.config.projection == "exact":
             b0, b1 = t.b0, t.b1
         else:
             b0 = np.broadcast_to(t.b0, key.shape)
             b1 = np.broadcast_to(t.b1, key.shape)
-        keys = np.full(n, K.KEY_NONE, dtype=np.float32)
-        flat_pix = np.full(n, -1, dtype=np.int64)
-        span = int((b1 - b0).max(initial=0))
-        rr, cc = np.meshgrid(t.rows, np.arange(self.camera.width), indexing="ij")
-        pix_id = (rr * self.camera.width + cc).ravel()
-        kflat, b0f, b1f = key.ravel(), b0.ravel(), b1.ravel()
-        order = np.argsort(kflat, kind="stable")[::-1]  # far first, nearest written last
-        for j in range(span + 1):
-            idx = b0f + j
-            use = idx <= b1f
-            np.minimum.at(keys, idx[use], kflat[use])
-            sel = order[use[order]]
-            fin = kflat[sel] < K.KEY_CLOSE
-            flat_pix[idx[sel][fin]] = pix_id[sel][fin]
+        # one entry per (pixel, bin it covers)
+        span = np.maximum(b1 - b0 + 1, 0).astype(np.int64).ravel()
+        pix = np.repeat(np.arange(span.size, dtype=np.int64), span)
+        start = np.repeat(np.cumsum(span) - span, span)
+        bins = b0.ravel().astype(np.int64)[pix] + (np.arange(pix.size) - start)
+        k = key.ravel()[pix]
+        keys = np.full(t.n_bins, K.KEY_NONE, dtype=np.float32)
+        np.minimum.at(keys, bins, k)
+        # the winner of each bin: the entry with the smallest key (ties: first pixel)
+        order = np.lexsort((pix, k, bins))
+        sb = bins[order]
+        first = np.ones(sb.size, bool)
+        first[1:] = sb[1:] != sb[:-1]
+        winner = np.full(t.n_bins, -1, dtype=np.int64)
+        winner[sb[first]] = pix[order][first]
         ranges = decode_keys(keys, self.config)
-        fin_bins = np.isfinite(ranges)
-        flat_pix[~fin_bins] = -1
-        pixel = np.stack([flat_pix // self.camera.width, flat_pix % self.camera.width], axis=1)
-        pixel[flat_pix < 0] = -1
+        winner[~np.isfinite(ranges)] = -1
+        pixel = np.full((t.n_bins, 2), -1, dtype=np.int64)
+        ok = winner >= 0
+        pixel[ok, 0] = t.rows[winner[ok] // width]
+        pixel[ok, 1] = winner[ok] % width
         return self._make_scan(ranges, stamp), pixel
 
     def classify(

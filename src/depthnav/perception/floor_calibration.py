@@ -1,0 +1,1059 @@
+"""Camera height, tilt and roll from the floor seen in one depth frame (RANSAC + LSQ).
+
+Frames and conventions
+----------------------
+Points are fitted in the camera's optical frame (x right, y down, z forward, metres).  The
+floor is the plane ``n . p + d = 0`` with ``n`` the unit floor normal pointing from the
+floor toward the camera (up) and ``d = height_m > 0``: exactly
+:meth:`SensorMount.floor_plane_optical`.  In terms of the mount (see
+:mod:`depthnav.geometry.mount`) ``n = (-sin(roll) cos(tilt), -cos(roll) cos(tilt),
+-sin(tilt))``, so ``tilt = asin(-n_z)`` (> 0 looking down) and
+``roll = atan2(-n_x, -n_y)`` (> 0 when the image's right side dips); see
+:func:`mount_from_plane`.
+
+Algorithm (thesis ch. 4.6, digest section 4, made robust)
+--------------------------------------------------------
+1. Floor candidates (the thesis' Algorithm 1 with the exact ray angle): on a grid of every
+   ``row_step``-th row and ``col_step``-th column, a pixel is a candidate when its depth lies
+   within the depths the floor can have on that pixel's ray for some mount inside the prior
+   (height, tilt and roll ranges, see :class:`FloorPrior`), widened by a margin and the depth
+   noise, and nearer than ``max_depth_m`` (the thesis' d_max).  The per-pixel depth bounds
+   come from :func:`depthnav.geometry.rays.floor_rays` and are computed once per camera,
+   prior and config.  A rough prior (values with tolerances) is the same test with a narrow
+   box; with no roll it is the thesis' band around ``floor_depth_m(ray_angle_rad(v))``.
+2. RANSAC (Algorithm 2): 3-point hypotheses drawn in batches and scored together against a
+   random subset; hypotheses whose plane is not a floor the prior allows are dropped before
+   scoring; the iteration count follows from the wanted confidence and the best inlier ratio;
+   early exit at ``early_exit_inlier_ratio``.  Inlier threshold per point:
+   ``ransac_dist_m + ransac_sigmas * sigma(z)`` with the depth noise model sigma(z).
+3. Wrong-plane guard: up to ``max_planes`` planes are extracted one after the other (inliers
+   removed).  The largest plane is taken unless a large parallel plane lies below it (then
+   the larger one is a table top or a bed, and the lowest large horizontal plane is the
+   floor).  The result is ``"ambiguous"`` when a non-parallel plane of comparable size (less
+   than ``rival_max_angle_rad`` away: a ramp) fits the prior too, or when many valid pixels
+   lie clearly below the chosen plane (it cannot then be the floor: e.g. a table top
+   covering the lower image, the floor seen past it but too little of it, or too far, to be
+   fitted).
+4. Refit: iteratively re-weighted total least squares on the inliers with weights
+   ``1 / (|n . r_i| sigma(z_i))^2`` (the axial depth noise seen along the normal; ``r_i`` the
+   pixel's ray); after each round the inliers are re-selected with the tighter threshold
+   ``refit_dist_m + refit_sigmas * |n . r_i| sigma(z_i)``, which keeps the foot of walls and
+   furniture (within a few cm of the floor, at grazing angles) out of the fit.
+5. Uncertainty: covariance of (height, tilt, roll) from the Jacobian of the plane residuals,
+   ``(J^T W J)^-1`` scaled by the reduced chi-square of the residuals, and inflated when there
+   are more than ``independent_points`` inliers (neighbouring pixels' errors are not
+   independent: quantisation steps, correlated noise); or, when larger, the cluster-robust
+   (sandwich) covariance over ``uncertainty_block_px`` image blocks.  The working set is at
+   most ``work_points`` candidates.  Standard errors above
+   ``max_height_std_m`` / ``max_angle_std_rad`` give the status ``"ill_conditioned"``.
+
+Statuses: ``"ok"``, ``"too_few_floor_points"``, ``"ambiguous"``, ``"ill_conditioned"``.  A frame
+that cannot be calibrated (all zero, NaN, no floor) returns a status, never raises; only a
+frame of the wrong size or dtype raises :class:`InputError`.
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import numpy as np
+
+from depthnav.core.errors import CalibrationError, ConfigError
+from depthnav.core.validate import (
+    require_finite,
+    require_int_range,
+    require_positive,
+    require_range,
+)
+from depthnav.geometry.camera import CameraModel
+from depthnav.geometry.mount import SensorMount
+from depthnav.geometry.rays import floor_rays
+from depthnav.io.depth_image import depth_to_metres, infer_encoding
+from depthnav.perception import _ransac
+
+__all__ = [
+    "STATUSES",
+    "FloorCalibration",
+    "FloorCalibrationConfig",
+    "FloorCalibrator",
+    "FloorPrior",
+    "PlaneCandidate",
+    "calibrate_floor",
+    "depth_sigma_m",
+    "mount_from_plane",
+]
+
+log = logging.getLogger(__name__)
+
+STATUSES = ("ok", "too_few_floor_points", "ambiguous", "ill_conditioned")
+
+_HALF_PI = math.pi / 2
+
+
+# ---------------------------------------------------------------------- geometry helpers
+def mount_from_plane(plane: np.ndarray) -> SensorMount:
+    """The mount whose :meth:`SensorMount.floor_plane_optical` is ``plane``.
+
+    Parameters
+    ----------
+    plane : array_like, shape (4,)
+        ``[a, b, c, d]`` of ``a x + b y + c z + d = 0`` in the optical frame; any scale and
+        sign (it is normalised so that the normal is a unit vector and ``d > 0``).
+
+    Returns
+    -------
+    SensorMount
+        ``height_m = |d| / |n|``, ``tilt_rad = asin(-n_z)``, ``roll_rad = atan2(-n_x, -n_y)``.
+
+    Raises
+    ------
+    CalibrationError
+        When the plane passes through the camera, or implies |tilt| or |roll| >= 90 deg.
+    """
+    p = np.asarray(plane, dtype=np.float64).ravel()
+    if p.size != 4 or not np.all(np.isfinite(p)):
+        raise CalibrationError(f"a plane needs 4 finite coefficients, got {p}")
+    norm = float(np.linalg.norm(p[:3]))
+    if norm <= 0:
+        raise CalibrationError("plane normal is zero")
+    p = p / norm
+    if p[3] < 0:
+        p = -p
+    if p[3] <= 1e-9:
+        raise CalibrationError("the plane passes through the camera (height 0)")
+    n = p[:3]
+    tilt = math.asin(min(1.0, max(-1.0, -n[2])))
+    roll = math.atan2(-n[0], -n[1])
+    try:
+        return SensorMount(float(p[3]), tilt, roll)
+    except ConfigError as err:
+        raise CalibrationError(f"plane {p} is not a floor below the camera: {err}") from err
+
+
+def _normal_of(tilt: np.ndarray | float, roll: np.ndarray | float) -> np.ndarray:
+    ct, st = np.cos(tilt), np.sin(tilt)
+    cr, sr = np.cos(roll), np.sin(roll)
+    return np.stack([-sr * ct, -cr * ct, -st], axis=-1)
+
+
+def depth_sigma_m(z_m: np.ndarray | float, sigma0_m: float = 0.0012,
+                  quad_per_m: float = 0.0019, z0_m: float = 0.4) -> np.ndarray:
+    """Axial depth noise of a Kinect-like sensor, metres: ``sigma0 + quad (z - z0)^2``.
+
+    Defaults: Nguyen, Izadi, Lovell (2012), the simulator's model.
+    """
+    z = np.asarray(z_m, dtype=np.float64)
+    return sigma0_m + quad_per_m * (z - z0_m) ** 2
+
+
+# ---------------------------------------------------------------------- prior
+@dataclass(frozen=True)
+class FloorPrior:
+    """What is known about the mount before calibrating: a box of heights and angles.
+
+    Parameters
+    ----------
+    height_min_m, height_max_m : float
+        Range of the optical centre's height above the floor, metres (0 < min <= max).
+        depth_sensor_pose: ``mount_height_min`` / ``mount_height_max``.
+    tilt_min_rad, tilt_max_rad : float
+        Range of the tilt, rad, positive looking down (|tilt| < 90 deg).
+        depth_sensor_pose: ``tilt_angle_min`` / ``tilt_angle_max`` (degrees there).
+    roll_min_rad, roll_max_rad : float
+        Range of the roll, rad, positive when the image's right side dips.
+    nominal : SensorMount or None
+        The rough mount, when one was given: the tracker's fallback before its first good
+        estimate.
+
+    Use :meth:`ranges`, :meth:`rough` or :meth:`none` to build one.
+    """
+
+    height_min_m: float = 0.1
+    height_max_m: float = 3.0
+    tilt_min_rad: float = math.radians(-10.0)
+    tilt_max_rad: float = math.radians(70.0)
+    roll_min_rad: float = math.radians(-15.0)
+    roll_max_rad: float = math.radians(15.0)
+    nominal: SensorMount | None = None
+
+    def __post_init__(self) -> None:
+        lo = require_positive("height_min_m", self.height_min_m)
+        hi = require_positive("height_max_m", self.height_max_m)
+        if lo > hi:
+            raise ConfigError(f"height_min_m ({lo}) must be <= height_max_m ({hi})")
+        object.__setattr__(self, "height_min_m", lo)
+        object.__setattr__(self, "height_max_m", hi)
+        for a, b in (("tilt_min_rad", "tilt_max_rad"), ("roll_min_rad", "roll_max_rad")):
+            va = require_range(a, getattr(self, a), -_HALF_PI, _HALF_PI, lo_open=True,
+                               hi_open=True)
+            vb = require_range(b, getattr(self, b), -_HALF_PI, _HALF_PI, lo_open=True,
+                               hi_open=True)
+            if va > vb:
+                raise ConfigError(f"{a} ({math.degrees(va):.3g} deg) must be <= {b} "
+                                  f"({math.degrees(vb):.3g} deg)")
+            object.__setattr__(self, a, va)
+            object.__setattr__(self, b, vb)
+        if self.nominal is not None and not isinstance(self.nominal, SensorMount):
+            raise ConfigError(f"nominal must be a SensorMount or None, got {self.nominal!r}")
+
+    @classmethod
+    def ranges(cls, height_min_m: float, height_max_m: float, tilt_min_rad: float,
+               tilt_max_rad: float, roll_max_rad: float = math.radians(10.0)) -> FloorPrior:
+        """Ranges as depth_sensor_pose takes them (roll symmetric, ``|roll| <= roll_max``)."""
+        r = require_positive("roll_max_rad", roll_max_rad, allow_zero=True)
+        return cls(height_min_m, height_max_m, tilt_min_rad, tilt_max_rad, -r, r)
+
+    @classmethod
+    def rough(cls, height_m: float, tilt_rad: float, roll_rad: float = 0.0, *,
+              height_tol_m: float = 0.1, tilt_tol_rad: float = math.radians(5.0),
+              roll_tol_rad: float = math.radians(3.0)) -> FloorPrior:
+        """Rough values with tolerances (the thesis' Algorithm 1): ``value +- tol``."""
+        nominal = SensorMount(height_m, tilt_rad, roll_rad)
+        ht = require_positive("height_tol_m", height_tol_m, allow_zero=True)
+        tt = require_positive("tilt_tol_rad", tilt_tol_rad, allow_zero=True)
+        rt = require_positive("roll_tol_rad", roll_tol_rad, allow_zero=True)
+        lim = _HALF_PI - 1e-6
+        return cls(
+            max(height_m - ht, 1e-3), height_m + ht,
+            max(tilt_rad - tt, -lim), min(tilt_rad + tt, lim),
+            max(roll_rad - rt, -lim), min(roll_rad + rt, lim),
+            nominal=nominal,
+        )
+
+    @classmethod
+    def none(cls) -> FloorPrior:
+        """No prior beyond "above the floor (0.1-3 m), looking forward or down
+        (-10..70 deg; a camera facing a wall reads as ~90 deg), roll within +-15 deg"."""
+        return cls()
+
+    @classmethod
+    def from_ros_params(cls, params: Mapping[str, Any]) -> tuple[FloorPrior, list[str]]:
+        """Prior from depth_sensor_pose parameters (``mount_height_min/max`` in m,
+        ``tilt_angle_min/max`` in degrees); ROS 1 flat or ROS 2 layout.
+
+        Returns the prior and the warnings (unknown keys).  Keys missing keep the defaults
+        of :meth:`none`.  A key of the wrong type raises ConfigError.
+        """
+        values, warnings = _parse_ros(params)
+        kw = {k: v for k, v in values.items() if k in _PRIOR_FIELDS}
+        return cls(**kw), warnings
+
+    def contains(self, mount: SensorMount, slack_m: float = 0.0, slack_rad: float = 0.0
+                 ) -> bool:
+        """True when ``mount`` lies inside the box widened by the slacks."""
+        return bool(
+            self.height_min_m - slack_m <= mount.height_m <= self.height_max_m + slack_m
+            and self.tilt_min_rad - slack_rad <= mount.tilt_rad <= self.tilt_max_rad + slack_rad
+            and self.roll_min_rad - slack_rad <= mount.roll_rad <= self.roll_max_rad + slack_rad
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """Degrees-free summary (for logs and JSON)."""
+        return {f.name: getattr(self, f.name) for f in fields(self) if f.name != "nominal"}
+
+
+_PRIOR_FIELDS = {"height_min_m", "height_max_m", "tilt_min_rad", "tilt_max_rad",
+                 "roll_min_rad", "roll_max_rad"}
+
+
+# ---------------------------------------------------------------------- config
+@dataclass(frozen=True)
+class FloorCalibrationConfig:
+    """Parameters of :func:`calibrate_floor` (ROS names of depth_sensor_pose in brackets).
+
+    Parameters
+    ----------
+    min_depth_m, max_depth_m : float
+        Depth readings used for the floor, metres [range_min, range_max].  ``max_depth_m`` is
+        the thesis' d_max: the far floor is noisy and grazing.
+    row_step, col_step : int
+        Use every n-th row / column [depth_img_step_row, depth_img_step_col].
+    used_rows : int or None
+        Use only this many rows from the image bottom [used_depth_height]; None: all rows the
+        prior allows.
+    candidate_margin_m : float
+        Widening of the per-pixel floor-depth bounds of the prior, metres (plus 3 sigma(z)).
+    ransac_dist_m, ransac_sigmas : float
+        Inlier threshold ``ransac_dist_m + ransac_sigmas * sigma(z)``, metres
+        [ransac_dist_thresh is ransac_dist_m].
+    ransac_confidence : float
+        Wanted probability of drawing one all-inlier sample (0 < c < 1).
+    ransac_max_iter, ransac_min_iter : int
+        Bounds of the hypothesis count [ransac_max_iter].
+    early_exit_inlier_ratio : float
+        Stop as soon as a hypothesis explains this share of the scored points (thesis' tau).
+    ransac_sample_points : int
+        Size of the random subset the hypotheses are scored on.
+    guard_max_iter : int
+        Hypotheses for every plane after the first (the wrong-plane guard's search).
+    work_points : int
+        At most this many candidates (every k-th) enter RANSAC and the refit; the final
+        inlier count and mask use all candidates.
+    ground_max_points : int
+        At most this many inliers enter the least-squares refit (random subset)
+        [ground_max_points].
+    min_floor_points : int
+        Fewer inliers than this (on the grid): ``"too_few_floor_points"``.
+    max_planes : int
+        Planes extracted for the wrong-plane guard (1 disables the guard).
+    parallel_tol_rad : float
+        Two planes whose normals differ by more than this are "not parallel".
+    plane_separation_m : float
+        A parallel plane at least this much below the largest plane replaces it as the floor
+        (the larger one is then a table top or a bed) ...
+    lower_plane_fraction : float
+        ... when it has at least this share of the largest plane's inliers (and at least
+        ``min_floor_points``).
+    rival_plane_fraction : float
+        A non-parallel plane inside the prior with at least this share of the chosen plane's
+        inliers makes the result ``"ambiguous"`` (a ramp, a tilted mattress) ...
+    rival_max_angle_rad : float
+        ... when it is at most this far from the chosen plane's orientation (planes further
+        apart cannot both be the floor; RANSAC also finds planes mixing a wall's foot with the
+        far floor, which must not veto the floor).
+    below_margin_m, below_sigmas : float
+        A valid pixel more than ``below_margin_m + below_sigmas * sigma(z)`` below the chosen
+        plane counts against it.
+    below_max_fraction : float
+        More such pixels than this share of the plane's inliers (and at least
+        ``below_min_points``): ``"ambiguous"``.
+    below_min_points : int
+    prior_slack_m, prior_slack_rad : float
+        Hypotheses and the result may leave the prior's box by this much.
+    refit_iterations : int
+        Most re-weighting rounds of the least-squares refit (>= 1); it stops earlier once the
+        plane moves less than 0.1 mm / 1e-4 rad.
+    refit_dist_m, refit_sigmas : float
+        Inliers after each refit round: residual <= ``refit_dist_m + refit_sigmas *
+        |n . r| sigma(z)`` (the depth noise seen along the plane's normal; never wider than
+        the RANSAC threshold).
+    foot_px : int
+        Floor pixels with a reading above the floor (an object) within this many image rows
+        above them are left out of the final refit (the foot of walls and furniture lies in
+        the inlier band); 0 disables it.
+    independent_points : int
+        The covariance is inflated by ``n / independent_points`` when more inliers are used.
+    uncertainty_block_px : int
+        Block size (pixels) of the cluster-robust covariance; the larger of both is used.
+    systematic_fraction : float
+        Model error added to the covariance: each block may lie off the plane by this share
+        of its inlier band (independently from block to block); 0 disables it.
+    max_height_std_m, max_angle_std_rad : float
+        Larger standard errors give the status ``"ill_conditioned"``.
+    noise_sigma0_m, noise_quad_per_m, noise_z0_m : float
+        Depth noise model ``sigma(z) = sigma0 + quad (z - z0)^2`` (see :func:`depth_sigma_m`).
+    """
+
+    min_depth_m: float = 0.4
+    max_depth_m: float = 4.0
+    row_step: int = 2
+    col_step: int = 4
+    used_rows: int | None = None
+    candidate_margin_m: float = 0.05
+    ransac_dist_m: float = 0.01
+    ransac_sigmas: float = 3.0
+    ransac_confidence: float = 0.999
+    ransac_max_iter: int = 400
+    ransac_min_iter: int = 32
+    early_exit_inlier_ratio: float = 0.95
+    ransac_sample_points: int = 1000
+    guard_max_iter: int = 96
+    work_points: int = 8000
+    ground_max_points: int = 6000
+    min_floor_points: int = 300
+    max_planes: int = 3
+    parallel_tol_rad: float = math.radians(5.0)
+    plane_separation_m: float = 0.05
+    lower_plane_fraction: float = 0.05
+    rival_plane_fraction: float = 0.5
+    rival_max_angle_rad: float = math.radians(30.0)
+    below_margin_m: float = 0.05
+    below_sigmas: float = 4.0
+    below_max_fraction: float = 0.05
+    below_min_points: int = 100
+    prior_slack_m: float = 0.02
+    prior_slack_rad: float = math.radians(2.0)
+    refit_iterations: int = 12
+    refit_dist_m: float = 0.003
+    foot_px: int = 8
+    refit_sigmas: float = 3.5
+    independent_points: int = 400
+    uncertainty_block_px: int = 32
+    systematic_fraction: float = 0.1
+    max_height_std_m: float = 0.01
+    max_angle_std_rad: float = math.radians(0.5)
+    noise_sigma0_m: float = 0.0012
+    noise_quad_per_m: float = 0.0019
+    noise_z0_m: float = 0.4
+
+    def __post_init__(self) -> None:
+        lo = require_positive("min_depth_m", self.min_depth_m, allow_zero=True)
+        hi = require_positive("max_depth_m", self.max_depth_m)
+        if lo >= hi:
+            raise ConfigError(f"min_depth_m ({lo}) must be < max_depth_m ({hi})")
+        for name in ("row_step", "col_step", "ransac_max_iter", "ransac_sample_points",
+                     "guard_max_iter", "work_points",
+                     "refit_iterations", "independent_points", "max_planes",
+                     "uncertainty_block_px"):
+            object.__setattr__(self, name, require_int_range(name, getattr(self, name), 1))
+        for name in ("ransac_min_iter", "below_min_points", "foot_px"):
+            object.__setattr__(self, name, require_int_range(name, getattr(self, name), 0))
+        object.__setattr__(self, "min_floor_points",
+                           require_int_range("min_floor_points", self.min_floor_points, 3))
+        object.__setattr__(self, "ground_max_points",
+                           require_int_range("ground_max_points", self.ground_max_points, 3))
+        if self.used_rows is not None:
+            object.__setattr__(self, "used_rows", require_int_range("used_rows",
+                                                                    self.used_rows, 1))
+        for name in ("candidate_margin_m", "ransac_dist_m", "ransac_sigmas", "below_margin_m",
+                     "below_sigmas", "refit_dist_m", "refit_sigmas", "prior_slack_m",
+                     "systematic_fraction", "prior_slack_rad", "noise_sigma0_m",
+                     "noise_quad_per_m"):
+            object.__setattr__(self, name, require_positive(name, getattr(self, name),
+                                                            allow_zero=True))
+        for name in ("lower_plane_fraction", "rival_plane_fraction"):
+            object.__setattr__(self, name, require_range(name, getattr(self, name), 0.0, 1.0))
+        for name in ("max_height_std_m", "max_angle_std_rad", "parallel_tol_rad",
+                     "rival_max_angle_rad",
+                     "plane_separation_m"):
+            object.__setattr__(self, name, require_positive(name, getattr(self, name)))
+        object.__setattr__(self, "ransac_confidence", require_range(
+            "ransac_confidence", self.ransac_confidence, 0.0, 1.0, lo_open=True, hi_open=True))
+        object.__setattr__(self, "early_exit_inlier_ratio", require_range(
+            "early_exit_inlier_ratio", self.early_exit_inlier_ratio, 0.0, 1.0, lo_open=True))
+        object.__setattr__(self, "below_max_fraction", require_range(
+            "below_max_fraction", self.below_max_fraction, 0.0, 1.0))
+        object.__setattr__(self, "noise_z0_m", require_finite("noise_z0_m", self.noise_z0_m))
+        object.__setattr__(self, "min_depth_m", lo)
+        object.__setattr__(self, "max_depth_m", hi)
+
+    @classmethod
+    def from_ros_params(cls, params: Mapping[str, Any]
+                        ) -> tuple[FloorCalibrationConfig, list[str]]:
+        """Config from depth_sensor_pose parameters (ROS 1 flat or ROS 2 layout).
+
+        ``range_min``/``range_max`` -> min/max_depth_m, ``depth_img_step_row/col`` -> row/
+        col_step, ``used_depth_height`` -> used_rows, ``ransac_dist_thresh`` ->
+        ransac_dist_m, ``ransac_max_iter``, ``ground_max_points``; depthnav's own field names
+        are accepted too.  Returns the config and warnings (unknown or ineffective keys);
+        a wrong type raises ConfigError naming the key.
+        """
+        values, warnings = _parse_ros(params)
+        kw = {k: v for k, v in values.items() if k in _CONFIG_FIELDS}
+        return cls(**kw), warnings
+
+    def sigma_m(self, z_m: np.ndarray | float) -> np.ndarray:
+        """The config's depth noise model at depth ``z_m``, metres."""
+        return depth_sigma_m(z_m, self.noise_sigma0_m, self.noise_quad_per_m, self.noise_z0_m)
+
+
+_CONFIG_FIELDS = {f.name for f in fields(FloorCalibrationConfig)}
+
+#: depth_sensor_pose key -> (field, type, factor).  Degrees become radians here.
+_ROS_KEYS: dict[str, tuple[str, type, float]] = {
+    "mount_height_min": ("height_min_m", float, 1.0),
+    "mount_height_max": ("height_max_m", float, 1.0),
+    "tilt_angle_min": ("tilt_min_rad", float, math.pi / 180.0),
+    "tilt_angle_max": ("tilt_max_rad", float, math.pi / 180.0),
+    "range_min": ("min_depth_m", float, 1.0),
+    "range_max": ("max_depth_m", float, 1.0),
+    "depth_img_step_row": ("row_step", int, 1),
+    "depth_img_step_col": ("col_step", int, 1),
+    "used_depth_height": ("used_rows", int, 1),
+    "ransac_dist_thresh": ("ransac_dist_m", float, 1.0),
+    "ransac_max_iter": ("ransac_max_iter", int, 1),
+    "ground_max_points": ("ground_max_points", int, 1),
+}
+_ROS_NO_EFFECT = {"rate", "publish_depth", "cam_model_update", "use_sim_time",
+                  "publish_dbg_info", "qos_overrides"}
+
+
+def _parse_ros(params: Mapping[str, Any]) -> tuple[dict[str, Any], list[str]]:
+    """depth_sensor_pose (+ depthnav field names) -> {field: value}, warnings."""
+    from depthnav.io.params import flatten_ros_params, typed_param
+
+    flat = flatten_ros_params(params)
+    known = _CONFIG_FIELDS | _PRIOR_FIELDS
+    out: dict[str, Any] = {}
+    warnings: list[str] = []
+    for key, value in flat.items():
+        base = key.rsplit(".", 1)[-1]
+        if base in _ROS_KEYS:
+            fname, typ, factor = _ROS_KEYS[base]
+            v = typed_param(key, value, typ)
+            out[fname] = v * factor if typ is float else v
+        elif base in known:
+            if base == "used_rows" and value is None:
+                out[base] = None
+                continue
+            default = FloorCalibrationConfig.__dataclass_fields__.get(base) or \
+                FloorPrior.__dataclass_fields__[base]
+            typ = int if isinstance(default.default, int) and not isinstance(
+                default.default, bool) else float
+            out[base] = typed_param(key, value, typ)
+        elif base in _ROS_NO_EFFECT:
+            warnings.append(f"parameter {key} has no effect in depthnav; ignored")
+        else:
+            warnings.append(f"unknown parameter {key} ignored")
+    return out, warnings
+
+
+# ---------------------------------------------------------------------- result
+@dataclass(frozen=True)
+class PlaneCandidate:
+    """One plane found by RANSAC: its mount reading and inlier count (grid pixels)."""
+
+    height_m: float
+    tilt_rad: float
+    roll_rad: float
+    inliers: int
+    in_prior: bool
+
+
+@dataclass(frozen=True)
+class FloorCalibration:
+    """Result of one calibration.
+
+    Attributes
+    ----------
+    status : str
+        ``"ok"``, ``"too_few_floor_points"``, ``"ambiguous"`` or ``"ill_conditioned"``.
+    message : str
+        One line explaining the status.
+    height_m, tilt_rad, roll_rad : float
+        Estimated mount (NaN when nothing was fitted).
+    plane : ndarray, shape (4,)
+        Floor ``[a, b, c, d]`` in the optical frame, unit normal pointing up, ``d = height``.
+    height_std_m, tilt_std_rad, roll_std_rad : float
+        Standard errors (1 sigma).
+    inlier_count, candidate_count : int
+        Inliers of the chosen plane and floor candidates, both on the ``row_step`` x
+        ``col_step`` grid.
+    inlier_ratio : float
+        ``inlier_count / candidate_count``.
+    residual_rms_m : float
+        RMS distance of the inliers from the plane, metres.
+    iterations : int
+        RANSAC hypotheses drawn (all planes).
+    planes : tuple of PlaneCandidate
+        Every plane the wrong-plane guard looked at, the chosen one first.
+    below_count : int
+        Valid grid pixels clearly below the chosen plane.
+    candidate_mask, inlier_mask : ndarray, shape (H, W), bool, or None
+        Pixels (grid positions only) that were candidates / inliers, for debug images.
+    """
+
+    status: str
+    message: str = ""
+    height_m: float = math.nan
+    tilt_rad: float = math.nan
+    roll_rad: float = math.nan
+    plane: np.ndarray = field(default_factory=lambda: np.full(4, np.nan), compare=False)
+    height_std_m: float = math.nan
+    tilt_std_rad: float = math.nan
+    roll_std_rad: float = math.nan
+    inlier_count: int = 0
+    candidate_count: int = 0
+    inlier_ratio: float = 0.0
+    residual_rms_m: float = math.nan
+    iterations: int = 0
+    planes: tuple[PlaneCandidate, ...] = ()
+    below_count: int = 0
+    candidate_mask: np.ndarray | None = field(default=None, repr=False, compare=False)
+    inlier_mask: np.ndarray | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    @property
+    def has_estimate(self) -> bool:
+        """True when height, tilt and roll hold numbers (any status but too few points)."""
+        return bool(np.isfinite([self.height_m, self.tilt_rad, self.roll_rad]).all())
+
+    @property
+    def mount(self) -> SensorMount:
+        """The estimate as a SensorMount; CalibrationError when there is none."""
+        if not self.has_estimate:
+            raise CalibrationError(f"no floor estimate ({self.status}): {self.message}")
+        return SensorMount(self.height_m, self.tilt_rad, self.roll_rad)
+
+    @property
+    def std(self) -> dict[str, float]:
+        """Standard errors keyed ``height_m``, ``tilt_rad``, ``roll_rad``."""
+        return {"height_m": self.height_std_m, "tilt_rad": self.tilt_std_rad,
+                "roll_rad": self.roll_std_rad}
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly summary (angles in rad and deg)."""
+        def num(x: float) -> float | None:
+            return float(x) if math.isfinite(x) else None
+
+        return {
+            "status": self.status, "message": self.message,
+            "height_m": num(self.height_m), "tilt_rad": num(self.tilt_rad),
+            "roll_rad": num(self.roll_rad),
+            "tilt_deg": num(math.degrees(self.tilt_rad)),
+            "roll_deg": num(math.degrees(self.roll_rad)),
+            "height_std_m": num(self.height_std_m), "tilt_std_rad": num(self.tilt_std_rad),
+            "roll_std_rad": num(self.roll_std_rad),
+            "inlier_count": self.inlier_count, "candidate_count": self.candidate_count,
+            "inlier_ratio": self.inlier_ratio, "residual_rms_m": num(self.residual_rms_m),
+            "plane": [num(float(x)) for x in self.plane],
+            "planes": [vars(p) for p in self.planes],
+            "below_count": self.below_count, "iterations": self.iterations,
+        }
+
+
+# ---------------------------------------------------------------------- calibrator
+class FloorCalibrator:
+    """Single-frame floor calibration for one camera, prior and config.
+
+    The per-pixel candidate bounds are computed once here; :meth:`calibrate` is the
+    per-frame path.  See the module docstring for the algorithm.
+
+    Parameters
+    ----------
+    camera : CameraModel
+    prior : FloorPrior, optional
+        Default :meth:`FloorPrior.none`.
+    config : FloorCalibrationConfig, optional
+    """
+
+    def __init__(self, camera: CameraModel, prior: FloorPrior | None = None,
+                 config: FloorCalibrationConfig | None = None) -> None:
+        self.camera = camera
+        self.prior = prior if prior is not None else FloorPrior.none()
+        self.config = config if config is not None else FloorCalibrationConfig()
+        self._build_tables()
+
+    def with_prior(self, prior: FloorPrior) -> FloorCalibrator:
+        return FloorCalibrator(self.camera, prior, self.config)
+
+    # -------------------------------------------------------------- tables
+    def _build_tables(self) -> None:
+        cam, pr, cfg = self.camera, self.prior, self.config
+        h, w = cam.shape
+        r0 = 0 if cfg.used_rows is None else max(0, h - cfg.used_rows)
+        # the grid ends on the last row (the floor's nearest, best-conditioned part)
+        rows = np.arange(h - 1, r0 - 1, -cfg.row_step)[::-1]
+        cols = np.arange(0, w, cfg.col_step)
+        vv, uu = np.meshgrid(rows.astype(np.float64), cols.astype(np.float64), indexing="ij")
+        self._grid_shape = vv.shape
+        self._grid_flat = (vv.astype(np.int64) * w + uu.astype(np.int64)).ravel()
+        self._grid_rays = cam.pixel_rays.reshape(-1, 3)[self._grid_flat]
+        # -rz of floor_rays = depth-to-floor rate g; floor depth on that ray = height / g
+        n_t = 17 if pr.tilt_max_rad > pr.tilt_min_rad else 1
+        n_r = 7 if pr.roll_max_rad > pr.roll_min_rad else 1
+        g_min = np.full(vv.size, np.inf)
+        g_max = np.full(vv.size, -np.inf)
+        for t in np.linspace(pr.tilt_min_rad, pr.tilt_max_rad, n_t):
+            for r in np.linspace(pr.roll_min_rad, pr.roll_max_rad, n_r):
+                rz = floor_rays(cam, SensorMount(1.0, float(t), float(r)), uu, vv)[..., 2]
+                g = -rz.ravel()
+                np.minimum(g_min, g, out=g_min)
+                np.maximum(g_max, g, out=g_max)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            z_lo = np.where(g_max > 0, pr.height_min_m / g_max, np.inf)
+            z_hi = np.where(g_min > 0, pr.height_max_m / g_min, np.inf)
+        pad_lo = cfg.candidate_margin_m + 3.0 * cfg.sigma_m(np.minimum(z_lo, cfg.max_depth_m))
+        pad_hi = cfg.candidate_margin_m + 3.0 * cfg.sigma_m(np.minimum(z_hi, cfg.max_depth_m))
+        z_lo = np.maximum(z_lo * 0.99 - pad_lo, cfg.min_depth_m)
+        z_hi = np.minimum(z_hi * 1.01 + pad_hi, cfg.max_depth_m)
+        keep = z_lo <= z_hi
+        self._cand = np.flatnonzero(keep)
+        self._cand_flat = self._grid_flat[self._cand]
+        self._cand_rays = self._grid_rays[self._cand]
+        self._cand_zlo = z_lo[keep].astype(np.float32)
+        self._cand_zhi = z_hi[keep].astype(np.float32)
+
+    @property
+    def candidate_region(self) -> np.ndarray:
+        """Bool image (H, W) of the grid pixels that can hold floor under the prior."""
+        m = np.zeros(self.camera.height * self.camera.width, dtype=bool)
+        m[self._cand_flat] = True
+        return m.reshape(self.camera.shape)
+
+    # -------------------------------------------------------------- per frame
+    def calibrate(self, depth: np.ndarray, depth_scale: float | None = None, *,
+                  encoding: str | None = None, rng: np.random.Generator | None = None,
+                  seed: int | None = 0) -> FloorCalibration:
+        """Calibrate from one depth frame.
+
+        Parameters
+        ----------
+        depth : ndarray, shape (H, W), uint16 or float32
+            16UC1 in ``depth_scale`` units per metre (default 1000), 0 = no reading; or 32FC1
+            metres, NaN / Inf / 0 = no reading.
+        depth_scale : float, optional
+        encoding : str, optional
+        rng : numpy Generator, optional
+            Random source of RANSAC; default ``np.random.default_rng(seed)``.
+        seed : int or None
+
+        Returns
+        -------
+        FloorCalibration
+
+        Raises
+        ------
+        InputError
+            When the frame's shape or dtype does not fit the camera.
+        """
+        cam, cfg = self.camera, self.config
+        depth = np.asarray(depth)
+        cam.check_frame(depth.shape)
+        enc = infer_encoding(depth, encoding)
+        if rng is None:
+            rng = np.random.default_rng(seed)
+        quantum = 0.0
+        if enc == "16UC1":
+            quantum = 1.0 / (1000.0 if depth_scale is None else float(depth_scale))
+        flat = depth.reshape(-1)
+        z = depth_to_metres(flat[self._cand_flat], enc, depth_scale)
+        mask_c = (z >= self._cand_zlo) & (z <= self._cand_zhi)
+        sel = np.flatnonzero(mask_c)
+        n_cand = int(sel.size)
+        cand_mask = np.zeros(flat.size, dtype=bool)
+        cand_mask[self._cand_flat[sel]] = True
+        cand_mask = cand_mask.reshape(cam.shape)
+        base = {"candidate_count": n_cand, "candidate_mask": cand_mask}
+        if n_cand < cfg.min_floor_points:
+            return FloorCalibration(
+                status="too_few_floor_points",
+                message=f"{n_cand} floor candidates (< min_floor_points {cfg.min_floor_points})",
+                inlier_mask=np.zeros(cam.shape, dtype=bool), **base)
+        # ---- working set: at most work_points candidates, evenly spread over the image
+        step = max(1, math.ceil(n_cand / cfg.work_points))
+        work = sel[::step]
+        scale = n_cand / work.size  # candidates per working point
+        min_pts = max(3, math.ceil(cfg.min_floor_points / scale))
+        zc = z[work].astype(np.float64)
+        rays = self._cand_rays[work]
+        pts = rays * zc[:, None]
+        sig = np.sqrt(cfg.sigma_m(zc) ** 2 + quantum**2 / 12.0)
+        thr = cfg.ransac_dist_m + cfg.ransac_sigmas * sig
+
+        # ---- extract planes one after the other (the first: the largest floor-like plane)
+        remaining = np.arange(work.size)
+        found: list[tuple[np.ndarray, float, np.ndarray]] = []
+        iterations = 0
+        for k in range(cfg.max_planes):
+            if remaining.size < min_pts:
+                break
+            m = min(cfg.ransac_sample_points, remaining.size)
+            sub = remaining if m == remaining.size else rng.choice(remaining, m, replace=False)
+            n, d, count, its = _ransac.ransac_plane(
+                pts[sub], thr[sub], rng, self._accept, confidence=cfg.ransac_confidence,
+                max_iter=cfg.ransac_max_iter if k == 0 else cfg.guard_max_iter,
+                min_iter=cfg.ransac_min_iter, early_exit_ratio=cfg.early_exit_inlier_ratio)
+            iterations += its
+            if count < 3:
+                break
+            res = np.abs(pts[remaining] @ n + d)
+            inl = remaining[res <= thr[remaining]]
+            if inl.size < min_pts:
+                break
+            found.append((n, d, inl))
+            keep = np.ones(work.size, dtype=bool)
+            keep[inl] = False
+            keep_r = keep[remaining]
+            remaining = remaining[keep_r]
+        if not found:
+            return FloorCalibration(
+                status="too_few_floor_points",
+                message=f"no floor-like plane with >= {cfg.min_floor_points} inliers among "
+                        f"{n_cand} floor candidates", iterations=iterations,
+                inlier_mask=np.zeros(cam.shape, dtype=bool), **base)
+
+        # ---- refine every plane once so the guard compares good planes
+        refined = [self._refine(pts, rays, sig, thr, n, d, inl, rng, rounds=1)
+                   for n, d, inl in found]
+        # ---- wrong-plane guard: the largest plane, unless a large parallel plane lies below
+        refined.sort(key=lambda t: -t[2].size)
+        n0, d0, inl0 = refined[0]
+        choice = 0
+        for j, (n2, d2, inl2) in enumerate(refined[1:], start=1):
+            ang = math.acos(min(1.0, abs(float(n0 @ n2))))
+            big = inl2.size >= max(min_pts, cfg.lower_plane_fraction * inl0.size)
+            if (ang <= cfg.parallel_tol_rad and big and d2 > d0 + cfg.plane_separation_m
+                    and d2 > refined[choice][1]):
+                choice = j  # the larger plane is a table top / bed above the floor
+        cands = []
+        for n2, d2, inl2 in refined:
+            mt = mount_from_plane(np.append(n2, d2))
+            cands.append(PlaneCandidate(mt.height_m, mt.tilt_rad, mt.roll_rad,
+                                        round(inl2.size * scale),
+                                        self.prior.contains(mt, cfg.prior_slack_m,
+                                                            cfg.prior_slack_rad)))
+        n, d, inl = refined[choice]
+        n, d, inl = self._refine(pts, rays, sig, thr, n, d, inl, rng,
+                                 rounds=cfg.refit_iterations)
+        zg = depth_to_metres(flat[self._grid_flat], enc, depth_scale)
+        allowed_all = None
+        if cfg.foot_px > 0:
+            # drop floor pixels just below something standing on the floor (the foot of a
+            # wall, a cabinet, a chair leg lies within the inlier band), then refit
+            blocked = self._below_objects(zg, n, d, quantum)
+            allowed = ~blocked[self._cand[work]]
+            if np.count_nonzero(allowed[inl]) >= min_pts:
+                n, d, inl = self._refine(pts, rays, sig, thr, n, d, inl[allowed[inl]], rng,
+                                         rounds=cfg.refit_iterations, allowed=allowed)
+                blocked = self._below_objects(zg, n, d, quantum)
+                allowed_all = ~blocked[self._cand[sel]]
+        mount = mount_from_plane(np.append(n, d))
+        use = inl if inl.size <= cfg.ground_max_points else inl[
+            :: math.ceil(inl.size / cfg.ground_max_points)]
+        std, rms = self._uncertainty(pts[use], rays[use], sig[use], mount, n, d,
+                                     self._cand_flat[work[use]])
+
+        # ---- every candidate against the final plane (counts and the debug mask)
+        z_all = z[sel].astype(np.float64)
+        rays_all = self._cand_rays[sel]
+        nr_all = rays_all @ n
+        res_all = np.abs(z_all * nr_all + d)
+        sig_all = np.sqrt(cfg.sigma_m(z_all) ** 2 + quantum**2 / 12.0)
+        tight = np.minimum(cfg.ransac_dist_m + cfg.ransac_sigmas * sig_all,
+                           cfg.refit_dist_m + cfg.refit_sigmas * np.abs(nr_all) * sig_all)
+        is_inl = res_all <= tight
+        if allowed_all is not None:
+            is_inl &= allowed_all
+        n_inl = int(np.count_nonzero(is_inl))
+        inl_mask = np.zeros(flat.size, dtype=bool)
+        inl_mask[self._cand_flat[sel[is_inl]]] = True
+        inl_mask = inl_mask.reshape(cam.shape)
+
+        # ---- valid grid pixels clearly below the chosen plane
+        ok_g = np.flatnonzero(np.isfinite(zg))
+        zg_ok = zg[ok_g].astype(np.float64)
+        dist = zg_ok * (self._grid_rays[ok_g] @ n) + d
+        below = dist < -(cfg.below_margin_m + cfg.below_sigmas * cfg.sigma_m(zg_ok))
+        n_below = int(np.count_nonzero(below))
+
+        status = "ok"
+        message = f"floor plane from {n_inl} of {n_cand} candidates"
+        if choice != 0:
+            message += (f"; a larger plane {cands[0].height_m - mount.height_m:+.2f} m above "
+                        "it (table top?) was not taken")
+        for j, ((n2, _, inl2), pc) in enumerate(zip(refined, cands, strict=True)):
+            if j == choice:
+                continue
+            ang = math.acos(min(1.0, abs(float(n @ n2))))
+            if pc.in_prior and cfg.parallel_tol_rad < ang <= cfg.rival_max_angle_rad and \
+                    inl2.size >= cfg.rival_plane_fraction * inl.size:
+                status = "ambiguous"
+                message = (f"two non-parallel planes fit the prior ({math.degrees(ang):.1f} deg "
+                           f"apart, {round(inl.size * scale)} and {pc.inliers} inliers)")
+                break
+        cands = [cands[choice]] + [c for j, c in enumerate(cands) if j != choice]
+        if status == "ok" and n_below > max(cfg.below_min_points,
+                                            cfg.below_max_fraction * n_inl):
+            status = "ambiguous"
+            message = (f"{n_below} valid pixels lie below the lowest plane found "
+                       f"({n_inl} inliers): it may be a table top, not the floor")
+        if status == "ok" and not self.prior.contains(mount, cfg.prior_slack_m,
+                                                      cfg.prior_slack_rad):
+            status = "ambiguous"
+            message = "the refitted plane left the prior's range"
+        if status == "ok" and not (std[0] <= cfg.max_height_std_m
+                                   and max(std[1], std[2]) <= cfg.max_angle_std_rad):
+            status = "ill_conditioned"
+            message = (f"floor seen too little or too far: std height {std[0] * 1000:.1f} mm, "
+                       f"tilt {math.degrees(std[1]):.2f} deg, roll {math.degrees(std[2]):.2f} deg")
+        return FloorCalibration(
+            status=status, message=message, height_m=mount.height_m, tilt_rad=mount.tilt_rad,
+            roll_rad=mount.roll_rad, plane=np.append(n, d), height_std_m=std[0],
+            tilt_std_rad=std[1], roll_std_rad=std[2], inlier_count=n_inl,
+            inlier_ratio=n_inl / n_cand, residual_rms_m=rms, iterations=iterations,
+            planes=tuple(cands), below_count=n_below, inlier_mask=inl_mask, **base)
+
+    # -------------------------------------------------------------- pieces
+    def _accept(self, normals: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """Hypotheses whose plane is a floor the prior allows (with slack)."""
+        pr, cfg = self.prior, self.config
+        sm, sr = cfg.prior_slack_m, cfg.prior_slack_rad
+        ok = (d >= pr.height_min_m - sm) & (d <= pr.height_max_m + sm)
+        tilt = np.arcsin(np.clip(-normals[:, 2], -1.0, 1.0))
+        roll = np.arctan2(-normals[:, 0], -normals[:, 1])
+        ok &= (tilt >= pr.tilt_min_rad - sr) & (tilt <= pr.tilt_max_rad + sr)
+        ok &= (roll >= pr.roll_min_rad - sr) & (roll <= pr.roll_max_rad + sr)
+        return ok
+
+    def _refine(self, pts: np.ndarray, rays: np.ndarray, sig: np.ndarray, thr: np.ndarray,
+                n: np.ndarray, d: float, inl: np.ndarray, rng: np.random.Generator,
+                rounds: int, allowed: np.ndarray | None = None
+                ) -> tuple[np.ndarray, float, np.ndarray]:
+        """Noise-weighted TLS refit on the inliers, inliers re-selected between rounds
+        (among ``allowed`` points only, when given); stops early once the plane moves less
+        than 0.1 mm and 1e-4 rad."""
+        cfg = self.config
+        for _ in range(rounds):
+            use = inl
+            if use.size > cfg.ground_max_points:  # an even, deterministic subset
+                use = use[:: math.ceil(use.size / cfg.ground_max_points)]
+            nr = np.abs(rays[use] @ n)
+            wts = 1.0 / np.maximum(nr * sig[use], 1e-6) ** 2
+            n_new, d_new = _ransac.weighted_plane_fit(pts[use], wts)
+            if not self._accept(n_new[None, :], np.array([d_new]))[0]:
+                break  # the refit left the prior (degenerate inlier set): keep the plane
+            # re-select the inliers with the refitted plane and the noise expected along its
+            # normal: keeps the bottom of vertical faces (chair legs, cabinet fronts) out
+            res = np.abs(pts @ n_new + d_new)
+            tight = cfg.refit_dist_m + cfg.refit_sigmas * np.abs(rays @ n_new) * sig
+            keep = res <= np.minimum(thr, tight)
+            if allowed is not None:
+                keep &= allowed
+            inl_new = np.flatnonzero(keep)
+            if inl_new.size < 3:
+                break
+            moved = abs(d_new - d) < 1e-4 and float(np.linalg.norm(n_new - n)) < 1e-4
+            n, d, inl = n_new, d_new, inl_new
+            if moved:
+                break
+        return n, d, inl
+
+    def _below_objects(self, zg: np.ndarray, n: np.ndarray, d: float, quantum: float
+                       ) -> np.ndarray:
+        """Grid pixels (flat grid index) with a reading above the plane (beyond its inlier
+        band) within ``foot_px`` image rows above them, bool (G,)."""
+        cfg = self.config
+        gh, gw = self._grid_shape
+        z = zg.astype(np.float64)
+        ok = np.isfinite(z)
+        zz = np.where(ok, z, 0.0)
+        nr = self._grid_rays @ n
+        dist = zz * nr + d
+        sig = np.sqrt(cfg.sigma_m(zz) ** 2 + quantum**2 / 12.0)
+        band = np.minimum(cfg.ransac_dist_m + cfg.ransac_sigmas * sig,
+                          cfg.refit_dist_m + cfg.refit_sigmas * np.abs(nr) * sig)
+        obj = (ok & (dist > band)).reshape(gh, gw)
+        k = max(1, math.ceil(cfg.foot_px / cfg.row_step))
+        blocked = np.zeros_like(obj)
+        for j in range(1, min(k, gh - 1) + 1):
+            blocked[j:] |= obj[:-j]
+        return blocked.ravel()
+
+    def _uncertainty(self, pts: np.ndarray, rays: np.ndarray, sig: np.ndarray,
+                     mount: SensorMount, n: np.ndarray, d: float, pix_flat: np.ndarray
+                     ) -> tuple[tuple[float, float, float], float]:
+        """Standard errors of (height, tilt, roll) and the RMS residual (metres).
+
+        The larger of two estimates: the classical ``(J^T W J)^-1`` scaled by the reduced
+        chi-square and by ``n / independent_points``, and a cluster-robust (sandwich)
+        covariance over image blocks of ``uncertainty_block_px`` pixels, which sees
+        residuals that share a sign over a region (the foot of a wall within the inlier
+        band, quantisation steps) that an independent-noise model cannot.
+        """
+        cfg = self.config
+        t, r = mount.tilt_rad, mount.roll_rad
+        ct, st, cr, sr = math.cos(t), math.sin(t), math.cos(r), math.sin(r)
+        dn_dt = np.array([sr * st, cr * st, -ct])
+        dn_dr = np.array([-cr * ct, sr * ct, 0.0])
+        res = pts @ n + d
+        rms = float(np.sqrt(np.mean(res**2)))
+        s = np.maximum(np.abs(rays @ n) * sig, 1e-6)
+        jac = np.stack([np.ones(len(pts)), pts @ dn_dt, pts @ dn_dr], axis=1) / s[:, None]
+        e = res / s
+        npts = len(pts)
+        dof = max(npts - 3, 1)
+        chi2 = float(e @ e) / dof
+        try:
+            a_inv = np.linalg.inv(jac.T @ jac)
+        except np.linalg.LinAlgError:
+            return (math.inf, math.inf, math.inf), rms
+        cov = a_inv * chi2 * max(1.0, npts / cfg.independent_points)
+        # cluster-robust: per-block sums of the score J_i e_i
+        w = self.camera.width
+        bpx = cfg.uncertainty_block_px
+        nbx = -(-w // bpx)
+        block = (pix_flat // w // bpx) * nbx + (pix_flat % w) // bpx
+        _, inv = np.unique(block, return_inverse=True)
+        g = inv.max() + 1
+        if g >= 2:
+            score = jac * e[:, None]
+            sums = np.stack([np.bincount(inv, weights=score[:, k], minlength=g)
+                             for k in range(3)], axis=1)
+            meat = sums.T @ sums * (g / (g - 1))
+            cov_cl = a_inv @ meat @ a_inv
+            cov = np.maximum(cov, cov_cl) if np.all(np.isfinite(cov_cl)) else cov
+        if cfg.systematic_fraction > 0:
+            # model error: every block may sit off the plane by a share of its inlier band
+            # (the foot of a wall inside the band, a warped floor tile), independently
+            band = cfg.refit_dist_m + cfg.refit_sigmas * np.abs(rays @ n) * sig
+            u = jac / s[:, None]
+            ub = np.stack([np.bincount(inv, weights=u[:, k], minlength=g) for k in range(3)],
+                          axis=1)
+            cnt = np.bincount(inv, minlength=g)
+            off = cfg.systematic_fraction * np.bincount(inv, weights=band, minlength=g) / \
+                np.maximum(cnt, 1)
+            meat_sys = (ub * off[:, None] ** 2).T @ ub
+            cov = cov + a_inv @ meat_sys @ a_inv
+        diag = np.diag(cov)
+        if not np.all(np.isfinite(diag)) or np.any(diag < 0):
+            return (math.inf, math.inf, math.inf), rms
+        sd = np.sqrt(diag)
+        return (float(sd[0]), float(sd[1]), float(sd[2])), rms
+
+
+@functools.lru_cache(maxsize=8)
+def _calibrator(camera: CameraModel, prior: FloorPrior, config: FloorCalibrationConfig
+                ) -> FloorCalibrator:
+    return FloorCalibrator(camera, prior, config)
+
+
+def calibrate_floor(
+    depth: np.ndarray,
+    camera: CameraModel,
+    prior: FloorPrior | None = None,
+    config: FloorCalibrationConfig | None = None,
+    depth_scale: float | None = None,
+    *,
+    encoding: str | None = None,
+    rng: np.random.Generator | None = None,
+    seed: int | None = 0,
+) -> FloorCalibration:
+    """Estimate the camera's height, tilt and roll from the floor in one depth frame.
+
+    Parameters
+    ----------
+    depth : ndarray, shape (H, W), uint16 or float32
+        Depth frame (16UC1 in ``depth_scale`` units per metre, default 1000; or 32FC1
+        metres).  No reading: 0 / NaN / Inf.
+    camera : CameraModel
+    prior : FloorPrior, optional
+        Ranges or rough values; default :meth:`FloorPrior.none`.
+    config : FloorCalibrationConfig, optional
+    depth_scale : float, optional
+    encoding : str, optional
+    rng : numpy Generator, optional
+    seed : int or None
+        Seed of RANSAC's generator when ``rng`` is not given (default 0: reproducible).
+
+    Returns
+    -------
+    FloorCalibration
+        See its attributes; ``result.mount`` is the SensorMount when ``result.has_estimate``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from depthnav import CameraModel, SensorMount
+    >>> from depthnav.geometry.rays import floor_rays
+    >>> cam = CameraModel(160, 120, 142.6, 142.6, 79.5, 59.5)
+    >>> true = SensorMount.from_degrees(0.8, 25.0, 2.0)
+    >>> rz = floor_rays(cam, true)[..., 2]
+    >>> depth = np.where(rz < 0, 0.8 / -rz, np.nan).astype(np.float32)
+    >>> res = calibrate_floor(depth, cam)
+    >>> res.status, round(res.height_m, 4), round(res.mount.tilt_deg, 3)
+    ('ok', 0.8, 25.0)
+    """
+    pr = prior if prior is not None else FloorPrior.none()
+    cfg = config if config is not None else FloorCalibrationConfig()
+    return _calibrator(camera, pr, cfg).calibrate(depth, depth_scale, encoding=encoding,
+                                                  rng=rng, seed=seed)
+
