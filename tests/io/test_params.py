@@ -91,3 +91,14 @@ def test_mount_yaml_round_trip(tmp_path):
     q.write_text("sensor_mount_height: -0.5\nsensor_tilt_angle: 10\n")
     with pytest.raises(ConfigError, match="height_m must be > 0"):
         load_mount_yaml(q)
+
+
+def test_combined_file_leaves_other_nodes_sections_alone(tmp_path):
+    p = tmp_path / "all.yaml"
+    p.write_text("laserscan_kinect:\n  ros__parameters:\n    range_min: 0.5\n"
+                 "depth_sensor_pose:\n  ros__parameters:\n    range_min: 0.9\n"
+                 "    mount_height_min: 0.3\n"
+                 "cliff_detector:\n  ros__parameters:\n    block_size: 8\n")
+    params = load_scan_params(p)
+    assert params.scan == {"range_min": 0.5}
+    assert params.warnings == []

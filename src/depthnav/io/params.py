@@ -29,6 +29,7 @@ __all__ = [
     "SCAN_PARAM_MAP",
     "ScanParams",
     "flatten_ros_params",
+    "node_name",
     "load_mount_yaml",
     "load_scan_params",
     "read_yaml_mapping",
@@ -174,9 +175,25 @@ def typed_param(key: str, value: Any, typ: type, source: str = "") -> Any:
     return value
 
 
+#: sections of a combined parameter file that configure the other nodes of the thesis'
+#: packages (read by the calibration and cliff code, not by the scan conversion)
+OTHER_NODE_SECTIONS = ("depth_sensor_pose", "cliff_detector")
+
+
+def node_name(key: Any) -> str:
+    """``/ns/node`` or ``node`` -> ``node`` (the last component of a section key)."""
+    return str(key).strip("/").split("/")[-1]
+
+
 def scan_params_from_mapping(data: Mapping[str, Any], source: str = "") -> ScanParams:
-    """Map a (ROS) parameter mapping onto ScanConfig fields and mount values."""
-    flat = flatten_ros_params(data)
+    """Map a (ROS) parameter mapping onto ScanConfig fields and mount values.
+
+    Sections of a combined file named ``depth_sensor_pose`` or ``cliff_detector`` are left
+    to those tools (their ``range_min`` and the like are not the scan's).
+    """
+    own = {k: v for k, v in data.items()
+           if not (isinstance(v, Mapping) and node_name(k) in OTHER_NODE_SECTIONS)}
+    flat = flatten_ros_params(own)
     out = ScanParams(source=source)
     for key, value in flat.items():
         base = key.rsplit(".", 1)[-1]
