@@ -35,7 +35,7 @@ from depthnav.core.errors import InputError
 from depthnav.io.atomic import atomic_path, atomic_write_text
 from depthnav.nav.maps import OccupancyGrid
 
-__all__ = ["MAP_MODES", "MapMetadata", "load_map", "load_map_image", "save_map"]
+__all__ = ["MAP_MODES", "MapMetadata", "load_map", "load_map_image", "parse_map_yaml", "save_map"]
 
 log = logging.getLogger(__name__)
 

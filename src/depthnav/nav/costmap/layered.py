@@ -1,0 +1,243 @@
+"""LayeredCostmap (costmap_2d ``LayeredCostmap`` + ``Costmap2DROS`` parameters).
+
+The master :class:`Costmap2D` is rebuilt each update from the layers in order:
+``update_bounds`` of every layer (union of the windows they change), reset of that cell
+window in the master, then ``update_costs`` of every layer inside it.  A global costmap
+takes the static map's geometry (cells, resolution, origin and its yaw); a rolling
+window (``rolling_window``) is ``width x height`` metres, axis aligned, and re-centred on
+the robot every update, its layers keeping the cells that stay inside.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from depthnav.core.errors import ConfigError
+from depthnav.core.validate import require_positive
+from depthnav.nav.costmap.cliff_layer import CliffLayer, CliffLayerConfig
+from depthnav.nav.costmap.costmap2d import FREE_SPACE, NO_INFORMATION, Bounds, Costmap2D
+from depthnav.nav.costmap.inflation_layer import InflationLayer, InflationLayerConfig
+from depthnav.nav.costmap.layer import CellWindow, CostmapLayer, Pose2D
+from depthnav.nav.costmap.obstacle_layer import ObstacleLayer, ObstacleLayerConfig
+from depthnav.nav.costmap.static_layer import StaticLayer, StaticLayerConfig
+from depthnav.nav.footprint import Footprint, parse_footprint
+from depthnav.nav.maps import GridGeometry, OccupancyGrid
+
+__all__ = ["CostmapConfig", "LayeredCostmap", "make_costmap"]
+
+
+@dataclass(frozen=True)
+class CostmapConfig:
+    """Costmap2DROS parameters (costmap_2d names; metres, Hz).
+
+    global_frame, robot_base_frame : str
+    update_frequency, publish_frequency : float, Hz (>= 0)
+    rolling_window : bool
+    width, height : float, m (> 0) -- used when rolling or without a static map
+    resolution : float, m (> 0)
+    origin_x, origin_y : float, m -- of a fixed costmap without a static map
+    track_unknown_space : bool -- master default NO_INFORMATION instead of FREE
+    footprint : [[x, y], ...] or "[[x, y], ...]" or None (>= 3 points)
+    robot_radius : float, m -- used when footprint is None
+    footprint_padding : float, m
+    transform_tolerance : float, s (informational)
+    """
+
+    global_frame: str = "map"
+    robot_base_frame: str = "base_link"
+    update_frequency: float = 5.0
+    publish_frequency: float = 0.0
+    rolling_window: bool = False
+    width: float = 10.0
+    height: float = 10.0
+    resolution: float = 0.05
+    origin_x: float = 0.0
+    origin_y: float = 0.0
+    track_unknown_space: bool = False
+    footprint: tuple[tuple[float, float], ...] | None = None
+    robot_radius: float = 0.46
+    footprint_padding: float = 0.01
+    transform_tolerance: float = 0.3
+
+    def __post_init__(self) -> None:
+        for f in ("update_frequency", "publish_frequency", "transform_tolerance"):
+            object.__setattr__(self, f, require_positive(f, getattr(self, f), allow_zero=True))
+        for f in ("width", "height", "resolution"):
+            object.__setattr__(self, f, require_positive(f, getattr(self, f)))
+        object.__setattr__(self, "footprint", parse_footprint(self.footprint))
+        # validated (negative radius, padding) by Footprint
+        self.make_footprint()
+
+    def make_footprint(self) -> Footprint:
+        return Footprint(self.footprint, self.robot_radius, self.footprint_padding)
+
+    @property
+    def size_cells(self) -> tuple[int, int]:
+        """(size_x, size_y) of a rolling / map-less costmap."""
+        return (int(round(self.width / self.resolution)), int(round(self.height / self.resolution)))
+
+
+class LayeredCostmap:
+    """A master costmap composed from layers in order.
+
+    Parameters
+    ----------
+    config : CostmapConfig
+    layers : sequence of CostmapLayer
+        In update order (costmap_2d ``plugins``): usually static, obstacle, cliff, inflation.
+    map_geometry : GridGeometry, optional
+        Geometry of a non-rolling costmap; default: the first StaticLayer's map, else
+        ``width x height`` at ``(origin_x, origin_y)``.
+    """
+
+    def __init__(self, config: CostmapConfig, layers: Sequence[CostmapLayer] = (),
+                 map_geometry: GridGeometry | None = None) -> None:
+        self.config = config
+        self.layers: list[CostmapLayer] = []
+        self.footprint = config.make_footprint()
+        default = NO_INFORMATION if config.track_unknown_space else FREE_SPACE
+        nx, ny = config.size_cells
+        if config.rolling_window:
+            geom = GridGeometry(nx, ny, config.resolution, -nx * config.resolution / 2,
+                                -ny * config.resolution / 2, 0.0)
+        elif map_geometry is not None:
+            geom = map_geometry
+        else:
+            static = next((ly for ly in layers if isinstance(ly, StaticLayer)), None)
+            geom = (static.grid.geometry if static is not None else
+                    GridGeometry(nx, ny, config.resolution, config.origin_x, config.origin_y))
+        self.costmap = Costmap2D.from_geometry(geom, default)
+        self._initialised = False
+        self.last_window: CellWindow = (0, 0, 0, 0)
+        self.updates = 0
+        for layer in layers:
+            self.add_layer(layer)
+
+    # -- composition ------------------------------------------------------------------
+    def add_layer(self, layer: CostmapLayer) -> None:
+        if not isinstance(layer, CostmapLayer):
+            raise ConfigError(f"{layer!r} does not implement the CostmapLayer protocol")
+        if any(ly.name == layer.name for ly in self.layers):
+            raise ConfigError(f"a layer named {layer.name!r} is already in the costmap")
+        if isinstance(layer, InflationLayer):
+            layer.set_inscribed_radius(self.footprint.inscribed_radius_m)
+        layer.match_size(self.costmap)
+        self.layers.append(layer)
+
+    def layer(self, name: str) -> CostmapLayer:
+        for ly in self.layers:
+            if ly.name == name:
+                return ly
+        known = ", ".join(ly.name for ly in self.layers) or "none"
+        raise ConfigError(f"no costmap layer named {name!r} (layers: {known})")
+
+    def layers_of(self, kind: type) -> list:
+        return [ly for ly in self.layers if isinstance(ly, kind)]
+
+    @property
+    def obstacle_layers(self) -> list[ObstacleLayer]:
+        return self.layers_of(ObstacleLayer)
+
+    @property
+    def is_rolling(self) -> bool:
+        return self.config.rolling_window
+
+    @property
+    def inscribed_radius_m(self) -> float:
+        return self.footprint.inscribed_radius_m
+
+    @property
+    def circumscribed_radius_m(self) -> float:
+        return self.footprint.circumscribed_radius_m
+
+    def set_footprint(self, footprint: Footprint) -> None:
+        self.footprint = footprint
+        for ly in self.layers_of(InflationLayer):
+            ly.set_inscribed_radius(footprint.inscribed_radius_m)
+
+    # -- update -----------------------------------------------------------------------
+    def update_map(self, robot_pose: Pose2D) -> CellWindow:
+        """One costmap update at the robot pose (world frame); returns the cell window."""
+        x, y, yaw = (float(v) for v in robot_pose)
+        cm = self.costmap
+        if self.is_rolling:
+            cm.update_origin(x - cm.geometry.size_x_m / 2.0, y - cm.geometry.size_y_m / 2.0)
+            for ly in self.layers:
+                ly.match_size(cm)
+        fp_world = self.footprint.transformed(x, y, yaw)
+        bounds = Bounds.empty()
+        for ly in self.layers:
+            if hasattr(ly, "set_footprint"):
+                ly.set_footprint(fp_world)
+            bounds = ly.update_bounds((x, y, yaw), bounds)
+        if not self._initialised:
+            window = (0, 0, cm.size_x, cm.size_y)
+            self._initialised = True
+        else:
+            window = cm.world_bounds_to_cells(bounds)
+        if window[2] > window[0] and window[3] > window[1]:
+            cm.reset(window)
+            for ly in self.layers:
+                if ly.enabled:
+                    ly.update_costs(cm, window)
+        self.last_window = window
+        self.updates += 1
+        return window
+
+    def request_full_update(self) -> None:
+        """Make the next :meth:`update_map` rebuild the whole master (e.g. after a layer's
+        cells were changed from outside the update cycle)."""
+        self._initialised = False
+
+    def reset_layers(self) -> None:
+        """Reset the master and every layer (Nav2 ``resetLayers``); the next update is full."""
+        self.costmap.reset()
+        for ly in self.layers:
+            ly.reset()
+        self._initialised = False
+
+    def clear_obstacles_outside(self, x_m: float, y_m: float, reset_distance: float) -> None:
+        """ClearCostmapRecovery on the obstacle layers: forget marks outside the square of
+        side ``reset_distance`` (m) centred on the robot; the next update is full."""
+        require_positive("reset_distance", reset_distance, allow_zero=True)
+        for ly in self.obstacle_layers:
+            ly.clear_outside(x_m, y_m, reset_distance)
+        self._initialised = False
+
+    def cost_at(self, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
+        return self.costmap.cost_at(x_m, y_m)
+
+
+def make_costmap(
+    config: CostmapConfig,
+    grid: OccupancyGrid | None = None,
+    *,
+    static: StaticLayerConfig | None = None,
+    obstacle: ObstacleLayerConfig | None = None,
+    cliff: CliffLayerConfig | None = None,
+    inflation: InflationLayerConfig | None = None,
+    use_static: bool | None = None,
+) -> LayeredCostmap:
+    """Build the usual stack: static (when a map is given), obstacle (when configured),
+    cliff (when configured), inflation (always, default parameters if not given).
+
+    A rolling costmap gets no static layer unless ``use_static`` is True.
+    """
+    layers: list[CostmapLayer] = []
+    if use_static is None:
+        use_static = grid is not None and not config.rolling_window
+    if use_static:
+        if grid is None:
+            raise ConfigError("use_static needs a map (grid)")
+        layers.append(StaticLayer(grid, static))
+    if obstacle is not None:
+        layers.append(ObstacleLayer(obstacle))
+    if cliff is not None:
+        layers.append(CliffLayer(cliff))
+    layers.append(InflationLayer(inflation))
+    geom = grid.geometry if (grid is not None and not config.rolling_window) else None
+    return LayeredCostmap(config, layers, map_geometry=geom)
+

@@ -1,0 +1,322 @@
+"""ObstacleLayer (costmap_2d): marking and ray-trace clearing from LaserScans.
+
+Each observation source (costmap_2d ``observation_sources``) delivers LaserScans together
+with the pose of the scan frame in the costmap's world frame, ``(x_m, y_m, z_m, yaw_rad)``
+(the scan plane is horizontal: depthnav's converted scans live in the floor frame under
+the camera, lasers are mounted level).  Per update (ROS 1 ObstacleLayer::updateBounds):
+
+1. clearing: for every clearing source, every return is ray-traced from the sensor
+   origin and the cells on the way become FREE; rays are truncated to
+   ``raytrace_range`` and clipped to the grid (Bresenham, the last cell included);
+2. marking: every return of a marking source that lies closer than ``obstacle_range``
+   to the sensor and whose height is within ``[min_obstacle_height,
+   max_obstacle_height]`` (and below the layer's ``max_obstacle_height``) makes its
+   cell LETHAL.
+
+Returns are the finite ranges in ``[range_min, range_max)``; with ``inf_is_valid`` a
+``+inf`` reading (nothing within range, REP 117) becomes ``range_max - 1e-4`` first, as
+costmap_2d's ``laserScanValidInfCallback`` does, so it clears but (being beyond
+obstacle_range in practice) does not mark.  NaN and ``-inf`` are dropped.
+
+The layer keeps its own grid (NO_INFORMATION where never seen when
+``track_unknown_space``, else FREE) and writes it into the master with
+``combination_method`` 1 = maximum (default) or 0 = overwrite.  With
+``footprint_clearing_enabled`` the cells under the robot's footprint are cleared.
+With ``observation_persistence`` 0 only the latest scan of each source is used (and
+reused every update until a newer one arrives); > 0 keeps scans younger than that many
+seconds (their stamps, or the ``time_s`` passed to :meth:`ObstacleLayer.add_scan`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from depthnav.core.errors import ConfigError
+from depthnav.core.laserscan import LaserScan
+from depthnav.core.validate import require_int_range, require_positive
+from depthnav.nav.costmap import _kernels
+from depthnav.nav.costmap.costmap2d import (
+    FREE_SPACE,
+    LETHAL_OBSTACLE,
+    NO_INFORMATION,
+    Bounds,
+    Costmap2D,
+    update_with_max,
+    update_with_overwrite,
+)
+from depthnav.nav.costmap.layer import CellWindow, Pose2D
+
+__all__ = [
+    "ObservationSource",
+    "ObstacleLayer",
+    "ObstacleLayerConfig",
+    "SensorPose",
+    "scan_to_points",
+]
+
+#: (x_m, y_m, z_m, yaw_rad) of a scan frame in the costmap's world frame.
+SensorPose = tuple[float, float, float, float]
+
+
+@dataclass(frozen=True)
+class ObservationSource:
+    """One costmap_2d observation source (LaserScan data_type), same parameter names.
+
+    name : str
+        Key of the source (ROS: the entry of ``observation_sources``).
+    topic, sensor_frame : str
+        Informational (no TF here: the pose comes with each scan).
+    marking, clearing : bool
+    obstacle_range : float, m, default 2.5
+    raytrace_range : float, m, default 3.0
+    min_obstacle_height, max_obstacle_height : float, m, defaults 0.0, 2.0
+    inf_is_valid : bool, default False
+    expected_update_rate : float, s (0 = not checked)
+    observation_persistence : float, s (0 = latest scan only)
+    """
+
+    name: str
+    topic: str = ""
+    sensor_frame: str = ""
+    data_type: str = "LaserScan"
+    marking: bool = True
+    clearing: bool = False
+    obstacle_range: float = 2.5
+    raytrace_range: float = 3.0
+    min_obstacle_height: float = 0.0
+    max_obstacle_height: float = 2.0
+    inf_is_valid: bool = False
+    expected_update_rate: float = 0.0
+    observation_persistence: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not self.name:
+            raise ConfigError("observation source name must be a non-empty string")
+        if self.data_type != "LaserScan":
+            raise ConfigError(
+                f"observation source {self.name}: data_type must be 'LaserScan' "
+                f"(depthnav converts depth to scans), got {self.data_type!r}"
+            )
+        for f in ("obstacle_range", "raytrace_range", "expected_update_rate",
+                  "observation_persistence"):
+            object.__setattr__(self, f, require_positive(f"{self.name}.{f}", getattr(self, f),
+                                                         allow_zero=True))
+        if self.min_obstacle_height > self.max_obstacle_height:
+            raise ConfigError(
+                f"observation source {self.name}: min_obstacle_height "
+                f"{self.min_obstacle_height!r} > max_obstacle_height {self.max_obstacle_height!r}"
+            )
+
+
+@dataclass(frozen=True)
+class ObstacleLayerConfig:
+    """costmap_2d ObstacleLayer parameters.
+
+    observation_sources : tuple of ObservationSource
+    max_obstacle_height : float, m, default 2.0
+    track_unknown_space : bool, default False
+    combination_method : int, 0 overwrite or 1 maximum (default)
+    footprint_clearing_enabled : bool, default True
+    enabled : bool
+    """
+
+    observation_sources: tuple[ObservationSource, ...] = field(default_factory=tuple)
+    max_obstacle_height: float = 2.0
+    track_unknown_space: bool = False
+    combination_method: int = 1
+    footprint_clearing_enabled: bool = True
+    enabled: bool = True
+
+    def __post_init__(self) -> None:
+        srcs = tuple(self.observation_sources)
+        object.__setattr__(self, "observation_sources", srcs)
+        names = [s.name for s in srcs]
+        if len(set(names)) != len(names):
+            raise ConfigError(f"observation_sources names must be unique, got {names}")
+        require_int_range("combination_method", self.combination_method, 0, 1)
+
+    def source(self, name: str) -> ObservationSource:
+        for s in self.observation_sources:
+            if s.name == name:
+                return s
+        known = ", ".join(s.name for s in self.observation_sources) or "none"
+        raise ConfigError(f"unknown observation source {name!r} (configured: {known})")
+
+
+def scan_to_points(scan: LaserScan, sensor_pose: SensorPose, inf_is_valid: bool = False,
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """LaserScan -> world-frame returns (x, y) float64 arrays (see the module docstring)."""
+    r = scan.ranges.astype(np.float64)
+    if inf_is_valid:
+        r = np.where(np.isposinf(r), scan.range_max - 1e-4, r)
+    ok = np.isfinite(r) & (r >= scan.range_min) & (r < scan.range_max)
+    if inf_is_valid:
+        # the replaced readings sit at range_max - 1e-4 < range_max: kept
+        ok |= np.isposinf(scan.ranges)
+    a = scan.angles()[ok] + sensor_pose[3]
+    rr = r[ok]
+    return sensor_pose[0] + rr * np.cos(a), sensor_pose[1] + rr * np.sin(a)
+
+
+@dataclass
+class _Observation:
+    x: np.ndarray
+    y: np.ndarray
+    origin: SensorPose
+    time_s: float
+
+
+class ObstacleLayer:
+    """Marks and clears from LaserScans; see the module docstring.
+
+    Parameters
+    ----------
+    config : ObstacleLayerConfig
+    name : str
+    """
+
+    def __init__(self, config: ObstacleLayerConfig | None = None,
+                 name: str = "obstacle_layer") -> None:
+        self.config = config or ObstacleLayerConfig()
+        self.name = name
+        self.enabled = self.config.enabled
+        self.grid: Costmap2D | None = None
+        self._obs: dict[str, list[_Observation]] = {s.name: [] for s in
+                                                    self.config.observation_sources}
+        self._footprint_world: np.ndarray | None = None
+        self.footprint_polygon: np.ndarray | None = None
+        self.last_time_s = 0.0
+
+    @property
+    def default_value(self) -> int:
+        return NO_INFORMATION if self.config.track_unknown_space else FREE_SPACE
+
+    # -- observations -----------------------------------------------------------------
+    def add_scan(self, source: str, scan: LaserScan, sensor_pose: SensorPose,
+                 time_s: float | None = None) -> None:
+        """Queue ``scan`` from ``source`` taken at ``sensor_pose`` (world frame).
+
+        ``time_s`` defaults to the scan's stamp (ns -> s) or the last time seen.
+        """
+        src = self.config.source(source)
+        if len(sensor_pose) != 4:
+            raise ConfigError(f"sensor_pose must be (x, y, z, yaw), got {sensor_pose!r}")
+        pose = tuple(float(v) for v in sensor_pose)
+        if time_s is None:
+            time_s = scan.stamp * 1e-9 if scan.stamp is not None else self.last_time_s
+        self.last_time_s = max(self.last_time_s, float(time_s))
+        x, y = scan_to_points(scan, pose, src.inf_is_valid)
+        ob = _Observation(x, y, pose, float(time_s))
+        buf = self._obs[source]
+        if src.observation_persistence <= 0.0:
+            buf.clear()
+            buf.append(ob)
+        else:
+            buf.append(ob)
+            keep = self.last_time_s - src.observation_persistence
+            self._obs[source] = [o for o in buf if o.time_s >= keep]
+
+    def add_points(self, source: str, x_m: np.ndarray, y_m: np.ndarray, sensor_pose: SensorPose,
+                   time_s: float = 0.0) -> None:
+        """Queue already-projected world-frame returns (x, y) of ``source``."""
+        self.config.source(source)
+        pose = tuple(float(v) for v in sensor_pose)
+        self._obs[source] = [_Observation(np.asarray(x_m, np.float64),
+                                          np.asarray(y_m, np.float64), pose, float(time_s))]
+
+    def clear_observations(self) -> None:
+        for k in self._obs:
+            self._obs[k] = []
+
+    def set_footprint(self, polygon_world: np.ndarray | None) -> None:
+        """The robot footprint in the world frame (M, 2) for footprint clearing."""
+        self._footprint_world = None if polygon_world is None else np.asarray(polygon_world,
+                                                                              np.float64)
+
+    # -- layer protocol ---------------------------------------------------------------
+    def match_size(self, master: Costmap2D) -> None:
+        g = master.geometry
+        if self.grid is None or self.grid.size_x != g.width or self.grid.size_y != g.height \
+                or self.grid.resolution_m != g.resolution_m \
+                or self.grid.origin_yaw_rad != g.origin_yaw_rad:
+            self.grid = Costmap2D.from_geometry(g, self.default_value)
+        elif self.grid.geometry != g:
+            self.grid.update_origin(g.origin_x_m, g.origin_y_m)
+
+    def update_bounds(self, robot_pose: Pose2D, bounds: Bounds) -> Bounds:
+        if not self.enabled or self.grid is None:
+            return bounds
+        grid = self.grid
+        geom = grid.geometry
+        res = geom.resolution_m
+        # 1. clearing
+        for src in self.config.observation_sources:
+            if not src.clearing:
+                continue
+            for ob in self._obs[src.name]:
+                gox, goy = geom.world_to_grid(ob.origin[0], ob.origin[1])
+                gx, gy = geom.world_to_grid(ob.x, ob.y)
+                _kernels.raytrace_clear(grid.data, float(gox), float(goy), gx, gy,
+                                        float(self.cell_raytrace_range(src.raytrace_range, res)),
+                                        np.uint8(FREE_SPACE))
+                r = src.raytrace_range
+                bounds = bounds.expand(ob.origin[0] - r, ob.origin[1] - r, ob.origin[0] + r,
+                                       ob.origin[1] + r)
+        # 2. marking
+        for src in self.config.observation_sources:
+            if not src.marking:
+                continue
+            zmax = min(src.max_obstacle_height, self.config.max_obstacle_height)
+            for ob in self._obs[src.name]:
+                z = ob.origin[2]
+                if z < src.min_obstacle_height or z > zmax or ob.x.size == 0:
+                    continue
+                d2 = (ob.x - ob.origin[0]) ** 2 + (ob.y - ob.origin[1]) ** 2
+                m = d2 < src.obstacle_range ** 2
+                if not m.any():
+                    continue
+                gx, gy = geom.world_to_grid(ob.x[m], ob.y[m])
+                _kernels.mark_points(grid.data, gx, gy, np.uint8(LETHAL_OBSTACLE))
+                bounds = bounds.expand_points(ob.x[m], ob.y[m])
+        # 3. footprint clearing
+        if self.config.footprint_clearing_enabled and self._footprint_world is not None:
+            fp = self._footprint_world
+            gx, gy = geom.world_to_grid(fp[:, 0], fp[:, 1])
+            _kernels.fill_polygon(grid.data, np.ascontiguousarray(gx), np.ascontiguousarray(gy),
+                                  np.uint8(FREE_SPACE))
+            bounds = bounds.expand_points(fp[:, 0], fp[:, 1])
+        return bounds
+
+    def update_costs(self, master: Costmap2D, window: CellWindow) -> None:
+        if not self.enabled or self.grid is None:
+            return
+        if self.config.combination_method == 1:
+            update_with_max(master, self.grid.data, window)
+        else:
+            update_with_overwrite(master, self.grid.data, window)
+
+    def reset(self) -> None:
+        """Forget every mark and observation."""
+        if self.grid is not None:
+            self.grid.reset()
+        self.clear_observations()
+
+    def clear_outside(self, x_m: float, y_m: float, reset_distance: float) -> None:
+        """ClearCostmapRecovery: reset the cells outside the axis-aligned square of side
+        ``reset_distance`` centred on (x, y) (world frame).  The latest observations are
+        kept (as costmap_2d's buffers): the next update marks what the sensors see now."""
+        if self.grid is None:
+            return
+        h = reset_distance / 2.0
+        keep = self.grid.world_bounds_to_cells(Bounds(x_m - h, y_m - h, x_m + h, y_m + h))
+        saved = self.grid.data[keep[1]:keep[3], keep[0]:keep[2]].copy()
+        self.grid.reset()
+        self.grid.data[keep[1]:keep[3], keep[0]:keep[2]] = saved
+
+    @staticmethod
+    def cell_raytrace_range(raytrace_range: float, resolution_m: float) -> int:
+        """costmap_2d cellDistance(raytrace_range): ceil(range / resolution) cells."""
+        return int(max(0.0, math.ceil(raytrace_range / resolution_m - 1e-9)))
