@@ -38,7 +38,8 @@ def test_exact_kernel_matches_reference_and_limits(mount, config, depth):
     conv = DepthToScan(CAM, config, mount)
     scan = conv.convert(depth)
     ref, _ = conv.convert_reference(depth)
-    np.testing.assert_allclose(scan.ranges, ref.ranges, rtol=2e-6)  # NaN/inf must match
+    # NaN / inf must match; atol: squaring a depth below 1e-19 m underflows to a 0 range
+    np.testing.assert_allclose(scan.ranges, ref.ranges, rtol=2e-6, atol=1e-6)
     fin = scan.ranges[np.isfinite(scan.ranges)]
     assert np.all(fin >= np.float32(config.range_min))
     assert np.all(fin <= np.float32(config.range_max))
