@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import argparse
 import math
+from typing import TYPE_CHECKING
 
 from depthnav.core.errors import ConfigError
+
+if TYPE_CHECKING:
+    from depthnav.geometry.mount import SensorMount
 
 __all__ = ["add_mount_arguments", "mount_from_args", "positive_float"]
 
@@ -21,7 +25,7 @@ def positive_float(text: str) -> float:
     return v
 
 
-def add_mount_arguments(p: argparse.ArgumentParser, required: bool = False) -> None:
+def add_mount_arguments(p: argparse.ArgumentParser) -> None:
     """--height (m), --tilt (deg, positive down), --roll (deg, right side down), --mount YAML."""
     g = p.add_argument_group("camera mount")
     g.add_argument("--height", type=float, metavar="M", help="optical centre above floor, m")
@@ -33,7 +37,7 @@ def add_mount_arguments(p: argparse.ArgumentParser, required: bool = False) -> N
                         "sensor_roll_angle [deg]), e.g. written by 'depthnav calibrate --out'")
 
 
-def mount_from_args(args: argparse.Namespace, required: bool = True):
+def mount_from_args(args: argparse.Namespace, required: bool = True) -> SensorMount | None:
     """Build a SensorMount from --mount and/or --height/--tilt/--roll (flags override file)."""
     from depthnav.geometry.mount import SensorMount
     from depthnav.io.params import load_mount_yaml
