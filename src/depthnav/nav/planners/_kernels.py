@@ -203,7 +203,7 @@ def astar(data, lut, lethal, nx, ny, start, goal, neutral, potential, closed, di
     neutral (admissible and consistent: a straight step costs >= neutral).  The open
     list is a circular array of buckets of width 1 cost unit (f is monotone with a
     consistent heuristic), LIFO inside a bucket (ties go to the most recent, deepest
-    cell): O(1) push and pop, costs optimal to
+    cell), popped entries recycled through a free list: O(1) push and pop, costs optimal to
     within one unit (a free cell costs ``neutral`` = 50).  ``goal < 0`` expands every
     reachable cell (Dijkstra order).  Returns (reached, cells_expanded).
     """
@@ -241,6 +241,7 @@ def astar(data, lut, lethal, nx, ny, start, goal, neutral, potential, closed, di
     head[cur & mask] = 0
     count = 1
     expanded = 0
+    free = -1
     offs = np.array([1, -1, nx, -nx, nx + 1, nx - 1, -nx + 1, -nx - 1], np.int64)
     ox = np.array([1, -1, 0, 0, 1, -1, 1, -1], np.int64)
     oy = np.array([0, 0, 1, -1, 1, 1, -1, -1], np.int64)
@@ -251,6 +252,8 @@ def astar(data, lut, lethal, nx, ny, start, goal, neutral, potential, closed, di
         head[cur & mask] = e_next[e]
         count -= 1
         n = e_idx[e]
+        e_next[e] = free  # recycle the entry: the open list stays small and cache-hot
+        free = e
         if closed[n]:
             continue
         closed[n] = True
@@ -295,18 +298,23 @@ def astar(data, lut, lethal, nx, ny, start, goal, neutral, potential, closed, di
                 b = int(g + h)
                 if b < cur:
                     b = cur
-                if m == cap:
-                    cap *= 2
-                    n1 = np.empty(cap, np.int32)
-                    n2 = np.empty(cap, np.int32)
-                    n1[:m] = e_idx[:m]
-                    n2[:m] = e_next[:m]
-                    e_idx = n1
-                    e_next = n2
-                e_idx[m] = nb
-                e_next[m] = head[b & mask]
-                head[b & mask] = m
-                m += 1
+                if free >= 0:
+                    slot = free
+                    free = e_next[free]
+                else:
+                    if m == cap:
+                        cap *= 2
+                        n1 = np.empty(cap, np.int32)
+                        n2 = np.empty(cap, np.int32)
+                        n1[:m] = e_idx[:m]
+                        n2[:m] = e_next[:m]
+                        e_idx = n1
+                        e_next = n2
+                    slot = m
+                    m += 1
+                e_idx[slot] = nb
+                e_next[slot] = head[b & mask]
+                head[b & mask] = slot
                 count += 1
     return False, expanded
 
