@@ -201,3 +201,19 @@ def test_run_folder_is_also_a_depth_source_equal_to_its_bag(tmp_path):
     for (_, ma), (_, mb) in zip(a, b, strict=True):
         np.testing.assert_array_equal(ma.ranges, mb.ranges)
         assert ma.header.stamp == mb.header.stamp
+
+
+def test_converted_depth_scan_goes_to_scan2(tmp_path):
+    run = _hand_run(tmp_path / "run")
+    st = [T0 + i * 33_333_333 for i in range(4)]
+    np.savez(run / "depth_scan.npz", stamps_ns=np.array(st[::2], np.int64),
+             ranges=np.array([[1.5, np.inf, np.nan], [1.25, 2.0, np.inf]], np.float32),
+             angle_min=-0.1, angle_max=0.1, angle_increment=0.1, time_increment=0.0,
+             scan_time=1 / 30, range_min=0.4, range_max=5.0,
+             frame_id=np.array("camera_depth_frame"))
+    counts = run_folder_to_bag(run, tmp_path / "run.mcap")
+    assert counts["/scan2"] == 2 and counts["/scan"] == 3
+    b = _read(tmp_path / "run.mcap")
+    t, msg = b["/scan2"][1]
+    assert t == st[2] and msg.header.frame_id == "camera_depth_frame"
+    assert list(msg.ranges[:2]) == [1.25, 2.0] and math.isinf(msg.ranges[2])

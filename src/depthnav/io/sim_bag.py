@@ -8,6 +8,9 @@ topic                       type                        from
 /camera/depth/image_raw     sensor_msgs/Image 16UC1 mm  ``depth/*.png`` (``depth.csv`` stamps)
 /camera/depth/camera_info   sensor_msgs/CameraInfo      ``camera_info.yaml``, one per frame
 /scan                       sensor_msgs/LaserScan       ``laser.npz`` (when the robot has one)
+/scan2                      sensor_msgs/LaserScan       ``depth_scan.npz``: the depth camera
+                                                        converted by depthnav (written by
+                                                        ``depthnav navigate``; the thesis' name)
 /odom                       nav_msgs/Odometry           ``odom.csv`` (encoder dead reckoning),
                                                         frame ``odom``, child ``base_link``
 /imu                        sensor_msgs/Imu             ``imu.csv`` (orientation not given:
@@ -41,6 +44,7 @@ SIM_TOPICS = {
     "depth": "/camera/depth/image_raw",
     "camera_info": "/camera/depth/camera_info",
     "scan": "/scan",
+    "depth_scan": "/scan2",
     "odom": "/odom",
     "imu": "/imu",
     "ground_truth": "/ground_truth/odom",
@@ -124,16 +128,18 @@ def run_folder_to_bag(run_dir: str | Path, out_path: str | Path, force: bool = F
     imu = _columns(run / "imu.csv", ("stamp_ns", "gyro_z", "acc_x", "acc_y", "acc_z"))
     gt = _columns(run / "ground_truth.csv", ("stamp_ns", "x", "y", "yaw", "v", "w"))
     cmd = _columns(run / "cmd_vel.csv", ("stamp_ns", "v", "w"))
-    laser = None
-    if (run / "laser.npz").is_file():
-        with np.load(run / "laser.npz", allow_pickle=False) as z:
-            laser = {k: z[k] for k in z.files}
+    scans: dict[str, dict[str, Any] | None] = {"scan": None, "depth_scan": None}
+    for kind, name in (("scan", "laser.npz"), ("depth_scan", "depth_scan.npz")):
+        if (run / name).is_file():
+            with np.load(run / name, allow_pickle=False) as z:
+                scans[kind] = {k: z[k] for k in z.files}
 
     events: list[tuple[int, int, str, int]] = []
     for kind, prio, stamps in (
         ("depth", 0, depth["stamp_ns"]), ("odom", 1, odom["stamp_ns"]),
         ("imu", 2, imu["stamp_ns"]), ("gt", 3, gt["stamp_ns"]), ("cmd", 4, cmd["stamp_ns"]),
-        ("scan", 5, laser["stamps_ns"] if laser is not None else np.zeros(0, np.int64)),
+        *((kind, 5 + j, sc["stamps_ns"]) for j, (kind, sc) in enumerate(scans.items())
+          if sc is not None),
     ):
         events.extend((int(s), prio, kind, i) for i, s in enumerate(stamps))
     events.sort()
@@ -186,9 +192,9 @@ def run_folder_to_bag(run_dir: str | Path, out_path: str | Path, force: bool = F
                 msg = twist_t(linear=vec(x=float(cmd["v"][i]), y=0.0, z=0.0),
                               angular=vec(x=0.0, y=0.0, z=float(cmd["w"][i])))
                 w.write_msg(SIM_TOPICS["cmd_vel"], "geometry_msgs/msg/Twist", msg, t)
-            elif kind == "scan" and laser is not None:
-                w.write_msg(SIM_TOPICS["scan"], "sensor_msgs/msg/LaserScan",
-                            f.laser_scan(_laser_scan(laser, i, t)), t)
+            elif kind in scans:
+                w.write_msg(SIM_TOPICS[kind], "sensor_msgs/msg/LaserScan",
+                            f.laser_scan(_laser_scan(scans[kind], i, t)), t)
         counts = dict(w.counts)
     return counts
 
