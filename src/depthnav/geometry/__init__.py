@@ -6,7 +6,6 @@ from depthnav.geometry.mount import SensorMount, rotation_floor_from_optical
 from depthnav.geometry.rays import (
     floor_depth_m,
     floor_rays,
-    horizon_row,
     ray_angle_linear_rad,
     ray_angle_rad,
     tilt_compensation_factor,
@@ -17,7 +16,6 @@ __all__ = [
     "SensorMount",
     "floor_depth_m",
     "floor_rays",
-    "horizon_row",
     "ray_angle_linear_rad",
     "ray_angle_rad",
     "rotation_floor_from_optical",

@@ -7,8 +7,6 @@ floor frame (x forward, y left, z up; see :mod:`depthnav.geometry.mount`).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from depthnav.geometry.camera import CameraModel
@@ -69,9 +67,3 @@ def floor_rays(camera: CameraModel, mount: SensorMount, u: np.ndarray | None = N
         xn, yn = camera.normalized_coords(u, v)
         rays_cam = np.stack([xn, yn, np.ones_like(xn)], axis=-1)
     return rays_cam @ mount.rotation_floor_from_optical().T
-
-
-def horizon_row(camera: CameraModel, mount: SensorMount) -> float:
-    """Row (fractional) of the horizon on the image centre column (no roll): rays below it hit
-    the floor.  ``cy - fy tan(alpha)``."""
-    return camera.cy - camera.fy * math.tan(mount.tilt_rad)

@@ -26,6 +26,7 @@ from depthnav.geometry.mount import SensorMount
 from depthnav.io.atomic import atomic_write_text
 
 __all__ = [
+    "NO_EFFECT_KEYS",
     "SCAN_PARAM_MAP",
     "ScanParams",
     "flatten_ros_params",
@@ -68,15 +69,18 @@ MOUNT_PARAM_MAP: dict[str, str] = {
     "sensor_roll_angle": "roll_deg",
 }
 
-#: keys of those packages that have no meaning offline (accepted with a note)
-NO_EFFECT_KEYS = {
+#: keys of the thesis' nodes (laserscan_kinect, depth_sensor_pose, cliff_detector) and of
+#: ROS itself that have no meaning offline (accepted with a note)
+NO_EFFECT_KEYS = frozenset({
     "cam_model_update",
     "publish_dbg_info",
+    "publish_depth",
+    "qos_overrides",
+    "rate",
+    "scan_offset",
     "threads_num",
     "use_sim_time",
-    "scan_offset",
-    "qos_overrides",
-}
+})
 
 
 @dataclass

@@ -143,8 +143,6 @@ _CLIFF_ROS: dict[str, tuple[str, type]] = {
 }
 _CLIFF_MOUNT = {"sensor_mount_height": "height_m", "sensor_tilt_angle": "tilt_deg",
                 "sensor_roll_angle": "roll_deg"}
-_CLIFF_NO_EFFECT = {"publish_depth", "cam_model_update", "use_sim_time", "rate",
-                    "qos_overrides", "publish_dbg_info"}
 
 
 def parse_cliff_params(params: Mapping[str, Any]
@@ -153,7 +151,7 @@ def parse_cliff_params(params: Mapping[str, Any]
 
     Mount values are keyed ``height_m``, ``tilt_deg``, ``roll_deg`` (degrees as in the file).
     """
-    from depthnav.io.params import flatten_ros_params, typed_param
+    from depthnav.io.params import NO_EFFECT_KEYS, flatten_ros_params, typed_param
 
     own = {f.name: f for f in fields(CliffConfig)}
     values: dict[str, Any] = {}
@@ -174,7 +172,7 @@ def parse_cliff_params(params: Mapping[str, Any]
             typ = (bool if isinstance(default, bool) else int if isinstance(default, int)
                    else str if isinstance(default, str) else float)
             values[base] = typed_param(key, value, typ)
-        elif base in _CLIFF_NO_EFFECT:
+        elif base in NO_EFFECT_KEYS:
             warnings.append(f"parameter {key} has no effect in depthnav; ignored")
         else:
             warnings.append(f"unknown parameter {key} ignored")

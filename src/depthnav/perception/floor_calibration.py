@@ -469,13 +469,11 @@ _ROS_KEYS: dict[str, tuple[str, type, float]] = {
     "ransac_max_iter": ("ransac_max_iter", int, 1),
     "ground_max_points": ("ground_max_points", int, 1),
 }
-_ROS_NO_EFFECT = {"rate", "publish_depth", "cam_model_update", "use_sim_time",
-                  "publish_dbg_info", "qos_overrides"}
 
 
 def _parse_ros(params: Mapping[str, Any]) -> tuple[dict[str, Any], list[str]]:
     """depth_sensor_pose (+ depthnav field names) -> {field: value}, warnings."""
-    from depthnav.io.params import flatten_ros_params, typed_param
+    from depthnav.io.params import NO_EFFECT_KEYS, flatten_ros_params, typed_param
 
     flat = flatten_ros_params(params)
     known = _CONFIG_FIELDS | _PRIOR_FIELDS
@@ -496,7 +494,7 @@ def _parse_ros(params: Mapping[str, Any]) -> tuple[dict[str, Any], list[str]]:
             typ = int if isinstance(default.default, int) and not isinstance(
                 default.default, bool) else float
             out[base] = typed_param(key, value, typ)
-        elif base in _ROS_NO_EFFECT:
+        elif base in NO_EFFECT_KEYS:
             warnings.append(f"parameter {key} has no effect in depthnav; ignored")
         else:
             warnings.append(f"unknown parameter {key} ignored")

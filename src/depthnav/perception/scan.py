@@ -434,7 +434,7 @@ class DepthToScan:
             Units per metre of integer depth (TUM PNGs: 5000).
         """
         keys = self.keys(depth, encoding, depth_scale)
-        return self._make_scan(decode_keys(keys, self.config), stamp)
+        return self._make_scan(decode_keys(keys), stamp)
 
     def keys(
         self, depth: np.ndarray, encoding: str | None = None, depth_scale: float | None = None
@@ -508,7 +508,7 @@ class DepthToScan:
         first[1:] = sb[1:] != sb[:-1]
         winner = np.full(t.n_bins, -1, dtype=np.int64)
         winner[sb[first]] = pix[order][first]
-        ranges = decode_keys(keys, self.config)
+        ranges = decode_keys(keys)
         winner[~np.isfinite(ranges)] = -1
         pixel = np.full((t.n_bins, 2), -1, dtype=np.int64)
         ok = winner >= 0
@@ -622,7 +622,7 @@ class DepthToScan:
         )
 
 
-def decode_keys(keys: np.ndarray, config: ScanConfig) -> np.ndarray:
+def decode_keys(keys: np.ndarray) -> np.ndarray:
     """Keys -> REP 117 ranges (float32)."""
     from depthnav.perception import _scan_kernels as K
 

@@ -181,6 +181,18 @@ def _inflate_row(master, g, near, j, rr, i0, i1, si0, nw, r, cap, lut, inflate_u
             master[j, i] = cost
 
 
+@njit(cache=True, nogil=True, boundscheck=False, inline="always")
+def _source_window(shape, i0, j0, i1, j1, r):
+    """The window grown by ``r`` cells (where sources lie), clipped; ``ok`` False if empty."""
+    h, w = shape
+    si0 = max(0, i0 - r)
+    si1 = min(w, i1 + r)
+    sj0 = max(0, j0 - r)
+    sj1 = min(h, j1 + r)
+    ok = si1 > si0 and sj1 > sj0 and i1 > i0 and j1 > j0
+    return si0, si1, sj0, sj1, ok
+
+
 @njit(cache=True, nogil=True, boundscheck=False)
 def inflate_window(master, i0, j0, i1, j1, radius_cells, lut, inflate_unknown):
     """Inflate LETHAL cells of ``master`` into the window [i0, i1) x [j0, j1) in place.
@@ -191,16 +203,12 @@ def inflate_window(master, i0, j0, i1, j1, radius_cells, lut, inflate_unknown):
     costmap_2d InflationLayer::updateCosts: an unknown master cell takes the cost only
     when it is >= INSCRIBED (or > 0 with ``inflate_unknown``), others take the maximum.
     """
-    h, w = master.shape
     r = radius_cells
     cap = r + 1
-    si0 = max(0, i0 - r)
-    si1 = min(w, i1 + r)
-    sj0 = max(0, j0 - r)
-    sj1 = min(h, j1 + r)
-    nw = si1 - si0
-    if nw <= 0 or sj1 <= sj0 or i1 <= i0 or j1 <= j0:
+    si0, si1, sj0, sj1, ok = _source_window(master.shape, i0, j0, i1, j1, r)
+    if not ok:
         return
+    nw = si1 - si0
     g = _vertical_distance(master, si0, si1, sj0, sj1, cap)
     near = np.empty(nw, dtype=np.int32)
     for j in range(j0, j1):
@@ -210,16 +218,12 @@ def inflate_window(master, i0, j0, i1, j1, radius_cells, lut, inflate_unknown):
 @njit(cache=True, nogil=True, boundscheck=False, parallel=True)
 def inflate_window_parallel(master, i0, j0, i1, j1, radius_cells, lut, inflate_unknown):
     """:func:`inflate_window` with the row pass spread over threads (large grids)."""
-    h, w = master.shape
     r = radius_cells
     cap = r + 1
-    si0 = max(0, i0 - r)
-    si1 = min(w, i1 + r)
-    sj0 = max(0, j0 - r)
-    sj1 = min(h, j1 + r)
-    nw = si1 - si0
-    if nw <= 0 or sj1 <= sj0 or i1 <= i0 or j1 <= j0:
+    si0, si1, sj0, sj1, ok = _source_window(master.shape, i0, j0, i1, j1, r)
+    if not ok:
         return
+    nw = si1 - si0
     g = _vertical_distance(master, si0, si1, sj0, sj1, cap)
     nthreads = 16
     rows = j1 - j0
