@@ -20,9 +20,12 @@ import numpy as np
 from depthnav.core.errors import ConfigError, InputError
 from depthnav.core.validate import require_int_range, require_positive
 
-__all__ = ["CameraModel", "DISTORTION_MODELS"]
+__all__ = ["CameraModel", "DISTORTION_MODELS", "UNDISTORT_TOLERANCE_PX"]
 
 DISTORTION_MODELS = ("plumb_bob", "rational_polynomial")
+
+#: a pixel's undistorted ray is kept when the lens model maps it back within this (px)
+UNDISTORT_TOLERANCE_PX = 0.01
 
 
 @dataclass(frozen=True)
@@ -191,20 +194,59 @@ class CameraModel:
     def normalized_coords(self, u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Undistorted normalised image coordinates ``(x/z, y/z)`` of pixel positions.
 
-        ``u``, ``v`` are pixel coordinates (any shape, float).  With distortion the
-        inverse of the distortion model is found by fixed-point iteration (as OpenCV's
-        undistortPoints), accurate to better than 1e-6 px for realistic lenses.
+        ``u``, ``v`` are pixel coordinates (any shape, float).  With distortion the inverse
+        of the lens model is found by fixed-point iteration (as OpenCV's undistortPoints),
+        refined by Newton steps; a result is kept only where the lens model maps it back to
+        the pixel within :data:`UNDISTORT_TOLERANCE_PX` and is locally invertible there.
+        Elsewhere (strongly distorted corners whose inverse does not exist or does not
+        converge) both coordinates are NaN: such a pixel has no ray and is never used.
         """
         xd = (np.asarray(u, dtype=np.float64) - self.cx) / self.fx
         yd = (np.asarray(v, dtype=np.float64) - self.cy) / self.fy
         if self.distortion is None:
             return xd, yd
-        x, y = xd.copy(), yd.copy()
-        for _ in range(30):
-            radial, dx, dy = self._distortion_terms(x, y)
-            x = (xd - dx) / radial
-            y = (yd - dy) / radial
-        return x, y
+        with np.errstate(all="ignore"):
+            x, y = xd.copy(), yd.copy()
+            for _ in range(20):
+                radial, dx, dy = self._distortion_terms(x, y)
+                x = (xd - dx) / radial
+                y = (yd - dy) / radial
+            lost = ~(np.isfinite(x) & np.isfinite(y))
+            x = np.where(lost, xd, x)
+            y = np.where(lost, yd, y)
+            for _ in range(8):  # Newton on f(x, y) = distort(x, y) - (xd, yd)
+                fx_, fy_, j11, j12, j21, j22 = self._distortion_jacobian(x, y)
+                ex, ey = fx_ - xd, fy_ - yd
+                det = j11 * j22 - j12 * j21
+                x = x - (j22 * ex - j12 * ey) / det
+                y = y - (-j21 * ex + j11 * ey) / det
+            fx_, fy_, j11, j12, j21, j22 = self._distortion_jacobian(x, y)
+            err_px = np.hypot((fx_ - xd) * self.fx, (fy_ - yd) * self.fy)
+            ok = np.isfinite(err_px) & (err_px <= UNDISTORT_TOLERANCE_PX) \
+                & (j11 * j22 - j12 * j21 > 0.0)
+        return np.where(ok, x, np.nan), np.where(ok, y, np.nan)
+
+    def _distortion_jacobian(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Forward lens model (normalised) and its Jacobian, by central differences."""
+        h = 1e-7
+        radial, dx, dy = self._distortion_terms(x, y)
+        fx_, fy_ = x * radial + dx, y * radial + dy
+        rp, dxp, dyp = self._distortion_terms(x + h, y)
+        rm, dxm, dym = self._distortion_terms(x - h, y)
+        j11 = ((x + h) * rp + dxp - (x - h) * rm - dxm) / (2 * h)
+        j21 = (y * rp + dyp - y * rm - dym) / (2 * h)
+        rp, dxp, dyp = self._distortion_terms(x, y + h)
+        rm, dxm, dym = self._distortion_terms(x, y - h)
+        j12 = (x * rp + dxp - x * rm - dxm) / (2 * h)
+        j22 = ((y + h) * rp + dyp - (y - h) * rm - dym) / (2 * h)
+        return fx_, fy_, j11, j12, j21, j22
+
+    @cached_property
+    def ray_valid(self) -> np.ndarray:
+        """(H, W) bool: pixels whose ray exists (always all True without distortion)."""
+        valid = np.isfinite(self.pixel_rays[..., 0])
+        valid.setflags(write=False)
+        return valid
 
     def distort(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Pixel coordinates of undistorted normalised coordinates (forward lens model)."""

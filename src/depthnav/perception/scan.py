@@ -29,6 +29,7 @@ said -Inf) and nothing lies within range.
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass
 
@@ -41,6 +42,8 @@ from depthnav.geometry.camera import CameraModel
 from depthnav.geometry.mount import SensorMount
 from depthnav.geometry.rays import floor_depth_m, floor_rays
 from depthnav.io.depth_image import infer_encoding
+
+log = logging.getLogger(__name__)
 
 __all__ = ["PROJECTIONS", "DepthToScan", "ScanConfig", "ScanTables"]
 
@@ -197,6 +200,34 @@ class ScanTables:
     xmin: np.ndarray | None = None
     xmax: np.ndarray | None = None
 
+    def __post_init__(self) -> None:
+        self.check_indices()
+
+    def check_indices(self) -> None:
+        """Raise unless every index the kernels read or write lies in bounds.
+
+        Checked once per table build, so that the compiled kernels (which skip bounds
+        checks for speed) can never read or write outside their arrays, whatever the camera.
+        """
+        n = int(self.n_bins)
+        used = self.b0 <= self.b1
+        if n < 1 or (used & ((self.b0 < 0) | (self.b1 >= n))).any():
+            raise ConfigError(f"scan tables: a pixel's bin span leaves [0, {n}) (internal error)")
+        if self.gather is not None:
+            width = self.b0.shape[-1]
+            assert self.first_bin is not None and self.n_row_bins is not None
+            assert self.extra_ptr is not None and self.extra_bin is not None
+            assert self.extra_px is not None
+            last = self.first_bin + self.n_row_bins
+            if ((self.n_row_bins > 0) & ((self.first_bin < 0) | (last > n))).any() \
+                    or (self.n_row_bins > self.gather.shape[1]).any() \
+                    or (self.gather.size and int(self.gather.max()) > width) \
+                    or (self.extra_bin.size and not (0 <= int(self.extra_bin.min())
+                                                      and int(self.extra_bin.max()) < n)) \
+                    or (self.extra_px.size and int(self.extra_px.max()) >= width) \
+                    or int(self.extra_ptr[-1]) != self.extra_bin.size:
+                raise ConfigError("scan tables: a gather index is out of bounds (internal error)")
+
     def band_rays(self) -> np.ndarray:
         """Exact projection: floor-frame ray per metre of every band pixel, (R, W, 3) float32."""
         if self.rays is not None:
@@ -237,6 +268,13 @@ def _depth_interval(rz: np.ndarray, height_m: float, lo_h: float, hi_h: float):
     return np.maximum(zlo, 0.0), zhi
 
 
+def _warn_rayless(n_rayless: int, n_total: int) -> None:
+    if n_rayless:
+        log.warning("%d of %d band pixels (%.2g %%) have no ray: the camera's lens model has no "
+                    "inverse there (strong distortion); they are never used", n_rayless,
+                    n_total, 100.0 * n_rayless / max(n_total, 1))
+
+
 def _f32(x: np.ndarray) -> np.ndarray:
     """float64 -> float32 with magnitudes beyond float32 mapped to +-inf (no overflow warning)."""
     x = np.asarray(x, dtype=np.float64)
@@ -251,7 +289,11 @@ def _footprint_bins(th_lo, th_hi, th_c, angle_min, inc, n):
     empty = b1 < b0
     b0 = np.where(empty, own, b0)
     b1 = np.where(empty, own, b1)
-    return (np.clip(b0, 0, n - 1).astype(np.int32), np.clip(b1, 0, n - 1).astype(np.int32))
+    # a pixel without a ray (lens inverse undefined: NaN bearings) covers no bin
+    valid = np.isfinite(b0) & np.isfinite(b1)
+    b0 = np.where(valid, np.clip(b0, 0, n - 1), 1)
+    b1 = np.where(valid, np.clip(b1, 0, n - 1), 0)
+    return b0.astype(np.int32), b1.astype(np.int32)
 
 
 def _gather_tables(b0: np.ndarray, b1: np.ndarray, width: int) -> dict[str, np.ndarray]:
@@ -304,6 +346,7 @@ def build_tables(camera: CameraModel, config: ScanConfig, mount: SensorMount) ->
         uu, vv = np.meshgrid(np.arange(w, dtype=np.float64), rv)
         rays = floor_rays(camera, mount, uu, vv)
         bearing = np.arctan2(rays[..., 1], rays[..., 0])
+        _warn_rayless(int((~np.isfinite(bearing)).sum()), bearing.size)
         ue, ve = np.meshgrid(np.arange(w + 1, dtype=np.float64) - 0.5, rv)
         edges = floor_rays(camera, mount, ue, ve)
         theta_e = np.arctan2(edges[..., 1], edges[..., 0])
@@ -338,6 +381,12 @@ def build_tables(camera: CameraModel, config: ScanConfig, mount: SensorMount) ->
             "use projection='exact'"
         )
     _, yn = camera.normalized_coords(np.full(rows.shape, camera.cx), rv)
+    if not np.isfinite(yn).all():  # rows whose ray does not exist (lens inverse undefined)
+        keep = np.isfinite(yn)
+        if not keep.any():
+            raise ConfigError("no row of the band has a valid ray (lens model not invertible)")
+        _warn_rayless(int((~keep).sum()) * w, rows.size * w)
+        rows, rv, yn = rows[keep], rv[keep], yn[keep]
     xn_c, _ = camera.normalized_coords(np.arange(w, dtype=np.float64), np.full(w, camera.cy))
     xn_e, _ = camera.normalized_coords(np.arange(w + 1, dtype=np.float64) - 0.5,
                                        np.full(w + 1, camera.cy))
@@ -352,7 +401,10 @@ def build_tables(camera: CameraModel, config: ScanConfig, mount: SensorMount) ->
         zhi = np.minimum(zhi, floor_depth_m(delta, h, a) - config.ground_margin)
     bearing = np.arctan(-xn_c)
     theta_e = np.arctan(-xn_e)
-    amax_c, amin_c = float(bearing[0]), float(bearing[-1])
+    if not np.isfinite(bearing).any():
+        raise ConfigError("no column of the camera has a valid ray (lens model not invertible)")
+    amax_c, amin_c = float(np.nanmax(bearing)), float(np.nanmin(bearing))
+    _warn_rayless(int((~np.isfinite(bearing)).sum()) * rows.size, rows.size * w)
     if config.angle_increment is None:
         inc = (amax_c - amin_c) / max(w - 1, 1)
         n = w
