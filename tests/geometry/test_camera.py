@@ -65,7 +65,7 @@ def test_from_camera_info_errors(tmp_path):
         CameraModel.from_camera_info({"width": 4, "height": 3})
     with pytest.raises(InputError, match="9 values"):
         CameraModel.from_camera_info({"width": 4, "height": 3, "k": [1, 2, 3]})
-    with pytest.raises(InputError, match="not found"):
+    with pytest.raises(InputError, match="does not exist"):
         CameraModel.from_camera_info(tmp_path / "missing.yaml")
 
 

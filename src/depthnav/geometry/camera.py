@@ -23,6 +23,8 @@ from depthnav.core.validate import require_int_range, require_positive
 __all__ = ["CameraModel", "DISTORTION_MODELS", "UNDISTORT_TOLERANCE_PX"]
 
 DISTORTION_MODELS = ("plumb_bob", "rational_polynomial")
+#: sensor_msgs' other distortion models: accepted with all-zero D only (an ideal pinhole)
+OTHER_ROS_DISTORTION_MODELS = ("equidistant",)
 
 #: a pixel's undistorted ray is kept when the lens model maps it back within this (px)
 UNDISTORT_TOLERANCE_PX = 0.01
@@ -122,17 +124,36 @@ class CameraModel:
             k = info["camera_matrix"].get("data")
         if k is None:
             raise InputError("camera info has no intrinsic matrix (k, K or camera_matrix.data)")
-        k = np.asarray(k, dtype=np.float64).ravel()
+        try:
+            k = np.asarray(k, dtype=np.float64).ravel()
+        except (TypeError, ValueError):
+            raise InputError("camera matrix K must be 9 numbers") from None
         if k.size != 9:
             raise InputError(f"camera matrix K must have 9 values, got {k.size}")
+        if not np.all(np.isfinite(k)):
+            raise InputError(f"camera matrix K holds NaN or infinite values: {k.tolist()}")
+        if k[3] != 0.0 or k[6] != 0.0 or k[7] != 0.0 or abs(k[8] - 1.0) > 1e-9:
+            raise InputError("camera matrix K must be [fx, 0, cx, 0, fy, cy, 0, 0, 1]; got "
+                             f"{k.tolist()}")
         d = _first(info, ("d", "D"))
         if d is None and isinstance(info.get("distortion_coefficients"), Mapping):
             d = info["distortion_coefficients"].get("data")
         model = str(info.get("distortion_model") or "plumb_bob")
         if model in ("", "none"):
             model = "plumb_bob"
-        d_tuple = None if d is None else tuple(float(x) for x in np.asarray(d).ravel())
+        try:
+            d_tuple = None if d is None else tuple(float(x) for x in np.asarray(d).ravel())
+        except (TypeError, ValueError):
+            raise InputError("distortion coefficients D must be numbers") from None
         if model not in DISTORTION_MODELS:
+            if model not in OTHER_ROS_DISTORTION_MODELS:
+                import difflib
+
+                close = difflib.get_close_matches(
+                    model, DISTORTION_MODELS + OTHER_ROS_DISTORTION_MODELS, n=1)
+                hint = f" (did you mean {close[0]!r}?)" if close else ""
+                raise InputError(f"unknown distortion_model {model!r}{hint}; depthnav reads "
+                                 f"{', '.join(DISTORTION_MODELS)}")
             if d_tuple is None or not any(d_tuple):
                 model, d_tuple = "plumb_bob", None
             else:
@@ -140,8 +161,8 @@ class CameraModel:
         if k[1] != 0.0:
             raise InputError(f"camera matrix has a skew K[0][1] = {k[1]}; not supported")
         return cls(
-            width=int(width),
-            height=int(height),
+            width=_whole_number("width", width),
+            height=_whole_number("height", height),
             fx=float(k[0]),
             fy=float(k[4]),
             cx=float(k[2]),
@@ -291,6 +312,15 @@ class CameraModel:
             x = p[..., 0] / p[..., 2]
             y = p[..., 1] / p[..., 2]
         return self.distort(x, y)
+
+
+def _whole_number(name: str, value: Any) -> int:
+    """An image size given as an int (or a float holding one); InputError otherwise."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise InputError(f"camera info {name} must be a whole number of pixels, got {value!r}")
+    if not float(value).is_integer():
+        raise InputError(f"camera info {name} must be a whole number of pixels, got {value!r}")
+    return int(value)
 
 
 def _first(m: Mapping[str, Any], keys: tuple[str, ...]) -> Any:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import yaml
@@ -9,29 +10,59 @@ import yaml
 from depthnav.core.errors import InputError
 from depthnav.geometry.camera import CameraModel
 from depthnav.io.atomic import atomic_write_text
+from depthnav.io.textfile import closest_key, load_yaml_file
 
-__all__ = ["load_camera_info_yaml", "save_camera_info_yaml"]
+log = logging.getLogger(__name__)
+
+__all__ = [
+    "EXAMPLE_CAMERAS",
+    "example_camera_info_path",
+    "load_camera_info_yaml",
+    "save_camera_info_yaml",
+]
+
+#: camera_info YAML files shipped with depthnav (``depthnav/data/cameras/NAME.yaml``)
+EXAMPLE_CAMERAS = ("kinect_v1", "xtion_pro", "realsense_d435")
+
+
+#: keys of camera_calibration's YAML and of a (ROS 1 / ROS 2) CameraInfo message dump
+KNOWN_KEYS = (
+    "image_width", "image_height", "camera_name", "camera_matrix", "distortion_model",
+    "distortion_coefficients", "rectification_matrix", "projection_matrix",
+    "header", "height", "width", "d", "k", "r", "p", "D", "K", "R", "P",
+    "binning_x", "binning_y", "roi",
+)
+
+
+def example_camera_info_path(name: str) -> Path:
+    """Path of a shipped example camera_info YAML (640 x 480): one of :data:`EXAMPLE_CAMERAS`."""
+    if name not in EXAMPLE_CAMERAS:
+        raise InputError(f"no example camera {name!r}{closest_key(name, EXAMPLE_CAMERAS)}; "
+                         f"shipped: {', '.join(EXAMPLE_CAMERAS)}")
+    return Path(__file__).resolve().parents[1] / "data" / "cameras" / f"{name}.yaml"
 
 
 def load_camera_info_yaml(path: str | Path) -> CameraModel:
-    """Load a camera_calibration YAML (``camera_matrix.data`` ...) or a CameraInfo dump."""
+    """Load a camera_calibration YAML (``camera_matrix.data`` ...) or a CameraInfo dump.
+
+    A ``rostopic echo`` / ``ros2 topic echo`` dump (with its ``---`` separators) is read
+    from its first message. Unknown keys are logged as warnings naming the file, the key and
+    the closest known key (a typo such as ``distortion_coeficients`` would otherwise turn
+    undistortion off); impossible values raise InputError naming the file.
+    """
     p = Path(path)
-    try:
-        text = p.read_text()
-    except FileNotFoundError:
-        raise InputError(f"camera info file not found: {p}") from None
-    except OSError as err:
-        raise InputError(f"cannot read camera info {p}: {err.strerror}") from err
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        raise InputError(f"camera info {p} is not valid YAML: {err}") from err
+    data = load_yaml_file(p, "camera info", multi_document=True)
     if not isinstance(data, dict):
-        raise InputError(f"camera info {p} must be a YAML mapping")
+        raise InputError(f"camera info {p} must be a YAML mapping (camera_calibration's "
+                         "layout or a CameraInfo message)")
+    for key in data:
+        if str(key) not in KNOWN_KEYS:
+            log.warning("camera info %s: unknown key %r ignored%s", p, key,
+                        closest_key(str(key), KNOWN_KEYS))
     try:
         return CameraModel.from_camera_info(data)
     except (InputError, ValueError) as err:
-        raise InputError(f"camera info {p}: {err}") from err
+        raise InputError(f"camera info {p}: {err}") from None
 
 
 def save_camera_info_yaml(
