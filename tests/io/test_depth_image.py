@@ -20,7 +20,7 @@ def test_png_round_trip_and_npy(tmp_path):
 
 
 def test_bad_files(tmp_path):
-    with pytest.raises(InputError, match="not found"):
+    with pytest.raises(InputError, match="does not exist"):
         read_depth_file(tmp_path / "nope.png")
     (tmp_path / "x.txt").write_text("hi")
     with pytest.raises(InputError, match="unsupported depth file"):
@@ -58,3 +58,51 @@ def test_scan_file_round_trip(tmp_path, suffix):
         -0.1, 0.1, "cam", 42)
     with pytest.raises(InputError, match="unsupported scan output"):
         write_scan(tmp_path / "s.txt", s)
+
+
+def _png_header_only(width, height):
+    """A PNG whose IHDR claims width x height 16-bit grey pixels (no pixel data)."""
+    import struct
+    import zlib
+
+    def chunk(kind, body):
+        return (struct.pack(">I", len(body)) + kind + body
+                + struct.pack(">I", zlib.crc32(kind + body) & 0xFFFFFFFF))
+
+    ihdr = struct.pack(">IIBBBBB", width, height, 16, 0, 0, 0, 0)
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr)
+            + chunk(b"IDAT", zlib.compress(b"\x00" * 16)) + chunk(b"IEND", b""))
+
+
+@pytest.mark.parametrize("name, data, match", [
+    ("empty.npy", b"", "cannot read .* as .npy"),
+    ("trunc.npy", b"\x93NUMPY\x01\x00", "cannot read .* as .npy"),
+    ("bomb.png", _png_header_only(100_000, 100_000), "decompression bomb|larger than"),
+    ("big.png", _png_header_only(9000, 9000), "larger than"),
+    ("bad.pgm", b"P5\n640 abc\n255\n", "cannot read image"),
+    ("neg.pgm", b"P5\n-3 2\n65535\n", "cannot read image"),
+])
+def test_hostile_depth_files(tmp_path, name, data, match):
+    f = tmp_path / name
+    f.write_bytes(data)
+    with pytest.raises(InputError, match=match):
+        read_depth_file(f)
+
+
+def test_size_checked_from_the_header_before_decoding(tmp_path):
+    f = tmp_path / "hdr.png"
+    f.write_bytes(_png_header_only(640, 480))  # no pixel data: decoding would fail
+    with pytest.raises(InputError, match="480 x 640 .* camera is 240 x 320"):
+        read_depth_file(f, expected_shape=(240, 320))
+    np.save(tmp_path / "d.npy", np.zeros((4, 5), np.uint16))
+    with pytest.raises(InputError, match="camera is 3 x 5"):
+        read_depth_file(tmp_path / "d.npy", expected_shape=(3, 5))
+
+
+def test_fifo_depth_frame_is_refused(tmp_path):
+    import os
+
+    fifo = tmp_path / "x.png"
+    os.mkfifo(fifo)
+    with pytest.raises(InputError, match="FIFO"):
+        read_depth_file(fifo)

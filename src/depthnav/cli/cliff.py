@@ -109,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
         else:
             raise ConfigError("the camera mount is needed: give --height and --tilt, --mount, "
                               "or sensor_mount_height / sensor_tilt_angle in --params")
-    depth = read_depth_file(args.input)
+    depth = read_depth_file(args.input, expected_shape=camera.shape)
     det = CliffDetector(camera, mount, config)
     res = det.detect(depth, depth_scale=args.depth_scale)
     sc = res.scan

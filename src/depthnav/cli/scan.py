@@ -149,7 +149,7 @@ def _run_single(args: argparse.Namespace, config, mount) -> int:
     if not args.camera_info:
         raise ConfigError("--camera-info is needed for an image file (bags carry their own)")
     camera = CameraModel.from_camera_info(args.camera_info)
-    depth = read_depth_file(args.inputs[0])
+    depth = read_depth_file(args.inputs[0], expected_shape=camera.shape)
     encoding = infer_encoding(depth, args.encoding)
     camera.check_frame(depth.shape)
     if args.auto_calibrate:

@@ -12,8 +12,10 @@ from pathlib import Path
 import numpy as np
 
 from depthnav.core.errors import InputError
+from depthnav.io.textfile import check_regular_file
 
 __all__ = [
+    "MAX_DEPTH_PIXELS",
     "SUPPORTED_ENCODINGS",
     "depth_to_metres",
     "infer_encoding",
@@ -68,26 +70,68 @@ def depth_to_metres(
     return out
 
 
-def read_depth_file(path: str | Path) -> np.ndarray:
-    """Read a 16-bit PNG (uint16) or a ``.npy`` (uint16 or float32) depth frame."""
+#: the largest depth frame read (pixels): 8192 x 8192, 128 MB as uint16
+MAX_DEPTH_PIXELS = 8192 * 8192
+
+
+def _check_shape(p: Path, shape: tuple[int, ...], expected_shape: tuple[int, int] | None,
+                 max_pixels: int) -> None:
+    if len(shape) != 2:
+        raise InputError(f"{p}: depth frame must be 2-D, got shape {shape}")
+    if expected_shape is not None and tuple(shape) != tuple(expected_shape):
+        raise InputError(f"{p}: depth frame is {shape[0]} x {shape[1]} (rows x cols) but the "
+                         f"camera is {expected_shape[0]} x {expected_shape[1]}")
+    if shape[0] * shape[1] > max_pixels:
+        raise InputError(f"{p}: depth frame of {shape[1]} x {shape[0]} pixels is larger than "
+                         f"the {max_pixels} pixels depthnav reads")
+
+
+def _read_npy(p: Path, expected_shape: tuple[int, int] | None, max_pixels: int) -> np.ndarray:
+    try:
+        with open(p, "rb") as f:
+            version = np.lib.format.read_magic(f)
+            if version == (1, 0):
+                shape, _, dtype = np.lib.format.read_array_header_1_0(f)
+            else:
+                shape, _, dtype = np.lib.format.read_array_header_2_0(f)
+            _check_shape(p, tuple(shape), expected_shape, max_pixels)
+            if dtype not in (np.uint16, np.float32):
+                raise InputError(f"{p}: depth dtype {dtype} is neither uint16 nor float32")
+        return np.load(p, allow_pickle=False)
+    except InputError:
+        raise
+    except (OSError, ValueError, EOFError) as err:
+        raise InputError(f"cannot read {p} as .npy: {err or 'empty or truncated file'}") from None
+
+
+def read_depth_file(path: str | Path, expected_shape: tuple[int, int] | None = None,
+                    max_pixels: int = MAX_DEPTH_PIXELS) -> np.ndarray:
+    """Read a 16-bit PNG / PGM / TIFF (uint16) or a ``.npy`` (uint16 or float32) depth frame.
+
+    Only regular files are read. The image size is checked from the file's header, before
+    any pixel is decoded: at most ``max_pixels``, and ``expected_shape`` (rows, cols) when
+    given (the camera's). Every failure is an InputError naming the file.
+    """
     p = Path(path)
-    if not p.exists():
-        raise InputError(f"depth frame not found: {p}")
+    check_regular_file(p, "depth frame")
     suffix = p.suffix.lower()
     if suffix == ".npy":
-        try:
-            arr = np.load(p, allow_pickle=False)
-        except (OSError, ValueError) as err:
-            raise InputError(f"cannot read {p} as .npy: {err}") from err
+        arr = _read_npy(p, expected_shape, max_pixels)
     elif suffix in (".png", ".pgm", ".tif", ".tiff"):
         from PIL import Image, UnidentifiedImageError
 
         try:
             with Image.open(p) as im:
                 mode = im.mode
+                _check_shape(p, (im.size[1], im.size[0]), expected_shape, max_pixels)
                 arr = np.array(im)
-        except (OSError, UnidentifiedImageError) as err:
-            raise InputError(f"cannot read image {p}: {err}") from err
+        except InputError:
+            raise
+        except Image.DecompressionBombError:
+            raise InputError(f"{p}: the image header claims more pixels than depthnav "
+                             "reads (a decompression bomb?)") from None
+        except (OSError, UnidentifiedImageError, ValueError, SyntaxError, EOFError) as err:
+            raise InputError(f"cannot read image {p}: {err}") from None
         if mode in ("I;16", "I;16B", "I;16L"):
             arr = arr.astype(np.uint16)
         elif mode == "I":

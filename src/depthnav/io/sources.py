@@ -191,7 +191,8 @@ class FileSource(DepthSource):
     def __iter__(self) -> Iterator[DepthFrame]:
         for i, p in enumerate(self.paths):
             try:
-                depth = read_depth_file(p)
+                depth = read_depth_file(p, expected_shape=None if self.camera is None
+                                        else self.camera.shape)
                 enc = infer_encoding(depth)
                 if self.camera is not None and depth.shape != self.camera.shape:
                     raise InputError(
