@@ -82,7 +82,7 @@ def test_scan_size_mismatch_and_missing_file(frame, capsys):
     assert rc == 2 and "image size" in capsys.readouterr().err
     rc = main(["scan", str(frame / "nope.png"), "--camera-info", str(frame / "cam.yaml"),
                "--height", "1", "--tilt", "10", "-o", str(frame / "s.json")])
-    assert rc == 2 and "not found" in capsys.readouterr().err
+    assert rc == 2 and "does not exist" in capsys.readouterr().err
     (frame / "s.json").write_text("{}")
     rc = main(["scan", str(frame / "f.png"), "--camera-info", str(frame / "cam.yaml"),
                "--height", "1", "--tilt", "10", "-o", str(frame / "s.json")])
