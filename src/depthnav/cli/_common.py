@@ -57,3 +57,21 @@ def mount_from_args(args: argparse.Namespace, required: bool = True) -> SensorMo
             return None
         raise ConfigError("the camera mount is needed: give --height and --tilt, or --mount")
     return SensorMount.from_degrees(height, tilt_deg, roll_deg or 0.0)
+
+
+def warn_if_mount_disagrees(depth, camera, mount, *, depth_scale: float | None,
+                            encoding: str | None, source: str) -> list[str]:
+    """Log one warning per way the frame's floor disagrees with ``mount`` / the depth scale.
+
+    Returns the messages (the first frame of a run is checked; an odd but real mount only
+    warns, it never fails).
+    """
+    import logging
+
+    from depthnav.perception.mount_check import check_mount
+
+    messages = [str(d) for d in check_mount(depth, camera, mount, depth_scale=depth_scale,
+                                            encoding=encoding)]
+    for m in messages:
+        logging.getLogger("depthnav").warning("%s: %s", source, m)
+    return messages

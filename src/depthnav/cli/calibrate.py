@@ -168,6 +168,14 @@ def _single(args, source, camera, prior, config) -> int:
             save_rgb_png(path, calibration_debug_image(f.depth, res, f.depth_scale))
             print(f"wrote {path}")
     if not res.ok:
+        from depthnav.perception.mount_check import likely_depth_scale
+
+        guess = likely_depth_scale(f.depth, cam, prior, f.depth_scale)
+        if guess is not None:
+            units, m = guess
+            print(f"depthnav: warning: with --depth-scale {units:g} (now {f.depth_scale or 1000:g} "
+                  f"units per metre) the floor fits: height {m.height_m:.3f} m, tilt "
+                  f"{m.tilt_deg:.2f} deg", file=sys.stderr)
         if args.out:
             print(f"not writing {args.out}: status {res.status}", file=sys.stderr)
         return 1

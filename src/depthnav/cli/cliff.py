@@ -7,7 +7,7 @@ import json
 import math
 from pathlib import Path
 
-from depthnav.cli._common import add_mount_arguments, mount_from_args
+from depthnav.cli._common import add_mount_arguments, mount_from_args, warn_if_mount_disagrees
 from depthnav.core.errors import ConfigError, InputError
 
 __all__ = ["register", "run", "write_cliff_points"]
@@ -110,6 +110,8 @@ def run(args: argparse.Namespace) -> int:
             raise ConfigError("the camera mount is needed: give --height and --tilt, --mount, "
                               "or sensor_mount_height / sensor_tilt_angle in --params")
     depth = read_depth_file(args.input, expected_shape=camera.shape)
+    warn_if_mount_disagrees(depth, camera, mount, depth_scale=args.depth_scale, encoding=None,
+                            source=str(args.input))
     det = CliffDetector(camera, mount, config)
     res = det.detect(depth, depth_scale=args.depth_scale)
     sc = res.scan

@@ -7,7 +7,7 @@ import logging
 import math
 from pathlib import Path
 
-from depthnav.cli._common import add_mount_arguments
+from depthnav.cli._common import add_mount_arguments, warn_if_mount_disagrees
 from depthnav.core.errors import ConfigError, InputError
 
 __all__ = ["build_scan_config", "register", "run"]
@@ -162,10 +162,18 @@ def _run_single(args: argparse.Namespace, config, mount) -> int:
         tracker = FloorTracker(camera, prior=prior)
         est = tracker.update(depth, depth_scale=args.depth_scale, encoding=encoding)
         if est.source != "tracked":
-            raise InputError(f"auto-calibration failed on {args.inputs[0]}: {est.status}")
+            hint = ""
+            if mount is not None:
+                hint = "".join(f"; {m}" for m in warn_if_mount_disagrees(
+                    depth, camera, mount, depth_scale=args.depth_scale, encoding=encoding,
+                    source=str(args.inputs[0])))
+            raise InputError(f"auto-calibration failed on {args.inputs[0]}: {est.status}{hint}")
         mount = tracker.mount
         print(f"auto-calibrated: height {mount.height_m:.3f} m, tilt {mount.tilt_deg:.2f} deg, "
               f"roll {mount.roll_deg:.2f} deg ({est.status})")
+    else:
+        warn_if_mount_disagrees(depth, camera, mount, depth_scale=args.depth_scale,
+                                encoding=encoding, source=str(args.inputs[0]))
     conv = DepthToScan(camera, config, mount)
     scan = conv.convert(depth, encoding=encoding, depth_scale=args.depth_scale)
     write_scan(out, scan)

@@ -80,8 +80,8 @@ def _check_shape(p: Path, shape: tuple[int, ...], expected_shape: tuple[int, int
         raise InputError(f"{p}: depth frame must be 2-D, got shape {shape}")
     if expected_shape is not None and tuple(shape) != tuple(expected_shape):
         raise InputError(f"{p}: depth frame is {shape[0]} x {shape[1]} (rows x cols) but the "
-                         f"camera is {expected_shape[0]} x {expected_shape[1]}; the image size must equal "
-                         "the camera info's")
+                         f"camera is {expected_shape[0]} x {expected_shape[1]}; the image size "
+                         "must equal the camera info's")
     if shape[0] * shape[1] > max_pixels:
         raise InputError(f"{p}: depth frame of {shape[1]} x {shape[0]} pixels is larger than "
                          f"the {max_pixels} pixels depthnav reads")
