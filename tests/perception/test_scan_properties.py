@@ -23,8 +23,25 @@ configs = st.builds(
     row_step=st.integers(1, 3),
     ground_remove=st.booleans(),
     obstacle_height_max=st.one_of(st.none(), st.floats(0.3, 2.0)),
+    min_neighbors=st.integers(0, 8),
+    neighbor_tolerance=st.floats(0.01, 1.0),
 )
-u16_frames = hnp.arrays(np.uint16, (12, 16), elements=st.integers(0, 9000))
+random_u16 = hnp.arrays(np.uint16, (12, 16), elements=st.integers(0, 9000))
+
+
+@st.composite
+def speckled_u16(draw):
+    """Flat patches (supported pixels) with holes and isolated speckle (unsupported ones)."""
+    base = np.full((12, 16), draw(st.integers(500, 6000)), np.uint16)
+    base[:, draw(st.integers(0, 15)):] = draw(st.integers(500, 6000))
+    holes = draw(hnp.arrays(np.bool_, (12, 16)))
+    base[holes] = 0
+    speckle = draw(hnp.arrays(np.uint16, (12, 16), elements=st.integers(0, 9000)))
+    where = draw(hnp.arrays(np.bool_, (12, 16), elements=st.booleans()))
+    return np.where(where & holes, speckle, base).astype(np.uint16)
+
+
+u16_frames = st.one_of(random_u16, speckled_u16())
 f32_frames = hnp.arrays(
     np.float32, (12, 16),
     elements=st.one_of(st.floats(-1.0, 9.0, width=32), st.sampled_from(

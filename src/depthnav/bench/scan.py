@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import platform
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -74,6 +75,22 @@ class NumpyColumnReference:
         return np.where(ok, r, np.inf).min(axis=0)
 
 
+def _with_speckle(frames, seed: int, n_stray: int = 200):
+    """Copies of ``frames`` with ``n_stray`` isolated readings at 0.5-3 m in 3x3 holes."""
+    rng = np.random.default_rng(seed + 1)
+    out = []
+    for f in frames:
+        g = f.copy()
+        v = rng.integers(41, 439, n_stray)
+        u = rng.integers(1, g.shape[1] - 1, n_stray)
+        for dv in (-1, 0, 1):
+            for du in (-1, 0, 1):
+                g[v + dv, u + du] = 0
+        g[v, u] = rng.integers(500, 3000, n_stray)
+        out.append(g)
+    return out
+
+
 def _time(fn, frames) -> np.ndarray:
     for f in frames[:5]:
         fn(f)  # warm caches (and JIT) outside the timed loop
@@ -103,6 +120,9 @@ def run(args: argparse.Namespace) -> int:
     conv_b = DepthToScan(camera, cfg_b, mount)
     conv_b.convert(frames[0])
     first_b = time.perf_counter() - t0
+    conv_b0 = DepthToScan(camera, replace(cfg_b, min_neighbors=0), mount)
+    conv_a0 = DepthToScan(camera, replace(cfg_a, min_neighbors=0), mount)
+    speckled = _with_speckle(frames, args.seed)
     ref = NumpyColumnReference(camera, cfg_a, mount)
     read = _time(lambda f: f[39:439].sum(dtype=np.uint64), frames)
     cases = [
@@ -110,6 +130,9 @@ def run(args: argparse.Namespace) -> int:
         ("(a) plain NumPy reference, per-row tables", _time(ref.convert, frames)),
         ("(b) exact, floor removal + height band, 480 rows", _time(conv_b.convert, frames)),
         ("reading the 400-row band once (sum)", read),
+        ("(a) without minimum support (min_neighbors 0)", _time(conv_a0.convert, frames)),
+        ("(b) without minimum support (min_neighbors 0)", _time(conv_b0.convert, frames)),
+        ("(b) frames with 200 stray pixels each", _time(conv_b.convert, speckled)),
     ]
     print(f"depthnav bench scan: {args.frames} frames 640x480 16UC1, Kinect at 1.25 m, "
           f"30 deg down; {platform.processor() or platform.machine()}, "

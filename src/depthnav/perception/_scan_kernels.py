@@ -56,18 +56,79 @@ def _gather_row(i, buf, first_bin, n_row_bins, gather, extra_ptr, extra_bin, ext
         keys[b] = min(keys[b], buf[extra_px[e]])
 
 
+@njit(fastmath=_FM, inline="always", nogil=True)
+def _supported(depth, v, u, inv_scale, tol, min_n):
+    """Whether pixel (v, u) has >= ``min_n`` of its 8 neighbours at its depth (+- tol * z).
+
+    A "too close" pixel (-Inf) is supported by -Inf neighbours; NaN, 0 and +Inf never
+    support anything.
+    """
+    h, w = depth.shape
+    z = np.float32(depth[v, u]) * inv_scale
+    close = z == -np.inf
+    dz = tol * z
+    n = 0
+    for dv in range(-1, 2):
+        vv = v + dv
+        if vv < 0 or vv >= h:
+            continue
+        for du in range(-1, 2):
+            uu = u + du
+            if (dv == 0 and du == 0) or uu < 0 or uu >= w:
+                continue
+            zn = np.float32(depth[vv, uu]) * inv_scale
+            if close:
+                if zn == -np.inf:
+                    n += 1
+            elif zn > 0.0 and zn < np.inf and abs(zn - z) <= dz:
+                n += 1
+    return n >= min_n
+
+
+@njit(inline="always", nogil=True)
+def _drop_unsupported(depth, v, buf, inv_scale, tol, min_n):
+    """Set the key of every obstacle / too-close pixel of image row ``v`` without support to
+    KEY_NONE (``buf`` holds the row's keys)."""
+    for u in range(depth.shape[1]):
+        if buf[u] <= KEY_CLOSE and not _supported(depth, v, u, inv_scale, tol, min_n):
+            buf[u] = KEY_NONE
+
+
+@njit(fastmath=_FM, inline="always", nogil=True)
+def _gather_row_win(i, buf, first_bin, n_row_bins, gather, extra_ptr, extra_bin, extra_px,
+                    keys, win, stride):
+    """:func:`_gather_row` that also records each bin's winning pixel as ``i * stride + u``."""
+    b0 = first_bin[i]
+    g = gather[i]
+    base = i * stride
+    for k in range(n_row_bins[i]):
+        v = buf[g[k]]
+        if v < keys[b0 + k]:
+            keys[b0 + k] = v
+            win[b0 + k] = base + g[k]
+    for e in range(extra_ptr[i], extra_ptr[i + 1]):
+        b = extra_bin[e]
+        v = buf[extra_px[e]]
+        if v < keys[b]:
+            keys[b] = v
+            win[b] = base + extra_px[e]
+
+
 @njit(cache=True, fastmath=_FM, nogil=True, boundscheck=False)
 def exact_separable(depth, rows, inv_scale, height_m, lo_h, hi_h, ax, ay, az, bx, by, bz,
                     first_bin, n_row_bins, gather, extra_ptr, extra_bin, extra_px,
-                    rmin2, rmax2, keys, buf):
+                    rmin2, rmax2, keys, buf, win, min_n, tol):
     """Exact projection, undistorted camera; finite keys are squared ranges.
 
     The floor-frame ray of pixel (i, u) is ``a[u] + b[i]``.  Pass 1 computes the row's keys
     with selects only (vectorised); pass 2 reduces them per bin (:func:`_gather_row`).
-    ``buf`` has ``W + 1`` slots, the last one holding KEY_NONE.
+    ``buf`` has ``W + 1`` slots, the last one holding KEY_NONE.  A non-empty ``win`` (int32,
+    one per bin) receives each bin's winning pixel as ``i * (W + 1) + u``.  ``min_n > 0``
+    drops every obstacle / too-close pixel without minimum support (:func:`_supported`).
     """
     width = depth.shape[1]
     buf[width] = KEY_NONE
+    track = win.shape[0] > 0
     for i in range(rows.shape[0]):
         row = depth[rows[i]]
         cx, cy, cz = bx[i], by[i], bz[i]
@@ -75,25 +136,38 @@ def exact_separable(depth, rows, inv_scale, height_m, lo_h, hi_h, ax, ay, az, bx
             z = np.float32(row[u]) * inv_scale
             buf[u] = _pixel_key_sq(z, ax[u] + cx, ay[u] + cy, az[u] + cz,
                                    height_m, lo_h, hi_h, rmin2, rmax2)
-        _gather_row(i, buf, first_bin, n_row_bins, gather, extra_ptr, extra_bin, extra_px,
-                    keys)
+        if min_n > 0:
+            _drop_unsupported(depth, rows[i], buf, inv_scale, tol, min_n)
+        if track:
+            _gather_row_win(i, buf, first_bin, n_row_bins, gather, extra_ptr, extra_bin,
+                            extra_px, keys, win, width + 1)
+        else:
+            _gather_row(i, buf, first_bin, n_row_bins, gather, extra_ptr, extra_bin, extra_px,
+                        keys)
 
 
 @njit(cache=True, fastmath=_FM, nogil=True, boundscheck=False)
 def exact_rays(depth, rows, inv_scale, height_m, lo_h, hi_h, rays,
                first_bin, n_row_bins, gather, extra_ptr, extra_bin, extra_px,
-               rmin2, rmax2, keys, buf):
+               rmin2, rmax2, keys, buf, win, min_n, tol):
     """Exact projection with a per-pixel ray table ``rays[i, u, :]`` (distorted cameras)."""
     width = depth.shape[1]
     buf[width] = KEY_NONE
+    track = win.shape[0] > 0
     for i in range(rows.shape[0]):
         row = depth[rows[i]]
         for u in range(width):
             z = np.float32(row[u]) * inv_scale
             buf[u] = _pixel_key_sq(z, rays[i, u, 0], rays[i, u, 1], rays[i, u, 2],
                                    height_m, lo_h, hi_h, rmin2, rmax2)
-        _gather_row(i, buf, first_bin, n_row_bins, gather, extra_ptr, extra_bin, extra_px,
-                    keys)
+        if min_n > 0:
+            _drop_unsupported(depth, rows[i], buf, inv_scale, tol, min_n)
+        if track:
+            _gather_row_win(i, buf, first_bin, n_row_bins, gather, extra_ptr, extra_bin,
+                            extra_px, keys, win, width + 1)
+        else:
+            _gather_row(i, buf, first_bin, n_row_bins, gather, extra_ptr, extra_bin, extra_px,
+                        keys)
 
 
 @njit(fastmath=_FM, inline="always", nogil=True)
@@ -138,6 +212,85 @@ def column_band(depth, rows, inv_scale, zlo, zhi, rowf, xmin, xmax, colkeys):
             k0 = _column_key(r0[u], inv_scale, zlo[i], zhi[i], rowf[i], xmin[u], xmax[u])
             colkeys[u] = min(k0, colkeys[u])
         i += 1
+
+
+@njit(cache=True, fastmath=_FM, nogil=True, boundscheck=False)
+def column_band_win(depth, rows, inv_scale, zlo, zhi, rowf, xmin, xmax, colkeys, colrow):
+    """:func:`column_band` that also records each column's winning band row in ``colrow``
+    (selects only, four rows per pass as there)."""
+    width = depth.shape[1]
+    n = rows.shape[0]
+    i = 0
+    while i + 3 < n:
+        r0 = depth[rows[i]]
+        r1 = depth[rows[i + 1]]
+        r2 = depth[rows[i + 2]]
+        r3 = depth[rows[i + 3]]
+        for u in range(width):
+            xmn = xmin[u]
+            xmx = xmax[u]
+            best = colkeys[u]
+            brow = colrow[u]
+            k = _column_key(r0[u], inv_scale, zlo[i], zhi[i], rowf[i], xmn, xmx)
+            brow = i if k < best else brow
+            best = min(k, best)
+            k = _column_key(r1[u], inv_scale, zlo[i + 1], zhi[i + 1], rowf[i + 1], xmn, xmx)
+            brow = i + 1 if k < best else brow
+            best = min(k, best)
+            k = _column_key(r2[u], inv_scale, zlo[i + 2], zhi[i + 2], rowf[i + 2], xmn, xmx)
+            brow = i + 2 if k < best else brow
+            best = min(k, best)
+            k = _column_key(r3[u], inv_scale, zlo[i + 3], zhi[i + 3], rowf[i + 3], xmn, xmx)
+            brow = i + 3 if k < best else brow
+            colkeys[u] = min(k, best)
+            colrow[u] = brow
+        i += 4
+    while i < n:
+        r0 = depth[rows[i]]
+        for u in range(width):
+            k = _column_key(r0[u], inv_scale, zlo[i], zhi[i], rowf[i], xmin[u], xmax[u])
+            colrow[u] = i if k < colkeys[u] else colrow[u]
+            colkeys[u] = min(k, colkeys[u])
+        i += 1
+
+
+@njit(cache=True, fastmath=_FM, nogil=True, boundscheck=False)
+def column_band_filtered(depth, rows, inv_scale, zlo, zhi, rowf, xmin, xmax, colkeys, min_n,
+                         tol):
+    """:func:`column_band` dropping obstacle / too-close pixels without minimum support."""
+    width = depth.shape[1]
+    for i in range(rows.shape[0]):
+        r0 = depth[rows[i]]
+        for u in range(width):
+            k = _column_key(r0[u], inv_scale, zlo[i], zhi[i], rowf[i], xmin[u], xmax[u])
+            if k <= KEY_CLOSE and not _supported(depth, rows[i], u, inv_scale, tol, min_n):
+                k = KEY_NONE
+            colkeys[u] = min(k, colkeys[u])
+
+
+@njit(cache=True, nogil=True, boundscheck=False)
+def unsupported_winners(depth, rows, keys, win, stride, inv_scale, tol, min_n, out_v, out_u):
+    """Pixels that won a bin (``keys <= KEY_CLOSE``) without support; returns their count.
+
+    ``win[b] = i * stride + u`` (band row ``i``; the column kernels use stride = 0 with
+    ``win`` indexed by column and holding ``i``: then ``u = b``).
+    """
+    n = 0
+    for b in range(keys.shape[0]):
+        if keys[b] > KEY_CLOSE or win[b] < 0:
+            continue
+        if stride > 0:
+            i = win[b] // stride
+            u = win[b] - i * stride
+        else:
+            i = win[b]
+            u = b
+        v = rows[i]
+        if not _supported(depth, v, u, inv_scale, tol, min_n):
+            out_v[n] = v
+            out_u[n] = u
+            n += 1
+    return n
 
 
 @njit(cache=True, nogil=True, boundscheck=False)

@@ -32,6 +32,7 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -44,6 +45,10 @@ from depthnav.geometry.rays import floor_depth_m, floor_rays
 from depthnav.io.depth_image import infer_encoding
 
 log = logging.getLogger(__name__)
+
+#: rounds of "drop the unsupported winners, recompute" before every band pixel is checked
+_SUPPORT_ROUNDS = 4
+_NO_WIN = np.empty(0, np.int32)
 
 __all__ = ["PROJECTIONS", "DepthToScan", "ScanConfig", "ScanTables"]
 
@@ -84,6 +89,16 @@ class ScanConfig:
         ``header.frame_id`` of the scans.
     scan_time : float
         Seconds between scans written into the message (1/30 for a Kinect).
+    min_neighbors : int
+        Minimum support (0..8; 0 = off): a pixel counts only when at least this many of its
+        8 neighbours hold a depth within ``neighbor_tolerance`` of its own.  Removes the
+        isolated "flying" pixels of real sensors (one such pixel would be the scan's nearest
+        obstacle) while a thin real obstacle (a 2 cm table leg at 3 m is 3-4 pixels wide) keeps
+        its vertical neighbours.  Checked only on the pixels that win a bin: its cost is
+        small (``depthnav bench scan``).
+    neighbor_tolerance : float
+        Relative depth difference (fraction of the pixel's depth, 0 < t <= 1) under which a
+        neighbour supports a pixel; 0.05 = 5 cm at 1 m, 15 cm at 3 m.
     """
 
     range_min: float = 0.4
@@ -98,6 +113,8 @@ class ScanConfig:
     angle_increment: float | None = None
     output_frame_id: str = "camera_depth_frame"
     scan_time: float = 1.0 / 30.0
+    min_neighbors: int = 2
+    neighbor_tolerance: float = 0.05
 
     def __post_init__(self) -> None:
         rmin = require_positive("range_min", self.range_min, allow_zero=True)
@@ -136,6 +153,13 @@ class ScanConfig:
         for name in ("ground_remove", "tilt_compensation"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"{name} must be true or false, got {getattr(self, name)!r}")
+        object.__setattr__(self, "min_neighbors",
+                           require_int_range("min_neighbors", self.min_neighbors, 0, 8))
+        tol = require_positive("neighbor_tolerance", self.neighbor_tolerance)
+        if tol > 1.0:
+            raise ConfigError(f"neighbor_tolerance is a fraction of the depth (0 < t <= 1), "
+                              f"got {tol:g}")
+        object.__setattr__(self, "neighbor_tolerance", tol)
 
 
 @dataclass(frozen=True)
@@ -497,7 +521,44 @@ class DepthToScan:
         enc, inv_scale = self._check(depth, encoding, depth_scale)
         if enc == "32FC1":
             inv_scale = np.float32(1.0)
+        cfg = self.config
         t = self.tables
+        if cfg.min_neighbors == 0:
+            return self._run_kernels(depth, inv_scale, None)
+        # minimum support, checked on the winners only: a bin won by an unsupported pixel is
+        # recomputed without it (on a copy), until every winner is supported.  The result is
+        # the minimum over the supported pixels, as convert_reference computes it.
+        tol = np.float32(cfg.neighbor_tolerance)
+        win = np.full(t.n_bins if cfg.projection == "exact" else self.camera.width, -1,
+                      np.int32)
+        stride = self.camera.width + 1 if cfg.projection == "exact" else 0
+        out_v = np.empty(win.size, np.int64)
+        out_u = np.empty(win.size, np.int64)
+        work = depth
+        for _ in range(_SUPPORT_ROUNDS):
+            win.fill(-1)
+            keys, wkeys = self._run_kernels(work, inv_scale, win)
+            n = K.unsupported_winners(depth, t.rows, wkeys, win, stride, inv_scale, tol,
+                                      cfg.min_neighbors, out_v, out_u)
+            if n == 0:
+                return keys
+            if work is depth:
+                work = depth.copy()
+            work[out_v[:n], out_u[:n]] = 0
+        # many unsupported winners (a very noisy frame): check every candidate pixel
+        return self._run_kernels(depth, inv_scale, None, filter_support=True)
+
+    def _run_kernels(self, depth: np.ndarray, inv_scale: np.float32,
+                     win: np.ndarray | None, *, filter_support: bool = False) -> Any:
+        """Keys of one frame; with ``win`` also the per-bin (exact) or per-column (column)
+        keys the winners were recorded for: returns ``(keys, keys_of_win)``.
+        ``filter_support`` checks the minimum support of every candidate pixel."""
+        from depthnav.perception import _scan_kernels as K
+
+        t = self.tables
+        track = _NO_WIN if win is None else win
+        min_n = np.int64(self.config.min_neighbors if filter_support else 0)
+        tol = np.float32(self.config.neighbor_tolerance)
         keys = np.full(t.n_bins, K.KEY_NONE, dtype=np.float32)
         rmin = np.float32(self.config.range_min)
         rmax = np.float32(self.config.range_max)
@@ -509,18 +570,28 @@ class DepthToScan:
             if t.rays is None:
                 a, b = t.ray_a, t.ray_b
                 K.exact_separable(depth, t.rows, inv_scale, h, lo, hi, a[0], a[1], a[2],
-                                  b[0], b[1], b[2], *g, rmin * rmin, rmax * rmax, keys, buf)
+                                  b[0], b[1], b[2], *g, rmin * rmin, rmax * rmax, keys, buf,
+                                  track, min_n, tol)
             else:
                 K.exact_rays(depth, t.rows, inv_scale, h, lo, hi, t.rays, *g,
-                             rmin * rmin, rmax * rmax, keys, buf)
+                             rmin * rmin, rmax * rmax, keys, buf, track, min_n, tol)
+            wkeys = keys.copy() if win is not None else keys
             fin = keys < K.KEY_CLOSE
             keys[fin] = np.sqrt(keys[fin])
         else:
             colkeys = np.full(self.camera.width, K.KEY_NONE, dtype=np.float32)
-            K.column_band(depth, t.rows, inv_scale, t.zlo, t.zhi, t.rowf, t.xmin, t.xmax,
-                          colkeys)
+            if filter_support:
+                K.column_band_filtered(depth, t.rows, inv_scale, t.zlo, t.zhi, t.rowf, t.xmin,
+                                       t.xmax, colkeys, min_n, tol)
+            elif win is None:
+                K.column_band(depth, t.rows, inv_scale, t.zlo, t.zhi, t.rowf, t.xmin, t.xmax,
+                              colkeys)
+            else:
+                K.column_band_win(depth, t.rows, inv_scale, t.zlo, t.zhi, t.rowf, t.xmin,
+                                  t.xmax, colkeys, win)
             K.scatter_columns(colkeys, t.colf, t.b0, t.b1, keys)
-        return keys
+            wkeys = colkeys
+        return keys if win is None else (keys, wkeys)
 
     def convert_reference(
         self,
@@ -656,6 +727,11 @@ class DepthToScan:
             key = np.where(np.isnan(z), K.KEY_NONE, key).astype(np.float32)
         if self.config.projection == "exact":
             key = np.where(self.tables.b0 > self.tables.b1, K.KEY_NONE, key).astype(np.float32)
+        if self.config.min_neighbors > 0:
+            inv = np.float32(1.0) if enc == "32FC1" else inv_scale
+            ok = support_mask_reference(depth, self.tables.rows, inv,
+                                        self.config.neighbor_tolerance, self.config.min_neighbors)
+            key = np.where(~ok & (key <= K.KEY_CLOSE), K.KEY_NONE, key).astype(np.float32)
         return key
 
     def _make_scan(self, ranges: np.ndarray, stamp: int | None) -> LaserScan:
@@ -672,6 +748,33 @@ class DepthToScan:
             frame_id=self.config.output_frame_id,
             stamp=stamp,
         )
+
+
+def support_mask_reference(depth: np.ndarray, rows: np.ndarray, inv_scale: float,
+                           tolerance: float, min_neighbors: int) -> np.ndarray:
+    """NumPy minimum-support test of the band rows, shape (len(rows), W), bool.
+
+    A pixel of depth ``z`` is supported when at least ``min_neighbors`` of its 8 neighbours
+    have a finite depth ``> 0`` within ``tolerance * z`` of it (a -Inf pixel: -Inf
+    neighbours).  The kernels' reference (see ``ScanConfig.min_neighbors``).
+    """
+    z = depth.astype(np.float32) * np.float32(inv_scale)
+    h, w = z.shape
+    pad = np.full((h + 2, w + 2), np.nan, np.float32)
+    pad[1:-1, 1:-1] = z
+    centre = z[rows]
+    count = np.zeros(centre.shape, np.int64)
+    with np.errstate(invalid="ignore"):
+        for dv in (-1, 0, 1):
+            for du in (-1, 0, 1):
+                if dv == 0 and du == 0:
+                    continue
+                nb = pad[rows + 1 + dv, 1 + du: 1 + du + w]
+                same = (nb > 0) & np.isfinite(nb) & \
+                    (np.abs(nb - centre) <= np.float32(tolerance) * centre)
+                same |= (centre == -np.inf) & (nb == -np.inf)
+                count += same
+    return count >= min_neighbors
 
 
 def decode_keys(keys: np.ndarray) -> np.ndarray:
