@@ -155,3 +155,55 @@ def test_debug_image_marks_cliff_pixels_red():
     red = (rgb[..., 0] > 150) & (rgb[..., 1] < 120) & (rgb[..., 2] < 120)
     assert np.array_equal(red, res.mask) and res.mask.any()
     assert CLIFF_TINT[0] > 200
+
+
+# -- issue 10, item 2: no false cliffs in the corners of a flat real floor, real ones kept --
+
+def test_real_tum_floor_has_no_cliff_with_its_calibrated_mount(shared_data):
+    from depthnav.io.depth_image import read_depth_file
+
+    cam = CameraModel(640, 480, 525.0, 525.0, 319.5, 239.5)
+    depth = read_depth_file(shared_data / "depth" / "tum" / "TUM_depth.png")
+    for roll_deg in (-1.1, 0.0):  # depthnav calibrate's estimate, and level
+        det = CliffDetector(cam, SensorMount.from_degrees(1.737, 27.55, roll_deg), CliffConfig())
+        res = det.detect(depth, depth_scale=5000)
+        assert len(res) == 0, f"roll {roll_deg}: {len(res)} cliff pixels on a flat floor"
+
+
+def _corner_drop_frame(cam, h_m, tilt_deg, y_edge_m, drop_m):
+    """Closed form: flat floor, but left of y = y_edge_m the floor is drop_m lower."""
+    t = math.radians(tilt_deg)
+    vv, uu = np.mgrid[0:cam.height, 0:cam.width].astype(np.float64)
+    xn, yn = (uu - cam.cx) / cam.fx, (vv - cam.cy) / cam.fy
+    rate = math.sin(t) + yn * math.cos(t)  # metres of descent per metre of depth
+    with np.errstate(divide="ignore", invalid="ignore"):
+        z_floor = np.where(rate > 0, h_m / rate, np.inf)
+        z_low = np.where(rate > 0, (h_m + drop_m) / rate, np.inf)
+    z = np.where(-z_floor * xn > y_edge_m, z_low, z_floor)
+    z[~np.isfinite(z) | (z > 6.0)] = 0.0
+    return np.rint(z * 1000).astype(np.uint16)
+
+
+def test_a_real_drop_in_the_image_corner_is_still_found():
+    cam = CameraModel(640, 480, 570.3, 570.3, 319.5, 239.5)
+    depth = _corner_drop_frame(cam, 1.0, 30.0, y_edge_m=0.4, drop_m=0.18)  # one stair step
+    res = CliffDetector(cam, SensorMount.from_degrees(1.0, 30.0), CliffConfig()).detect(depth)
+    assert len(res) > 200
+    # every cliff point lies beyond the edge (y > 0.4 m, left), on the floor plane
+    assert np.all(res.points_floor[:, 1] > 0.4 - 1e-6)
+    # and the pixels are in the image's left part, down to its bottom-left corner
+    assert res.pixels[:, 0].min() < 16 and res.pixels[:, 1].max() > 460
+
+
+def test_radial_tolerance_off_restores_the_plain_threshold():
+    cam = CameraModel(640, 480, 570.3, 570.3, 319.5, 239.5)
+    depth = _corner_drop_frame(cam, 1.0, 30.0, y_edge_m=0.4, drop_m=0.08)  # 8 cm: like bias
+    mount = SensorMount.from_degrees(1.0, 30.0)
+
+    def corner_pixels(res):  # cliff pixels in the bottom-left 60 x 60 corner
+        return int(((res.pixels[:, 0] < 60) & (res.pixels[:, 1] >= 420)).sum())
+
+    tolerant = CliffDetector(cam, mount, CliffConfig()).detect(depth)
+    plain = CliffDetector(cam, mount, CliffConfig(radial_tolerance_m=0.0)).detect(depth)
+    assert corner_pixels(plain) > 100 and corner_pixels(tolerant) == 0
+    assert len(tolerant) > 0  # nearer the image centre the 8 cm step is still a cliff

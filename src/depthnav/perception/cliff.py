@@ -72,6 +72,11 @@ class CliffConfig:
         ``frame_id`` of the cliff scan.
     noise_sigma0_m, noise_quad_per_m, noise_z0_m : float
         Depth noise model (see :func:`depthnav.perception.floor_calibration.depth_sigma_m`).
+    radial_tolerance_m : float
+        Extra drop a pixel needs, growing with the square of its distance from the principal
+        point (0 at the centre, this value at the image corners): real depth images are least
+        accurate in the corners (lens distortion, depth bias; a flat real floor reads up to
+        9 cm low there), and a false cliff is lethal in the costmap.  0 turns it off.
     """
 
     range_min_m: float = 0.4
@@ -89,6 +94,7 @@ class CliffConfig:
     noise_sigma0_m: float = 0.0012
     noise_quad_per_m: float = 0.0019
     noise_z0_m: float = 0.4
+    radial_tolerance_m: float = 0.05
 
     def __post_init__(self) -> None:
         lo = require_positive("range_min_m", self.range_min_m, allow_zero=True)
@@ -97,7 +103,8 @@ class CliffConfig:
             raise ConfigError(f"range_min_m ({lo}) must be < range_max_m ({hi})")
         object.__setattr__(self, "range_min_m", lo)
         object.__setattr__(self, "range_max_m", hi)
-        for name in ("ground_margin_m", "margin_sigmas", "noise_sigma0_m", "noise_quad_per_m"):
+        for name in ("ground_margin_m", "margin_sigmas", "noise_sigma0_m", "noise_quad_per_m",
+                     "radial_tolerance_m"):
             object.__setattr__(self, name, require_positive(name, getattr(self, name),
                                                             allow_zero=True))
         for name in ("block_size", "block_points_thresh", "row_step", "col_step"):
@@ -304,6 +311,11 @@ class CliffDetector:
             self._z_floor = np.where(self._descends, mount.height_m / np.where(
                 self._descends, -rz, 1.0), np.inf)
         self._k = np.hypot(rays[..., 0], rays[..., 1])  # horizontal range per metre of depth
+        # squared distance from the principal point, 1 at the farthest image corner
+        half_diag2 = max(cam.cx + 0.5, w - 0.5 - cam.cx) ** 2 + \
+            max(cam.cy + 0.5, h - 0.5 - cam.cy) ** 2
+        self._radial_m = cfg.radial_tolerance_m * (
+            (uu - cam.cx) ** 2 + (vv - cam.cy) ** 2) / half_diag2
         self._floor_in_range = self._descends & (self._z_floor * self._k <= cfg.range_max_m)
         # the converter's angle grid (exact projection) for the same camera and mount
         t = build_tables(cam, ScanConfig(range_min=cfg.range_min_m, range_max=cfg.range_max_m,
@@ -332,7 +344,7 @@ class CliffDetector:
         finite = np.isfinite(z) & (z >= cfg.range_min_m)
         with np.errstate(invalid="ignore"):
             height = np.where(finite, mount.height_m + z * rz, np.nan)
-            lim = cfg.ground_margin_m + cfg.margin_sigmas * cfg.sigma_m(
+            lim = cfg.ground_margin_m + self._radial_m + cfg.margin_sigmas * cfg.sigma_m(
                 np.where(finite, z, 0.0)) * np.abs(rz)
             below = finite & self._descends & (height < -lim)
         too_far = (z == np.inf) & self._floor_in_range
