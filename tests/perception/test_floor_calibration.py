@@ -316,6 +316,34 @@ def test_tum_frame_calibrates_to_a_plausible_floor(shared_data):
         assert 1.6 <= res.height_m <= 1.85
         assert 24.0 <= math.degrees(res.tilt_rad) <= 31.0
         assert abs(math.degrees(res.roll_rad)) < 5.0
-        assert res.height_std_m < 0.01 and math.degrees(res.tilt_std_rad) < 0.5
+        # the noise part alone is small; the reported sigma adds the across-image part
+        assert res.noise_std[0] < 0.01 and math.degrees(res.noise_std[1]) < 0.5
+        assert res.height_std_m >= res.noise_std[0] and res.roll_std_rad >= res.noise_std[2]
         rows = np.nonzero(res.inlier_mask.any(axis=1))[0]
         assert rows.max() >= 440  # the floor fills the bottom rows
+
+
+def _roll_of_plane_fit(points):
+    """Roll (rad) of the least-squares plane through optical-frame points (independent SVD)."""
+    c = points.mean(axis=0)
+    n = np.linalg.svd(points - c)[2][-1]
+    d = -float(n @ c)
+    if d < 0:
+        n, d = -n, -d
+    return math.atan2(-n[0], -n[1])
+
+
+def test_roll_sigma_covers_the_disagreement_of_the_image_halves(shared_data):
+    """Issue 10, item 3: on real frames the roll sigma was 0.02 deg while halves disagreed."""
+    from depthnav.io.depth_image import read_depth_file
+
+    depth = read_depth_file(shared_data / "depth" / "tum" / "TUM_depth.png")
+    res = calibrate_floor(depth, TUM_CAMERA, depth_scale=5000)
+    vv, uu = np.nonzero(res.inlier_mask)
+    z = depth[vv, uu] / 5000.0
+    pts = np.stack([(uu - TUM_CAMERA.cx) / TUM_CAMERA.fx * z,
+                    (vv - TUM_CAMERA.cy) / TUM_CAMERA.fy * z, z], axis=1)
+    left, right = pts[uu < TUM_CAMERA.cx], pts[uu >= TUM_CAMERA.cx]
+    gap = abs(_roll_of_plane_fit(left) - _roll_of_plane_fit(right))
+    assert math.degrees(gap) > 0.5  # the real floor is not one plane across the image
+    assert res.roll_std_rad >= 0.5 * gap  # ... and the reported sigma says so

@@ -555,6 +555,8 @@ class FloorCalibration:
     height_std_m: float = math.nan
     tilt_std_rad: float = math.nan
     roll_std_rad: float = math.nan
+    noise_std: tuple[float, float, float] = (math.nan, math.nan, math.nan)
+    consistency_std: tuple[float, float, float] = (math.nan, math.nan, math.nan)
     inlier_count: int = 0
     candidate_count: int = 0
     inlier_ratio: float = 0.0
@@ -807,8 +809,8 @@ class FloorCalibrator:
         mount = mount_from_plane(np.append(n, d))
         use = inl if inl.size <= cfg.ground_max_points else inl[
             :: math.ceil(inl.size / cfg.ground_max_points)]
-        std, rms = self._uncertainty(pts[use], rays[use], sig[use], mount, n, d,
-                                     self._cand_flat[work[use]])
+        std, sys_std, rms = self._uncertainty(pts[use], rays[use], sig[use], mount, n, d,
+                                              self._cand_flat[work[use]])
 
         # ---- every candidate against the final plane (counts and the debug mask)
         z_all = z[sel].astype(np.float64)
@@ -865,8 +867,11 @@ class FloorCalibrator:
                        f"tilt {math.degrees(std[1]):.2f} deg, roll {math.degrees(std[2]):.2f} deg")
         return FloorCalibration(
             status=status, message=message, height_m=mount.height_m, tilt_rad=mount.tilt_rad,
-            roll_rad=mount.roll_rad, plane=np.append(n, d), height_std_m=std[0],
-            tilt_std_rad=std[1], roll_std_rad=std[2], inlier_count=n_inl,
+            roll_rad=mount.roll_rad, plane=np.append(n, d),
+            height_std_m=math.hypot(std[0], sys_std[0]),
+            tilt_std_rad=math.hypot(std[1], sys_std[1]),
+            roll_std_rad=math.hypot(std[2], sys_std[2]),
+            noise_std=std, consistency_std=sys_std, inlier_count=n_inl,
             inlier_ratio=n_inl / n_cand, residual_rms_m=rms, iterations=iterations,
             planes=tuple(cands), below_count=n_below, inlier_mask=inl_mask, **base)
 
@@ -963,7 +968,7 @@ class FloorCalibrator:
         try:
             a_inv = np.linalg.inv(jac.T @ jac)
         except np.linalg.LinAlgError:
-            return (math.inf, math.inf, math.inf), rms
+            return (math.inf, math.inf, math.inf), (math.inf, math.inf, math.inf), rms
         cov = a_inv * chi2 * max(1.0, npts / cfg.independent_points)
         # cluster-robust: per-block sums of the score J_i e_i
         w = self.camera.width
@@ -993,9 +998,43 @@ class FloorCalibrator:
             cov = cov + a_inv @ meat_sys @ a_inv
         diag = np.diag(cov)
         if not np.all(np.isfinite(diag)) or np.any(diag < 0):
-            return (math.inf, math.inf, math.inf), rms
+            return (math.inf, math.inf, math.inf), (math.inf, math.inf, math.inf), rms
         sd = np.sqrt(diag)
-        return (float(sd[0]), float(sd[1]), float(sd[2])), rms
+        sys_sd = self._consistency_std(jac, e, pix_flat)
+        return (float(sd[0]), float(sd[1]), float(sd[2])), sys_sd, rms
+
+    def _consistency_std(self, jac: np.ndarray, e: np.ndarray, pix_flat: np.ndarray
+                         ) -> tuple[float, float, float]:
+        """Across-image consistency: the spread of (height, tilt, roll) between the plane
+        fitted to each image quadrant alone (left / right of the principal point, near / far
+        half of the inliers).  A real floor seen through a real lens is not one plane to the
+        noise level (depth bias grows toward the corners); this term carries that
+        systematic part, which the noise model cannot see.  Zero when a quadrant has too
+        few points."""
+        w = self.camera.width
+        u = pix_flat % w
+        v = pix_flat // w
+        groups = (u >= self.camera.cx).astype(np.int64) * 2 + (v >= np.median(v))
+        deltas, noise_var = [], []
+        for g in range(4):
+            sel = groups == g
+            ng = int(np.count_nonzero(sel))
+            if ng < 30:
+                return (0.0, 0.0, 0.0)
+            jg, eg = jac[sel], e[sel]
+            try:
+                a_inv = np.linalg.inv(jg.T @ jg)
+            except np.linalg.LinAlgError:
+                return (0.0, 0.0, 0.0)
+            delta = a_inv @ (jg.T @ eg)
+            chi2 = float(np.sum((eg - jg @ delta) ** 2)) / max(ng - 3, 1)
+            deltas.append(delta)
+            noise_var.append(np.diag(a_inv) * chi2
+                             * max(1.0, ng / self.config.independent_points))
+        # the quadrants' spread beyond what their own noise explains
+        extra = np.var(np.asarray(deltas), axis=0, ddof=1) - np.mean(noise_var, axis=0)
+        sd = np.sqrt(np.maximum(extra, 0.0))
+        return (float(sd[0]), float(sd[1]), float(sd[2]))
 
 
 @functools.lru_cache(maxsize=8)
