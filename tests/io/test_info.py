@@ -63,3 +63,57 @@ def test_info_errors_are_one_line(tmp_path, capsys):
     assert rc == 2 and err.startswith("depthnav: error: cannot open bag") and err.count("\n") == 1
     rc = main(["info", str(tmp_path / "missing.bag")])
     assert rc == 2 and "not found" in capsys.readouterr().err
+
+
+# -- issue 10, item 7: `depthnav info` says what a file is, or that depthnav does not read it
+
+def _png(path, array):
+    from PIL import Image
+
+    Image.fromarray(array).save(path)
+    return path
+
+
+@pytest.mark.parametrize("name, make, rc, says", [
+    ("depth.png", lambda p: _png(p, np.zeros((4, 6), np.uint16)), 0,
+     "16-bit depth image (PNG, 6 x 4, 16UC1)"),
+    ("colour.png", lambda p: _png(p, np.zeros((4, 6, 3), np.uint8)), 2,
+     "colour image (PNG, 6 x 4, mode RGB); not a depth image"),
+    ("f.npy", lambda p: np.save(p, np.zeros((3, 5), np.float32)), 0,
+     "depth frame (.npy, 5 x 3, float32, 32FC1)"),
+    ("v.npy", lambda p: np.save(p, np.zeros(7, np.float64)), 2, "not a depth frame"),
+    ("cam.yaml", lambda p: p.write_text("image_width: 640\nimage_height: 480\n"
+                                        "camera_matrix: {data: [1, 0, 1, 0, 1, 1, 0, 0, 1]}\n"),
+     0, "camera info"),
+    ("notes.yaml", lambda p: p.write_text("a: 1\nb: 2\n"), 2, "not a file depthnav recognises"),
+    ("x.zstd", lambda p: p.write_bytes(b"\x28\xb5\x2f\xfd" + bytes(20)), 2,
+     "zstd-compressed file; depthnav does not read it: unpack it first"),
+    ("blob.bin", lambda p: p.write_bytes(bytes(range(256)) * 4), 2, "binary file"),
+    ("empty.png", lambda p: p.write_bytes(b""), 2, "empty file"),
+])
+def test_info_names_what_a_file_is(tmp_path, capsys, name, make, rc, says):
+    f = tmp_path / name
+    make(f)
+    before = f.read_bytes()
+    assert main(["info", str(f)]) == rc
+    out = capsys.readouterr()
+    assert says in (out.out + out.err)
+    assert "1 depth image" not in out.out
+    assert f.read_bytes() == before
+
+
+@pytest.mark.parametrize("name", ["x.png", "cam.yaml", "x.mcap", "run.bag"])
+def test_info_refuses_a_fifo_without_blocking(tmp_path, capsys, name):
+    import os
+    import threading
+
+    fifo = tmp_path / name
+    os.mkfifo(fifo)
+    result = {}
+    t = threading.Thread(target=lambda: result.setdefault("rc", main(["info", str(fifo)])),
+                         daemon=True)
+    t.start()
+    t.join(timeout=30)
+    assert not t.is_alive(), f"depthnav info {name} blocked on a FIFO"
+    assert result["rc"] == 2
+    assert "FIFO" in capsys.readouterr().err

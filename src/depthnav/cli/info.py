@@ -57,9 +57,18 @@ def run(args: argparse.Namespace) -> int:
                 if i:
                     print()
                 print(s.format())
+        elif not p.is_dir():
+            from depthnav.core.errors import InputError
+            from depthnav.io.identify import identify_file
+
+            kind = identify_file(p)  # what the file is, from its header
+            if not kind.readable:
+                raise InputError(kind.description)
+            desc = kind.description
         else:
             with open_depth_source(p) as src:
                 desc = src.describe()
+        if not is_bag_path(p):
             if args.json:
                 out.append({"path": str(p), "description": desc})
             else:

@@ -17,6 +17,7 @@ from typing import Any
 
 from depthnav.core.errors import BagError, InputError
 from depthnav.io.ros._lib import require_rosbags, typestore_for
+from depthnav.io.textfile import check_regular_file
 
 __all__ = ["BagReader", "TopicInfo", "bag_kind", "is_bag_path"]
 
@@ -77,6 +78,8 @@ class BagReader:
         self.path = Path(path)
         if not self.path.exists():
             raise InputError(f"bag not found: {self.path}")
+        if not self.path.is_dir():
+            check_regular_file(self.path, "bag")  # a FIFO named x.bag would block the reader
         self.ros_version = bag_kind(self.path)
         self._reader: Any = None
         self.typestore: Any = None
