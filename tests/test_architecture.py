@@ -16,7 +16,8 @@ FORBIDDEN = {
     "sim": {"cli", "bench", "localization"},
     "nav": {"cli", "bench"},
     "localization": {"cli", "bench"},
-    "viz": {"cli", "bench"},
+    "viz": {"cli", "bench", "batch"},
+    "batch": {"cli", "bench"},
 }
 
 
@@ -44,6 +45,9 @@ def test_layering_and_third_party_edges(path):
             assert parts[1] not in FORBIDDEN[pkg], f"{rel} imports {name}"
         if parts[0] == "rosbags":
             assert pkg == "io", f"only depthnav.io may import rosbags ({rel})"
+        if parts[0] in ("dask", "distributed"):
+            assert rel.parts[:2] == ("batch", "engine.py") or pkg in ("cli", "bench"), (
+                f"Dask outside depthnav.batch.engine ({rel})")
         if parts[0] == "matplotlib":
             assert pkg in ("viz", "bench", "cli"), f"matplotlib outside viz/ ({rel})"
 

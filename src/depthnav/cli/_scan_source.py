@@ -18,7 +18,8 @@ from depthnav.core.errors import ConfigError, InputError
 from depthnav.geometry.mount import SensorMount
 from depthnav.perception.scan import ScanConfig
 
-__all__ = ["build_calibrator", "build_cliff_detector", "node_params", "run"]
+__all__ = ["build_calibrator", "build_cliff_detector", "calibrator_settings", "node_params",
+           "run"]
 
 log = logging.getLogger(__name__)
 
@@ -64,8 +65,19 @@ def build_calibrator(args: argparse.Namespace, mount: SensorMount | None) -> Any
     depth_sensor_pose's ``mount_height_min/max`` and ``tilt_angle_min/max`` from --params,
     else no prior; the calibration config from depth_sensor_pose's other keys.
     """
-    from depthnav.perception.floor_calibration import FloorCalibrationConfig, FloorPrior
     from depthnav.perception.floor_tracker import FloorTracker
+
+    prior, config = calibrator_settings(args, mount)
+
+    def factory(camera: Any) -> FloorTracker:
+        return FloorTracker(camera, prior, config)
+
+    return factory
+
+
+def calibrator_settings(args: argparse.Namespace, mount: SensorMount | None) -> tuple[Any, Any]:
+    """``(FloorPrior, FloorCalibrationConfig)`` of ``--auto-calibrate`` (see build_calibrator)."""
+    from depthnav.perception.floor_calibration import FloorCalibrationConfig, FloorPrior
 
     params = node_params(_param_file(args), "depth_sensor_pose", _POSE_KEYS)
     config = FloorCalibrationConfig()
@@ -77,11 +89,7 @@ def build_calibrator(args: argparse.Namespace, mount: SensorMount | None) -> Any
             log.info("depth_sensor_pose parameters: %s", w)
     if mount is not None:
         prior = FloorPrior.rough(mount.height_m, mount.tilt_rad, mount.roll_rad)
-
-    def factory(camera: Any) -> FloorTracker:
-        return FloorTracker(camera, prior, config)
-
-    return factory
+    return prior, config
 
 
 def build_cliff_detector(args: argparse.Namespace) -> Any:

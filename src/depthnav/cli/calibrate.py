@@ -184,10 +184,10 @@ def _write_mount(path: str, mount, std: dict[str, float]) -> None:
 
 
 def _stream(args, source, camera, prior, config) -> int:
-    from depthnav.perception.floor_tracker import FloorTracker, TrackerConfig
+    from depthnav.perception.floor_stream import track_floor
+    from depthnav.perception.floor_tracker import TrackerConfig
 
     tcfg = TrackerConfig(window=args.window, method="median" if args.median else "mean")
-    tracker = None
     estimates = []
     bad: list[str] = []
     last = None
@@ -195,14 +195,7 @@ def _stream(args, source, camera, prior, config) -> int:
     every = 1 if (n is None or n <= _LIST_MAX) else max(1, n // _LIST_MAX)
     print(f"{source.describe()}")
     print("frame  status                 height m  tilt deg  roll deg | tracked h / tilt / roll")
-    for f in source:
-        cam = f.camera or camera
-        if cam is None:
-            raise ConfigError("--camera-info is needed for image files (bags carry their own)")
-        if tracker is None or tracker.camera != cam:
-            tracker = FloorTracker(cam, prior, config, tcfg, seed=args.seed)
-        est = tracker.update(f.depth, depth_scale=f.depth_scale, stamp_ns=f.stamp_ns,
-                             encoding=f.encoding)
+    for f, est in track_floor(source, camera, prior, config, tcfg, seed=args.seed):
         if last is not None:  # keep the pixel masks (0.6 MB a VGA frame) of the last only
             prev = estimates[-1]
             estimates[-1] = replace(prev, frame=replace(prev.frame, candidate_mask=None,

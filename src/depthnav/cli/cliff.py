@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from pathlib import Path
 
 from depthnav.cli._common import add_mount_arguments, mount_from_args
 from depthnav.core.errors import ConfigError, InputError
+from depthnav.io.cliff_files import write_cliff_points
 
-__all__ = ["register", "run", "write_cliff_points"]
+__all__ = ["build_cliff_settings", "register", "run", "write_cliff_points"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -53,36 +53,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def write_cliff_points(path: str | Path, result) -> None:
-    """Write a CliffResult's points: .json (points, pixels, scan) or .csv (x, y, z, u, v)."""
-    from depthnav.io.atomic import atomic_write_text
-
-    p = Path(path)
-    suffix = p.suffix.lower()
-    if suffix == ".json":
-        atomic_write_text(p, json.dumps(result.to_dict(), indent=1) + "\n")
-    elif suffix == ".csv":
-        lines = ["# depthnav cliff points, floor frame (x forward, y left, z up), metres; "
-                 "u, v pixel", "x,y,z,u,v"]
-        for (x, y, z), (u, v) in zip(result.points_floor, result.pixels, strict=True):
-            lines.append(f"{x:.4f},{y:.4f},{z:.4f},{u},{v}")
-        atomic_write_text(p, "\n".join(lines) + "\n")
-    else:
-        raise InputError(f"unsupported cliff output type {suffix!r} ({p}); use .json or .csv")
-
-
-def run(args: argparse.Namespace) -> int:
+def build_cliff_settings(args: argparse.Namespace):
+    """``(CameraModel, SensorMount, CliffConfig)`` from --camera-info, --params, the flags and
+    the mount options (flags win over the parameter file)."""
     from depthnav.geometry.camera import CameraModel
-    from depthnav.io.atomic import check_writable
-    from depthnav.io.depth_image import read_depth_file
-    from depthnav.perception.cliff import CliffConfig, CliffDetector
+    from depthnav.perception.cliff import CliffConfig
 
-    for out in (args.output, args.scan_out, args.plot):
-        if out:
-            check_writable(out, force=args.force)
-    if args.output and Path(args.output).suffix.lower() not in (".json", ".csv"):
-        raise InputError(f"-o must end in .json or .csv, got {args.output}")
-    camera = CameraModel.from_camera_info(args.camera_info)
+    camera = CameraModel.from_camera_info(args.camera_info) if args.camera_info else None
     values: dict = {}
     mount_kw: dict = {}
     if args.params:
@@ -109,6 +86,20 @@ def run(args: argparse.Namespace) -> int:
         else:
             raise ConfigError("the camera mount is needed: give --height and --tilt, --mount, "
                               "or sensor_mount_height / sensor_tilt_angle in --params")
+    return camera, mount, config
+
+
+def run(args: argparse.Namespace) -> int:
+    from depthnav.io.atomic import check_writable
+    from depthnav.io.depth_image import read_depth_file
+    from depthnav.perception.cliff import CliffDetector
+
+    for out in (args.output, args.scan_out, args.plot):
+        if out:
+            check_writable(out, force=args.force)
+    if args.output and Path(args.output).suffix.lower() not in (".json", ".csv"):
+        raise InputError(f"-o must end in .json or .csv, got {args.output}")
+    camera, mount, config = build_cliff_settings(args)
     depth = read_depth_file(args.input)
     det = CliffDetector(camera, mount, config)
     res = det.detect(depth, depth_scale=args.depth_scale)

@@ -30,6 +30,7 @@ COMMAND_MODULES: dict[str, str] = {
     "sim": "depthnav.cli.sim",
     "navigate": "depthnav.cli.navigate",
     "experiment": "depthnav.cli.experiment",
+    "batch": "depthnav.cli.batch",
     "bench": "depthnav.cli.bench",
 }
 
@@ -44,6 +45,7 @@ EPILOG = """examples:
   depthnav sim render --scene table_room --robot remedi --pose 0 0 0 -o out/
   depthnav navigate --scene table_room --robot remedi --goal 4 0 -o run/
   depthnav experiment table
+  depthnav batch scan bags/ --out-dir scans/ --height 1.25 --tilt 30
   depthnav bench scan
 run 'depthnav COMMAND --help' for a command's options."""
 

@@ -1,0 +1,79 @@
+"""The completion manifest of a batch output folder.
+
+``<out-dir>/.depthnav-batch.jsonl``: one JSON object per line, appended (and flushed to disk)
+by the driver when a task's outputs are in place.  An entry records the task, the input's
+path and fingerprint, the options key, every output file with its SHA-256 and the summary
+row.  An input counts as complete when its latest entry matches task, input, fingerprint and
+options and every listed output exists with that content hash.  A torn last line (a crash
+while appending) is ignored.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+__all__ = ["MANIFEST_NAME", "Manifest", "file_sha256"]
+
+MANIFEST_NAME = ".depthnav-batch.jsonl"
+_CHUNK = 1 << 20
+
+
+def file_sha256(path: Path) -> str:
+    """Hex SHA-256 of a file's content, read in 1 MiB chunks."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        while chunk := f.read(_CHUNK):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+class Manifest:
+    """Completion records of one output folder (read once, appended as tasks finish)."""
+
+    def __init__(self, out_dir: Path) -> None:
+        self.path = out_dir / MANIFEST_NAME
+        self.entries: dict[tuple[str, str], dict[str, Any]] = {}
+        if self.path.is_file():
+            with open(self.path, encoding="utf-8", errors="replace") as f:
+                for line in f:
+                    try:
+                        e = json.loads(line)
+                    except json.JSONDecodeError:
+                        continue  # torn line of an interrupted append
+                    if isinstance(e, dict) and "task" in e and "name" in e:
+                        self.entries[(e["task"], e["name"])] = e
+
+    def owned_outputs(self, task: str, name: str) -> set[str]:
+        """Output file names an earlier run of this batch wrote for ``name``."""
+        e = self.entries.get((task, name))
+        return set(e.get("outputs", {})) if e else set()
+
+    def complete(self, task: str, name: str, input_path: str, fingerprint: str,
+                 options_key: str) -> dict[str, Any] | None:
+        """The entry when ``name``'s outputs are complete for these inputs, else None."""
+        e = self.entries.get((task, name))
+        if (e is None or e.get("input") != input_path or e.get("fingerprint") != fingerprint
+                or e.get("options") != options_key):
+            return None
+        out_dir = self.path.parent
+        for fname, digest in e.get("outputs", {}).items():
+            p = out_dir / fname
+            if not p.is_file() or file_sha256(p) != digest:
+                return None
+        return e
+
+    def record(self, task: str, name: str, input_path: str, fingerprint: str,
+               options_key: str, outputs: Mapping[str, str], row: Mapping[str, Any]) -> None:
+        """Append a completion entry and flush it to disk."""
+        e = {"task": task, "name": name, "input": input_path, "fingerprint": fingerprint,
+             "options": options_key, "outputs": dict(outputs), "row": dict(row)}
+        self.entries[(task, name)] = e
+        with open(self.path, "a", encoding="utf-8") as f:
+            f.write(json.dumps(e, sort_keys=True, allow_nan=True) + "\n")
+            f.flush()
+            os.fsync(f.fileno())
