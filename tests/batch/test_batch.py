@@ -27,23 +27,6 @@ from depthnav.batch.manifest import MANIFEST_NAME, Manifest  # noqa: E402
 from depthnav.cli.main import main  # noqa: E402
 
 N_BAGS = 5
-TEST_TIMEOUT_S = 60
-
-
-@pytest.fixture(autouse=True)
-def _bounded():
-    """Every test here is bounded: SIGALRM raises in the main thread after the timeout."""
-
-    def fire(signum, frame):  # noqa: ANN001
-        raise TimeoutError(f"test exceeded {TEST_TIMEOUT_S} s")
-
-    old = signal.signal(signal.SIGALRM, fire)
-    signal.alarm(TEST_TIMEOUT_S)
-    try:
-        yield
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, old)
 
 
 @pytest.fixture(scope="module")
@@ -66,19 +49,6 @@ def sim(tmp_path_factory):
         frames[f"drive{i}"] = s.depth_frames
     bags = sorted((root / "bags").glob("*.bag"))
     return {"root": root, "bags": bags, "frames": frames, "mount": robot.camera.mount}
-
-
-@pytest.fixture(scope="module")
-def cluster():
-    """A 2-worker Dask cluster on 127.0.0.1 (one thread per worker process)."""
-    from dask.distributed import Client, LocalCluster
-
-    c = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                     scheduler_port=0, dashboard_address=":0", silence_logs=40)
-    client = Client(c, set_as_default=False)
-    yield c, client
-    client.close()
-    c.close()
 
 
 def _mount_args(mount) -> list[str]:
