@@ -23,7 +23,8 @@ from typing import Any
 
 from depthnav.core.errors import ConfigError
 
-__all__ = ["COMMANDS", "add_engine_arguments", "engine_from_args", "register", "run"]
+__all__ = ["COMMANDS", "add_engine_arguments", "engine_from_args", "quiet_dask_logs", "register",
+           "run"]
 
 
 @dataclass(frozen=True)
@@ -134,10 +135,17 @@ def add_engine_arguments(p: argparse.ArgumentParser) -> None:
                    help="seconds to reach --scheduler (10)")
 
 
-def engine_from_args(args: argparse.Namespace, n_tasks: int) -> Any:
-    """The Engine the options ask for (a local cluster of min(CPUs, tasks) by default)."""
+def quiet_dask_logs() -> None:
+    """Dask logs its cluster's start and stop at INFO: keep only its errors (no -v)."""
     import logging
 
+    for name in list(logging.root.manager.loggerDict):
+        if name.split(".")[0] in ("distributed", "dask", "bokeh", "tornado"):
+            logging.getLogger(name).setLevel(logging.ERROR)
+
+
+def engine_from_args(args: argparse.Namespace, n_tasks: int) -> Any:
+    """The Engine the options ask for (a local cluster of min(CPUs, tasks) by default)."""
     from depthnav.batch.engine import Engine
 
     workers = args.workers
@@ -149,10 +157,8 @@ def engine_from_args(args: argparse.Namespace, n_tasks: int) -> Any:
         have_dask = False
     else:
         have_dask = True
-        if not getattr(args, "verbose", False):  # Dask logs its start / stop at INFO
-            for name in list(logging.root.manager.loggerDict):
-                if name.split(".")[0] in ("distributed", "dask", "bokeh", "tornado"):
-                    logging.getLogger(name).setLevel(logging.ERROR)
+        if not getattr(args, "verbose", False):
+            quiet_dask_logs()
     if workers is None and args.scheduler is None:
         if not have_dask:
             print("depthnav: note: Dask is not installed (pip install 'depthnav[batch]'); "

@@ -19,6 +19,8 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
     "planners": ("depthnav.bench.planning", "maps, inflation and global planners vs alternatives"),
     "nav": ("depthnav.bench.navigation", "local costmap, DWA cycle and navigation loop speed"),
     "bags": ("depthnav.bench.bags", "bag-to-bag conversion throughput and memory"),
+    "batch": ("depthnav.bench.batch", "batch on 1 vs 2 Dask workers: frames/s, overhead, "
+              "cluster projection"),
 }
 
 

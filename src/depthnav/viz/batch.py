@@ -39,7 +39,8 @@ def save_calibration_overview(path: str | Path, series: Sequence[dict[str, Any]]
     span_s = max((int(s["t_ns"].max()) - t0) / 1e9 for s in series if len(s["t_ns"]))
     unit, div = (("h", 3600.0) if span_s > 3 * 3600 else ("min", 60.0) if span_s > 180
                  else ("s", 1.0))
-    keys = (("height_m", "height_std_m", "height (m)", 1.0),
+    # (value, sigma, label, smallest y span: noise must not look like drift)
+    keys = (("height_m", "height_std_m", "height (m)", 0.02),
             ("tilt_deg", "tilt_std_deg", "tilt (deg, down +)", 1.0),
             ("roll_deg", "roll_std_deg", "roll (deg)", 1.0))
     fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
@@ -56,7 +57,12 @@ def save_calibration_overview(path: str | Path, series: Sequence[dict[str, Any]]
                                                 else 0.0],
                             fmt="o", color=c, ms=4, capsize=3,
                             label=s["name"] if k == "height_m" else None)
-    for ax, (_, _, label, _) in zip(axes, keys, strict=True):
+    for ax, (_, _, label, span) in zip(axes, keys, strict=True):
+        lo, hi = ax.get_ylim()
+        if hi - lo < span:
+            mid = 0.5 * (lo + hi)
+            ax.set_ylim(mid - span / 2, mid + span / 2)
+        ax.ticklabel_format(axis="y", useOffset=False)
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     if len(series) <= 12:
