@@ -129,7 +129,7 @@ class Engine:
                 n_workers=self.workers, threads_per_worker=1, processes=True,
                 host="127.0.0.1", scheduler_port=0,
                 dashboard_address="127.0.0.1:0" if dashboard else ":0",
-                silence_logs=logging.ERROR)
+                silence_logs=logging.CRITICAL)
             self.client = Client(self.cluster, set_as_default=False)
             self.description = (f"local Dask cluster: {self.workers} worker processes on "
                                 f"127.0.0.1 ({self.cluster.scheduler_address})")
