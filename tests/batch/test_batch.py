@@ -291,3 +291,12 @@ def test_manifest_ignores_a_torn_line_and_checks_content(tmp_path):
     assert m2.complete("scan", "y", "/in/y.bag", "fp", "opts") is None
     (tmp_path / "x.out").write_bytes(b"abd")
     assert m2.complete("scan", "x", "/in/x.bag", "fp", "opts") is None
+
+
+def test_intents_make_an_unrecorded_output_this_batchs_own(tmp_path):
+    # a run stopped between an output's rename and its record: the next run may replace it
+    Manifest(tmp_path).record_intents("scan", {"z": ("z.mcap",)})
+    m = Manifest(tmp_path)
+    assert m.owned_outputs("scan", "z") == {"z.mcap"}
+    assert m.complete("scan", "z", "/in/z.bag", "fp", "opts") is None
+    assert m.owned_outputs("calibrate", "z") == set()

@@ -338,6 +338,8 @@ def run_batch(task_name: str, items: Sequence[BatchItem], out_dir: str | Path, o
                       "use --force to overwrite it")
             continue
         todo.append(i)
+    manifest.record_intents(task_name, {items[i].name: task.output_names(items[i].name, options)
+                                        for i in todo})
     bar = _progress(len(items), len(items) - len(todo), progress, task_name)
     calls = [(task_name, str(items[i].path.resolve()), str(out), items[i].name, options)
              for i in todo]

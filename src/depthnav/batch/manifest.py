@@ -1,11 +1,12 @@
 """The completion manifest of a batch output folder.
 
 ``<out-dir>/.depthnav-batch.jsonl``: one JSON object per line, appended (and flushed to disk)
-by the driver when a task's outputs are in place.  An entry records the task, the input's
-path and fingerprint, the options key, every output file with its SHA-256 and the summary
-row.  An input counts as complete when its latest entry matches task, input, fingerprint and
-options and every listed output exists with that content hash.  A torn last line (a crash
-while appending) is ignored.
+by the driver: an intent line per input before the tasks start (the output names it may
+write), a completion line when a task's outputs are in place.  A completion records the
+task, the input's path and fingerprint, the options key, every output file with its SHA-256
+and the summary row.  An input counts as complete when its latest completion matches task,
+input, fingerprint and options and every listed output exists with that content hash.  A
+torn last line (a crash while appending) is ignored.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -38,6 +39,7 @@ class Manifest:
     def __init__(self, out_dir: Path) -> None:
         self.path = out_dir / MANIFEST_NAME
         self.entries: dict[tuple[str, str], dict[str, Any]] = {}
+        self.intents: dict[tuple[str, str], set[str]] = {}
         if self.path.is_file():
             with open(self.path, encoding="utf-8", errors="replace") as f:
                 for line in f:
@@ -45,13 +47,19 @@ class Manifest:
                         e = json.loads(line)
                     except json.JSONDecodeError:
                         continue  # torn line of an interrupted append
-                    if isinstance(e, dict) and "task" in e and "name" in e:
-                        self.entries[(e["task"], e["name"])] = e
+                    if not (isinstance(e, dict) and "task" in e and "name" in e):
+                        continue
+                    key = (e["task"], e["name"])
+                    if "intent" in e:
+                        self.intents.setdefault(key, set()).update(e["intent"])
+                    else:
+                        self.entries[key] = e
 
     def owned_outputs(self, task: str, name: str) -> set[str]:
         """Output file names an earlier run of this batch wrote for ``name``."""
         e = self.entries.get((task, name))
-        return set(e.get("outputs", {})) if e else set()
+        owned = set(e.get("outputs", {})) if e else set()
+        return owned | self.intents.get((task, name), set())
 
     def complete(self, task: str, name: str, input_path: str, fingerprint: str,
                  options_key: str) -> dict[str, Any] | None:
@@ -66,6 +74,21 @@ class Manifest:
             if not p.is_file() or file_sha256(p) != digest:
                 return None
         return e
+
+    def record_intents(self, task: str, names: Mapping[str, Sequence[str]]) -> None:
+        """Before running: the output names each input may write (so that outputs a run
+        interrupted between their rename and their record count as this batch's own)."""
+        lines = []
+        for name, outs in names.items():
+            self.intents.setdefault((task, name), set()).update(outs)
+            lines.append(json.dumps({"task": task, "name": name, "intent": sorted(outs)},
+                                    sort_keys=True) + "\n")
+        if not lines:
+            return
+        with open(self.path, "a", encoding="utf-8") as f:
+            f.write("".join(lines))
+            f.flush()
+            os.fsync(f.fileno())
 
     def record(self, task: str, name: str, input_path: str, fingerprint: str,
                options_key: str, outputs: Mapping[str, str], row: Mapping[str, Any]) -> None:
