@@ -300,3 +300,47 @@ def test_intents_make_an_unrecorded_output_this_batchs_own(tmp_path):
     assert m.owned_outputs("scan", "z") == {"z.mcap"}
     assert m.complete("scan", "z", "/in/z.bag", "fp", "opts") is None
     assert m.owned_outputs("calibrate", "z") == set()
+
+
+def test_ctrl_c_leaves_only_complete_outputs_and_the_rerun_finishes(
+        sim, serial_scans, tmp_path, capsys):
+    import subprocess
+    import sys
+
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "depthnav.cli.main", "batch", "scan",
+           *map(str, sim["bags"]), "--out-dir", str(out), "--workers", "2", "--quiet",
+           *_mount_args(sim["mount"])]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        t0 = time.monotonic()
+        manifest = out / MANIFEST_NAME
+
+        def recorded() -> bool:  # a completion line (not only the intents) is on disk
+            return manifest.is_file() and '"fingerprint"' in manifest.read_text()
+
+        while not recorded() and proc.poll() is None:
+            assert time.monotonic() - t0 < 45, "no output was recorded"
+            time.sleep(0.005)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    done = sorted(p.name for p in out.glob("*.mcap"))
+    if proc.returncode == 130:
+        assert "interrupted" in err and "Traceback" not in err
+    else:  # the batch had finished before the signal arrived
+        assert proc.returncode == 0
+    for name in done:
+        assert (out / name).read_bytes() == (serial_scans / name).read_bytes()
+    assert not [p for p in out.iterdir() if p.name.startswith(".") and p.name != MANIFEST_NAME]
+    assert main(["batch", "scan", *map(str, sim["bags"]), "--out-dir", str(out),
+                 "--workers", "0", "--quiet", *_mount_args(sim["mount"])]) == 0
+    rows = _summary(out)
+    assert all(r["status"] in ("ok", "skipped") for r in rows.values())
+    assert sum(r["status"] == "skipped" for r in rows.values()) >= 1
+    for b in sim["bags"]:
+        assert (out / f"{b.stem}.mcap").read_bytes() == (serial_scans /
+                                                          f"{b.stem}.mcap").read_bytes()
+    capsys.readouterr()
