@@ -344,3 +344,17 @@ def test_ctrl_c_leaves_only_complete_outputs_and_the_rerun_finishes(
         assert (out / f"{b.stem}.mcap").read_bytes() == (serial_scans /
                                                           f"{b.stem}.mcap").read_bytes()
     capsys.readouterr()
+
+
+def test_scheduler_without_workers_is_a_one_line_error(sim, tmp_path, capsys):
+    from dask.distributed import LocalCluster
+
+    with LocalCluster(n_workers=0, processes=False, protocol="tcp", host="127.0.0.1",
+                      scheduler_port=0,
+                      dashboard_address=":0") as empty:
+        rc = main(["batch", "scan", str(sim["bags"][0]), "--out-dir", str(tmp_path / "o"),
+                   "--scheduler", empty.scheduler_address, "--connect-timeout", "1",
+                   *_mount_args(sim["mount"])])
+    err = capsys.readouterr().err
+    assert rc == 2 and "has no worker" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "o").exists()

@@ -121,6 +121,12 @@ class Engine:
                 raise SchedulerError(f"cannot reach the Dask scheduler at {self.scheduler}: "
                                      f"{str(err).splitlines()[0] if str(err) else err}"
                                      ) from err
+            try:  # a scheduler without workers would leave the tasks waiting forever
+                self.client.wait_for_workers(1, timeout=self.connect_timeout_s)
+            except (OSError, TimeoutError) as err:
+                self.close()
+                raise SchedulerError(f"the Dask scheduler at {self.scheduler} has no worker "
+                                     f"(waited {self.connect_timeout_s:g} s)") from err
             n = len(self.client.scheduler_info().get("workers", {}))
             self.description = f"Dask scheduler {self.scheduler} ({n} workers)"
         else:
