@@ -124,6 +124,8 @@ def test_second_run_skips_complete_outputs_and_redoes_a_damaged_one(
     # other options: every input is redone (the outputs are this batch's own)
     assert main([*args, "--range-max", "3.5"]) == 0
     assert {r["status"] for r in _summary(out).values()} == {"ok"}
+    # four runs, one manifest line per input (compacted)
+    assert len((out / MANIFEST_NAME).read_text().splitlines()) == N_BAGS
     capsys.readouterr()
 
 
@@ -358,3 +360,20 @@ def test_scheduler_without_workers_is_a_one_line_error(sim, tmp_path, capsys):
     err = capsys.readouterr().err
     assert rc == 2 and "has no worker" in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "o").exists()
+
+
+def test_cliff_on_one_frame_equals_the_single_command(sim, tmp_path, capsys):
+    run = sim["root"] / "runs" / "run0"
+    frame = sorted((run / "depth").glob("*.png"))[2]
+    cam = run / "camera_info.yaml"
+    ref = tmp_path / "ref.json"
+    assert main(["cliff", str(frame), "--camera-info", str(cam), "-o", str(ref),
+                 *_mount_args(sim["mount"])]) == 0
+    out = tmp_path / "out"
+    assert main(["batch", "cliff", str(frame), "--camera-info", str(cam), "--out-dir",
+                 str(out), "--workers", "0", "--quiet", *_mount_args(sim["mount"])]) == 0
+    assert (out / f"{frame.stem}.cliff.json").read_bytes() == ref.read_bytes()
+    r = _summary(out)[frame.stem]
+    assert int(r["frames"]) == 1
+    assert int(r["cliff_points"]) == json.loads(ref.read_text())["count"]
+    capsys.readouterr()

@@ -369,6 +369,7 @@ def run_batch(task_name: str, items: Sequence[BatchItem], out_dir: str | Path, o
         if bar is not None:
             bar.close()
         shutil.rmtree(out / TMP_DIR, ignore_errors=True)
+    manifest.compact()
     done = [o if o is not None else ItemOutcome(name=items[k].name,
                                                 input=str(items[k].path.resolve()),
                                                 status="not run")

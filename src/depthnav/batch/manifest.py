@@ -90,6 +90,20 @@ class Manifest:
             f.flush()
             os.fsync(f.fileno())
 
+    def compact(self) -> None:
+        """Rewrite the file atomically with the latest completion per input (and the intents
+        of inputs without one), so that re-runs do not grow it without bound."""
+        from depthnav.io.atomic import atomic_write_text
+
+        lines = [json.dumps(e, sort_keys=True, allow_nan=True) + "\n"
+                 for _, e in sorted(self.entries.items())]
+        for key, outs in sorted(self.intents.items()):
+            extra = outs - set(self.entries.get(key, {}).get("outputs", {}))
+            if extra:
+                lines.append(json.dumps({"task": key[0], "name": key[1],
+                                         "intent": sorted(extra)}, sort_keys=True) + "\n")
+        atomic_write_text(self.path, "".join(lines))
+
     def record(self, task: str, name: str, input_path: str, fingerprint: str,
                options_key: str, outputs: Mapping[str, str], row: Mapping[str, Any]) -> None:
         """Append a completion entry and flush it to disk."""

@@ -129,11 +129,15 @@ def run(args: argparse.Namespace) -> int:
                 start = time.perf_counter() - t1
                 _pass(args.task, items, tmp / "cold", options, eng)  # numba compiles
                 r = _pass(args.task, items, tmp / "out", options, eng)
+                from depthnav.io.run_convert import peak_rss_mb
+
+                rss = max(eng.client.run(peak_rss_mb).values())
             # what the cluster adds per task beyond the task's own time on its worker
             overhead = (r["wall_s"] * w - r["task_s"]) / n
             print(f"{f'Dask, {w} worker(s)':22s} {start:8.2f} {r['wall_s']:7.2f} "
                   f"{r['frames'] / r['wall_s']:9.1f} {r['task_s'] / n:7.3f} "
                   f"{overhead * 1e3:17.1f} {ser['wall_s'] / r['wall_s']:9.2f}")
+            print(f"{'':22s} peak RSS of a worker after {2 * n} tasks: {rss:.0f} MB")
             if best is None or r["task_s"] < best["task_s"]:
                 best = r
         print("(a task's time includes opening its bag (rosbags type store) and building the "
