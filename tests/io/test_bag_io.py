@@ -217,3 +217,30 @@ def test_corruption_mid_stream_names_the_last_good_message(tmp_path):
             for _ in r.messages():
                 n += 1
     assert 0 < n < 300
+
+
+@pytest.mark.parametrize("compress", [False, True])
+def test_mcap_chunks_carry_crcs_and_a_flipped_byte_is_caught(tmp_path, compress):
+    """Issue 10 F: flipped bytes in an uncompressed MCAP were read back as valid pixels."""
+    from depthnav.io.ros.mcap_crc import chunk_crcs
+
+    good = tmp_path / "g.mcap"
+    rng = np.random.default_rng(1)
+    with BagWriter(good, compress=compress) as w:
+        for i in range(40):
+            a = rng.integers(0, 5000, (48, 64), dtype=np.uint16)
+            w.write_msg("/depth", "sensor_msgs/msg/Image", w.factory.image(a, "16UC1", i, "f"),
+                        i)
+    crcs = chunk_crcs(good)
+    assert crcs and all(stored == computed != 0 for stored, computed in crcs)
+    if compress:
+        return
+    data = bytearray(good.read_bytes())
+    # flip one bit in the pixel payload of a message in the middle of the file
+    mid = len(data) // 2
+    data[mid] ^= 0x10
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(data))
+    with pytest.raises(BagError, match="(?i)checksum"), BagReader(bad) as r:
+        for _ in r.messages():
+            pass

@@ -27,6 +27,7 @@ from typing import Any
 
 from depthnav.core.errors import BagError, InputError
 from depthnav.io.ros._lib import require_rosbags
+from depthnav.io.ros.mcap_crc import add_chunk_crcs
 from depthnav.io.ros.messages import MessageFactory
 
 __all__ = ["BagWriter", "OutputFormat", "output_format"]
@@ -207,6 +208,9 @@ class BagWriter:
             self._writer = None
             src = self._inner
             assert src is not None
+            if self.format.storage == "mcap":
+                for part in sorted(src.glob("*.mcap")):
+                    add_chunk_crcs(part)  # rosbags writes none; readers verify them
             if self.format.ros_version == 2 and self.format.single_file:
                 ext = ".mcap" if self.format.storage == "mcap" else ".db3"
                 src = src / f"{src.name}{ext}"
