@@ -206,7 +206,7 @@ def test_missing_image_is_a_clear_error(tmp_path):
 
 
 def test_missing_yaml_and_missing_keys(tmp_path):
-    with pytest.raises(InputError, match="not found"):
+    with pytest.raises(InputError, match="does not exist"):
         load_map(tmp_path / "absent.yaml")
     Image.fromarray(np.zeros((2, 2), np.uint8)).save(tmp_path / "m.png")
     (tmp_path / "m.yaml").write_text("image: m.png\norigin: [0, 0, 0]\n")

@@ -12,7 +12,10 @@ import argparse
 import importlib
 import logging
 import os
+import signal
+import sqlite3
 import sys
+import threading
 from collections.abc import Sequence
 
 from depthnav.core.errors import DepthnavError
@@ -82,6 +85,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    if hasattr(signal, "SIGXFSZ") and threading.current_thread() is threading.main_thread():
+        # past `ulimit -f` a write then fails with EFBIG (an error below) instead of the
+        # signal killing the process with a half-written temporary file
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
     try:
         return int(args.func(args) or 0)
     except DepthnavError as err:
@@ -101,6 +108,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 1
+    except OSError as err:  # disk full, file too large, read-only file system, quota ...
+        where = f" {err.filename}" if err.filename else ""
+        print(f"depthnav: error: cannot write or read{where}: {err.strerror or err}",
+              file=sys.stderr)
+        return 2
+    except sqlite3.Error as err:  # a ROS 2 .db3 bag on a full or read-only disk
+        print(f"depthnav: error: bag database: {err}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("depthnav: interrupted; no partial output was left behind", file=sys.stderr)
         return 130

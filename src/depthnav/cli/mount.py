@@ -54,6 +54,9 @@ def run(args: argparse.Namespace) -> int:
     from depthnav.geometry.camera import CameraModel
     from depthnav.geometry.mount import SensorMount
 
+    if args.fov_v is not None and not 0.0 < args.fov_v < 180.0:
+        raise ConfigError(f"--fov-v is the vertical field of view in degrees, 0 < fov < 180; "
+                          f"got {args.fov_v:g}")
     if args.thesis_table:
         fov = math.radians(args.fov_v if args.fov_v is not None else 43.0)
         print(f"Table 4.1 (theta_v = {math.degrees(fov):.1f} deg): computed | thesis")

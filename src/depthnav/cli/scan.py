@@ -133,7 +133,7 @@ def _run_single(args: argparse.Namespace, config, mount) -> int:
     import numpy as np
 
     from depthnav.geometry.camera import CameraModel
-    from depthnav.io.atomic import check_writable
+    from depthnav.io.atomic import check_outputs
     from depthnav.io.depth_image import infer_encoding, read_depth_file
     from depthnav.io.scan_files import SCAN_FORMATS, write_scan
     from depthnav.perception.scan import DepthToScan
@@ -144,8 +144,8 @@ def _run_single(args: argparse.Namespace, config, mount) -> int:
             f"one frame gives one scan: -o must end in {', '.join(SCAN_FORMATS)}, got {out.name}"
         )
     outputs = [out] + [Path(p) for p in (args.debug_image, args.plot) if p]
-    for p in outputs:
-        check_writable(p, force=args.force)
+    check_outputs(outputs, [*args.inputs, args.camera_info, getattr(args, "params", None),
+                            getattr(args, "mount", None)], force=args.force)
     if not args.camera_info:
         raise ConfigError("--camera-info is needed for an image file (bags carry their own)")
     camera = CameraModel.from_camera_info(args.camera_info)

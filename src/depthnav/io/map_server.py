@@ -29,10 +29,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from depthnav.core.errors import InputError
 from depthnav.io.atomic import atomic_path, atomic_write_text
+from depthnav.io.textfile import load_yaml_file
 from depthnav.nav.maps import OccupancyGrid
 
 __all__ = ["MAP_MODES", "MapMetadata", "load_map", "load_map_image", "parse_map_yaml", "save_map"]
@@ -48,16 +48,7 @@ class MapMetadata(dict):
 
 
 def _read_yaml(yaml_path: Path) -> dict[str, Any]:
-    try:
-        text = yaml_path.read_text()
-    except FileNotFoundError:
-        raise InputError(f"map YAML {yaml_path} not found") from None
-    except OSError as err:
-        raise InputError(f"cannot read map YAML {yaml_path}: {err}") from err
-    try:
-        doc = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        raise InputError(f"map YAML {yaml_path} is not valid YAML: {err}") from err
+    doc = load_yaml_file(yaml_path, "map YAML")  # regular file, UTF-8, alias-safe
     if not isinstance(doc, dict):
         raise InputError(f"map YAML {yaml_path} must be a mapping, got {type(doc).__name__}")
     return doc

@@ -298,6 +298,9 @@ class CliffDetector:
 
         cam, cfg, mount = self.camera, self.config, self.mount
         h, w = cam.shape
+        if cfg.block_size > max(h, w):
+            raise ConfigError(f"block_size {cfg.block_size} px is larger than the image "
+                              f"({w} x {h})")
         r0 = 0 if cfg.used_rows is None else max(0, h - cfg.used_rows)
         self._rows = np.arange(r0, h, cfg.row_step)
         self._cols = np.arange(0, w, cfg.col_step)

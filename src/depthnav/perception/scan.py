@@ -292,6 +292,17 @@ def _depth_interval(rz: np.ndarray, height_m: float, lo_h: float, hi_h: float):
     return np.maximum(zlo, 0.0), zhi
 
 
+#: the most bins a scan may have (0.0036 deg over 360 deg); more is a unit mistake
+MAX_BINS = 100_000
+
+
+def _check_bins(n: int, inc: float) -> int:
+    if n > MAX_BINS:
+        raise ConfigError(f"angle_increment {inc:.3g} rad gives {n} bins over the field of view; "
+                          f"at most {MAX_BINS} (is it in degrees, or far too fine?)")
+    return n
+
+
 def _warn_rayless(n_rayless: int, n_total: int) -> None:
     if n_rayless:
         log.warning("%d of %d band pixels (%.2g %%) have no ray: the camera's lens model has no "
@@ -382,7 +393,7 @@ def build_tables(camera: CameraModel, config: ScanConfig, mount: SensorMount) ->
         inc = config.angle_increment or 2.0 * math.atan(0.5 / camera.fx)
         i_min = round(float(th_lo[forward].min()) / inc)
         i_max = round(float(th_hi[forward].max()) / inc)
-        n = i_max - i_min + 1
+        n = _check_bins(i_max - i_min + 1, inc)
         amin = i_min * inc
         b0, b1 = _footprint_bins(th_lo, th_hi, bearing, amin, inc, n)
         b0 = np.where(forward, b0, 1).astype(np.int32)
@@ -434,7 +445,7 @@ def build_tables(camera: CameraModel, config: ScanConfig, mount: SensorMount) ->
         n = w
     else:
         inc = config.angle_increment
-        n = int(round((amax_c - amin_c) / inc)) + 1
+        n = _check_bins(int(round((amax_c - amin_c) / inc)) + 1, inc)
     th_lo = np.minimum(theta_e[:-1], theta_e[1:])
     th_hi = np.maximum(theta_e[:-1], theta_e[1:])
     b0, b1 = _footprint_bins(th_lo, th_hi, bearing, amin_c, inc, n)

@@ -28,7 +28,8 @@ from typing import Any
 import numpy as np
 import yaml
 
-from depthnav.core.errors import SceneError
+from depthnav.core.errors import InputError, SceneError
+from depthnav.io.textfile import load_yaml_text, read_text_file
 
 __all__ = [
     "Box",
@@ -254,9 +255,9 @@ def load_scene(name_or_path: str | Path) -> Scene:
     """Load a shipped scene by name (``"table_room"``) or a scene YAML file by path."""
     path = scene_path(name_or_path)
     try:
-        text = path.read_text()
-    except OSError as err:
-        raise SceneError(f"cannot read scene file {path}: {err}") from err
+        text = read_text_file(path, "scene file")  # regular file, bounded, UTF-8
+    except InputError as err:
+        raise SceneError(str(err)) from None
     return parse_scene(text, default_name=path.stem)
 
 
@@ -264,9 +265,9 @@ def parse_scene(text: str | Mapping[str, Any], default_name: str = "scene") -> S
     """Parse a scene from YAML text or an already-loaded mapping; raises SceneError."""
     if isinstance(text, str):
         try:
-            doc = yaml.safe_load(text)
-        except yaml.YAMLError as err:
-            raise SceneError(f"scene is not valid YAML: {err}") from err
+            doc = load_yaml_text(text, "scene")  # alias-safe
+        except InputError as err:
+            raise SceneError(str(err)) from None
         source = text
     else:
         doc = dict(text)
