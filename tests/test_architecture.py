@@ -1,4 +1,8 @@
-"""Architecture rules (style.md): imports point downward; heavy extras stay at the edges."""
+"""Architecture rules (style.md): imports point downward; heavy extras stay at the edges.
+
+The layer order itself is the import-linter contract in pyproject.toml (``lint-imports`` in
+.ci/run); :func:`test_layers_contract` runs the same contract inside the suite.
+"""
 
 import ast
 from pathlib import Path
@@ -6,19 +10,6 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "depthnav"
-
-#: package -> depthnav packages it must not import (at module level or inside functions)
-FORBIDDEN = {
-    "core": {"geometry", "perception", "sim", "nav", "localization", "io", "viz", "cli", "bench"},
-    "geometry": {"perception", "sim", "nav", "localization", "viz", "cli", "bench"},
-    "perception": {"sim", "nav", "localization", "cli", "bench"},
-    "io": {"cli", "bench"},
-    "sim": {"cli", "bench", "localization"},
-    "nav": {"cli", "bench"},
-    "localization": {"cli", "bench"},
-    "viz": {"cli", "bench"},
-}
-
 
 def _imports(path: Path):
     tree = ast.parse(path.read_text())
@@ -35,13 +26,11 @@ def _modules():
 
 
 @pytest.mark.parametrize("path", _modules(), ids=lambda p: str(p.relative_to(SRC)))
-def test_layering_and_third_party_edges(path):
+def test_third_party_edges(path):
     rel = path.relative_to(SRC)
     pkg = rel.parts[0] if len(rel.parts) > 1 else None
     for name in _imports(path):
         parts = name.split(".")
-        if parts[0] == "depthnav" and len(parts) > 1 and pkg in FORBIDDEN:
-            assert parts[1] not in FORBIDDEN[pkg], f"{rel} imports {name}"
         if parts[0] == "rosbags":
             assert pkg == "io", f"only depthnav.io may import rosbags ({rel})"
         if parts[0] == "matplotlib":
@@ -59,3 +48,58 @@ def test_core_import_does_not_pull_heavy_extras():
                          timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == ""
+
+
+ROOT = SRC.parents[1]
+
+
+def test_layers_contract():
+    """pyproject's layers contract holds: no package imports one above it (function-level
+    imports included), so there is no package-level cycle."""
+    pytest.importorskip("importlinter", reason="import-linter is in the test extra")
+    import subprocess
+    import sys
+
+    exe = Path(sys.executable).with_name("lint-imports")
+    out = subprocess.run([str(exe)], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-2000:]
+    assert "0 broken" in out.stdout
+
+
+def test_layers_contract_lists_every_package():
+    """Every subpackage of depthnav sits in the contract (a new package must pick its layer)."""
+    import tomllib
+
+    cfg = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    (contract,) = cfg["tool"]["importlinter"]["contracts"]
+    layers = {name.strip("()").split(".")[1] for name in contract["layers"]}
+    packages = {p.parent.name for p in SRC.glob("*/__init__.py")}
+    assert packages <= layers, sorted(packages - layers)
+
+
+def test_no_function_level_depthnav_imports_outside_heavy_edges():
+    """Function-level imports of depthnav modules only where they keep a heavy extra
+    (numba kernels, matplotlib via viz, rosbags via io.ros) out of a light import, each with a
+    comment saying so, or in the CLI / bench (whose commands import their work lazily so
+    ``depthnav --help`` stays fast)."""
+    lazy_ok = ("depthnav.viz", "depthnav.cli", "depthnav.bench", "depthnav.io.ros")
+    bad = []
+    for path in _modules():
+        rel = path.relative_to(SRC)
+        if rel.parts[0] in ("cli", "bench"):
+            continue
+        text = path.read_text()
+        lines = text.splitlines()
+        tree = ast.parse(text)
+        for fn in ast.walk(tree):
+            if not isinstance(fn, ast.FunctionDef | ast.AsyncFunctionDef):
+                continue
+            for node in ast.walk(fn):
+                if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                    m = node.module
+                    if not m.startswith("depthnav."):
+                        continue
+                    if m.startswith(lazy_ok) or "#" in lines[node.lineno - 1]:
+                        continue
+                    bad.append(f"{rel}:{node.lineno} {m}")
+    assert not bad, "\n".join(bad)

@@ -50,14 +50,15 @@ def test_from_camera_info_dict_ros1_ros2_and_yaml(tmp_path):
                                          "data": [0.1, -0.2, 0.001, 0.002, 0.0]}}
     p = tmp_path / "cam.yaml"
     p.write_text(yaml.safe_dump(calib))
-    c = CameraModel.from_camera_info(p)
+    with pytest.warns(DeprecationWarning, match="load_camera_info_yaml"):
+        c = CameraModel.from_camera_info(p)
     assert c.distortion == (0.1, -0.2, 0.001, 0.002, 0.0)
     # round trip through the writer
-    from depthnav.io.camera_info import save_camera_info_yaml
+    from depthnav.io.camera_info import load_camera_info_yaml, save_camera_info_yaml
 
     q = tmp_path / "cam2.yaml"
     save_camera_info_yaml(c, q)
-    assert CameraModel.from_camera_info(q) == c
+    assert load_camera_info_yaml(q) == c
 
 
 def test_from_camera_info_errors(tmp_path):
@@ -65,8 +66,12 @@ def test_from_camera_info_errors(tmp_path):
         CameraModel.from_camera_info({"width": 4, "height": 3})
     with pytest.raises(InputError, match="9 values"):
         CameraModel.from_camera_info({"width": 4, "height": 3, "k": [1, 2, 3]})
-    with pytest.raises(InputError, match="not found"):
+    with pytest.raises(InputError, match="not found"), pytest.warns(DeprecationWarning):
         CameraModel.from_camera_info(tmp_path / "missing.yaml")
+    from depthnav.io.camera_info import load_camera_info_yaml
+
+    with pytest.raises(InputError, match="not found"):
+        load_camera_info_yaml(tmp_path / "missing.yaml")
 
 
 def test_undistortion_inverts_distortion():

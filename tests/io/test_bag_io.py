@@ -176,8 +176,8 @@ def test_rosbags_is_imported_lazily_and_its_absence_is_one_clear_error(tmp_path,
     import subprocess
     import sys
 
-    code = ("import sys, depthnav.io.bags, depthnav.io.sources, depthnav.io.run_convert, "
-            "depthnav.io.sim_bag, depthnav.cli.info, depthnav.cli._scan_source; "
+    code = ("import sys, depthnav.io.bags, depthnav.io.sources, depthnav.apps.convert, "
+            "depthnav.apps.sim_bag, depthnav.cli.info, depthnav.cli._scan_source; "
             "print(any(m.startswith('rosbags') for m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)

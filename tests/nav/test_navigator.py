@@ -166,7 +166,7 @@ def test_rotation_collision_check():
 
 
 def test_odometry_localizer_composes_onto_the_start_pose():
-    from depthnav.nav.run import GroundTruthLocalizer, OdometryLocalizer
+    from depthnav.localization.sim_pose import GroundTruthLocalizer, OdometryLocalizer
 
     class Sim:
         pose = (5.0, 5.0, 0.0)

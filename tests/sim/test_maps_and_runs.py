@@ -165,7 +165,7 @@ def test_cli_render_drive_map_and_errors(tmp_path, capsys):
 
 def test_cli_drive_to_a_bag(tmp_path, capsys):
     pytest.importorskip("rosbags", reason="bag output needs the ros extra (rosbags)")
-    pytest.importorskip("depthnav.io.sim_bag", reason="depthnav.io.sim_bag not present")
+    pytest.importorskip("depthnav.apps.sim_bag", reason="depthnav.apps.sim_bag not present")
     cmds = tmp_path / "c.yaml"
     cmds.write_text("commands:\n  - {v: 0.3, duration: 0.3}\n")
     out = tmp_path / "run.mcap"

@@ -100,7 +100,7 @@ def write_synthetic_bag(path: str | Path, n_frames: int, *, rate_hz: float = 30.
 _CHILD = """
 import json, sys, time
 from depthnav.geometry.mount import SensorMount
-from depthnav.io.run_convert import convert_source, peak_rss_mb
+from depthnav.apps.convert import convert_source, peak_rss_mb
 from depthnav.perception.scan import ScanConfig
 t = time.perf_counter()
 r = convert_source(sys.argv[1], sys.argv[2], scan_config=ScanConfig(),

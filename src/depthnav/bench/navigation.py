@@ -47,9 +47,9 @@ def dwa_fixture(discretize_by_time: bool = False):
     """(planner, pose, velocity, plan, local costmap) before the table in table_room."""
     from dataclasses import replace
 
+    from depthnav.apps.navigation import build_costmap, laser_plane_map
     from depthnav.nav.config import load_preset
     from depthnav.nav.controllers import DWAPlanner
-    from depthnav.nav.run import build_costmap, laser_plane_map
     from depthnav.sim import Laser, LaserConfig, load_scene, robot_preset
 
     scene = load_scene("table_room")
@@ -90,8 +90,8 @@ def time_dwa(n: int, discretize_by_time: bool = False) -> tuple[list[float], int
 def _time_local_costmap(n: int, seed: int) -> list[float]:
     from dataclasses import replace
 
+    from depthnav.apps.navigation import _scaled_camera, build_costmap
     from depthnav.nav.config import load_preset
-    from depthnav.nav.run import _scaled_camera, build_costmap
     from depthnav.perception.scan import DepthToScan, ScanConfig
     from depthnav.sim import (
         DepthCamera,
@@ -139,8 +139,8 @@ def _time_local_costmap(n: int, seed: int) -> list[float]:
 def run(args: argparse.Namespace) -> int:
     import numba
 
-    from depthnav.nav.experiment import EXPERIMENTS
-    from depthnav.nav.run import NavRunConfig, run_navigation
+    from depthnav.apps.experiment import EXPERIMENTS
+    from depthnav.apps.navigation import NavRunConfig, run_navigation
 
     print(f"machine: {platform.platform()}, {platform.processor() or platform.machine()}, "
           f"{os.cpu_count()} CPUs; python {platform.python_version()}, numpy "

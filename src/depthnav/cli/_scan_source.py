@@ -2,7 +2,7 @@
 
 Called by :mod:`depthnav.cli.scan` (which parses the arguments, builds the ScanConfig and
 the mount) when the input is not one image; this module only builds the source, the
-optional calibrator / cliff detector, calls :func:`depthnav.io.run_convert.convert_source`
+optional calibrator / cliff detector, calls :func:`depthnav.apps.convert.convert_source`
 and prints its report.
 """
 
@@ -138,7 +138,7 @@ def _sigterm_as_interrupt():
 
 def _convert(args: argparse.Namespace, inputs: list[str], scan_config: ScanConfig,
              mount: SensorMount | None, camera: Any, auto: bool) -> int:
-    from depthnav.io.run_convert import convert_source
+    from depthnav.apps.convert import convert_source
     from depthnav.io.sources import open_depth_source
 
     with open_depth_source(inputs if len(inputs) > 1 else inputs[0],

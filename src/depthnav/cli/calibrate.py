@@ -127,7 +127,7 @@ def _check_outputs(args: argparse.Namespace) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from depthnav.geometry.camera import CameraModel
+    from depthnav.io.camera_info import load_camera_info_yaml
     from depthnav.io.sources import open_depth_source
 
     prior, config, warnings = build_prior(args)
@@ -136,7 +136,7 @@ def run(args: argparse.Namespace) -> int:
     _check_outputs(args)
     if args.window < 1:
         raise ConfigError(f"--window must be >= 1, got {args.window}")
-    camera = CameraModel.from_camera_info(args.camera_info) if args.camera_info else None
+    camera = load_camera_info_yaml(args.camera_info) if args.camera_info else None
     source = open_depth_source(args.inputs, topic=args.topic, depth_scale=args.depth_scale,
                                camera=camera, skip_bad=True)
     with source:

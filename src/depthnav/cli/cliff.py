@@ -72,8 +72,8 @@ def write_cliff_points(path: str | Path, result) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from depthnav.geometry.camera import CameraModel
     from depthnav.io.atomic import check_writable
+    from depthnav.io.camera_info import load_camera_info_yaml
     from depthnav.io.depth_image import read_depth_file
     from depthnav.perception.cliff import CliffConfig, CliffDetector
 
@@ -82,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
             check_writable(out, force=args.force)
     if args.output and Path(args.output).suffix.lower() not in (".json", ".csv"):
         raise InputError(f"-o must end in .json or .csv, got {args.output}")
-    camera = CameraModel.from_camera_info(args.camera_info)
+    camera = load_camera_info_yaml(args.camera_info)
     values: dict = {}
     mount_kw: dict = {}
     if args.params:

@@ -9,7 +9,7 @@ __all__ = ["register", "run"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from depthnav.nav.experiment import EXPERIMENTS
+    from depthnav.apps.experiment import EXPERIMENTS
 
     p = sub.add_parser(
         "experiment",
@@ -34,8 +34,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from depthnav.apps.experiment import EXPERIMENTS, format_table, run_experiment, summarize
     from depthnav.core.errors import ConfigError
-    from depthnav.nav.experiment import EXPERIMENTS, format_table, run_experiment, summarize
 
     if args.seeds < 1:
         raise ConfigError(f"--seeds must be >= 1, got {args.seeds}")

@@ -53,6 +53,7 @@ def run(args: argparse.Namespace) -> int:
     from depthnav.geometry import placement as pl
     from depthnav.geometry.camera import CameraModel
     from depthnav.geometry.mount import SensorMount
+    from depthnav.io.camera_info import load_camera_info_yaml
 
     if args.thesis_table:
         fov = math.radians(args.fov_v if args.fov_v is not None else 43.0)
@@ -63,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
     camera = None
     if args.camera_info:
-        camera = CameraModel.from_camera_info(args.camera_info)
+        camera = load_camera_info_yaml(args.camera_info)
     fov_v = math.radians(args.fov_v) if args.fov_v is not None else (
         camera.fov_v_rad if camera else math.radians(43.0))
     if camera is None:

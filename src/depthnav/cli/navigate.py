@@ -8,7 +8,7 @@ import sys
 
 __all__ = ["register", "run"]
 
-#: output suffixes recorded as a ROS bag (depthnav.io.sim_bag) instead of a run folder
+#: output suffixes recorded as a ROS bag (depthnav.apps.sim_bag) instead of a run folder
 BAG_SUFFIXES = (".bag", ".mcap", ".db3")
 
 
@@ -74,8 +74,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from depthnav.apps.navigation import NavRunConfig, run_navigation, write_run
     from depthnav.core.errors import ConfigError
-    from depthnav.nav.run import NavRunConfig, run_navigation, write_run
 
     if len(args.goal) not in (2, 3):
         raise ConfigError(f"--goal takes X Y [YAW_DEG], got {len(args.goal)} numbers")
@@ -116,7 +116,7 @@ def run(args: argparse.Namespace) -> int:
         import shutil
         import tempfile
 
-        from depthnav.io.sim_bag import run_folder_to_bag
+        from depthnav.apps.sim_bag import run_folder_to_bag
 
         out.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".run", dir=out.parent))

@@ -132,8 +132,8 @@ def run(args: argparse.Namespace) -> int:
 def _run_single(args: argparse.Namespace, config, mount) -> int:
     import numpy as np
 
-    from depthnav.geometry.camera import CameraModel
     from depthnav.io.atomic import check_writable
+    from depthnav.io.camera_info import load_camera_info_yaml
     from depthnav.io.depth_image import infer_encoding, read_depth_file
     from depthnav.io.scan_files import SCAN_FORMATS, write_scan
     from depthnav.perception.scan import DepthToScan
@@ -148,7 +148,7 @@ def _run_single(args: argparse.Namespace, config, mount) -> int:
         check_writable(p, force=args.force)
     if not args.camera_info:
         raise ConfigError("--camera-info is needed for an image file (bags carry their own)")
-    camera = CameraModel.from_camera_info(args.camera_info)
+    camera = load_camera_info_yaml(args.camera_info)
     depth = read_depth_file(args.inputs[0])
     encoding = infer_encoding(depth, args.encoding)
     camera.check_frame(depth.shape)

@@ -74,7 +74,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="end the run at the first collision (default: the robot is held, the "
                         "collision steps are recorded, and the run ends after 3 s stuck)")
     d.add_argument("-o", "--output", required=True, metavar="RUN",
-                   help="run folder, or a bag (.bag/.mcap/.db3, needs depthnav.io.sim_bag)")
+                   help="run folder, or a bag (.bag/.mcap/.db3, needs depthnav.apps.sim_bag)")
     _noise(d)
     d.add_argument("--quiet", action="store_true", help="no progress bar")
     d.add_argument("--force", action="store_true", help="overwrite an existing output")
@@ -188,9 +188,9 @@ def run_drive(args: argparse.Namespace) -> int:
     to_bag = out.suffix.lower() in BAG_SUFFIXES
     if to_bag:
         try:
-            from depthnav.io.sim_bag import run_folder_to_bag
+            from depthnav.apps.sim_bag import run_folder_to_bag
         except ImportError:
-            raise InputError("bag output needs depthnav.io.sim_bag; write a run folder "
+            raise InputError("bag output needs depthnav.apps.sim_bag; write a run folder "
                              "instead (-o run/)") from None
         if out.exists() and not args.force:
             raise InputError(f"output {out} exists; use --force to overwrite it")

@@ -102,9 +102,7 @@ class CameraModel:
         ``distortion_coefficients: {data: [...]}``, ``distortion_model``.
         """
         if isinstance(info, str | Path):
-            from depthnav.io.camera_info import load_camera_info_yaml
-
-            return load_camera_info_yaml(info)
+            return cls.from_camera_info(_read_yaml_file(info))
         if not isinstance(info, Mapping):
             raise InputError(f"camera info must be a mapping or a YAML path, got {type(info)}")
         try:
@@ -256,3 +254,29 @@ def _first(m: Mapping[str, Any], keys: tuple[str, ...]) -> Any:
         if k in m and m[k] is not None:
             return m[k]
     return None
+
+
+def _read_yaml_file(path: str | Path) -> Mapping[str, Any]:
+    """The YAML mapping in ``path`` (deprecated path form of :meth:`CameraModel.from_camera_info`;
+    file reading belongs to :func:`depthnav.io.camera_info.load_camera_info_yaml`, which geometry,
+    a lower layer, cannot import)."""
+    import warnings
+
+    import yaml
+
+    warnings.warn(
+        "CameraModel.from_camera_info(path) is deprecated; use "
+        "depthnav.io.camera_info.load_camera_info_yaml(path)",
+        DeprecationWarning,
+        stacklevel=3,
+    )
+    p = Path(path)
+    try:
+        data = yaml.safe_load(p.read_text())
+    except FileNotFoundError:
+        raise InputError(f"camera info file not found: {p}") from None
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as err:
+        raise InputError(f"cannot read camera info {p}: {err}") from err
+    if not isinstance(data, Mapping):
+        raise InputError(f"camera info {p} must be a YAML mapping")
+    return data

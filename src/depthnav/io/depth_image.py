@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from depthnav.core.errors import InputError
+from depthnav.io.atomic import atomic_path
 
 __all__ = [
     "SUPPORTED_ENCODINGS",
@@ -113,7 +114,6 @@ def write_depth_png(path: str | Path, depth: np.ndarray) -> None:
     """Write a uint16 depth frame as a 16-bit greyscale PNG, atomically."""
     from PIL import Image
 
-    from depthnav.io.atomic import atomic_path
 
     if depth.dtype != np.uint16 or depth.ndim != 2:
         raise InputError(

@@ -32,8 +32,8 @@ import numpy as np
 import yaml
 
 from depthnav.core.errors import InputError
+from depthnav.core.grid import OccupancyGrid
 from depthnav.io.atomic import atomic_path, atomic_write_text
-from depthnav.nav.maps import OccupancyGrid
 
 __all__ = ["MAP_MODES", "MapMetadata", "load_map", "load_map_image", "parse_map_yaml", "save_map"]
 

@@ -36,6 +36,8 @@ import numpy as np
 
 from depthnav.core.errors import BagError, DepthnavError, InputError
 from depthnav.geometry.camera import CameraModel
+from depthnav.io.bags import BagReader, find_depth_streams, select_depth_stream
+from depthnav.io.camera_info import load_camera_info_yaml
 from depthnav.io.depth_image import infer_encoding, read_depth_file
 
 __all__ = [
@@ -243,7 +245,6 @@ def _sim_run_source(folder: Path, depth_scale: float | None, camera: CameraModel
     """A simulator run folder (docs/sim.md): ``depth.csv`` stamps, ``camera_info.yaml``."""
     import csv
 
-    from depthnav.io.camera_info import load_camera_info_yaml
 
     with (folder / "depth.csv").open(newline="") as f:
         rows = list(csv.DictReader(f))
@@ -297,7 +298,6 @@ class BagSource(DepthSource):
                  depth_scale: float | None = None, camera: CameraModel | None = None,
                  skip_bad: bool = False) -> None:
         super().__init__(skip_bad)
-        from depthnav.io.bags import BagReader, find_depth_streams, select_depth_stream
 
         self.path = Path(path)
         self.reader = BagReader(self.path)

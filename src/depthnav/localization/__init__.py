@@ -1,1 +1,4 @@
-"""localization layer."""
+"""Localization: pose sources behind one protocol (:mod:`depthnav.localization.protocol`).
+
+Kept small on purpose: import the modules (``protocol``, ``sim_pose`` ...) directly.
+"""

@@ -19,10 +19,11 @@ Stable names (import from here):
   :class:`VelocityMux`, :class:`VelocityFilter`;
 * configuration - :func:`load_nav_config` (ROS files), :func:`load_preset`
   (``remedi``, ``remedi_layers``, ``skid_steer``), :class:`NavConfig`;
-* simulation - :func:`run_navigation` / :class:`NavRunConfig` (depthnav.nav.run),
-  :func:`run_experiment` (depthnav.nav.experiment).
+* simulation - :func:`run_navigation` / :class:`NavRunConfig` (depthnav.apps.navigation),
+  :func:`run_experiment` (depthnav.apps.experiment).
 """
 
+from depthnav.core.grid import GridGeometry, OccupancyGrid
 from depthnav.nav.config import (
     CostmapParams,
     MoveBaseParams,
@@ -54,7 +55,6 @@ from depthnav.nav.costmap import (
 )
 from depthnav.nav.costmap.collision import FootprintCostChecker
 from depthnav.nav.footprint import Footprint
-from depthnav.nav.maps import GridGeometry, OccupancyGrid
 from depthnav.nav.navigator import Localizer, Navigator, NavOutcome, NavState, NavStep
 from depthnav.nav.planners import GlobalPlanner, GlobalPlannerConfig, Path, make_planner
 from depthnav.nav.planners.base import register_planner

@@ -41,7 +41,9 @@ from typing import Any
 
 from depthnav.core.errors import ConfigError
 from depthnav.core.validate import require_positive
+from depthnav.io.params import read_yaml_mapping
 from depthnav.nav.controllers.dwa import DWAConfig
+from depthnav.nav.footprint import parse_footprint
 from depthnav.nav.velocity import VelocityFilterConfig
 
 __all__ = [
@@ -426,7 +428,6 @@ def _dwa_from(r: _Reader, footprint: tuple[tuple[float, float], ...],
 
 
 def _footprint(value: Any, where: str) -> tuple[tuple[float, float], ...] | None:
-    from depthnav.nav.footprint import parse_footprint
 
     try:
         return parse_footprint(value)
@@ -770,7 +771,6 @@ def load_nav_config(*paths: str | Path, holonomic: bool = False) -> NavConfig:
     ``costmap_common`` is loaded into both costmaps; every other file is read as the
     move_base namespace (``DWAPlannerROS:`` / ``global_costmap:`` ... inside it).
     """
-    from depthnav.io.params import read_yaml_mapping
 
     if not paths:
         raise ConfigError("load_nav_config needs at least one parameter file")

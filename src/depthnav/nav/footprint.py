@@ -149,3 +149,11 @@ class Footprint:
             t = np.arange(n) / n
             out.append(a[None, :] + t[:, None] * (b - a)[None, :])
         return np.concatenate(out, axis=0)
+
+
+def footprint_polygons(footprint: np.ndarray, poses: np.ndarray) -> np.ndarray:
+    """Footprint polygon (N, 2) placed at poses (T, 3) -> (T, N, 2) world."""
+    c, s = np.cos(poses[:, 2])[:, None], np.sin(poses[:, 2])[:, None]
+    x = poses[:, 0:1] + c * footprint[None, :, 0] - s * footprint[None, :, 1]
+    y = poses[:, 1:2] + s * footprint[None, :, 0] + c * footprint[None, :, 1]
+    return np.stack([x, y], axis=-1)

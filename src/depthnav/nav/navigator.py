@@ -36,6 +36,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from depthnav.core.errors import DepthnavError
+from depthnav.localization.protocol import Localizer
 from depthnav.nav.config import MoveBaseParams, RecoverySpec
 from depthnav.nav.controllers.base import (
     ControlResult,
@@ -58,13 +59,6 @@ __all__ = [
 ]
 
 log = logging.getLogger(__name__)
-
-
-@runtime_checkable
-class Localizer(Protocol):
-    """A pose source: ``pose(t_s) -> (x, y, yaw)`` in the map frame (m, rad)."""
-
-    def pose(self, t_s: float) -> np.ndarray: ...
 
 
 @runtime_checkable

@@ -39,7 +39,9 @@ from depthnav.geometry.camera import CameraModel
 from depthnav.geometry.mount import SensorMount
 from depthnav.geometry.rays import floor_rays
 from depthnav.io.depth_image import depth_to_metres, infer_encoding
+from depthnav.io.params import NO_EFFECT_KEYS, flatten_ros_params, typed_param
 from depthnav.perception.floor_calibration import depth_sigma_m
+from depthnav.perception.scan import ScanConfig, build_tables
 
 __all__ = ["CliffConfig", "CliffDetector", "CliffResult", "parse_cliff_params"]
 
@@ -151,7 +153,6 @@ def parse_cliff_params(params: Mapping[str, Any]
 
     Mount values are keyed ``height_m``, ``tilt_deg``, ``roll_deg`` (degrees as in the file).
     """
-    from depthnav.io.params import NO_EFFECT_KEYS, flatten_ros_params, typed_param
 
     own = {f.name: f for f in fields(CliffConfig)}
     values: dict[str, Any] = {}
@@ -287,8 +288,6 @@ class CliffDetector:
 
     # ------------------------------------------------------------------ tables
     def _build(self) -> None:
-        from depthnav.perception.scan import ScanConfig, build_tables
-
         cam, cfg, mount = self.camera, self.config, self.mount
         h, w = cam.shape
         r0 = 0 if cfg.used_rows is None else max(0, h - cfg.used_rows)

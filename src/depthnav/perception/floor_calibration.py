@@ -74,6 +74,7 @@ from depthnav.geometry.camera import CameraModel
 from depthnav.geometry.mount import SensorMount
 from depthnav.geometry.rays import floor_rays
 from depthnav.io.depth_image import depth_to_metres, infer_encoding
+from depthnav.io.params import NO_EFFECT_KEYS, flatten_ros_params, typed_param
 from depthnav.perception import _ransac
 
 __all__ = [
@@ -473,7 +474,6 @@ _ROS_KEYS: dict[str, tuple[str, type, float]] = {
 
 def _parse_ros(params: Mapping[str, Any]) -> tuple[dict[str, Any], list[str]]:
     """depth_sensor_pose (+ depthnav field names) -> {field: value}, warnings."""
-    from depthnav.io.params import NO_EFFECT_KEYS, flatten_ros_params, typed_param
 
     flat = flatten_ros_params(params)
     known = _CONFIG_FIELDS | _PRIOR_FIELDS

@@ -440,7 +440,7 @@ class DepthToScan:
         self, depth: np.ndarray, encoding: str | None = None, depth_scale: float | None = None
     ) -> np.ndarray:
         """Per-bin keys (see ``_scan_kernels``) of one frame via the compiled kernels."""
-        from depthnav.perception import _scan_kernels as K
+        from depthnav.perception import _scan_kernels as K  # numba: compiled on first use
 
         enc, inv_scale = self._check(depth, encoding, depth_scale)
         if enc == "32FC1":
@@ -482,7 +482,7 @@ class DepthToScan:
         Returns the scan and ``pixel``: shape (N, 2) int64, the ``(row, col)`` of the pixel
         that set each bin's range (-1 where the bin holds no finite range).
         """
-        from depthnav.perception import _scan_kernels as K
+        from depthnav.perception import _scan_kernels as K  # numba: compiled on first use
 
         enc, inv_scale = self._check(depth, encoding, depth_scale)
         key = self._pixel_keys(depth, enc, inv_scale)
@@ -591,7 +591,7 @@ class DepthToScan:
         return z, obst, in_range, close, r, hz
 
     def _pixel_keys(self, depth: np.ndarray, enc: str, inv_scale: np.float32) -> np.ndarray:
-        from depthnav.perception import _scan_kernels as K
+        from depthnav.perception import _scan_kernels as K  # numba: compiled on first use
 
         z, obst, in_range, close, r, _ = self._band_terms(depth, enc, inv_scale)
         with np.errstate(invalid="ignore"):
@@ -624,7 +624,7 @@ class DepthToScan:
 
 def decode_keys(keys: np.ndarray) -> np.ndarray:
     """Keys -> REP 117 ranges (float32)."""
-    from depthnav.perception import _scan_kernels as K
+    from depthnav.perception import _scan_kernels as K  # numba: compiled on first use
 
     out = keys.astype(np.float32, copy=True)
     out[keys == K.KEY_CLOSE] = -np.inf

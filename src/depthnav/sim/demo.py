@@ -26,13 +26,17 @@ from pathlib import Path
 
 import numpy as np
 
+from depthnav.core.errors import ConfigError
 from depthnav.core.laserscan import LaserScan
 from depthnav.geometry.placement import dead_zone_exact_m
 from depthnav.geometry.rays import floor_rays
-from depthnav.perception.scan import DepthToScan, ScanConfig
+from depthnav.io.atomic import atomic_path, atomic_write_text
+from depthnav.io.scan_files import write_scan
+from depthnav.perception.scan import OBSTACLE, DepthToScan, ScanConfig
 from depthnav.sim.depth_camera import DepthCamera
 from depthnav.sim.laser import Laser
 from depthnav.sim.raycast import FLOOR, Hits
+from depthnav.sim.recorder import _write_png16
 from depthnav.sim.robots import RobotSpec, robot_preset
 from depthnav.sim.scene import Box, Scene, load_scene
 
@@ -207,7 +211,6 @@ def bin_pixels(conv: DepthToScan, depth: np.ndarray, scan: LaserScan) -> np.ndar
     pixels, one whose range equals the bin's (within 0.5 mm) and whose bearing lies within
     three degrees of the bin's.
     """
-    from depthnav.perception.scan import OBSTACLE
 
     cam, mount = conv.camera, conv.mount
     labels = conv.classify(depth)
@@ -308,8 +311,6 @@ def run_demo(scene: str | Scene = "table_room", robot: str | RobotSpec = "remedi
     sc = load_scene(scene) if isinstance(scene, str) else scene
     spec = robot_preset(robot) if isinstance(robot, str) else robot
     if spec.laser is None:
-        from depthnav.core.errors import ConfigError
-
         raise ConfigError(f"the demo compares with a laser; robot {spec.name!r} has none")
     pose = sc.start if pose is None else pose
     rng = np.random.default_rng(seed)
@@ -432,9 +433,6 @@ def save_demo_files(result: DemoResult, out_dir: str | Path) -> list[Path]:
     """Write ``depth.png`` (16UC1 mm), ``laser_scan.json``, ``depth_scan.json`` (exact) and
     ``summary.txt`` into ``out_dir`` (created); returns the paths.  The pictures are drawn by
     ``depthnav.viz.demo_plots`` (matplotlib lives in viz)."""
-    from depthnav.io.atomic import atomic_path, atomic_write_text
-    from depthnav.io.scan_files import write_scan
-    from depthnav.sim.recorder import _write_png16
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -35,6 +35,8 @@ from depthnav.core.errors import ConfigError
 from depthnav.core.validate import require_positive, require_range
 from depthnav.geometry.camera import CameraModel
 from depthnav.geometry.mount import SensorMount
+from depthnav.geometry.rays import floor_rays
+from depthnav.sim import _raycast_kernels as K  # numba (sim.raycast loads it too)
 from depthnav.sim.raycast import Hits, kernel_holes, kernel_prims, render_hits
 from depthnav.sim.scene import Scene
 
@@ -155,8 +157,6 @@ class DepthCamera:
         """``floor_rays(camera, mount)`` as a C-contiguous array, cached for 8 mounts."""
         r = self._rays.get(mount)
         if r is None:
-            from depthnav.geometry.rays import floor_rays
-
             if len(self._rays) >= 8:
                 self._rays.pop(next(iter(self._rays)))
             r = np.ascontiguousarray(floor_rays(self.camera, mount), dtype=np.float64)
@@ -224,7 +224,6 @@ def apply_noise(z: np.ndarray, cos_inc: np.ndarray, noise: DepthNoise, fx: float
     (four uniform planes and one normal plane per frame), so a seed gives a frame.
     Returns float32 metres with NaN for dropped readings.
     """
-    from depthnav.sim import _raycast_kernels as K
 
     z = np.ascontiguousarray(z, dtype=np.float32)
     cos_inc = np.ascontiguousarray(cos_inc, dtype=np.float32)

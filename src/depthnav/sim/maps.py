@@ -4,7 +4,7 @@ A cell is occupied when a primitive that reaches into the band ``[z_min_m, z_max
 ``z_min_m == z_max_m`` is a plane, e.g. a laser's) covers the cell's centre or comes within half
 a cell of it (so a 3 cm chair leg still marks a 5 cm cell), or, with ``holes_occupied``, when the
 centre lies over a floor hole.  All other cells inside the scene bounds are free.  The grid is a
-:class:`depthnav.nav.maps.OccupancyGrid` (row 0 at the origin = the bounds' lower-left corner);
+:class:`depthnav.core.grid.OccupancyGrid` (row 0 at the origin = the bounds' lower-left corner);
 :func:`save_scene_map` writes it as a map_server PGM + YAML (trinary: 254 free, 0 occupied).
 """
 
@@ -17,11 +17,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from depthnav.core.errors import ConfigError
+from depthnav.core.grid import OccupancyGrid
 from depthnav.core.validate import require_finite, require_positive
+from depthnav.io.map_server import save_map
 from depthnav.sim.scene import Box, Scene
 
 if TYPE_CHECKING:
-    from depthnav.nav.maps import OccupancyGrid
+    from depthnav.core.grid import OccupancyGrid
 
 __all__ = ["occupied_mask", "rasterize_scene", "save_scene_map"]
 
@@ -84,7 +86,7 @@ def rasterize_scene(scene: Scene, resolution_m: float = 0.05, z_min_m: float = 0
                     z_max_m: float = math.inf, holes_occupied: bool = True,
                     bounds: tuple[float, float, float, float] | None = None,
                     frame_id: str = "map") -> OccupancyGrid:
-    """The scene as an :class:`~depthnav.nav.maps.OccupancyGrid` for a height band.
+    """The scene as an :class:`~depthnav.core.grid.OccupancyGrid` for a height band.
 
     Examples
     --------
@@ -93,7 +95,6 @@ def rasterize_scene(scene: Scene, resolution_m: float = 0.05, z_min_m: float = 0
     >>> laser_map.resolution_m, laser_map.origin
     (0.05, (-1.6, -2.6, 0.0))
     """
-    from depthnav.nav.maps import OccupancyGrid
 
     occ = occupied_mask(scene, resolution_m, z_min_m, z_max_m, holes_occupied, bounds)
     b = bounds if bounds is not None else scene.bounds
@@ -105,7 +106,6 @@ def save_scene_map(scene: Scene, yaml_path: str | Path, resolution_m: float = 0.
                    z_min_m: float = 0.0, z_max_m: float = math.inf,
                    holes_occupied: bool = True, force: bool = True) -> Path:
     """Rasterise and write a map_server map (``<stem>.pgm`` + YAML); returns the image path."""
-    from depthnav.io.map_server import save_map
 
     grid = rasterize_scene(scene, resolution_m, z_min_m, z_max_m, holes_occupied)
     return save_map(grid, yaml_path, image_format="pgm", mode="trinary", force=force)

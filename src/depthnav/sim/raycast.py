@@ -17,6 +17,7 @@ import numpy as np
 
 from depthnav.geometry.camera import CameraModel
 from depthnav.geometry.mount import SensorMount
+from depthnav.geometry.rays import floor_rays
 from depthnav.sim import _raycast_kernels as K
 from depthnav.sim.scene import Scene
 
@@ -99,8 +100,6 @@ def render_hits(scene: Scene, camera: CameraModel, mount: SensorMount, x_m: floa
     ``rays`` may pass a cached ``floor_rays(camera, mount)`` (C-contiguous float64).
     """
     if rays is None:
-        from depthnav.geometry.rays import floor_rays
-
         rays = np.ascontiguousarray(floor_rays(camera, mount), dtype=np.float64)
     p = kernel_prims(scene) if prims is None else prims
     h = kernel_holes(scene) if holes is None else holes

@@ -24,6 +24,9 @@ import yaml
 
 from depthnav.core.errors import ConfigError, InputError
 from depthnav.core.validate import require_positive
+from depthnav.io.camera_info import save_camera_info_yaml
+from depthnav.io.params import save_mount_yaml
+from depthnav.io.scan_files import write_scan
 from depthnav.sim.depth_camera import DepthCamera, DepthCameraConfig, DepthNoise
 from depthnav.sim.laser import Laser, LaserConfig
 from depthnav.sim.robots import RobotSim, RobotSpec
@@ -376,7 +379,6 @@ def record_run(scene: Scene, robot: RobotSpec, commands: TeleopScript | Waypoint
                      time_increment=1.0 / lc.rate_hz / (2 * math.pi / lc.angle_increment_rad),
                      scan_time=1.0 / cfg.laser_rate_hz, range_min=lc.range_min_m,
                      range_max=lc.range_max_m, frame_id=np.array(lc.frame_id))
-        from depthnav.io.camera_info import save_camera_info_yaml
 
         save_camera_info_yaml(cam_cfg.camera, tmp / "camera_info.yaml")
         (tmp / "scene.yaml").write_text(scene.source)
@@ -466,9 +468,6 @@ def write_snapshot(scene: Scene, robot: RobotSpec, pose: tuple[float, float, flo
     (when the robot has a laser), ``camera_info.yaml``, ``mount.yaml`` (the true camera mount,
     :func:`depthnav.io.params.load_mount_yaml` format) and ``pose.yaml`` (robot, camera and
     laser poses in the world)."""
-    from depthnav.io.camera_info import save_camera_info_yaml
-    from depthnav.io.params import save_mount_yaml
-    from depthnav.io.scan_files import write_scan
 
     out = Path(out_dir)
     if out.exists() and not force and not _empty_dir(out):

@@ -31,6 +31,8 @@ import numpy as np
 from depthnav.core.errors import ConfigError
 from depthnav.core.validate import require_int_range, require_positive
 from depthnav.geometry.mount import SensorMount
+from depthnav.sim import _raycast_kernels as K  # numba (sim.raycast loads it too)
+from depthnav.sim.raycast import kernel_prims
 from depthnav.sim.scene import Scene
 
 __all__ = [
@@ -295,8 +297,6 @@ def footprint_collisions(scene: Scene, spec: RobotSpec, pose: tuple[float, float
     """Part names the footprint at ``pose`` touches: primitives reaching into the robot's
     height band ``(ground_clearance_m, height_m)`` and floor holes under the footprint centre.
     """
-    from depthnav.sim import _raycast_kernels as K
-    from depthnav.sim.raycast import kernel_prims
 
     x, y, yaw = float(pose[0]), float(pose[1]), float(pose[2])
     if candidates is None:
@@ -356,8 +356,6 @@ class RobotSim:
         self._rng = np.random.default_rng(seed)
         self._cands = _band_prims(scene, spec) if scene is not None else np.zeros(0, np.int64)
         if scene is not None:
-            from depthnav.sim.raycast import kernel_prims
-
             self._prims = kernel_prims(scene)
         self._fp = spec.footprint_array
         e = spec.odometry if noise else OdometryErrors()

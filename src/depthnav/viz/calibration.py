@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from depthnav.io.atomic import atomic_path
 from depthnav.io.depth_image import depth_to_metres
 
 __all__ = [
@@ -94,7 +95,6 @@ def save_tracker_plot(path: str | Path, estimates: Sequence[Any], title: str = "
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from depthnav.io.atomic import atomic_path
 
     idx = np.array([e.index for e in estimates])
     fr = [e.frame for e in estimates]
@@ -136,7 +136,6 @@ def save_cliff_plot(path: str | Path, depth: np.ndarray, result: Any,
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from depthnav.io.atomic import atomic_path
 
     fig, (a0, a1) = plt.subplots(1, 2, figsize=(11, 4.5))
     a0.imshow(cliff_debug_image(depth, result, depth_scale))

@@ -8,6 +8,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from depthnav.io.atomic import atomic_path
+from depthnav.sim.demo import depth_view_rgb
+
 if TYPE_CHECKING:
     from depthnav.sim.demo import DemoResult
 
@@ -82,8 +85,6 @@ def save_demo_figures(result: DemoResult, out_dir: Path) -> list[Path]:
     outline, the depth image and the converter's debug image), ``topdown.png``,
     ``projection.png`` (exact vs column vs no floor removal), ``depth_view.png``, ``debug.png``.
     """
-    from depthnav.io.atomic import atomic_path
-    from depthnav.sim.demo import depth_view_rgb
 
     out = Path(out_dir)
     written: list[Path] = []

@@ -11,6 +11,8 @@ from typing import Any
 
 import numpy as np
 
+from depthnav.io.atomic import atomic_path
+
 __all__ = ["costmap_rgba", "occupancy_grey", "plot_costmap", "plot_map", "plot_path",
            "save_figure"]
 
@@ -108,7 +110,6 @@ def plot_path(path: Any, ax: Any, *, color: str = "tab:green", label: str | None
 
 def save_figure(fig: Any, path: str | Path, dpi: int = 100) -> Path:
     """Save a figure atomically (the format from the suffix)."""
-    from depthnav.io.atomic import atomic_path
 
     p = Path(path)
     with atomic_path(p) as tmp:

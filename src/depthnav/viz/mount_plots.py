@@ -10,6 +10,7 @@ import numpy as np
 from depthnav.geometry import placement as pl
 from depthnav.geometry.camera import CameraModel
 from depthnav.geometry.mount import SensorMount
+from depthnav.io.atomic import atomic_path
 
 __all__ = ["save_side_view"]
 
@@ -27,7 +28,6 @@ def save_side_view(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from depthnav.io.atomic import atomic_path
 
     up, down = pl.fov_edges_rad(camera)
     h, a = mount.height_m, mount.tilt_rad

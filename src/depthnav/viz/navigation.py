@@ -17,6 +17,9 @@ from typing import Any
 
 import numpy as np
 
+from depthnav.io.atomic import atomic_path
+from depthnav.nav.footprint import footprint_polygons
+
 __all__ = ["plot_experiment", "plot_navigation"]
 
 
@@ -74,7 +77,6 @@ def _draw(ax: Any, result: Any, *, costmap: bool = True, legend: bool = True,
         ax.plot(p1[:, 0], p1[:, 1], color="green", lw=1.5, label="last plan")
     tr = result.trajectory
     ax.plot(tr[:, 1], tr[:, 2], color="royalblue", lw=1.8, label="driven")
-    from depthnav.nav.run import footprint_polygons
 
     fp = footprint_polygons(np.asarray(result.robot.footprint_array), tr[-1:, 1:4])[0]
     ax.add_patch(Polygon(fp, closed=True, fill=False, ec="royalblue", lw=1.0))
@@ -139,7 +141,6 @@ def plot_experiment(results: Sequence[Sequence[Any]], titles: Sequence[str],
 
 
 def _save(fig: Any, path: str | Path, dpi: int) -> None:
-    from depthnav.io.atomic import atomic_path
 
     p = Path(path)
     with atomic_path(p) as tmp:

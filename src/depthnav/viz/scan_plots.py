@@ -14,6 +14,8 @@ import numpy as np
 
 from depthnav.core.errors import InputError
 from depthnav.core.laserscan import LaserScan
+from depthnav.io.atomic import atomic_path
+from depthnav.io.depth_image import depth_to_metres
 from depthnav.perception import scan as _scan
 
 __all__ = ["debug_image", "plot_scan_topdown", "save_rgb_png", "save_scan_plot"]
@@ -43,7 +45,6 @@ def debug_image(
     """
     labels = converter.classify(depth, encoding, depth_scale)
     scan, pixel = converter.convert_reference(depth, encoding, depth_scale=depth_scale)
-    from depthnav.io.depth_image import depth_to_metres
 
     z = depth_to_metres(depth, encoding, depth_scale)
     zmax = converter.config.range_max * 1.5
@@ -73,7 +74,6 @@ def save_rgb_png(path: str | Path, rgb: np.ndarray) -> None:
     """Write an RGB uint8 array as PNG, atomically."""
     from PIL import Image
 
-    from depthnav.io.atomic import atomic_path
 
     if rgb.dtype != np.uint8 or rgb.ndim != 3 or rgb.shape[2] != 3:
         raise InputError(f"expected an (H, W, 3) uint8 image, got {rgb.dtype} {rgb.shape}")
@@ -116,7 +116,6 @@ def save_scan_plot(path: str | Path, scans: dict[str, LaserScan], title: str = "
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from depthnav.io.atomic import atomic_path
 
     colors = ["tab:blue", "tab:orange", "k", "tab:green", "tab:red"]
     fig, ax = plt.subplots(figsize=(6, 6))

@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 
+from depthnav.nav.costmap.inflation_layer import inflation_cost
+
 __all__ = ["bresenham_cells", "inflation_reference"]
 
 
@@ -48,7 +50,6 @@ def inflation_reference(data: np.ndarray, resolution_m: float, inflation_radius:
     unless the cost is >= INSCRIBED)."""
     from scipy import ndimage
 
-    from depthnav.nav.costmap.inflation_layer import inflation_cost
 
     d = ndimage.distance_transform_edt(data != 254)
     r = int(max(0.0, math.ceil(inflation_radius / resolution_m - 1e-9)))

@@ -3,7 +3,7 @@
 Cost values (costmap_2d / Nav2 ``cost_values.h``): 0 free, 1..252 inflated costs,
 253 inscribed (the robot centre here means a collision), 254 lethal, 255 unknown.
 ``data[iy, ix]``, row 0 at the origin (the same convention as
-:class:`depthnav.nav.maps.OccupancyGrid`).  The origin may carry a yaw (a global costmap
+:class:`depthnav.core.grid.OccupancyGrid`).  The origin may carry a yaw (a global costmap
 built on a rotated map keeps the map's cells); rolling windows are axis aligned.
 """
 
@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from depthnav.core.errors import ConfigError
-from depthnav.nav.maps import GridGeometry
+from depthnav.core.grid import GridGeometry
 
 __all__ = [
     "FREE_SPACE",

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from depthnav.core.errors import ConfigError
+from depthnav.core.grid import GridGeometry, OccupancyGrid
 from depthnav.core.validate import require_positive
 from depthnav.nav.costmap.cliff_layer import CliffLayer, CliffLayerConfig
 from depthnav.nav.costmap.costmap2d import FREE_SPACE, NO_INFORMATION, Bounds, Costmap2D
@@ -24,7 +25,6 @@ from depthnav.nav.costmap.layer import CellWindow, CostmapLayer, Pose2D
 from depthnav.nav.costmap.obstacle_layer import ObstacleLayer, ObstacleLayerConfig
 from depthnav.nav.costmap.static_layer import StaticLayer, StaticLayerConfig
 from depthnav.nav.footprint import Footprint, parse_footprint
-from depthnav.nav.maps import GridGeometry, OccupancyGrid
 
 __all__ = ["CostmapConfig", "LayeredCostmap", "make_costmap"]
 

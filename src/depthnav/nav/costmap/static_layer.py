@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from depthnav.core.grid import OccupancyGrid
 from depthnav.core.validate import require_int_range
 from depthnav.nav.costmap.costmap2d import (
     FREE_SPACE,
@@ -31,7 +32,6 @@ from depthnav.nav.costmap.costmap2d import (
     update_with_true_overwrite,
 )
 from depthnav.nav.costmap.layer import CellWindow, Pose2D
-from depthnav.nav.maps import OccupancyGrid
 
 __all__ = ["StaticLayer", "StaticLayerConfig", "interpret_map_values"]
 

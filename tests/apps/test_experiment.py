@@ -9,16 +9,16 @@ import numpy as np
 import pytest
 import yaml
 
-from depthnav.cli.main import main
-from depthnav.core.errors import ConfigError
-from depthnav.nav.experiment import EXPERIMENTS, format_table, summarize
-from depthnav.nav.run import (
+from depthnav.apps.experiment import EXPERIMENTS, format_table, summarize
+from depthnav.apps.navigation import (
     NavRunConfig,
     _convex_distance,
     _point_polygon_distance,
     run_navigation,
     write_run,
 )
+from depthnav.cli.main import main
+from depthnav.core.errors import ConfigError
 
 TABLE = EXPERIMENTS["table"]
 

@@ -23,8 +23,9 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from depthnav.apps.navigation import NavRunConfig, NavRunResult, run_navigation
 from depthnav.core.errors import ConfigError
-from depthnav.nav.run import NavRunConfig, NavRunResult, run_navigation
+from depthnav.sim import load_scene
 
 __all__ = [
     "EXPERIMENTS",
@@ -91,7 +92,6 @@ class ExperimentSummary:
 def _scene_points(spec: ExperimentSpec) -> tuple[tuple[float, float, float] | None,
                                                  tuple[float, ...]]:
     """Start / goal of an experiment; scenes may name them (``points:`` in the scene)."""
-    from depthnav.sim import load_scene
 
     try:
         scene = load_scene(spec.scene)

@@ -36,12 +36,51 @@ from typing import Any
 
 import numpy as np
 
-from depthnav.core.errors import ConfigError
-from depthnav.nav.config import CostmapParams, NavConfig, load_nav_config, load_preset
+from depthnav.core.errors import ConfigError, InputError
+from depthnav.geometry.camera import CameraModel
+from depthnav.io.camera_info import save_camera_info_yaml
+from depthnav.io.depth_image import write_depth_png
+from depthnav.io.params import read_yaml_mapping
+from depthnav.localization.protocol import Localizer
+from depthnav.localization.sim_pose import GroundTruthLocalizer, OdometryLocalizer
+from depthnav.nav.config import (
+    CostmapParams,
+    NavConfig,
+    _merge,
+    load_nav_config,
+    load_preset,
+    nav_config_from_mapping,
+)
 from depthnav.nav.controllers.base import Twist2D
 from depthnav.nav.controllers.dwa import DWAPlanner
-from depthnav.nav.navigator import Localizer, Navigator, NavOutcome
+from depthnav.nav.costmap import (
+    CostmapConfig,
+    InflationLayer,
+    InflationLayerConfig,
+    LayeredCostmap,
+    ObservationSource,
+    ObstacleLayer,
+    ObstacleLayerConfig,
+    StaticLayer,
+    StaticLayerConfig,
+)
+from depthnav.nav.footprint import footprint_polygons
+from depthnav.nav.navigator import Navigator, NavOutcome
+from depthnav.nav.planners import GlobalPlannerConfig, make_planner
 from depthnav.nav.velocity import CommandSource, VelocityFilter, VelocityMux
+from depthnav.perception.scan import DepthToScan, ScanConfig
+from depthnav.sim import (
+    DepthCamera,
+    DepthCameraConfig,
+    Laser,
+    LaserConfig,
+    RobotSim,
+    load_scene,
+    rasterize_scene,
+    robot_preset,
+)
+from depthnav.sim.recorder import DEFAULT_START_STAMP_NS, RUN_FORMAT, RUN_VERSION, quaternion_xyzw
+from depthnav.sim.scene import Box, scene_path
 
 __all__ = [
     "SENSOR_TOPICS",
@@ -140,49 +179,6 @@ class NavRunConfig:
             raise ConfigError(f"camera_scale must be 1, 2 or 4, got {self.camera_scale!r}")
 
 
-# ----------------------------------------------------------------------------- pose sources
-
-
-class GroundTruthLocalizer:
-    """The simulator's true pose (the thesis' motion-capture reference)."""
-
-    def __init__(self, sim: Any) -> None:
-        self.sim = sim
-
-    def pose(self, t_s: float) -> np.ndarray:
-        return np.array(self.sim.pose, dtype=float)
-
-    def velocity(self, t_s: float) -> np.ndarray:
-        return np.array([self.sim.v, 0.0, self.sim.w], dtype=float)
-
-
-class OdometryLocalizer:
-    """Wheel odometry composed onto the start pose (no correction: it drifts)."""
-
-    def __init__(self, sim: Any, start: Sequence[float]) -> None:
-        self.sim = sim
-        self.start = tuple(float(v) for v in start)
-        self._prev: tuple[float, np.ndarray] | None = None
-        self._vel = np.zeros(3)
-
-    def pose(self, t_s: float) -> np.ndarray:
-        ox, oy, oth = self.sim.odom_pose
-        x0, y0, th0 = self.start
-        c, s = math.cos(th0), math.sin(th0)
-        return np.array([x0 + c * ox - s * oy, y0 + s * ox + c * oy, th0 + oth])
-
-    def velocity(self, t_s: float) -> np.ndarray:
-        """Body velocity from the odometry over the time since the previous call."""
-        p = self.pose(t_s)
-        if self._prev is not None and t_s > self._prev[0]:
-            dt = t_s - self._prev[0]
-            d = p - self._prev[1]
-            c, s = math.cos(self._prev[1][2]), math.sin(self._prev[1][2])
-            self._vel = np.array([(c * d[0] + s * d[1]) / dt, 0.0, d[2] / dt])
-        self._prev = (t_s, p)
-        return self._vel.copy()
-
-
 # ----------------------------------------------------------------------------- costmaps
 
 
@@ -192,17 +188,6 @@ def build_costmap(params: CostmapParams, grid: Any, topics: Sequence[str]) -> An
     Only observation sources whose topic is in ``topics`` are configured.  A static layer
     without a map and the cliff layer (no cliff detector in the loop) are skipped.
     """
-    from depthnav.nav.costmap import (
-        CostmapConfig,
-        InflationLayer,
-        InflationLayerConfig,
-        LayeredCostmap,
-        ObservationSource,
-        ObstacleLayer,
-        ObstacleLayerConfig,
-        StaticLayer,
-        StaticLayerConfig,
-    )
 
     cfg = CostmapConfig(
         global_frame=params.global_frame, robot_base_frame=params.robot_base_frame,
@@ -295,7 +280,6 @@ class _PlannerAdapter:
     def __init__(self, name: str, params: dict[str, Any]) -> None:
         from dataclasses import fields as dc_fields
 
-        from depthnav.nav.planners import GlobalPlannerConfig, make_planner
 
         known = {f.name for f in dc_fields(GlobalPlannerConfig)}
         cfg = GlobalPlannerConfig(**{k: v for k, v in params.items() if k in known})
@@ -352,19 +336,10 @@ def _point_polygon_distance(poly: np.ndarray, c: np.ndarray) -> np.ndarray:
     return np.where(inside, 0.0, dist)
 
 
-def footprint_polygons(footprint: np.ndarray, poses: np.ndarray) -> np.ndarray:
-    """Footprint polygon (N, 2) placed at poses (T, 3) -> (T, N, 2) world."""
-    c, s = np.cos(poses[:, 2])[:, None], np.sin(poses[:, 2])[:, None]
-    x = poses[:, 0:1] + c * footprint[None, :, 0] - s * footprint[None, :, 1]
-    y = poses[:, 1:2] + s * footprint[None, :, 0] + c * footprint[None, :, 1]
-    return np.stack([x, y], axis=-1)
-
-
 def clearance_to_objects(scene: Any, footprint: np.ndarray, poses: np.ndarray,
                          z_lo: float, z_hi: float) -> dict[str, float]:
     """Minimum distance (m) from the footprint at ``poses`` (T, 3) to every scene object
     with a part reaching into the height band ``(z_lo, z_hi)``; 0 means contact."""
-    from depthnav.sim.scene import Box
 
     if len(poses) == 0:
         return {}
@@ -386,7 +361,6 @@ def clearance_to_objects(scene: Any, footprint: np.ndarray, poses: np.ndarray,
 def path_clearance(scene: Any, xy: np.ndarray, obj: str, z_lo: float, z_hi: float) -> float:
     """Minimum distance (m) of the points ``xy`` (a plan's centre line) to object ``obj``'s
     parts in the height band; 0 when a point lies inside a part (under the table top)."""
-    from depthnav.sim.scene import Box
 
     best = math.inf
     pts = np.asarray(xy, float)
@@ -523,7 +497,6 @@ class NavRunResult:
 
 
 def _nav_config(cfg: NavRunConfig) -> NavConfig:
-    from depthnav.nav.config import _merge, nav_config_from_mapping
 
     if cfg.config_files:
         base = load_nav_config(*cfg.config_files)
@@ -537,7 +510,6 @@ def _nav_config(cfg: NavRunConfig) -> NavConfig:
 
     if cfg.config_files:
         tree: dict[str, Any] = {}
-        from depthnav.io.params import read_yaml_mapping
 
         for p in cfg.config_files:
             data = read_yaml_mapping(p)
@@ -567,7 +539,6 @@ def with_footprint(nav_cfg: NavConfig, footprint: Sequence[Sequence[float]]) -> 
 def _scaled_camera(camera: Any, scale: int) -> Any:
     if scale == 1:
         return camera
-    from depthnav.geometry.camera import CameraModel
 
     return CameraModel(camera.width // scale, camera.height // scale, camera.fx / scale,
                        camera.fy / scale, (camera.cx + 0.5) / scale - 0.5,
@@ -577,7 +548,6 @@ def _scaled_camera(camera: Any, scale: int) -> Any:
 def laser_plane_map(scene: Any, robot: Any, resolution_m: float = 0.05) -> Any:
     """The map gmapping would build: the scene cut at the laser's height (the whole height
     band of the robot for a robot without a laser)."""
-    from depthnav.sim import rasterize_scene
 
     if robot.laser is not None:
         z = robot.laser.z_m
@@ -595,16 +565,6 @@ def run_navigation(cfg: NavRunConfig, *, progress: Callable[[float], None] | Non
     pose, returning a :class:`~depthnav.nav.navigator.Localizer` (``pose(t)``; optionally
     ``velocity(t)``, else the odometry's velocity is used).  It overrides ``pose_source``.
     """
-    from depthnav.perception.scan import DepthToScan, ScanConfig
-    from depthnav.sim import (
-        DepthCamera,
-        DepthCameraConfig,
-        Laser,
-        LaserConfig,
-        RobotSim,
-        load_scene,
-        robot_preset,
-    )
 
     wall0 = time.perf_counter()
     scene = load_scene(cfg.scene)
@@ -828,8 +788,6 @@ def write_run(result: NavRunResult, out_dir: str | Path, *, force: bool = False,
 
     import yaml
 
-    from depthnav.core.errors import InputError
-    from depthnav.sim.recorder import DEFAULT_START_STAMP_NS, RUN_FORMAT, RUN_VERSION
 
     out = Path(out_dir)
     if out.exists() and any(out.iterdir()) and not force:
@@ -849,7 +807,6 @@ def write_run(result: NavRunResult, out_dir: str | Path, *, force: bool = False,
     try:
         spec = result.robot
         cfg = result.config
-        from depthnav.sim.scene import scene_path
 
         try:
             shutil.copyfile(scene_path(cfg.scene), tmp / "scene.yaml")
@@ -891,8 +848,6 @@ def write_run(result: NavRunResult, out_dir: str | Path, *, force: bool = False,
             local_origin=np.array([lcm.origin_x_m, lcm.origin_y_m, 0.0]),
             resolution=np.array([gcm.resolution_m, lcm.resolution_m]))
         if result.depth_frames:
-            from depthnav.io.depth_image import write_depth_png
-
             (tmp / "depth").mkdir()
             rows = []
             for i, (td, frame) in enumerate(result.depth_frames):
@@ -903,9 +858,6 @@ def write_run(result: NavRunResult, out_dir: str | Path, *, force: bool = False,
         if not result.depth_frames:
             csv("depth.csv", "index,stamp_ns,file", [])
         if "scan2" in SENSOR_TOPICS[cfg.sensors]:
-            from depthnav.io.camera_info import save_camera_info_yaml
-            from depthnav.sim import DepthCameraConfig
-
             save_camera_info_yaml(_scaled_camera(DepthCameraConfig().camera, cfg.camera_scale),
                                   tmp / "camera_info.yaml")
         rep = result.report()
@@ -932,7 +884,6 @@ def write_run(result: NavRunResult, out_dir: str | Path, *, force: bool = False,
             "imu": {"rate_hz": cfg.physics_rate_hz, "count": len(result.imu),
                     "frame_id": "imu_link"},
         }
-        from depthnav.sim.recorder import quaternion_xyzw
 
         def rot_z(yaw: float) -> np.ndarray:
             c, s_ = math.cos(yaw), math.sin(yaw)

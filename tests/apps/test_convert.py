@@ -13,13 +13,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from depthnav.apps.convert import convert_source
 from depthnav.cli.main import main
 from depthnav.core.errors import BagError, InputError
 from depthnav.geometry.camera import CameraModel
 from depthnav.geometry.mount import SensorMount
 from depthnav.io.bags import BagReader, BagWriter
 from depthnav.io.depth_image import write_depth_png
-from depthnav.io.run_convert import convert_source
 from depthnav.io.sources import open_depth_source
 from depthnav.perception.scan import DepthToScan, ScanConfig
 

@@ -37,6 +37,10 @@ import numpy as np
 import yaml
 
 from depthnav.core.errors import InputError
+from depthnav.core.laserscan import LaserScan
+from depthnav.io.bags import BagWriter
+from depthnav.io.camera_info import load_camera_info_yaml
+from depthnav.io.depth_image import read_depth_file
 
 __all__ = ["SIM_TOPICS", "run_folder_to_bag"]
 
@@ -96,9 +100,6 @@ def run_folder_to_bag(run_dir: str | Path, out_path: str | Path, force: bool = F
         ``run_dir`` is not a depthnav-sim-run folder, or a file in it is malformed;
         ``out_path`` exists and not ``force``.
     """
-    from depthnav.io.bags import BagWriter
-    from depthnav.io.camera_info import load_camera_info_yaml
-    from depthnav.io.depth_image import read_depth_file
 
     run = Path(run_dir)
     o, r = Path(out_path).resolve(), run.resolve()
@@ -200,7 +201,6 @@ def run_folder_to_bag(run_dir: str | Path, out_path: str | Path, force: bool = F
 
 
 def _laser_scan(laser: dict[str, Any], i: int, stamp: int):
-    from depthnav.core.laserscan import LaserScan
 
     return LaserScan(
         angle_min=float(laser["angle_min"]), angle_max=float(laser["angle_max"]),

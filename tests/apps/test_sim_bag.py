@@ -10,15 +10,15 @@ import numpy as np
 import pytest
 import yaml
 
+from depthnav.apps.sim_bag import run_folder_to_bag
 from depthnav.cli.main import main
 from depthnav.core.errors import InputError
 from depthnav.geometry.camera import CameraModel
 from depthnav.geometry.mount import SensorMount
 from depthnav.io.bags import BagReader
-from depthnav.io.camera_info import save_camera_info_yaml
+from depthnav.io.camera_info import load_camera_info_yaml, save_camera_info_yaml
 from depthnav.io.depth_image import read_depth_file, write_depth_png
 from depthnav.io.ros.messages import camera_from_info, decode_image, quaternion_from_matrix
-from depthnav.io.sim_bag import run_folder_to_bag
 from depthnav.perception.scan import DepthToScan, ScanConfig
 
 CAM = CameraModel(32, 24, 28.0, 28.0, 15.5, 11.5)
@@ -168,7 +168,7 @@ def test_simulator_run_to_bag_to_scans_round_trip(tmp_path, capsys):
     assert rc == 0, capsys.readouterr().err
     got = _read(tmp_path / "scans.mcap")["/scan_depth"]
     assert len(got) == summary.depth_frames > 3
-    cam = CameraModel.from_camera_info(tmp_path / "run" / "camera_info.yaml")
+    cam = load_camera_info_yaml(tmp_path / "run" / "camera_info.yaml")
     conv = DepthToScan(cam, ScanConfig(), SensorMount.from_degrees(mount.height_m,
                                                                    mount.tilt_deg))
     with (tmp_path / "run" / "depth.csv").open() as f:
@@ -181,7 +181,7 @@ def test_simulator_run_to_bag_to_scans_round_trip(tmp_path, capsys):
 
 
 def test_run_folder_is_also_a_depth_source_equal_to_its_bag(tmp_path):
-    from depthnav.io.run_convert import convert_source
+    from depthnav.apps.convert import convert_source
     from depthnav.io.sources import open_depth_source
 
     run = _hand_run(tmp_path / "run")

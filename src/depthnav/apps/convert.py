@@ -39,7 +39,10 @@ import numpy as np
 from depthnav.core.errors import ConfigError, DepthnavError, InputError
 from depthnav.geometry.camera import CameraModel
 from depthnav.geometry.mount import SensorMount
-from depthnav.io.sources import DepthFrame, DepthSource, open_depth_source
+from depthnav.io.bags import BagWriter, output_format
+from depthnav.io.depth_image import depth_to_metres
+from depthnav.io.sources import BagSource, DepthFrame, DepthSource, open_depth_source
+from depthnav.perception.cliff import CliffDetector
 from depthnav.perception.scan import DepthToScan, ScanConfig
 
 __all__ = [
@@ -253,8 +256,6 @@ class _Cliffs:
         elif callable(c) and not hasattr(c, "__dataclass_fields__"):
             d = c(camera, mount)
         else:
-            from depthnav.perception.cliff import CliffDetector
-
             d = CliffDetector(camera, mount, c)
         self._det[camera] = d
         return d
@@ -330,7 +331,6 @@ def convert_source(
     """
     if mount is None and calibrator is None:
         raise ConfigError("the camera mount is needed: give a mount or a calibrator")
-    from depthnav.io.bags import BagWriter, output_format
 
     fmt = output_format(output_path)  # fail early on a bad extension
     out = Path(output_path)
@@ -354,7 +354,6 @@ def _run(src: DepthSource, out: Path, fmt: Any, *, scan_config: ScanConfig,
          mount: SensorMount | None, calibrator: Any, out_topic: str, copy_topics: bool,
          cliff: Any, view: bool, force: bool, progress: bool, writer_cls: Any,
          debug_period_ns: int = 0) -> ConvertReport:
-    from depthnav.io.sources import BagSource
 
     report = ConvertReport(source=src.describe(), output=str(out),
                            output_format=fmt.describe(), frames_total=src.count)
@@ -584,7 +583,6 @@ def _write_view(w: Any, frame: DepthFrame, conn: Any, raw: bytes | None, src: De
             depth, enc = frame.depth, frame.encoding
             if enc == "16UC1" and frame.depth_scale != 1000.0:
                 # ROS reads 16UC1 as millimetres: other scales (TUM 5000) go out as metres
-                from depthnav.io.depth_image import depth_to_metres
 
                 depth, enc = depth_to_metres(depth, enc, frame.depth_scale), "32FC1"
             w.write_msg(depth_topic + ("" if frame.topic is None or conn is None
