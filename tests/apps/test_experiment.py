@@ -57,7 +57,7 @@ def test_laser_and_depth_reach_the_goal_clear_of_the_table(depth_run):
     # keeps more than the robot's half-width (0.33 m) from the table top
     assert r.clearance_m["table"] > 0.33
     assert r.plan_clearance_m["table"] > 0.33
-    assert r.real_time_factor > 3.0  # loose here (shared CI machine); the benchmark measures
+    # no timing assertion here: speed is reported by `depthnav bench navigation`, never gated
 
 
 def test_summary_table(laser_run, depth_run):
@@ -86,6 +86,22 @@ def test_run_folder_layout(depth_run, tmp_path):
     assert (out / "collisions.csv").read_text().strip() == "stamp_ns,object,part,x,y,yaw"
     with pytest.raises(Exception, match="exists"):
         write_run(depth_run, out, picture=False)
+
+
+def test_navigate_scans_carry_their_sensor_rate(tmp_path):
+    """issue 9: a navigate run with laser_rate_hz=5 recorded scan_time=0.1 (the laser's
+    default) in every scan; the scans, laser.npz and meta.yaml now agree on 1/5 s."""
+    r = run_navigation(NavRunConfig(goal=(1.0, 0.0), scene="table_room", sensors="laser",
+                                    laser_rate_hz=5.0, time_limit_s=1.0, seed=2))
+    assert r.laser_scans
+    assert all(sc.scan_time == pytest.approx(0.2) for _, sc in r.laser_scans)
+    stamps = np.array([t for t, _ in r.laser_scans])
+    np.testing.assert_allclose(np.diff(stamps), 0.2, atol=1e-9)
+    out = write_run(r, tmp_path / "run", picture=False)
+    with np.load(out / "laser.npz") as z:
+        assert float(z["scan_time"]) == pytest.approx(0.2)
+    meta = yaml.safe_load((out / "meta.yaml").read_text())
+    assert meta["laser"]["rate_hz"] == 5.0 and meta["version"] == 2
 
 
 def test_convex_distance_closed_forms():

@@ -78,7 +78,7 @@ def test_recorded_run_follows_the_documented_layout(tmp_path):
                      "ground_truth.csv", "imu.csv", "laser.npz", "meta.yaml", "odom.csv",
                      "scene.yaml"]
     meta = yaml.safe_load((out / "meta.yaml").read_text())
-    assert meta["format"] == "depthnav-sim-run" and meta["version"] == 1
+    assert meta["format"] == "depthnav-sim-run" and meta["version"] == 2
     assert meta["camera"]["count"] == 6 and meta["laser"]["count"] == 11
     assert meta["camera"]["mount"]["z"] == 1.25
     q = meta["camera"]["T_base_optical"]["rotation_xyzw"]

@@ -36,11 +36,12 @@ from typing import Any
 
 import numpy as np
 
-from depthnav.core.errors import ConfigError, InputError
+from depthnav.core.errors import ConfigError
 from depthnav.geometry.camera import CameraModel
 from depthnav.io.camera_info import save_camera_info_yaml
 from depthnav.io.depth_image import write_depth_png
 from depthnav.io.params import read_yaml_mapping
+from depthnav.io.run_folder import write_run_folder
 from depthnav.localization.protocol import Localizer
 from depthnav.localization.sim_pose import GroundTruthLocalizer, OdometryLocalizer
 from depthnav.nav.config import (
@@ -79,7 +80,7 @@ from depthnav.sim import (
     rasterize_scene,
     robot_preset,
 )
-from depthnav.sim.recorder import DEFAULT_START_STAMP_NS, RUN_FORMAT, RUN_VERSION, quaternion_xyzw
+from depthnav.sim.recorder import quaternion_xyzw
 from depthnav.sim.scene import Box, scene_path
 
 __all__ = [
@@ -616,7 +617,8 @@ def run_navigation(cfg: NavRunConfig, *, progress: Callable[[float], None] | Non
     mux = VelocityMux([CommandSource("navigation", 1, 0.5), CommandSource("teleop", 10, 0.5)])
     vfilter = VelocityFilter(nav_cfg.velocity_filter)
 
-    laser = Laser(scene, LaserConfig()) if "scan" in topics else None
+    # one rate per sensor: scans carry scan_time = 1 / laser_rate_hz (issue 9)
+    laser = Laser(scene, LaserConfig(rate_hz=cfg.laser_rate_hz)) if "scan" in topics else None
     camera = None
     converter = None
     if "scan2" in topics:
@@ -784,60 +786,34 @@ def write_run(result: NavRunResult, out_dir: str | Path, *, force: bool = False,
     ``navigation.png`` (the picture).  Written into a temporary folder and renamed (atomic).
     """
     import shutil
-    import tempfile
 
-    import yaml
-
-
-    out = Path(out_dir)
-    if out.exists() and any(out.iterdir()) and not force:
-        raise InputError(f"output {out} exists and is not empty; use --force to overwrite it")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".part", dir=out.parent))
-    t0 = DEFAULT_START_STAMP_NS
-
-    def ns(t: float) -> int:
-        return t0 + int(round(t * 1e9))
-
-    def csv(name: str, header: str, rows: Sequence[Sequence[Any]]) -> None:
-        lines = [header]
-        lines += [",".join(_fmt(v) for v in r) for r in rows]
-        (tmp / name).write_text("\n".join(lines) + "\n")
-
-    try:
+    with write_run_folder(out_dir, force=force) as w:
+        tmp = w.path
+        ns = w.stamp_ns
         spec = result.robot
         cfg = result.config
 
         try:
             shutil.copyfile(scene_path(cfg.scene), tmp / "scene.yaml")
         except Exception:  # noqa: BLE001 - a scene without a file: name only
-            (tmp / "scene.yaml").write_text(f"name: {result.scene.name}\n")
+            w.text("scene.yaml", f"name: {result.scene.name}\n")
         tr = result.trajectory
-        csv("ground_truth.csv", "stamp_ns,x,y,yaw,v,w",
-            [(ns(r[0]), *r[1:]) for r in tr])
-        csv("odom.csv", "stamp_ns,left_ticks,right_ticks,x,y,yaw,v,w",
-            [(ns(r[0]), *r[1:]) for r in result.odom])
-        csv("imu.csv", "stamp_ns,gyro_z,acc_x,acc_y,acc_z", [(ns(r[0]), *r[1:])
-                                                              for r in result.imu])
-        csv("cmd_vel.csv", "stamp_ns,v,w", [(ns(r[0]), r[1], r[2]) for r in result.commands])
-        csv("collisions.csv", "stamp_ns,object,part,x,y,yaw",
-            [(ns(tc), part.split("/")[0], part, *pose) for tc, part, pose in result.collisions])
-        csv("estimated_pose.csv", "stamp_ns,x,y,yaw",
-            [(ns(r[0]), *r[1:]) for r in result.estimated])
-        csv("events.csv", "stamp_ns,event", [(ns(te), '"' + ev.replace('"', "'") + '"')
-                                             for te, ev in result.events])
+        w.csv("ground_truth.csv", ("stamp_ns", "x", "y", "yaw", "v", "w"),
+              [(ns(r[0]), *r[1:]) for r in tr])
+        w.csv("odom.csv", ("stamp_ns", "left_ticks", "right_ticks", "x", "y", "yaw", "v", "w"),
+              [(ns(r[0]), *r[1:]) for r in result.odom])
+        w.csv("imu.csv", ("stamp_ns", "gyro_z", "acc_x", "acc_y", "acc_z"),
+              [(ns(r[0]), *r[1:]) for r in result.imu])
+        w.csv("cmd_vel.csv", ("stamp_ns", "v", "w"),
+              [(ns(r[0]), r[1], r[2]) for r in result.commands])
+        w.csv("collisions.csv", ("stamp_ns", "object", "part", "x", "y", "yaw"),
+              [(ns(tc), part.split("/")[0], part, *pose) for tc, part, pose in result.collisions])
+        w.csv("estimated_pose.csv", ("stamp_ns", "x", "y", "yaw"),
+              [(ns(r[0]), *r[1:]) for r in result.estimated])
+        w.csv("events.csv", ("stamp_ns", "event"), [(ns(te), ev) for te, ev in result.events])
         for name, scans in (("laser.npz", result.laser_scans),
                             ("depth_scan.npz", result.depth_scans)):
-            if scans:
-                s0 = scans[0][1]
-                np.savez_compressed(
-                    tmp / name, stamps_ns=np.array([ns(ts) for ts, _ in scans], np.int64),
-                    ranges=np.stack([s.ranges for _, s in scans]).astype(np.float32),
-                    angle_min=np.float64(s0.angle_min), angle_max=np.float64(s0.angle_max),
-                    angle_increment=np.float64(s0.angle_increment),
-                    time_increment=np.float64(s0.time_increment),
-                    scan_time=np.float64(s0.scan_time), range_min=np.float64(s0.range_min),
-                    range_max=np.float64(s0.range_max), frame_id=np.array(s0.frame_id))
+            w.scans(name, [ns(ts) for ts, _ in scans], [sc for _, sc in scans])
         plans = {f"plan_{i}": p for i, (_, p) in enumerate(result.plans)}
         np.savez_compressed(tmp / "plans.npz", t_s=np.array([tp for tp, _ in result.plans]),
                             **plans)
@@ -847,24 +823,22 @@ def write_run(result: NavRunResult, out_dir: str | Path, *, force: bool = False,
             global_origin=np.array([gcm.origin_x_m, gcm.origin_y_m, gcm.origin_yaw_rad]),
             local_origin=np.array([lcm.origin_x_m, lcm.origin_y_m, 0.0]),
             resolution=np.array([gcm.resolution_m, lcm.resolution_m]))
+        rows = []
         if result.depth_frames:
             (tmp / "depth").mkdir()
-            rows = []
             for i, (td, frame) in enumerate(result.depth_frames):
                 rel = f"depth/{i:06d}.png"
                 write_depth_png(tmp / rel, frame)
                 rows.append((i, ns(td), rel))
-            csv("depth.csv", "index,stamp_ns,file", rows)
-        if not result.depth_frames:
-            csv("depth.csv", "index,stamp_ns,file", [])
+        w.csv("depth.csv", ("index", "stamp_ns", "file"), rows)
         if "scan2" in SENSOR_TOPICS[cfg.sensors]:
             save_camera_info_yaml(_scaled_camera(DepthCameraConfig().camera, cfg.camera_scale),
                                   tmp / "camera_info.yaml")
-        rep = result.report()
-        (tmp / "report.yaml").write_text(yaml.safe_dump(rep, sort_keys=False))
+        t0 = w.start_stamp_ns
+        w.yaml("report.yaml", result.report())
         m = spec.camera.mount
         meta = {
-            "format": RUN_FORMAT, "version": RUN_VERSION, "kind": "navigation",
+            "kind": "navigation",
             "scene": result.scene.name, "robot": spec.name, "robot_spec": spec.to_dict(),
             "seed": cfg.seed, "noise": cfg.noise, "start_stamp_ns": t0,
             "duration_s": round(result.sim_time_s, 6),
@@ -912,21 +886,9 @@ def write_run(result: NavRunResult, out_dir: str | Path, *, force: bool = False,
                                  "translation": [spec.laser.x_m, spec.laser.y_m,
                                                  spec.laser.z_m],
                                  "rotation_xyzw": quaternion_xyzw(rot_z(spec.laser.yaw_rad))}}
-        (tmp / "meta.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
+        w.meta(meta)
         if picture:
             from depthnav.viz.navigation import plot_navigation
 
             plot_navigation(result, tmp / "navigation.png")
-        if out.exists():
-            shutil.rmtree(out)
-        tmp.rename(out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return out
-
-
-def _fmt(v: Any) -> str:
-    if isinstance(v, float | np.floating):
-        return repr(float(v)) if math.isfinite(v) else str(float(v))
-    return str(v)
+    return Path(out_dir)

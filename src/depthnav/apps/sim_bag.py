@@ -34,13 +34,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from depthnav.core.errors import InputError
 from depthnav.core.laserscan import LaserScan
 from depthnav.io.bags import BagWriter
 from depthnav.io.camera_info import load_camera_info_yaml
 from depthnav.io.depth_image import read_depth_file
+from depthnav.io.run_folder import read_run_meta
 
 __all__ = ["SIM_TOPICS", "run_folder_to_bag"]
 
@@ -105,16 +105,7 @@ def run_folder_to_bag(run_dir: str | Path, out_path: str | Path, force: bool = F
     o, r = Path(out_path).resolve(), run.resolve()
     if o == r or r in o.parents or o in r.parents:
         raise InputError(f"output {out_path} would overwrite or sit inside the run {run}")
-    meta_path = run / "meta.yaml"
-    if not meta_path.is_file():
-        raise InputError(f"{run} is not a simulator run folder (no meta.yaml)")
-    try:
-        meta = yaml.safe_load(meta_path.read_text()) or {}
-    except yaml.YAMLError as err:
-        raise InputError(f"{meta_path} is not valid YAML: {err}") from err
-    if meta.get("format") != "depthnav-sim-run":
-        raise InputError(f"{meta_path}: format is {meta.get('format')!r}, "
-                         "expected 'depthnav-sim-run'")
+    meta = read_run_meta(run)
     frames = {"map": "map", "odom": "odom", "base": "base_link",
               "camera": "camera_depth_optical_frame", "laser": "laser", "imu": "imu_link"}
     frames.update(meta.get("frames") or {})

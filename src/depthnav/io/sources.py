@@ -39,6 +39,7 @@ from depthnav.geometry.camera import CameraModel
 from depthnav.io.bags import BagReader, find_depth_streams, select_depth_stream
 from depthnav.io.camera_info import load_camera_info_yaml
 from depthnav.io.depth_image import infer_encoding, read_depth_file
+from depthnav.io.run_folder import is_run_folder
 
 __all__ = [
     "BagSource",
@@ -260,13 +261,8 @@ def _sim_run_source(folder: Path, depth_scale: float | None, camera: CameraModel
 
 
 def _is_sim_run(folder: Path) -> bool:
-    meta = folder / "meta.yaml"
-    if not (meta.is_file() and (folder / "depth.csv").is_file()):
-        return False
-    try:
-        return "depthnav-sim-run" in meta.read_text()[:2000]
-    except OSError:
-        return False
+    """A run folder (format + version in meta.yaml) with a depth listing."""
+    return (folder / "depth.csv").is_file() and is_run_folder(folder)
 
 
 def _folder_images(folder: Path) -> list[Path]:

@@ -9,13 +9,9 @@ into a temporary folder beside the output and renamed at the end (atomic).
 
 from __future__ import annotations
 
-import contextlib
-import csv
 import math
-import shutil
-import tempfile
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -23,9 +19,17 @@ import numpy as np
 import yaml
 
 from depthnav.core.errors import ConfigError, InputError
+from depthnav.core.laserscan import LaserScan
 from depthnav.core.validate import require_positive
+from depthnav.io.atomic import atomic_dir
 from depthnav.io.camera_info import save_camera_info_yaml
 from depthnav.io.params import save_mount_yaml
+from depthnav.io.run_folder import (
+    DEFAULT_START_STAMP_NS,
+    RUN_FORMAT,
+    RUN_VERSION,
+    write_run_folder,
+)
 from depthnav.io.scan_files import write_scan
 from depthnav.sim.depth_camera import DepthCamera, DepthCameraConfig, DepthNoise
 from depthnav.sim.laser import Laser, LaserConfig
@@ -36,6 +40,7 @@ __all__ = [
     "DEFAULT_START_STAMP_NS",
     "DriveConfig",
     "RUN_FORMAT",
+    "RUN_VERSION",
     "RunSummary",
     "Snapshot",
     "TeleopScript",
@@ -46,11 +51,8 @@ __all__ = [
     "write_snapshot",
 ]
 
-RUN_FORMAT = "depthnav-sim-run"
 #: a command source: (time s, true pose) -> (v, w) or None when done
 Controller = Callable[[float, tuple[float, float, float]], tuple[float, float] | None]
-RUN_VERSION = 1
-DEFAULT_START_STAMP_NS = 1_700_000_000_000_000_000
 
 
 @dataclass(frozen=True)
@@ -235,13 +237,6 @@ def _rot_z(yaw: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def _write_csv(path: Path, header: Sequence[str], rows: list[Sequence[Any]]) -> None:
-    with path.open("w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(header)
-        w.writerows(rows)
-
-
 def _empty_dir(p: Path) -> bool:
     return p.is_dir() and not any(p.iterdir())
 
@@ -288,17 +283,20 @@ def record_run(scene: Scene, robot: RobotSpec, commands: TeleopScript | Waypoint
                                     cam_cfg.max_depth_m, DepthNoise(enabled=False),
                                     cam_cfg.frame_id)
     camera = DepthCamera(scene, cam_cfg)
-    laser = Laser(scene, cfg.laser) if robot.laser is not None else None
+    # one rate per sensor: the scans' scan_time follows the rate they are cast at
+    laser = (Laser(scene, replace(cfg.laser, rate_hz=cfg.laser_rate_hz))
+             if robot.laser is not None else None)
     rng = np.random.default_rng(cfg.seed + 1)
     ctrl = commands.controller()
     limit = min(cfg.max_duration_s, commands.duration_s + 1e-9) if isinstance(
         commands, TeleopScript) else cfg.max_duration_s
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".part", dir=out.parent))
-    try:
+    with write_run_folder(out, force=force, start_stamp_ns=cfg.start_stamp_ns) as w:
+        tmp = w.path
         (tmp / "depth").mkdir()
         t0 = cfg.start_stamp_ns
         gt, odom, imu_rows, cmd_rows, coll_rows, depth_rows = [], [], [], [], [], []
-        laser_stamps, laser_ranges = [], []
+        laser_stamps: list[int] = []
+        laser_scans: list[LaserScan] = []
         next_depth, next_laser = 0.0, 0.0
         step = 0
         reached = False
@@ -322,7 +320,7 @@ def record_run(scene: Scene, robot: RobotSpec, commands: TeleopScript | Waypoint
                 lx, ly, lz, lyaw = sim.laser_pose()
                 sc = laser.scan(lx, ly, lz, lyaw, noise=cfg.noise, rng=rng)
                 laser_stamps.append(stamp(t))
-                laser_ranges.append(sc.ranges)
+                laser_scans.append(sc)
                 next_laser += 1.0 / cfg.laser_rate_hz
 
         sensors(0.0)
@@ -361,37 +359,21 @@ def record_run(scene: Scene, robot: RobotSpec, commands: TeleopScript | Waypoint
         if isinstance(commands, TeleopScript) and t >= commands.duration_s - 1e-6:
             reached = True
             reason = "end"
-        _write_csv(tmp / "depth.csv", ("index", "stamp_ns", "file"), depth_rows)
-        _write_csv(tmp / "ground_truth.csv", ("stamp_ns", "x", "y", "yaw", "v", "w"), gt)
-        _write_csv(tmp / "odom.csv", ("stamp_ns", "left_ticks", "right_ticks", "x", "y", "yaw",
+        w.csv("depth.csv", ("index", "stamp_ns", "file"), depth_rows)
+        w.csv("ground_truth.csv", ("stamp_ns", "x", "y", "yaw", "v", "w"), gt)
+        w.csv("odom.csv", ("stamp_ns", "left_ticks", "right_ticks", "x", "y", "yaw",
                                       "v", "w"), odom)
-        _write_csv(tmp / "imu.csv", ("stamp_ns", "gyro_z", "acc_x", "acc_y", "acc_z"), imu_rows)
-        _write_csv(tmp / "cmd_vel.csv", ("stamp_ns", "v", "w"), cmd_rows)
-        _write_csv(tmp / "collisions.csv", ("stamp_ns", "object", "part", "x", "y", "yaw"),
+        w.csv("imu.csv", ("stamp_ns", "gyro_z", "acc_x", "acc_y", "acc_z"), imu_rows)
+        w.csv("cmd_vel.csv", ("stamp_ns", "v", "w"), cmd_rows)
+        w.csv("collisions.csv", ("stamp_ns", "object", "part", "x", "y", "yaw"),
                    coll_rows)
-        lc = cfg.laser
-        if laser is not None:
-            ranges = (np.stack(laser_ranges) if laser_ranges
-                      else np.zeros((0, lc.n_beams), np.float32))
-            np.savez(tmp / "laser.npz", stamps_ns=np.array(laser_stamps, dtype=np.int64),
-                     ranges=ranges.astype(np.float32), angle_min=lc.angle_min_rad,
-                     angle_max=lc.angle_max_rad, angle_increment=lc.angle_increment_rad,
-                     time_increment=1.0 / lc.rate_hz / (2 * math.pi / lc.angle_increment_rad),
-                     scan_time=1.0 / cfg.laser_rate_hz, range_min=lc.range_min_m,
-                     range_max=lc.range_max_m, frame_id=np.array(lc.frame_id))
+        w.scans("laser.npz", laser_stamps, laser_scans)
 
         save_camera_info_yaml(cam_cfg.camera, tmp / "camera_info.yaml")
         (tmp / "scene.yaml").write_text(scene.source)
         meta = _meta(scene, robot, cfg, cam_cfg, pose0, t, len(depth_rows), len(laser_stamps),
                      len(gt), len(imu_rows), commands)
-        (tmp / "meta.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
-        if out.exists():
-            shutil.rmtree(out) if out.is_dir() else out.unlink()
-        tmp.rename(out)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            shutil.rmtree(tmp)
-        raise
+        w.meta(meta)
     return RunSummary(out, t, step, len(depth_rows), len(laser_stamps), len(coll_rows),
                       sim.pose, sim.odom_pose, reached, reason)
 
@@ -402,8 +384,6 @@ def _meta(scene: Scene, robot: RobotSpec, cfg: DriveConfig, cam_cfg: DepthCamera
     cm = robot.camera
     r_base_opt = _rot_z(cm.yaw_rad) @ cm.mount.rotation_floor_from_optical()
     meta: dict[str, Any] = {
-        "format": RUN_FORMAT,
-        "version": RUN_VERSION,
         "scene": scene.name,
         "robot": robot.name,
         "robot_spec": robot.to_dict(),
@@ -484,8 +464,7 @@ def write_snapshot(scene: Scene, robot: RobotSpec, pose: tuple[float, float, flo
     cx, cy, cyaw = sim.camera_pose()
     depth = cam.render(robot.camera.mount, cx, cy, cyaw, noise=noise, rng=rng)
     files = ["depth.png", "camera_info.yaml", "mount.yaml", "pose.yaml"]
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".part", dir=out.parent))
-    try:
+    with atomic_dir(out, force=True) as tmp:
         _write_png16(tmp / "depth.png", depth)
         save_camera_info_yaml(cam_cfg.camera, tmp / "camera_info.yaml")
         save_mount_yaml(tmp / "mount.yaml", robot.camera.mount)
@@ -506,11 +485,4 @@ def write_snapshot(scene: Scene, robot: RobotSpec, pose: tuple[float, float, flo
             n_laser = int(np.isfinite(sc.ranges).sum())
             poses["laser_pose"] = {"x": lx, "y": ly, "z": lz, "yaw_deg": math.degrees(lyaw)}
         (tmp / "pose.yaml").write_text(yaml.safe_dump(poses, sort_keys=False))
-        if out.exists():
-            shutil.rmtree(out) if out.is_dir() else out.unlink()
-        tmp.rename(out)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            shutil.rmtree(tmp)
-        raise
     return Snapshot(out, tuple(files), float((depth > 0).mean()), n_laser)

@@ -19,13 +19,13 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import os
 import shutil
 import tempfile
 from pathlib import Path
 from typing import Any
 
 from depthnav.core.errors import BagError, InputError
+from depthnav.io.atomic import replace_path
 from depthnav.io.ros._lib import require_rosbags
 from depthnav.io.ros.messages import MessageFactory
 
@@ -210,7 +210,7 @@ class BagWriter:
             if self.format.ros_version == 2 and self.format.single_file:
                 ext = ".mcap" if self.format.storage == "mcap" else ".db3"
                 src = src / f"{src.name}{ext}"
-            _replace(src, self.path)
+            replace_path(src, self.path)
         except BaseException as err:
             self._writer = None
             self._cleanup()
@@ -231,20 +231,6 @@ class BagWriter:
         if self._tmpdir is not None:
             shutil.rmtree(self._tmpdir, ignore_errors=True)
             self._tmpdir = None
-
-
-def _replace(src: Path, dst: Path) -> None:
-    """Rename ``src`` onto ``dst`` (a folder replaces an existing folder or file)."""
-    if src.is_dir() and dst.exists():
-        trash = Path(tempfile.mkdtemp(prefix=f".{dst.name}.", suffix=".old", dir=dst.parent))
-        os.replace(dst, trash / dst.name)
-        os.replace(src, dst)
-        shutil.rmtree(trash, ignore_errors=True)
-    elif dst.is_dir():
-        shutil.rmtree(dst)
-        os.replace(src, dst)
-    else:
-        os.replace(src, dst)
 
 
 def _latched_qos() -> Any:
