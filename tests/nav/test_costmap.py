@@ -163,9 +163,9 @@ def test_bad_footprints_are_clear_errors():
     with pytest.raises(ConfigError, match="at least 3 points"):
         CostmapConfig(footprint=((0.1, 0.1), (0.2, 0.2)))
     with pytest.raises(ConfigError, match="robot_radius"):
-        CostmapConfig(robot_radius=-1.0)
-    with pytest.raises(ConfigError, match="resolution must be > 0"):
-        CostmapConfig(resolution=0.0)
+        CostmapConfig(robot_radius_m=-1.0)
+    with pytest.raises(ConfigError, match="resolution_m must be > 0"):
+        CostmapConfig(resolution_m=0.0)
 
 
 def _brute_footprint_cost(cm, pose, pts):
@@ -231,7 +231,7 @@ def test_global_costmap_takes_the_map_geometry_and_inflates_it():
     occ = np.zeros((50, 60), bool)
     occ[25, 30] = True
     grid = OccupancyGrid.from_occupied_mask(occ, 0.05, (2.0, -1.0, 0.0))
-    lc = make_costmap(CostmapConfig(footprint=SQUARE, footprint_padding=0.0), grid,
+    lc = make_costmap(CostmapConfig(footprint=SQUARE, footprint_padding_m=0.0), grid,
                       inflation=InflationLayerConfig(0.55, 10.0))
     lc.update_map((3.0, 0.0, 0.0))
     cm = lc.costmap
@@ -243,8 +243,9 @@ def test_global_costmap_takes_the_map_geometry_and_inflates_it():
 
 
 def _obstacle_costmap(**src):
-    cfg = CostmapConfig(rolling_window=False, width=6.0, height=6.0, resolution=0.05,
-                        origin_x=-3.0, origin_y=-3.0, robot_radius=0.2, footprint_padding=0.0)
+    cfg = CostmapConfig(rolling_window=False, width_m=6.0, height_m=6.0, resolution_m=0.05,
+                        origin_x_m=-3.0, origin_y_m=-3.0, robot_radius_m=0.2,
+                        footprint_padding_m=0.0)
     source = ObservationSource("scan", **{"clearing": True, **src})
     lay = ObstacleLayer(ObstacleLayerConfig(observation_sources=(source,),
                                             footprint_clearing_enabled=False))
@@ -252,12 +253,12 @@ def _obstacle_costmap(**src):
 
 
 def test_marking_respects_obstacle_range_and_heights():
-    lc, lay = _obstacle_costmap(obstacle_range=2.5, raytrace_range=3.0)
+    lc, lay = _obstacle_costmap(obstacle_range_m=2.5, raytrace_range_m=3.0)
     lay.add_scan("scan", _scan([2.0, 2.6], angle_min=0.0, inc=math.pi / 2), (0.0, 0.0, 0.3, 0.0))
     lc.update_map((0.0, 0.0, 0.0))
     assert lc.cost_at(2.0, 0.0) == LETHAL_OBSTACLE      # 2.0 m < obstacle_range
     assert lc.cost_at(0.0, 2.6) == FREE_SPACE           # 2.6 m: cleared, not marked
-    lc2, lay2 = _obstacle_costmap(min_obstacle_height=0.5)
+    lc2, lay2 = _obstacle_costmap(min_obstacle_height_m=0.5)
     lay2.add_scan("scan", _scan([2.0], angle_min=0.0, inc=0.1), (0.0, 0.0, 0.3, 0.0))
     lc2.update_map((0.0, 0.0, 0.0))
     assert lc2.cost_at(2.0, 0.0) == FREE_SPACE           # sensor below min_obstacle_height
@@ -276,7 +277,7 @@ def test_ray_trace_clearing_removes_an_obstacle_that_moved_away():
 
 def test_inf_is_valid_clears_to_raytrace_range_without_marking():
     for valid, expect in ((True, FREE_SPACE), (False, LETHAL_OBSTACLE)):
-        lc, lay = _obstacle_costmap(inf_is_valid=valid, raytrace_range=2.0)
+        lc, lay = _obstacle_costmap(inf_is_valid=valid, raytrace_range_m=2.0)
         lay.grid.data[60, 60 + 30] = LETHAL_OBSTACLE  # (1.5, 0) m
         lay.grid.data[60, 60 + 59] = LETHAL_OBSTACLE  # (2.95, 0) m: beyond raytrace_range
         lay.add_scan("scan", _scan([np.inf], angle_min=0.0, inc=0.1), (0.0, 0.0, 0.3, 0.0))
@@ -316,8 +317,8 @@ def test_raytrace_kernel_matches_costmap_2d_bresenham():
 
 
 def test_two_sources_and_footprint_clearing():
-    cfg = CostmapConfig(rolling_window=True, width=6.0, height=6.0, resolution=0.05,
-                        footprint=SQUARE, footprint_padding=0.0)
+    cfg = CostmapConfig(rolling_window=True, width_m=6.0, height_m=6.0, resolution_m=0.05,
+                        footprint=SQUARE, footprint_padding_m=0.0)
     srcs = (ObservationSource("laser", clearing=True), ObservationSource("depth", clearing=True,
                                                                           inf_is_valid=True))
     lay = ObstacleLayer(ObstacleLayerConfig(observation_sources=srcs))
@@ -334,8 +335,8 @@ def test_two_sources_and_footprint_clearing():
 
 
 def test_rolling_window_follows_the_robot_and_keeps_world_marks():
-    cfg = CostmapConfig(rolling_window=True, width=6.0, height=6.0, resolution=0.05,
-                        robot_radius=0.2, footprint_padding=0.0)
+    cfg = CostmapConfig(rolling_window=True, width_m=6.0, height_m=6.0, resolution_m=0.05,
+                        robot_radius_m=0.2, footprint_padding_m=0.0)
     lay = ObstacleLayer(ObstacleLayerConfig(observation_sources=(ObservationSource("scan"),)))
     lc = LayeredCostmap(cfg, [lay])
     lay.add_scan("scan", _scan([1.0], angle_min=0.0, inc=0.1), (0.0, 0.0, 0.2, 0.0))
@@ -367,7 +368,8 @@ def test_update_with_max_semantics():
 
 
 def test_cliff_layer_marks_points_and_decays():
-    cfg = CostmapConfig(width=4.0, height=4.0, origin_x=-2.0, origin_y=-2.0, robot_radius=0.2)
+    cfg = CostmapConfig(width_m=4.0, height_m=4.0, origin_x_m=-2.0, origin_y_m=-2.0,
+                        robot_radius_m=0.2)
     cliff = CliffLayer(CliffLayerConfig(clearing="decay", cliff_persistence=2.0))
     lc = LayeredCostmap(cfg, [cliff])
     cliff.add_points(np.array([[1.0, 1.0], [1.05, 1.0], [np.nan, 0.0]]), time_s=0.0)
@@ -406,3 +408,28 @@ def test_footprint_cost_is_lethal_whenever_an_obstacle_is_under_the_outline(x, y
     cm.data[int(iy), int(ix)] = LETHAL_OBSTACLE
     c = FootprintCostChecker(fp, 0.05).costs(cm, np.array([[x, y, yaw]]))
     assert c[0] in (COLLISION, OFF_MAP)
+
+
+def test_one_costmap_config_old_names_warn():
+    """issue 9: CostmapParams / ObservationSourceParams are the validated classes; the ROS
+    names without units still work for one release, with a DeprecationWarning."""
+    from depthnav.nav.config import CostmapParams, ObservationSourceParams
+
+    assert CostmapParams is CostmapConfig and ObservationSourceParams is ObservationSource
+    with pytest.warns(DeprecationWarning, match="width_m"):
+        cfg = CostmapConfig(width=4.0, resolution_m=0.1)
+    assert (cfg.width_m, cfg.resolution_m) == (4.0, 0.1)
+    with pytest.warns(DeprecationWarning, match="resolution_m"):
+        assert cfg.resolution == 0.1
+    with pytest.warns(DeprecationWarning, match="obstacle_range_m"):
+        src = ObservationSource("scan", obstacle_range=1.5)
+    assert src.obstacle_range_m == 1.5
+    with pytest.raises(TypeError, match="not both"), pytest.warns(DeprecationWarning):
+        CostmapConfig(width=4.0, width_m=5.0)
+    with pytest.raises(ConfigError, match="width_m"):
+        CostmapConfig(width_m=0.0)
+    # one default: costmap_2d's transform_tolerance 0.3 s, whether from a file or not
+    from depthnav.nav.config import nav_config_from_mapping
+
+    assert nav_config_from_mapping({}).global_costmap.transform_tolerance_s == 0.3
+    assert CostmapConfig().transform_tolerance_s == 0.3

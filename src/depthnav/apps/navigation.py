@@ -45,7 +45,6 @@ from depthnav.io.run_folder import write_run_folder
 from depthnav.localization.protocol import Localizer
 from depthnav.localization.sim_pose import GroundTruthLocalizer, OdometryLocalizer
 from depthnav.nav.config import (
-    CostmapParams,
     NavConfig,
     _merge,
     load_nav_config,
@@ -59,7 +58,6 @@ from depthnav.nav.costmap import (
     InflationLayer,
     InflationLayerConfig,
     LayeredCostmap,
-    ObservationSource,
     ObstacleLayer,
     ObstacleLayerConfig,
     StaticLayer,
@@ -183,23 +181,14 @@ class NavRunConfig:
 # ----------------------------------------------------------------------------- costmaps
 
 
-def build_costmap(params: CostmapParams, grid: Any, topics: Sequence[str]) -> Any:
+def build_costmap(params: CostmapConfig, grid: Any, topics: Sequence[str]) -> Any:
     """A part-A :class:`~depthnav.nav.costmap.LayeredCostmap` from ROS costmap parameters.
 
     Only observation sources whose topic is in ``topics`` are configured.  A static layer
     without a map and the cliff layer (no cliff detector in the loop) are skipped.
     """
 
-    cfg = CostmapConfig(
-        global_frame=params.global_frame, robot_base_frame=params.robot_base_frame,
-        update_frequency=params.update_frequency_hz,
-        publish_frequency=params.publish_frequency_hz, rolling_window=params.rolling_window,
-        width=params.width_m, height=params.height_m, resolution=params.resolution_m,
-        origin_x=params.origin_x_m, origin_y=params.origin_y_m,
-        track_unknown_space=params.track_unknown_space, footprint=params.footprint,
-        robot_radius=params.robot_radius_m, footprint_padding=params.footprint_padding_m,
-        transform_tolerance=params.transform_tolerance_s,
-    )
+    cfg = params  # one class: the ROS reader's CostmapConfig drives the costmap as is
     layers: list[Any] = []
     for p in params.plugins:
         if p.kind == "static":
@@ -212,17 +201,8 @@ def build_costmap(params: CostmapParams, grid: Any, topics: Sequence[str]) -> An
                 track_unknown_space=params.track_unknown_static,
                 trinary_costmap=params.trinary_costmap), name=p.name))
         elif p.kind == "obstacle":
-            sources = tuple(
-                ObservationSource(
-                    name=s.name, topic=s.topic, sensor_frame=s.sensor_frame,
-                    data_type="LaserScan", marking=s.marking, clearing=s.clearing,
-                    obstacle_range=s.obstacle_range_m, raytrace_range=s.raytrace_range_m,
-                    min_obstacle_height=s.min_obstacle_height_m,
-                    max_obstacle_height=s.max_obstacle_height_m, inf_is_valid=s.inf_is_valid,
-                    expected_update_rate=s.expected_update_rate_s,
-                    observation_persistence=s.observation_persistence_s)
-                for s in params.sources
-                if s.topic in topics and s.layer in ("", p.name))
+            sources = tuple(s for s in params.sources
+                            if s.topic in topics and s.layer in ("", p.name))
             layers.append(ObstacleLayer(ObstacleLayerConfig(
                 observation_sources=sources, track_unknown_space=params.track_unknown_space),
                 name=p.name))

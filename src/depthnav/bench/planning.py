@@ -147,7 +147,7 @@ def run(args: argparse.Namespace) -> int:
     costmaps = {}
     for label, radius, k in (("Nav2 defaults 0.55 m, k 10", 0.55, 10.0),
                              ("thesis 0.8 m, k 3", 0.8, 3.0)):
-        cfg = CostmapConfig(footprint=SQUARE, footprint_padding=0.0)
+        cfg = CostmapConfig(footprint=SQUARE, footprint_padding_m=0.0)
         lc = make_costmap(cfg, grid, inflation=InflationLayerConfig(radius, k))
         lc.update_map((1.0, 1.0, 0.0))
         costmaps[label] = lc
@@ -270,11 +270,11 @@ def run(args: argparse.Namespace) -> int:
                           -3 * math.pi / 4, 3 * math.pi / 4, 720, 10.0)
     depth = ray_cast_scan(blocked, grid.geometry, (robot[0] + 0.1, robot[1], robot[2]),
                           -0.5, 0.5, 640, 5.0)
-    srcs = (ObservationSource("scan", clearing=True, obstacle_range=2.5, raytrace_range=3.0),
-            ObservationSource("scan2", clearing=True, obstacle_range=2.5, raytrace_range=3.0,
+    srcs = (ObservationSource("scan", clearing=True, obstacle_range_m=2.5, raytrace_range_m=3.0),
+            ObservationSource("scan2", clearing=True, obstacle_range_m=2.5, raytrace_range_m=3.0,
                               inf_is_valid=True))
-    local_cfg = CostmapConfig(rolling_window=True, width=6.0, height=6.0, resolution=0.05,
-                              footprint=SQUARE, footprint_padding=0.0, update_frequency=4.0)
+    local_cfg = CostmapConfig(rolling_window=True, width_m=6.0, height_m=6.0, resolution_m=0.05,
+                              footprint=SQUARE, footprint_padding_m=0.0, update_frequency_hz=4.0)
     olay = ObstacleLayer(ObstacleLayerConfig(observation_sources=srcs))
     local = LayeredCostmap(local_cfg, [olay, InflationLayer(InflationLayerConfig(0.8, 3.0))])
     k = [0]

@@ -43,6 +43,8 @@ from depthnav.core.errors import ConfigError
 from depthnav.core.validate import require_positive
 from depthnav.io.params import read_yaml_mapping
 from depthnav.nav.controllers.dwa import DWAConfig
+from depthnav.nav.costmap.layered import LAYER_TYPES, CostmapConfig, PluginSpec
+from depthnav.nav.costmap.obstacle_layer import DATA_TYPES, ObservationSource
 from depthnav.nav.footprint import parse_footprint
 from depthnav.nav.velocity import VelocityFilterConfig
 
@@ -75,19 +77,6 @@ RECOVERY_TYPES = {
     "clear_costmap_recovery/ClearCostmapRecovery": "clear",
     "rotate_recovery/RotateRecovery": "rotate",
 }
-
-LAYER_TYPES = {
-    "costmap_2d::StaticLayer": "static",
-    "costmap_2d::ObstacleLayer": "obstacle",
-    "costmap_2d::VoxelLayer": "obstacle",
-    "costmap_2d::InflationLayer": "inflation",
-    "nav2_costmap_2d::StaticLayer": "static",
-    "nav2_costmap_2d::ObstacleLayer": "obstacle",
-    "nav2_costmap_2d::VoxelLayer": "obstacle",
-    "nav2_costmap_2d::InflationLayer": "inflation",
-    "depthnav::CliffLayer": "cliff",
-}
-
 
 # ----------------------------------------------------------------------------- typed reads
 
@@ -177,76 +166,14 @@ class _Reader:
 # ----------------------------------------------------------------------------- dataclasses
 
 
-@dataclass(frozen=True)
-class ObservationSourceParams:
-    """One ObstacleLayer observation source (costmap_2d names, metres / seconds); ``layer`` is
-    the obstacle plugin it belongs to."""
-
-    name: str
-    topic: str
-    sensor_frame: str = ""
-    data_type: str = "LaserScan"
-    marking: bool = True
-    clearing: bool = False
-    inf_is_valid: bool = False
-    obstacle_range_m: float = 2.5
-    raytrace_range_m: float = 3.0
-    min_obstacle_height_m: float = 0.0
-    max_obstacle_height_m: float = 2.0
-    expected_update_rate_s: float = 0.0
-    observation_persistence_s: float = 0.0
-    layer: str = ""
+#: Deprecated alias (one release): the observation source is one validated class,
+#: :class:`depthnav.nav.costmap.ObservationSource`.
+ObservationSourceParams = ObservationSource
 
 
-@dataclass(frozen=True)
-class PluginSpec:
-    """A costmap plugin: its namespace ``name`` and ``type`` (e.g. costmap_2d::StaticLayer)."""
-
-    name: str
-    type: str
-
-    @property
-    def kind(self) -> str:
-        """``static`` / ``obstacle`` / ``inflation`` / ``cliff``."""
-        return LAYER_TYPES[self.type]
-
-
-@dataclass(frozen=True)
-class CostmapParams:
-    """A costmap's parameters (costmap_2d names with units).  ``layers`` holds, per plugin
-    name, the plugin namespace's values after defaults were applied."""
-
-    name: str
-    plugins: tuple[PluginSpec, ...]
-    global_frame: str = "map"
-    robot_base_frame: str = "base_link"
-    update_frequency_hz: float = 5.0
-    publish_frequency_hz: float = 0.0
-    rolling_window: bool = False
-    width_m: float = 10.0
-    height_m: float = 10.0
-    resolution_m: float = 0.05
-    origin_x_m: float = 0.0
-    origin_y_m: float = 0.0
-    track_unknown_space: bool = False
-    footprint: tuple[tuple[float, float], ...] | None = None
-    robot_radius_m: float = 0.46
-    footprint_padding_m: float = 0.01
-    inflation_radius_m: float = 0.55
-    cost_scaling_factor: float = 10.0
-    inflate_unknown: bool = False
-    sources: tuple[ObservationSourceParams, ...] = ()
-    lethal_cost_threshold: int = 100
-    unknown_cost_value: int = -1
-    trinary_costmap: bool = True
-    track_unknown_static: bool = True
-    transform_tolerance_s: float = 0.2
-
-    def plugin(self, kind: str) -> PluginSpec | None:
-        return next((p for p in self.plugins if p.kind == kind), None)
-
-    def source(self, topic: str) -> ObservationSourceParams | None:
-        return next((s for s in self.sources if s.topic == topic), None)
+#: Deprecated alias (one release): a costmap's parameters are one validated class,
+#: :class:`depthnav.nav.costmap.CostmapConfig` (same unit-suffixed field names).
+CostmapParams = CostmapConfig
 
 
 @dataclass(frozen=True)
@@ -324,8 +251,8 @@ class NavConfig:
     move_base: MoveBaseParams
     local_planner: DWAConfig
     global_planner: dict[str, Any]
-    global_costmap: CostmapParams
-    local_costmap: CostmapParams
+    global_costmap: CostmapConfig
+    local_costmap: CostmapConfig
     velocity_filter: VelocityFilterConfig
     warnings: tuple[str, ...] = ()
     source: str = ""
@@ -457,7 +384,7 @@ def _plugins(r: _Reader, ns: str, static_map: bool | None) -> tuple[PluginSpec, 
     return tuple(out)
 
 
-def _costmap_from(data: Mapping[str, Any], ns: str, warnings: list[str]) -> CostmapParams:
+def _costmap_from(data: Mapping[str, Any], ns: str, warnings: list[str]) -> CostmapConfig:
     r = _Reader(data, ns, warnings)
     static_map = r.bool_("static_map", False) if r.has("static_map") else None
     plugins = _plugins(r, ns, static_map)
@@ -488,13 +415,13 @@ def _costmap_from(data: Mapping[str, Any], ns: str, warnings: list[str]) -> Cost
         origin_x_m=r.num("origin_x", 0.0), origin_y_m=r.num("origin_y", 0.0),
         footprint=fp, robot_radius_m=robot_radius,
         footprint_padding_m=r.num("footprint_padding", 0.01, lo=0.0),
-        transform_tolerance_s=r.num("transform_tolerance", 0.2, lo=0.0),
+        transform_tolerance_s=r.num("transform_tolerance", 0.3, lo=0.0),
     )
     if not kw["resolution_m"] > 0:
         raise ConfigError(f"parameter {ns}/resolution must be > 0, got {kw['resolution_m']!r}")
     r.ignore("map_type", "map_topic", "always_send_full_costmap", "publish_voxel_map",
              "footprint_topic", "use_maximum", "static_map")
-    sources: list[ObservationSourceParams] = []
+    sources: list[ObservationSource] = []
     plugin_names = {p.name for p in plugins}
     for p in plugins:
         sub = r.raw(p.name)
@@ -545,20 +472,20 @@ def _costmap_from(data: Mapping[str, Any], ns: str, warnings: list[str]) -> Cost
     kw.setdefault("cost_scaling_factor", top["cost_scaling_factor"])
     kw.setdefault("track_unknown_space", top["track_unknown_space"])
     r.finish(skip=plugin_names)
-    return CostmapParams(**kw)
+    return CostmapConfig(**kw)
 
 
 def _source_from(spec: Any, where: str, name: str, top: dict[str, Any], parent: _Reader,
-                 warnings: list[str]) -> ObservationSourceParams:
+                 warnings: list[str]) -> ObservationSource:
     sr = _Reader(spec, where, warnings)
     data_type = sr.str_("data_type", "LaserScan")
-    if data_type not in ("LaserScan", "PointCloud", "PointCloud2"):
+    if data_type not in DATA_TYPES:
         raise ConfigError(f"{where}/data_type must be LaserScan, PointCloud or PointCloud2, "
                           f"got {data_type!r}")
     obstacle_range = parent.num("obstacle_range", top["obstacle_range"], lo=0.0)
     raytrace_range = parent.num("raytrace_range", top["raytrace_range"], lo=0.0)
     max_h = parent.num("max_obstacle_height", top["max_obstacle_height"], lo=0.0)
-    out = ObservationSourceParams(
+    out = ObservationSource(
         name=name,
         topic=sr.str_("topic", name),
         sensor_frame=sr.str_("sensor_frame", ""),

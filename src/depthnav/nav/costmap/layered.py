@@ -15,69 +15,150 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from depthnav.core.deprecation import renamed_fields
 from depthnav.core.errors import ConfigError
 from depthnav.core.grid import GridGeometry, OccupancyGrid
-from depthnav.core.validate import require_positive
+from depthnav.core.validate import require_finite, require_int_range, require_positive
 from depthnav.nav.costmap.cliff_layer import CliffLayer, CliffLayerConfig
 from depthnav.nav.costmap.costmap2d import FREE_SPACE, NO_INFORMATION, Bounds, Costmap2D
 from depthnav.nav.costmap.inflation_layer import InflationLayer, InflationLayerConfig
 from depthnav.nav.costmap.layer import CellWindow, CostmapLayer, Pose2D
-from depthnav.nav.costmap.obstacle_layer import ObstacleLayer, ObstacleLayerConfig
+from depthnav.nav.costmap.obstacle_layer import (
+    ObservationSource,
+    ObstacleLayer,
+    ObstacleLayerConfig,
+)
 from depthnav.nav.costmap.static_layer import StaticLayer, StaticLayerConfig
 from depthnav.nav.footprint import Footprint, parse_footprint
 
-__all__ = ["CostmapConfig", "LayeredCostmap", "make_costmap"]
+__all__ = ["LAYER_TYPES", "CostmapConfig", "LayeredCostmap", "PluginSpec", "make_costmap"]
+
+
+#: costmap plugin ``type`` -> the layer kind depthnav builds for it
+LAYER_TYPES = {
+    "costmap_2d::StaticLayer": "static",
+    "costmap_2d::ObstacleLayer": "obstacle",
+    "costmap_2d::VoxelLayer": "obstacle",
+    "costmap_2d::InflationLayer": "inflation",
+    "nav2_costmap_2d::StaticLayer": "static",
+    "nav2_costmap_2d::ObstacleLayer": "obstacle",
+    "nav2_costmap_2d::VoxelLayer": "obstacle",
+    "nav2_costmap_2d::InflationLayer": "inflation",
+    "depthnav::CliffLayer": "cliff",
+}
 
 
 @dataclass(frozen=True)
+class PluginSpec:
+    """A costmap plugin: its namespace ``name`` and ``type`` (e.g. costmap_2d::StaticLayer)."""
+
+    name: str
+    type: str
+
+    def __post_init__(self) -> None:
+        if self.type not in LAYER_TYPES:
+            raise ConfigError(f"plugin {self.name}: unknown type {self.type!r}; "
+                              f"known: {', '.join(LAYER_TYPES)}")
+
+    @property
+    def kind(self) -> str:
+        """``static`` / ``obstacle`` / ``inflation`` / ``cliff``."""
+        return LAYER_TYPES[self.type]
+
+
+_COSTMAP_RENAMES = {
+    "update_frequency": "update_frequency_hz", "publish_frequency": "publish_frequency_hz",
+    "width": "width_m", "height": "height_m", "resolution": "resolution_m",
+    "origin_x": "origin_x_m", "origin_y": "origin_y_m", "robot_radius": "robot_radius_m",
+    "footprint_padding": "footprint_padding_m", "transform_tolerance": "transform_tolerance_s",
+}
+
+
+@renamed_fields(_COSTMAP_RENAMES)
+@dataclass(frozen=True)
 class CostmapConfig:
-    """Costmap2DROS parameters (costmap_2d names; metres, Hz).
+    """One costmap's parameters, validated (Costmap2DROS and its plugins; metres, Hz, s).
+
+    The one class for the concept: :func:`depthnav.nav.config.load_nav_config` reads the ROS
+    file's names (``update_frequency``, ``width`` ...) into these unit-suffixed fields, and the
+    old names are accepted as deprecated aliases (``CostmapConfig(width=6.0)`` warns).
 
     global_frame, robot_base_frame : str
-    update_frequency, publish_frequency : float, Hz (>= 0)
+    update_frequency_hz, publish_frequency_hz : float, Hz (>= 0)
     rolling_window : bool
-    width, height : float, m (> 0) -- used when rolling or without a static map
-    resolution : float, m (> 0)
-    origin_x, origin_y : float, m -- of a fixed costmap without a static map
+    width_m, height_m : float, m (> 0) -- used when rolling or without a static map
+    resolution_m : float, m (> 0)
+    origin_x_m, origin_y_m : float, m -- of a fixed costmap without a static map
     track_unknown_space : bool -- master default NO_INFORMATION instead of FREE
     footprint : [[x, y], ...] or "[[x, y], ...]" or None (>= 3 points)
-    robot_radius : float, m -- used when footprint is None
-    footprint_padding : float, m
-    transform_tolerance : float, s (informational)
+    robot_radius_m : float, m -- used when footprint is None
+    footprint_padding_m : float, m
+    transform_tolerance_s : float, s (informational; costmap_2d's default 0.3)
+    name : str -- the namespace (``global_costmap`` ...)
+    plugins : tuple of PluginSpec -- layers in update order
+    inflation_radius_m, cost_scaling_factor, inflate_unknown -- the inflation plugin's
+    sources : tuple of ObservationSource -- the obstacle plugins' sources
+    lethal_cost_threshold, unknown_cost_value, trinary_costmap, track_unknown_static --
+        the static plugin's (``track_unknown_static`` is its ``track_unknown_space``)
     """
 
     global_frame: str = "map"
     robot_base_frame: str = "base_link"
-    update_frequency: float = 5.0
-    publish_frequency: float = 0.0
+    update_frequency_hz: float = 5.0
+    publish_frequency_hz: float = 0.0
     rolling_window: bool = False
-    width: float = 10.0
-    height: float = 10.0
-    resolution: float = 0.05
-    origin_x: float = 0.0
-    origin_y: float = 0.0
+    width_m: float = 10.0
+    height_m: float = 10.0
+    resolution_m: float = 0.05
+    origin_x_m: float = 0.0
+    origin_y_m: float = 0.0
     track_unknown_space: bool = False
     footprint: tuple[tuple[float, float], ...] | None = None
-    robot_radius: float = 0.46
-    footprint_padding: float = 0.01
-    transform_tolerance: float = 0.3
+    robot_radius_m: float = 0.46
+    footprint_padding_m: float = 0.01
+    transform_tolerance_s: float = 0.3
+    name: str = ""
+    plugins: tuple[PluginSpec, ...] = ()
+    inflation_radius_m: float = 0.55
+    cost_scaling_factor: float = 10.0
+    inflate_unknown: bool = False
+    sources: tuple[ObservationSource, ...] = ()
+    lethal_cost_threshold: int = 100
+    unknown_cost_value: int = -1
+    trinary_costmap: bool = True
+    track_unknown_static: bool = True
 
     def __post_init__(self) -> None:
-        for f in ("update_frequency", "publish_frequency", "transform_tolerance"):
+        for f in ("update_frequency_hz", "publish_frequency_hz", "transform_tolerance_s",
+                  "inflation_radius_m", "cost_scaling_factor"):
             object.__setattr__(self, f, require_positive(f, getattr(self, f), allow_zero=True))
-        for f in ("width", "height", "resolution"):
+        for f in ("width_m", "height_m", "resolution_m"):
             object.__setattr__(self, f, require_positive(f, getattr(self, f)))
+        for f in ("origin_x_m", "origin_y_m"):
+            object.__setattr__(self, f, require_finite(f, getattr(self, f)))
         object.__setattr__(self, "footprint", parse_footprint(self.footprint))
+        object.__setattr__(self, "plugins", tuple(self.plugins))
+        object.__setattr__(self, "sources", tuple(self.sources))
+        require_int_range("lethal_cost_threshold", self.lethal_cost_threshold, 0)
         # validated (negative radius, padding) by Footprint
         self.make_footprint()
 
     def make_footprint(self) -> Footprint:
-        return Footprint(self.footprint, self.robot_radius, self.footprint_padding)
+        return Footprint(self.footprint, self.robot_radius_m, self.footprint_padding_m)
 
     @property
     def size_cells(self) -> tuple[int, int]:
         """(size_x, size_y) of a rolling / map-less costmap."""
-        return (int(round(self.width / self.resolution)), int(round(self.height / self.resolution)))
+        return (int(round(self.width_m / self.resolution_m)),
+                int(round(self.height_m / self.resolution_m)))
+
+    def plugin(self, kind: str) -> PluginSpec | None:
+        """The first plugin of ``kind`` (``static`` / ``obstacle`` / ``inflation`` / ``cliff``)."""
+        return next((p for p in self.plugins if p.kind == kind), None)
+
+    def source(self, topic: str) -> ObservationSource | None:
+        """The observation source reading ``topic``."""
+        return next((s for s in self.sources if s.topic == topic), None)
 
 
 class LayeredCostmap:
@@ -101,14 +182,14 @@ class LayeredCostmap:
         default = NO_INFORMATION if config.track_unknown_space else FREE_SPACE
         nx, ny = config.size_cells
         if config.rolling_window:
-            geom = GridGeometry(nx, ny, config.resolution, -nx * config.resolution / 2,
-                                -ny * config.resolution / 2, 0.0)
+            geom = GridGeometry(nx, ny, config.resolution_m, -nx * config.resolution_m / 2,
+                                -ny * config.resolution_m / 2, 0.0)
         elif map_geometry is not None:
             geom = map_geometry
         else:
             static = next((ly for ly in layers if isinstance(ly, StaticLayer)), None)
             geom = (static.grid.geometry if static is not None else
-                    GridGeometry(nx, ny, config.resolution, config.origin_x, config.origin_y))
+                    GridGeometry(nx, ny, config.resolution_m, config.origin_x_m, config.origin_y_m))
         self.costmap = Costmap2D.from_geometry(geom, default)
         self._initialised = False
         self.last_window: CellWindow = (0, 0, 0, 0)

@@ -34,9 +34,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from depthnav.core.deprecation import renamed_fields
 from depthnav.core.errors import ConfigError
 from depthnav.core.laserscan import LaserScan
-from depthnav.core.validate import require_int_range, require_positive
+from depthnav.core.validate import require_finite, require_int_range, require_positive
 from depthnav.nav.costmap import _kernels
 from depthnav.nav.costmap.costmap2d import (
     FREE_SPACE,
@@ -61,21 +62,39 @@ __all__ = [
 SensorPose = tuple[float, float, float, float]
 
 
+#: data types an observation source may declare (all arrive here as LaserScans: depthnav
+#: converts depth images to scans before the costmap)
+DATA_TYPES = ("LaserScan", "PointCloud", "PointCloud2")
+
+
+@renamed_fields({
+    "obstacle_range": "obstacle_range_m", "raytrace_range": "raytrace_range_m",
+    "min_obstacle_height": "min_obstacle_height_m", "max_obstacle_height": "max_obstacle_height_m",
+    "expected_update_rate": "expected_update_rate_s",
+    "observation_persistence": "observation_persistence_s",
+})
 @dataclass(frozen=True)
 class ObservationSource:
-    """One costmap_2d observation source (LaserScan data_type), same parameter names.
+    """One costmap_2d observation source, validated (the one class for the concept: the ROS
+    parameter reader, :mod:`depthnav.nav.config`, builds it from the file's keys).
 
     name : str
         Key of the source (ROS: the entry of ``observation_sources``).
     topic, sensor_frame : str
         Informational (no TF here: the pose comes with each scan).
+    data_type : str
+        ``LaserScan``, ``PointCloud`` or ``PointCloud2`` (all are fed as scans).
     marking, clearing : bool
-    obstacle_range : float, m, default 2.5
-    raytrace_range : float, m, default 3.0
-    min_obstacle_height, max_obstacle_height : float, m, defaults 0.0, 2.0
+    obstacle_range_m : float, m, default 2.5
+    raytrace_range_m : float, m, default 3.0
+    min_obstacle_height_m, max_obstacle_height_m : float, m, defaults 0.0, 2.0
     inf_is_valid : bool, default False
-    expected_update_rate : float, s (0 = not checked)
-    observation_persistence : float, s (0 = latest scan only)
+    expected_update_rate_s : float, s (0 = not checked)
+    observation_persistence_s : float, s (0 = latest scan only)
+    layer : str
+        The obstacle plugin it belongs to ("" = any obstacle layer).
+
+    The ROS names without units (``obstacle_range`` ...) are deprecated aliases.
     """
 
     name: str
@@ -84,30 +103,35 @@ class ObservationSource:
     data_type: str = "LaserScan"
     marking: bool = True
     clearing: bool = False
-    obstacle_range: float = 2.5
-    raytrace_range: float = 3.0
-    min_obstacle_height: float = 0.0
-    max_obstacle_height: float = 2.0
+    obstacle_range_m: float = 2.5
+    raytrace_range_m: float = 3.0
+    min_obstacle_height_m: float = 0.0
+    max_obstacle_height_m: float = 2.0
     inf_is_valid: bool = False
-    expected_update_rate: float = 0.0
-    observation_persistence: float = 0.0
+    expected_update_rate_s: float = 0.0
+    observation_persistence_s: float = 0.0
+    layer: str = ""
 
     def __post_init__(self) -> None:
         if not self.name:
             raise ConfigError("observation source name must be a non-empty string")
-        if self.data_type != "LaserScan":
+        if self.data_type not in DATA_TYPES:
             raise ConfigError(
-                f"observation source {self.name}: data_type must be 'LaserScan' "
-                f"(depthnav converts depth to scans), got {self.data_type!r}"
+                f"observation source {self.name}: data_type must be one of "
+                f"{', '.join(DATA_TYPES)} (depthnav converts depth to scans), "
+                f"got {self.data_type!r}"
             )
-        for f in ("obstacle_range", "raytrace_range", "expected_update_rate",
-                  "observation_persistence"):
+        for f in ("obstacle_range_m", "raytrace_range_m", "max_obstacle_height_m",
+                  "expected_update_rate_s", "observation_persistence_s"):
             object.__setattr__(self, f, require_positive(f"{self.name}.{f}", getattr(self, f),
                                                          allow_zero=True))
-        if self.min_obstacle_height > self.max_obstacle_height:
+        object.__setattr__(self, "min_obstacle_height_m", require_finite(
+            f"{self.name}.min_obstacle_height_m", self.min_obstacle_height_m))
+        if self.min_obstacle_height_m > self.max_obstacle_height_m:
             raise ConfigError(
-                f"observation source {self.name}: min_obstacle_height "
-                f"{self.min_obstacle_height!r} > max_obstacle_height {self.max_obstacle_height!r}"
+                f"observation source {self.name}: min_obstacle_height_m "
+                f"{self.min_obstacle_height_m!r} > max_obstacle_height_m "
+                f"{self.max_obstacle_height_m!r}"
             )
 
 
@@ -211,12 +235,12 @@ class ObstacleLayer:
         x, y = scan_to_points(scan, pose, src.inf_is_valid)
         ob = _Observation(x, y, pose, float(time_s))
         buf = self._obs[source]
-        if src.observation_persistence <= 0.0:
+        if src.observation_persistence_s <= 0.0:
             buf.clear()
             buf.append(ob)
         else:
             buf.append(ob)
-            keep = self.last_time_s - src.observation_persistence
+            keep = self.last_time_s - src.observation_persistence_s
             self._obs[source] = [o for o in buf if o.time_s >= keep]
 
     def add_points(self, source: str, x_m: np.ndarray, y_m: np.ndarray, sensor_pose: SensorPose,
@@ -260,22 +284,22 @@ class ObstacleLayer:
                 gox, goy = geom.world_to_grid(ob.origin[0], ob.origin[1])
                 gx, gy = geom.world_to_grid(ob.x, ob.y)
                 _kernels.raytrace_clear(grid.data, float(gox), float(goy), gx, gy,
-                                        float(self.cell_raytrace_range(src.raytrace_range, res)),
+                                        float(self.cell_raytrace_range(src.raytrace_range_m, res)),
                                         np.uint8(FREE_SPACE))
-                r = src.raytrace_range
+                r = src.raytrace_range_m
                 bounds = bounds.expand(ob.origin[0] - r, ob.origin[1] - r, ob.origin[0] + r,
                                        ob.origin[1] + r)
         # 2. marking
         for src in self.config.observation_sources:
             if not src.marking:
                 continue
-            zmax = min(src.max_obstacle_height, self.config.max_obstacle_height)
+            zmax = min(src.max_obstacle_height_m, self.config.max_obstacle_height)
             for ob in self._obs[src.name]:
                 z = ob.origin[2]
-                if z < src.min_obstacle_height or z > zmax or ob.x.size == 0:
+                if z < src.min_obstacle_height_m or z > zmax or ob.x.size == 0:
                     continue
                 d2 = (ob.x - ob.origin[0]) ** 2 + (ob.y - ob.origin[1]) ** 2
-                m = d2 < src.obstacle_range ** 2
+                m = d2 < src.obstacle_range_m ** 2
                 if not m.any():
                     continue
                 gx, gy = geom.world_to_grid(ob.x[m], ob.y[m])
