@@ -10,13 +10,8 @@ import pytest
 import yaml
 
 from depthnav.apps.experiment import EXPERIMENTS, format_table, summarize
-from depthnav.apps.navigation import (
-    NavRunConfig,
-    _convex_distance,
-    _point_polygon_distance,
-    run_navigation,
-    write_run,
-)
+from depthnav.apps.navigation import NavRunConfig, run_navigation, write_run
+from depthnav.apps.navigation.clearance import _convex_distance, _point_polygon_distance
 from depthnav.cli.main import main
 from depthnav.core.errors import ConfigError
 

@@ -102,3 +102,56 @@ def test_combined_file_leaves_other_nodes_sections_alone(tmp_path):
     params = load_scan_params(p)
     assert params.scan == {"range_min": 0.5}
     assert params.warnings == []
+
+
+def test_one_reader_key_table_types_units_and_warnings():
+    """read_ros_params: the key table is data (type, unit, factor, target); wrong types name
+    the key and the file; unknown and no-effect keys warn naming the file and the key."""
+    from depthnav.io.params import ParamKey, key_table, read_ros_params
+
+    table = key_table(ParamKey("tilt_angle_min", "tilt_min_rad", float, "deg", math.pi / 180),
+                      ParamKey("used_depth_height", "used_rows", int, nullable=True),
+                      ParamKey("sensor_mount_height", "height_m", float, "m", target="mount"))
+    data = {"node": {"ros__parameters": {"tilt_angle_min": 90, "used_depth_height": None,
+                                         "sensor_mount_height": 0.5, "mystery_key": 1,
+                                         "use_sim_time": True}}}
+    read = read_ros_params(data, table, source="pose.yaml")
+    assert read.group("config") == {"tilt_min_rad": math.pi / 2, "used_rows": None}
+    assert read.group("mount") == {"height_m": 0.5}
+    assert read.warnings == [
+        "pose.yaml: unknown parameter mystery_key ignored",
+        "pose.yaml: parameter use_sim_time has no effect in depthnav; ignored",
+    ]
+    with pytest.raises(ConfigError, match=r"used_depth_height in pose.yaml must be an integer"):
+        read_ros_params({"used_depth_height": 2.5}, table, source="pose.yaml")
+
+
+def test_dataclass_keys_type_from_annotations_not_defaults():
+    """A bool field typed from its annotation (the old calibration reader guessed float)."""
+    from dataclasses import dataclass
+
+    from depthnav.io.params import dataclass_keys, key_table, read_ros_params
+
+    @dataclass(frozen=True)
+    class C:
+        flag: bool = False
+        n: int = 3
+        x_m: float = 1  # an int default on a float field
+        rows: int | None = None
+
+    table = key_table(dataclass_keys(C))
+    assert {k.name: (k.type, k.nullable) for k in table.values()} == {
+        "flag": (bool, False), "n": (int, False), "x_m": (float, False), "rows": (int, True)}
+    assert read_ros_params({"flag": True, "x_m": 2.5}, table).group("config") == {
+        "flag": True, "x_m": 2.5}
+    with pytest.raises(ConfigError, match="flag must be true or false"):
+        read_ros_params({"flag": 1}, table)
+
+
+def test_mount_file_typo_warns_with_file_and_key(tmp_path, caplog):
+    p = tmp_path / "mount.yaml"
+    p.write_text("sensor_mount_height: 0.5\nsensor_tilt_angle: 20\nsensor_rol_angle: 3\n")
+    with caplog.at_level("WARNING", logger="depthnav.io.params"):
+        mount = load_mount_yaml(p)
+    assert mount.roll_rad == 0.0  # the typo is not read ...
+    assert f"{p}: unknown parameter sensor_rol_angle ignored" in caplog.text  # ... but said

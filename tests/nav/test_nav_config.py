@@ -221,3 +221,14 @@ def test_direct_construction_is_validated():
         RecoverySpec("r", "x/Y")
     with pytest.raises(ConfigError, match="reset_distance must be >= 0"):
         RecoverySpec("r", "clear_costmap_recovery/ClearCostmapRecovery", -1.0)
+
+
+def test_planner_keys_without_effect_warn_naming_them():
+    """issue 9: global_planner keys depthnav does not use were dropped silently."""
+    cfg = nav_config_from_mapping({
+        "base_global_planner": "global_planner/GlobalPlanner",
+        "GlobalPlanner": {"planner_window_x": 1.0, "outline_map": True,
+                          "visualize_potential": False, "use_dijkstra": True}}, source="nav.yaml")
+    for key in ("planner_window_x", "outline_map", "visualize_potential"):
+        assert f"parameter GlobalPlanner/{key} has no effect in depthnav; ignored" in cfg.warnings
+    assert not any("use_dijkstra" in w for w in cfg.warnings)

@@ -90,7 +90,8 @@ def time_dwa(n: int, discretize_by_time: bool = False) -> tuple[list[float], int
 def _time_local_costmap(n: int, seed: int) -> list[float]:
     from dataclasses import replace
 
-    from depthnav.apps.navigation import _scaled_camera, build_costmap
+    from depthnav.apps.navigation import build_costmap
+    from depthnav.apps.navigation.loop import _scaled_camera
     from depthnav.nav.config import load_preset
     from depthnav.perception.scan import DepthToScan, ScanConfig
     from depthnav.sim import (

@@ -71,10 +71,11 @@ def build_calibrator(args: argparse.Namespace, mount: SensorMount | None) -> Any
     config = FloorCalibrationConfig()
     prior = FloorPrior.none()
     if params:
-        config, warnings = FloorCalibrationConfig.from_ros_params(params)
-        prior, _ = FloorPrior.from_ros_params(params)
+        src = f"{args.params} (depth_sensor_pose)"
+        config, warnings = FloorCalibrationConfig.from_ros_params(params, src)
+        prior, _ = FloorPrior.from_ros_params(params, src)
         for w in warnings:
-            log.info("depth_sensor_pose parameters: %s", w)
+            log.warning("%s", w)
     if mount is not None:
         prior = FloorPrior.rough(mount.height_m, mount.tilt_rad, mount.roll_rad)
 
@@ -91,9 +92,9 @@ def build_cliff_detector(args: argparse.Namespace) -> Any:
     params = node_params(_param_file(args), "cliff_detector", _CLIFF_KEYS)
     if not params:
         return CliffConfig()
-    config, warnings = CliffConfig.from_ros_params(params)
+    config, warnings = CliffConfig.from_ros_params(params, f"{args.params} (cliff_detector)")
     for w in warnings:
-        log.info("cliff_detector parameters: %s", w)
+        log.warning("%s", w)
     return config
 
 

@@ -89,7 +89,8 @@ def run(args: argparse.Namespace) -> int:
         from depthnav.io.params import read_yaml_mapping
         from depthnav.perception.cliff import parse_cliff_params
 
-        values, mount_kw, warnings = parse_cliff_params(read_yaml_mapping(args.params))
+        values, mount_kw, warnings = parse_cliff_params(read_yaml_mapping(args.params),
+                                                      source=str(args.params))
         for w in warnings:
             print(f"depthnav: warning: {args.params}: {w}")
     for flag, name in (("ground_margin", "ground_margin_m"), ("block_size", "block_size"),

@@ -13,6 +13,7 @@ ConfigError naming the key and the file.
 
 from __future__ import annotations
 
+import logging
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -25,7 +26,16 @@ from depthnav.core.errors import ConfigError, InputError
 from depthnav.geometry.mount import SensorMount
 from depthnav.io.atomic import atomic_write_text
 
+log = logging.getLogger(__name__)
+
 __all__ = [
+    "MOUNT_KEYS",
+    "ParamKey",
+    "ParamRead",
+    "SCAN_KEYS",
+    "dataclass_keys",
+    "key_table",
+    "read_ros_params",
     "NO_EFFECT_KEYS",
     "SCAN_PARAM_MAP",
     "ScanParams",
@@ -179,6 +189,118 @@ def typed_param(key: str, value: Any, typ: type, source: str = "") -> Any:
     return value
 
 
+# ----------------------------------------------------------------------------- one reader
+@dataclass(frozen=True)
+class ParamKey:
+    """One row of a node's key table: how a ROS parameter becomes a config field.
+
+    name : the key in the file (its last component; ``ns.key`` and ``/ns/key`` match too)
+    field : the target field
+    type : bool, int, float (accepts ints) or str
+    unit : unit of the value in the file (``m``, ``deg``, ``s`` ...; documentation)
+    factor : file value * factor = field value (degrees -> radians: pi / 180)
+    target : which group of fields the value belongs to (``config``, ``mount``, ``prior`` ...)
+    nullable : ``null`` in the file is kept as None
+    """
+
+    name: str
+    field: str
+    type: type = float
+    unit: str = ""
+    factor: float = 1.0
+    target: str = "config"
+    nullable: bool = False
+
+
+def key_table(*groups: Any) -> dict[str, ParamKey]:
+    """Merge :class:`ParamKey` rows (or iterables of them) into ``{name: key}``; a later
+    row of the same name wins."""
+    out: dict[str, ParamKey] = {}
+    for g in groups:
+        for k in ([g] if isinstance(g, ParamKey) else g):
+            out[k.name] = k
+    return out
+
+
+def dataclass_keys(cls: type, target: str = "config", *, skip: tuple[str, ...] = ()
+                   ) -> list[ParamKey]:
+    """Key rows for a dataclass' own field names (a depthnav params file may use them),
+    typed from the field annotations (never guessed from the defaults)."""
+    import dataclasses
+    import types
+    import typing
+
+    hints = typing.get_type_hints(cls)
+    rows = []
+    for f in dataclasses.fields(cls):
+        if f.name in skip or not f.init:
+            continue
+        t = hints.get(f.name, float)
+        nullable = False
+        args = typing.get_args(t)
+        if typing.get_origin(t) in (typing.Union, types.UnionType):
+            nullable = type(None) in args
+            args = tuple(a for a in args if a is not type(None))
+            t = args[0] if len(args) == 1 else (str if str in args else args[0])
+        if t not in (bool, int, float, str):
+            continue  # tuples, nested configs: not a scalar ROS parameter
+        rows.append(ParamKey(f.name, f.name, t, target=target, nullable=nullable))
+    return rows
+
+
+@dataclass
+class ParamRead:
+    """What :func:`read_ros_params` found: ``values[target][field]`` and the warnings."""
+
+    values: dict[str, dict[str, Any]] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+
+    def group(self, target: str) -> dict[str, Any]:
+        return self.values.get(target, {})
+
+
+def read_ros_params(data: Mapping[str, Any], table: Mapping[str, ParamKey], *,
+                    source: str = "", no_effect: frozenset[str] | set[str] = NO_EFFECT_KEYS,
+                    flat: bool = False) -> ParamRead:
+    """Read a ROS 1 / ROS 2 parameter mapping through a key table (the one reader).
+
+    Every key found is typed (:func:`typed_param`; a wrong type is a ConfigError naming the
+    key and ``source``), scaled by its ``factor`` and stored under its target.  A key in
+    ``no_effect`` or not in the table is a warning naming ``source`` and the key.
+    ``flat``: ``data`` is already ``{name: value}`` (:func:`flatten_ros_params`).
+    """
+    items = data if flat else flatten_ros_params(data)
+    out = ParamRead()
+    where = f"{source}: " if source else ""
+    for key, value in items.items():
+        base = str(key).rsplit(".", 1)[-1]
+        k = table.get(base)
+        if k is not None:
+            if value is None and k.nullable:
+                v = None
+            else:
+                v = typed_param(key, value, k.type, source)
+                if k.factor != 1.0 and k.type is float:
+                    v = v * k.factor
+            out.values.setdefault(k.target, {})[k.field] = v
+        elif base in no_effect:
+            out.warnings.append(f"{where}parameter {key} has no effect in depthnav; ignored")
+        else:
+            out.warnings.append(f"{where}unknown parameter {key} ignored")
+    return out
+
+
+#: laserscan_kinect / depthimage_to_laserscan keys -> ScanConfig fields (``scan``) and the
+#: mount (``mount``, degrees as in the file).  depthnav's own field names are accepted too.
+SCAN_KEYS: dict[str, ParamKey] = key_table(
+    (ParamKey(name, fname, typ, target="scan", nullable=name in ("scan_height",
+                                                               "obstacle_height_max"))
+     for name, (fname, typ) in SCAN_PARAM_MAP.items()),
+    (ParamKey(name, fname, float, "m" if fname == "height_m" else "deg", target="mount")
+     for name, fname in MOUNT_PARAM_MAP.items()),
+)
+
+
 #: sections of a combined parameter file that configure the other nodes of the thesis'
 #: packages (read by the calibration and cliff code, not by the scan conversion)
 OTHER_NODE_SECTIONS = ("depth_sensor_pose", "cliff_detector")
@@ -197,25 +319,9 @@ def scan_params_from_mapping(data: Mapping[str, Any], source: str = "") -> ScanP
     """
     own = {k: v for k, v in data.items()
            if not (isinstance(v, Mapping) and node_name(k) in OTHER_NODE_SECTIONS)}
-    flat = flatten_ros_params(own)
-    out = ScanParams(source=source)
-    for key, value in flat.items():
-        base = key.rsplit(".", 1)[-1]
-        if base in SCAN_PARAM_MAP:
-            fname, typ = SCAN_PARAM_MAP[base]
-            if base == "scan_height" and value is None:
-                out.scan["scan_height"] = None
-                continue
-            if base == "obstacle_height_max" and value is None:
-                out.scan[fname] = None
-                continue
-            out.scan[fname] = typed_param(key, value, typ, source)
-        elif base in MOUNT_PARAM_MAP:
-            out.mount[MOUNT_PARAM_MAP[base]] = typed_param(key, value, float, source)
-        elif base in NO_EFFECT_KEYS:
-            out.warnings.append(f"parameter {key} has no effect in depthnav; ignored")
-        else:
-            out.warnings.append(f"unknown parameter {key} ignored")
+    read = read_ros_params(own, SCAN_KEYS, source=source)
+    out = ScanParams(scan=read.group("scan"), mount=read.group("mount"),
+                     warnings=read.warnings, source=source)
     exact = out.scan.get("projection", "exact") == "exact"
     if exact and out.scan.get("tilt_compensation") is False:
         out.warnings.append(
@@ -230,15 +336,22 @@ def load_scan_params(path: str | Path) -> ScanParams:
     return scan_params_from_mapping(read_yaml_mapping(path), source=str(path))
 
 
+#: the mount keys alone (mount files)
+MOUNT_KEYS: dict[str, ParamKey] = {k: v for k, v in SCAN_KEYS.items() if v.target == "mount"}
+#: keys save_mount_yaml / calibrate write beside the mount (read back without a warning)
+MOUNT_FILE_EXTRA_KEYS = frozenset({
+    "sensor_mount_height_std", "sensor_tilt_angle_std", "sensor_roll_angle_std",
+})
+
+
 def load_mount_yaml(path: str | Path) -> SensorMount:
     """Read a mount file: ``sensor_mount_height`` (m), ``sensor_tilt_angle`` (deg, positive
     down), optional ``sensor_roll_angle`` (deg); ROS 1 / ROS 2 layouts accepted."""
-    flat = flatten_ros_params(read_yaml_mapping(path))
-    vals: dict[str, float] = {}
-    for key, value in flat.items():
-        base = key.rsplit(".", 1)[-1]
-        if base in MOUNT_PARAM_MAP:
-            vals[MOUNT_PARAM_MAP[base]] = typed_param(key, value, float, str(path))
+    read = read_ros_params(read_yaml_mapping(path), MOUNT_KEYS, source=str(path),
+                           no_effect=NO_EFFECT_KEYS | MOUNT_FILE_EXTRA_KEYS)
+    for w in read.warnings:  # a typo in an optional key must not pass unnoticed
+        log.warning("%s", w)
+    vals: dict[str, float] = read.group("mount")
     missing = [k for k, f in MOUNT_PARAM_MAP.items() if f in ("height_m", "tilt_deg")
                and f not in vals]
     if missing:

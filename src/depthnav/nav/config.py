@@ -41,11 +41,12 @@ from typing import Any
 
 from depthnav.core.errors import ConfigError
 from depthnav.core.validate import require_positive
-from depthnav.io.params import read_yaml_mapping
+from depthnav.io.params import read_yaml_mapping, typed_param
 from depthnav.nav.controllers.dwa import DWAConfig
 from depthnav.nav.costmap.layered import LAYER_TYPES, CostmapConfig, PluginSpec
 from depthnav.nav.costmap.obstacle_layer import DATA_TYPES, ObservationSource
 from depthnav.nav.footprint import parse_footprint
+from depthnav.nav.planners.base import GlobalPlannerConfig
 from depthnav.nav.velocity import VelocityFilterConfig
 
 __all__ = [
@@ -82,7 +83,9 @@ RECOVERY_TYPES = {
 
 
 class _Reader:
-    """Typed access to one parameter namespace; records which keys were used."""
+    """Typed access to one parameter namespace (types checked by the one checker,
+    :func:`depthnav.io.params.typed_param`); records which keys were used, so that every
+    key left over is a warning naming it."""
 
     def __init__(self, data: Mapping[str, Any], ns: str, warnings: list[str]) -> None:
         if not isinstance(data, Mapping):
@@ -112,9 +115,7 @@ class _Reader:
         if v is None:
             return default
         k = next(k for k in keys if k in self.data)
-        if isinstance(v, bool) or not isinstance(v, int | float):
-            raise ConfigError(f"parameter {self._name(k)} must be a number, got {v!r}")
-        v = float(v)
+        v = typed_param(self._name(k), v, float)
         if math.isnan(v) or (math.isinf(v) and not allow_inf):
             raise ConfigError(f"parameter {self._name(k)} must be finite, got {v!r}")
         if lo is not None and v < lo:
@@ -127,8 +128,9 @@ class _Reader:
         if v is None:
             return default
         k = next(k for k in keys if k in self.data)
-        if isinstance(v, bool) or not isinstance(v, int | float) or int(v) != v:
-            raise ConfigError(f"parameter {self._name(k)} must be an integer, got {v!r}")
+        if isinstance(v, float) and v.is_integer():
+            v = int(v)  # ROS files write 2.0 for ints at times
+        v = typed_param(self._name(k), v, int)
         if lo is not None and v < lo:
             raise ConfigError(f"parameter {self._name(k)} must be >= {lo}, got {v!r}")
         return int(v)
@@ -139,9 +141,7 @@ class _Reader:
         if v is None:
             return default
         k = next(k for k in keys if k in self.data)
-        if not isinstance(v, bool):
-            raise ConfigError(f"parameter {self._name(k)} must be true or false, got {v!r}")
-        return v
+        return bool(typed_param(self._name(k), v, bool))
 
     def str_(self, keys: str | tuple[str, ...], default: str) -> str:
         keys = (keys,) if isinstance(keys, str) else keys
@@ -149,9 +149,7 @@ class _Reader:
         if v is None:
             return default
         k = next(k for k in keys if k in self.data)
-        if not isinstance(v, str):
-            raise ConfigError(f"parameter {self._name(k)} must be a string, got {v!r}")
-        return v
+        return str(typed_param(self._name(k), v, str))
 
     def ignore(self, *keys: str) -> None:
         self.used.update(k for k in keys if k in self.data)
@@ -554,6 +552,12 @@ def _planner_from(data: Any, ns: str, warnings: list[str]) -> dict[str, Any]:
         raise ConfigError(f"parameter {ns}/orientation_mode must be in [0, 6], "
                           f"got {out['orientation_mode']!r}")
     r.finish()
+    # keys ROS' planner reads that depthnav's planner has no use for: say so, do not drop
+    # them silently (planner_window_x, outline_map, visualize_potential ...)
+    effective = {f.name for f in fields(GlobalPlannerConfig)}
+    for key in out:
+        if key not in effective:
+            warnings.append(f"parameter {ns}/{key} has no effect in depthnav; ignored")
     return out
 
 

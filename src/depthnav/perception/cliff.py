@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -39,7 +39,7 @@ from depthnav.geometry.camera import CameraModel
 from depthnav.geometry.mount import SensorMount
 from depthnav.geometry.rays import floor_rays
 from depthnav.io.depth_image import depth_to_metres, infer_encoding
-from depthnav.io.params import NO_EFFECT_KEYS, flatten_ros_params, typed_param
+from depthnav.io.params import MOUNT_KEYS, ParamKey, dataclass_keys, key_table, read_ros_params
 from depthnav.perception.floor_calibration import depth_sigma_m
 from depthnav.perception.scan import ScanConfig, build_tables
 
@@ -117,7 +117,8 @@ class CliffConfig:
                               f"{self.missing_is_cliff!r}")
 
     @classmethod
-    def from_ros_params(cls, params: Mapping[str, Any]) -> tuple[CliffConfig, list[str]]:
+    def from_ros_params(cls, params: Mapping[str, Any], source: str = ""
+                        ) -> tuple[CliffConfig, list[str]]:
         """Config from cliff_detector parameters (ROS 1 flat or ROS 2 layout).
 
         ``range_min``, ``range_max``, ``ground_margin``, ``block_size``,
@@ -126,58 +127,38 @@ class CliffConfig:
         :meth:`CliffDetector.from_ros_params` to get the mount as well).  Returns the config
         and the warnings (unknown or ineffective keys); a wrong type raises ConfigError.
         """
-        values, _, warnings = parse_cliff_params(params)
+        values, _, warnings = parse_cliff_params(params, source)
         return cls(**values), warnings
 
     def sigma_m(self, z_m: np.ndarray | float) -> np.ndarray:
         return depth_sigma_m(z_m, self.noise_sigma0_m, self.noise_quad_per_m, self.noise_z0_m)
 
 
-_CLIFF_ROS: dict[str, tuple[str, type]] = {
-    "range_min": ("range_min_m", float),
-    "range_max": ("range_max_m", float),
-    "ground_margin": ("ground_margin_m", float),
-    "block_size": ("block_size", int),
-    "block_points_thresh": ("block_points_thresh", int),
-    "depth_img_step_row": ("row_step", int),
-    "depth_img_step_col": ("col_step", int),
-    "used_depth_height": ("used_rows", int),
-}
-_CLIFF_MOUNT = {"sensor_mount_height": "height_m", "sensor_tilt_angle": "tilt_deg",
-                "sensor_roll_angle": "roll_deg"}
+#: cliff_detector keys (the thesis' node) -> CliffConfig fields; depthnav's own field names
+#: are accepted too; the mount keys go to ``mount`` (degrees as in the file).
+CLIFF_KEYS: dict[str, ParamKey] = key_table(
+    dataclass_keys(CliffConfig),
+    ParamKey("range_min", "range_min_m", float, "m"),
+    ParamKey("range_max", "range_max_m", float, "m"),
+    ParamKey("ground_margin", "ground_margin_m", float, "m"),
+    ParamKey("block_size", "block_size", int),
+    ParamKey("block_points_thresh", "block_points_thresh", int),
+    ParamKey("depth_img_step_row", "row_step", int),
+    ParamKey("depth_img_step_col", "col_step", int),
+    ParamKey("used_depth_height", "used_rows", int, nullable=True),
+    MOUNT_KEYS.values(),
+)
 
 
-def parse_cliff_params(params: Mapping[str, Any]
+def parse_cliff_params(params: Mapping[str, Any], source: str = ""
                        ) -> tuple[dict[str, Any], dict[str, float], list[str]]:
     """cliff_detector parameters -> (CliffConfig fields, mount values, warnings).
 
     Mount values are keyed ``height_m``, ``tilt_deg``, ``roll_deg`` (degrees as in the file).
+    Warnings name ``source`` (the file) and the key.
     """
-
-    own = {f.name: f for f in fields(CliffConfig)}
-    values: dict[str, Any] = {}
-    mount: dict[str, float] = {}
-    warnings: list[str] = []
-    for key, value in flatten_ros_params(params).items():
-        base = key.rsplit(".", 1)[-1]
-        if base in _CLIFF_ROS:
-            fname, typ = _CLIFF_ROS[base]
-            values[fname] = typed_param(key, value, typ)
-        elif base in _CLIFF_MOUNT:
-            mount[_CLIFF_MOUNT[base]] = typed_param(key, value, float)
-        elif base in own:
-            if value is None and base in ("used_rows", "angle_increment"):
-                values[base] = None
-                continue
-            default = own[base].default
-            typ = (bool if isinstance(default, bool) else int if isinstance(default, int)
-                   else str if isinstance(default, str) else float)
-            values[base] = typed_param(key, value, typ)
-        elif base in NO_EFFECT_KEYS:
-            warnings.append(f"parameter {key} has no effect in depthnav; ignored")
-        else:
-            warnings.append(f"unknown parameter {key} ignored")
-    return values, mount, warnings
+    read = read_ros_params(params, CLIFF_KEYS, source=source)
+    return read.group("config"), read.group("mount"), read.warnings
 
 
 @dataclass(frozen=True)

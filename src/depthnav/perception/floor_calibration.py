@@ -74,7 +74,7 @@ from depthnav.geometry.camera import CameraModel
 from depthnav.geometry.mount import SensorMount
 from depthnav.geometry.rays import floor_rays
 from depthnav.io.depth_image import depth_to_metres, infer_encoding
-from depthnav.io.params import NO_EFFECT_KEYS, flatten_ros_params, typed_param
+from depthnav.io.params import ParamKey, dataclass_keys, key_table, read_ros_params
 from depthnav.perception import _ransac
 
 __all__ = [
@@ -233,14 +233,15 @@ class FloorPrior:
         return cls()
 
     @classmethod
-    def from_ros_params(cls, params: Mapping[str, Any]) -> tuple[FloorPrior, list[str]]:
+    def from_ros_params(cls, params: Mapping[str, Any], source: str = ""
+                        ) -> tuple[FloorPrior, list[str]]:
         """Prior from depth_sensor_pose parameters (``mount_height_min/max`` in m,
         ``tilt_angle_min/max`` in degrees); ROS 1 flat or ROS 2 layout.
 
         Returns the prior and the warnings (unknown keys).  Keys missing keep the defaults
         of :meth:`none`.  A key of the wrong type raises ConfigError.
         """
-        values, warnings = _parse_ros(params)
+        values, warnings = _parse_ros(params, source)
         kw = {k: v for k, v in values.items() if k in _PRIOR_FIELDS}
         return cls(**kw), warnings
 
@@ -434,7 +435,7 @@ class FloorCalibrationConfig:
         object.__setattr__(self, "max_depth_m", hi)
 
     @classmethod
-    def from_ros_params(cls, params: Mapping[str, Any]
+    def from_ros_params(cls, params: Mapping[str, Any], source: str = ""
                         ) -> tuple[FloorCalibrationConfig, list[str]]:
         """Config from depth_sensor_pose parameters (ROS 1 flat or ROS 2 layout).
 
@@ -444,7 +445,7 @@ class FloorCalibrationConfig:
         are accepted too.  Returns the config and warnings (unknown or ineffective keys);
         a wrong type raises ConfigError naming the key.
         """
-        values, warnings = _parse_ros(params)
+        values, warnings = _parse_ros(params, source)
         kw = {k: v for k, v in values.items() if k in _CONFIG_FIELDS}
         return cls(**kw), warnings
 
@@ -455,50 +456,31 @@ class FloorCalibrationConfig:
 
 _CONFIG_FIELDS = {f.name for f in fields(FloorCalibrationConfig)}
 
-#: depth_sensor_pose key -> (field, type, factor).  Degrees become radians here.
-_ROS_KEYS: dict[str, tuple[str, type, float]] = {
-    "mount_height_min": ("height_min_m", float, 1.0),
-    "mount_height_max": ("height_max_m", float, 1.0),
-    "tilt_angle_min": ("tilt_min_rad", float, math.pi / 180.0),
-    "tilt_angle_max": ("tilt_max_rad", float, math.pi / 180.0),
-    "range_min": ("min_depth_m", float, 1.0),
-    "range_max": ("max_depth_m", float, 1.0),
-    "depth_img_step_row": ("row_step", int, 1),
-    "depth_img_step_col": ("col_step", int, 1),
-    "used_depth_height": ("used_rows", int, 1),
-    "ransac_dist_thresh": ("ransac_dist_m", float, 1.0),
-    "ransac_max_iter": ("ransac_max_iter", int, 1),
-    "ground_max_points": ("ground_max_points", int, 1),
-}
+#: depth_sensor_pose keys -> FloorCalibrationConfig / FloorPrior fields (degrees become
+#: radians here, once); depthnav's own field names are accepted too.
+_DEG = math.pi / 180.0
+FLOOR_KEYS: dict[str, ParamKey] = key_table(
+    dataclass_keys(FloorCalibrationConfig),
+    (k for k in dataclass_keys(FloorPrior) if k.field in _PRIOR_FIELDS),
+    ParamKey("mount_height_min", "height_min_m", float, "m"),
+    ParamKey("mount_height_max", "height_max_m", float, "m"),
+    ParamKey("tilt_angle_min", "tilt_min_rad", float, "deg", _DEG),
+    ParamKey("tilt_angle_max", "tilt_max_rad", float, "deg", _DEG),
+    ParamKey("range_min", "min_depth_m", float, "m"),
+    ParamKey("range_max", "max_depth_m", float, "m"),
+    ParamKey("depth_img_step_row", "row_step", int),
+    ParamKey("depth_img_step_col", "col_step", int),
+    ParamKey("used_depth_height", "used_rows", int, nullable=True),
+    ParamKey("ransac_dist_thresh", "ransac_dist_m", float, "m"),
+    ParamKey("ransac_max_iter", "ransac_max_iter", int),
+    ParamKey("ground_max_points", "ground_max_points", int),
+)
 
 
-def _parse_ros(params: Mapping[str, Any]) -> tuple[dict[str, Any], list[str]]:
+def _parse_ros(params: Mapping[str, Any], source: str = "") -> tuple[dict[str, Any], list[str]]:
     """depth_sensor_pose (+ depthnav field names) -> {field: value}, warnings."""
-
-    flat = flatten_ros_params(params)
-    known = _CONFIG_FIELDS | _PRIOR_FIELDS
-    out: dict[str, Any] = {}
-    warnings: list[str] = []
-    for key, value in flat.items():
-        base = key.rsplit(".", 1)[-1]
-        if base in _ROS_KEYS:
-            fname, typ, factor = _ROS_KEYS[base]
-            v = typed_param(key, value, typ)
-            out[fname] = v * factor if typ is float else v
-        elif base in known:
-            if base == "used_rows" and value is None:
-                out[base] = None
-                continue
-            default = FloorCalibrationConfig.__dataclass_fields__.get(base) or \
-                FloorPrior.__dataclass_fields__[base]
-            typ = int if isinstance(default.default, int) and not isinstance(
-                default.default, bool) else float
-            out[base] = typed_param(key, value, typ)
-        elif base in NO_EFFECT_KEYS:
-            warnings.append(f"parameter {key} has no effect in depthnav; ignored")
-        else:
-            warnings.append(f"unknown parameter {key} ignored")
-    return out, warnings
+    read = read_ros_params(params, FLOOR_KEYS, source=source)
+    return read.group("config"), read.warnings
 
 
 # ---------------------------------------------------------------------- result
