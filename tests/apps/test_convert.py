@@ -25,7 +25,7 @@ from depthnav.perception.scan import DepthToScan, ScanConfig
 
 CAM = CameraModel(64, 48, 57.0, 57.0, 31.5, 23.5)
 MOUNT = SensorMount.from_degrees(0.8, 20.0)
-CFG = ScanConfig(range_max=6.0, output_frame_id="cam_scan")
+CFG = ScanConfig(range_max_m=6.0, output_frame_id="cam_scan")
 T0 = 1_700_000_000_000_000_000
 DT = 33_333_333
 

@@ -42,9 +42,9 @@ def test_ros1_flat_laserscan_kinect(tmp_path):
     p = tmp_path / "p.yaml"
     p.write_text(ROS1)
     params = load_scan_params(p)
-    assert params.scan == {"output_frame_id": "camera_depth_frame", "range_min": 0.45,
-                           "range_max": 6.0, "scan_height": 400, "row_step": 2,
-                           "ground_remove": True, "ground_margin": 0.06,
+    assert params.scan == {"output_frame_id": "camera_depth_frame", "range_min_m": 0.45,
+                           "range_max_m": 6.0, "scan_height": 400, "row_step": 2,
+                           "ground_remove": True, "ground_margin_m": 0.06,
                            "tilt_compensation": True}
     assert params.mount == {"height_m": 0.82, "tilt_deg": 25.0}
     assert any("some_other_node_key" in w for w in params.warnings)
@@ -55,7 +55,7 @@ def test_ros2_layout(tmp_path):
     p = tmp_path / "p.yaml"
     p.write_text(ROS2)
     params = load_scan_params(p)
-    assert params.scan == {"range_min": 0.45, "scan_height": 300, "ground_remove": False}
+    assert params.scan == {"range_min_m": 0.45, "scan_height": 300, "ground_remove": False}
     assert params.mount == {"height_m": 1.2, "tilt_deg": 10.0}
     assert flatten_ros_params(yaml.safe_load(ROS2))["scan_height"] == 300
 
@@ -100,7 +100,7 @@ def test_combined_file_leaves_other_nodes_sections_alone(tmp_path):
                  "    mount_height_min: 0.3\n"
                  "cliff_detector:\n  ros__parameters:\n    block_size: 8\n")
     params = load_scan_params(p)
-    assert params.scan == {"range_min": 0.5}
+    assert params.scan == {"range_min_m": 0.5}
     assert params.warnings == []
 
 

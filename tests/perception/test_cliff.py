@@ -113,7 +113,7 @@ def test_too_far_readings_count_and_missing_only_when_asked():
 def test_scan_grid_matches_the_converter():
     mount = SensorMount.from_degrees(0.6, 20.0, 2.0)
     cliff = CliffDetector(KINECT, mount).detect(np.zeros(KINECT.shape, np.uint16)).scan
-    conv = DepthToScan(KINECT, ScanConfig(range_min=0.4, range_max=4.0), mount)
+    conv = DepthToScan(KINECT, ScanConfig(range_min_m=0.4, range_max_m=4.0), mount)
     scan = conv.convert(np.zeros(KINECT.shape, np.uint16))
     assert len(cliff) == len(scan)
     assert cliff.angle_min == scan.angle_min and cliff.angle_increment == scan.angle_increment

@@ -20,7 +20,7 @@ def wall_box(d, half_width=10.0, height=3.0):
 def test_floor_only_frames_give_no_obstacle(h, tilt_deg):
     mount = SensorMount.from_degrees(h, tilt_deg)
     depth = to_u16(render_m(CAM, mount))
-    scan = DepthToScan(CAM, ScanConfig(range_max=8.0), mount).convert(depth)
+    scan = DepthToScan(CAM, ScanConfig(range_max_m=8.0), mount).convert(depth)
     assert not np.isfinite(scan.ranges).any()
     # every bin saw floor (or nothing when all of its pixels look above the horizon)
     assert np.isposinf(scan.ranges).sum() > 0.5 * len(scan)
@@ -30,10 +30,10 @@ def test_floor_only_frames_give_no_obstacle(h, tilt_deg):
 def test_floor_only_with_roll(roll_deg):
     mount = SensorMount.from_degrees(1.0, 25, roll_deg)
     depth = to_u16(render_m(CAM, mount))
-    scan = DepthToScan(CAM, ScanConfig(range_max=8.0), mount).convert(depth)
+    scan = DepthToScan(CAM, ScanConfig(range_max_m=8.0), mount).convert(depth)
     assert not np.isfinite(scan.ranges).any()
     # ignoring the roll turns part of the floor into false obstacles
-    wrong = DepthToScan(CAM, ScanConfig(range_max=8.0), SensorMount.from_degrees(1.0, 25))
+    wrong = DepthToScan(CAM, ScanConfig(range_max_m=8.0), SensorMount.from_degrees(1.0, 25))
     assert np.isfinite(wrong.convert(depth).ranges).sum() > 20
 
 
@@ -47,7 +47,7 @@ def test_wall_range_is_d_over_cos_bearing_in_every_bin(mount, dtype):
     d = 2.5
     depth_m = render_m(CAM, mount, [wall_box(d)])
     depth = to_u16(depth_m) if dtype == "u16" else to_f32(depth_m)
-    conv = DepthToScan(CAM, ScanConfig(range_max=8.0), mount)
+    conv = DepthToScan(CAM, ScanConfig(range_max_m=8.0), mount)
     scan = conv.convert(depth)
     fin = np.isfinite(scan.ranges)
     # the outermost bins come from the bottom corners, which see floor before the wall
@@ -73,8 +73,9 @@ def test_box_at_20_deg_appears_at_true_bearing_exact_not_column():
     mount = SensorMount.from_degrees(1.25, 30)
     box = _box_at_bearing(20.0)
     depth = to_u16(render_m(CAM, mount, [box]))
-    exact = DepthToScan(CAM, ScanConfig(range_max=8.0), mount).convert(depth)
-    column = DepthToScan(CAM, ScanConfig(range_max=8.0, projection="column"), mount).convert(depth)
+    exact = DepthToScan(CAM, ScanConfig(range_max_m=8.0), mount).convert(depth)
+    column = DepthToScan(CAM, ScanConfig(range_max_m=8.0, projection="column"),
+                         mount).convert(depth)
     # the box spans bearings atan of its corners: 17.6 .. 22.6 deg at 2.2 m
     assert _mean_bearing(exact) == pytest.approx(20.0, abs=0.6)
     assert _mean_bearing(column) < 20.0 - 1.0  # "off-centre obstacles narrow in"
@@ -89,12 +90,12 @@ def test_table_top_seen_at_its_edge_and_dropped_above_height_band():
     mount = SensorMount.from_degrees(1.25, 30)
     top = (1.5, 2.5, -0.6, 0.6, 0.72, 0.75)  # a table top, no legs
     depth = to_u16(render_m(CAM, mount, [top]))
-    scan = DepthToScan(CAM, ScanConfig(range_max=8.0), mount).convert(depth)
+    scan = DepthToScan(CAM, ScanConfig(range_max_m=8.0), mount).convert(depth)
     a = scan.angles()
     centre = np.abs(a) < math.atan2(0.55, 1.5)
     assert np.isfinite(scan.ranges[centre]).all()
     np.testing.assert_allclose(scan.ranges[centre], 1.5 / np.cos(a[centre]), atol=0.02)
-    low = DepthToScan(CAM, ScanConfig(range_max=8.0, obstacle_height_max=0.7), mount)
+    low = DepthToScan(CAM, ScanConfig(range_max_m=8.0, obstacle_height_max_m=0.7), mount)
     dropped = low.convert(depth)
     assert not np.isfinite(dropped.ranges).any()
     # a laser-like band at 0.25 m sees nothing either (the thesis' point)
@@ -108,7 +109,7 @@ def test_uint16_and_float32_agree():
     u16 = to_u16(depth_m)
     f32 = (u16.astype(np.float32) / 1000.0)
     f32[u16 == 0] = np.nan
-    conv = DepthToScan(CAM, ScanConfig(range_max=8.0), mount)
+    conv = DepthToScan(CAM, ScanConfig(range_max_m=8.0), mount)
     a, b = conv.convert(u16), conv.convert(f32)
     np.testing.assert_allclose(a.ranges, b.ranges, rtol=1e-6, equal_nan=True)
     # an explicit scale: the same frame stored in TUM units (5000 per metre)
@@ -126,7 +127,7 @@ def test_special_values_rep117():
     f[:, 2:4] = np.inf
     f[:, 5:7] = -np.inf
     f[:, 7:9] = 0.0
-    conv = DepthToScan(cam, ScanConfig(range_max=4.0, ground_remove=False), mount)
+    conv = DepthToScan(cam, ScanConfig(range_max_m=4.0, ground_remove=False), mount)
     scan = conv.convert(f)
     col_bearing = np.arctan(-(np.arange(9) - 4.0) / 9.0)
     idx = np.rint((col_bearing - scan.angle_min) / scan.angle_increment).astype(int)
@@ -149,7 +150,7 @@ def test_per_bin_minimum_keeps_nearest():
     near = _box_at_bearing(0.0, dist=1.5, size=0.3, height=0.4)
     far = wall_box(3.0)
     depth = to_u16(render_m(CAM, mount, [near, far]))
-    conv = DepthToScan(CAM, ScanConfig(range_max=8.0), mount)
+    conv = DepthToScan(CAM, ScanConfig(range_max_m=8.0), mount)
     scan = conv.convert(depth)
     i0 = int(np.argmin(np.abs(scan.angles())))
     assert scan.ranges[i0] == pytest.approx(1.35, abs=0.005)
@@ -163,7 +164,7 @@ def test_no_angular_holes_for_thin_obstacle_low_in_image():
     mount = SensorMount.from_degrees(1.25, 35)
     pole = (1.05, 1.09, 0.50, 0.54, 0.0, 0.12)  # 4 cm pole, 12 cm tall, left of centre
     depth = to_u16(render_m(CAM, mount, [pole]))
-    scan = DepthToScan(CAM, ScanConfig(range_max=8.0, range_min=0.3), mount).convert(depth)
+    scan = DepthToScan(CAM, ScanConfig(range_max_m=8.0, range_min_m=0.3), mount).convert(depth)
     fin = np.flatnonzero(np.isfinite(scan.ranges))
     assert fin.size >= 2
     assert np.all(np.diff(fin) == 1)  # contiguous, no empty bin in between
@@ -179,8 +180,8 @@ def test_band_rows_scan_height_and_row_step():
     mount = SensorMount.from_degrees(1.25, 30)
     low_box = _box_at_bearing(0.0, dist=1.1, size=0.2, height=0.1)
     depth = to_u16(render_m(CAM, mount, [low_box]))
-    band = DepthToScan(CAM, ScanConfig(scan_height=100, range_max=8.0), mount)
-    full = DepthToScan(CAM, ScanConfig(range_max=8.0), mount)
+    band = DepthToScan(CAM, ScanConfig(scan_height=100, range_max_m=8.0), mount)
+    full = DepthToScan(CAM, ScanConfig(range_max_m=8.0), mount)
     assert np.isfinite(full.convert(depth).ranges).any()
     assert not np.isfinite(band.convert(depth).ranges).any()
 
@@ -211,22 +212,22 @@ def test_exact_angle_grid_and_length():
 def test_column_method_floor_removal_per_row():
     mount = SensorMount.from_degrees(1.25, 30)
     depth = to_u16(render_m(CAM, mount))
-    conv = DepthToScan(CAM, ScanConfig(projection="column", range_max=8.0), mount)
+    conv = DepthToScan(CAM, ScanConfig(projection="column", range_max_m=8.0), mount)
     assert not np.isfinite(conv.convert(depth).ranges).any()
-    keep = DepthToScan(CAM, ScanConfig(projection="column", range_max=8.0,
+    keep = DepthToScan(CAM, ScanConfig(projection="column", range_max_m=8.0,
                                        ground_remove=False), mount)
     assert np.isfinite(keep.convert(depth).ranges).mean() > 0.9
 
 
 @pytest.mark.parametrize("kw, match", [
-    (dict(range_min=2.0, range_max=1.0), "range_min"),
-    (dict(range_min=-0.1), "range_min"),
+    (dict(range_min_m=2.0, range_max_m=1.0), "range_min_m"),
+    (dict(range_min_m=-0.1), "range_min_m"),
     (dict(row_step=0), "row_step"),
     (dict(scan_height=0), "scan_height"),
     (dict(projection="fisheye"), "projection"),
-    (dict(ground_margin=-0.01), "ground_margin"),
-    (dict(obstacle_height_max=0.02), "obstacle_height_max"),
-    (dict(angle_increment=0.0), "angle_increment"),
+    (dict(ground_margin_m=-0.01), "ground_margin_m"),
+    (dict(obstacle_height_max_m=0.02), "obstacle_height_max_m"),
+    (dict(angle_increment_rad=0.0), "angle_increment_rad"),
     (dict(ground_remove="yes"), "ground_remove"),
 ])
 def test_bad_config_raises_value_error(kw, match):
@@ -251,7 +252,7 @@ def test_bad_inputs():
 
 
 def test_scan_metadata_and_stamp():
-    cfg = ScanConfig(output_frame_id="base_scan", scan_time=0.1, range_min=0.5, range_max=4.5)
+    cfg = ScanConfig(output_frame_id="base_scan", scan_time_s=0.1, range_min_m=0.5, range_max_m=4.5)
     scan = DepthToScan(CAM, cfg, SensorMount(1.0, 0.3)).convert(
         np.zeros(CAM.shape, np.uint16), stamp=123456789)
     assert (scan.frame_id, scan.stamp, scan.scan_time) == ("base_scan", 123456789, 0.1)
@@ -264,7 +265,7 @@ def test_distorted_camera_wall_and_reference_parity():
                       distortion=(0.08, -0.15, 0.0005, -0.0008, 0.02))
     mount = SensorMount.from_degrees(1.0, 20, 2.0)
     depth = to_u16(render_m(cam, mount, [wall_box(3.0)]))  # the renderer honours distortion
-    conv = DepthToScan(cam, ScanConfig(range_max=8.0), mount)
+    conv = DepthToScan(cam, ScanConfig(range_max_m=8.0), mount)
     assert conv.tables.rays is not None  # the per-pixel ray kernel
     scan = conv.convert(depth)
     ref, _ = conv.convert_reference(depth)
@@ -281,7 +282,7 @@ def test_real_tum_frame(shared_data):
     cam = CameraModel(640, 480, 525.0, 525.0, 319.5, 239.5)
     # a plane fit of this frame's floor (MANIFEST: ~26-28 deg down at 1.6-1.8 m)
     mount = SensorMount.from_degrees(1.75, 28.0, -1.0)
-    conv = DepthToScan(cam, ScanConfig(range_max=5.0), mount)
+    conv = DepthToScan(cam, ScanConfig(range_max_m=5.0), mount)
     labels = conv.classify(depth, depth_scale=5000)
     rows = labels[380:466]
     valid = rows > 0
@@ -291,7 +292,7 @@ def test_real_tum_frame(shared_data):
     assert fin.mean() > 0.7
     assert 1.2 < float(scan.ranges[fin].min()) < 1.5  # the nearest chair
     # ignoring the tilt turns the floor into obstacles
-    flat = DepthToScan(cam, ScanConfig(range_max=5.0), SensorMount.from_degrees(1.75, 0.0))
+    flat = DepthToScan(cam, ScanConfig(range_max_m=5.0), SensorMount.from_degrees(1.75, 0.0))
     assert (flat.classify(depth, depth_scale=5000)[380:466] == 2).mean() > 0.5
 
 
@@ -300,7 +301,7 @@ def test_reference_attributes_each_bin_to_its_nearest_pixel():
     depth_m = render_m(CAM, mount, [_box_at_bearing(5.0, dist=1.6, size=0.3, height=0.5),
                                     wall_box(2.8)])
     depth = to_u16(depth_m)
-    conv = DepthToScan(CAM, ScanConfig(range_max=8.0), mount)
+    conv = DepthToScan(CAM, ScanConfig(range_max_m=8.0), mount)
     scan, pixel = conv.convert_reference(depth)
     fin = np.isfinite(scan.ranges)
     assert fin.sum() > 300 and (pixel[fin] >= 0).all() and (pixel[~fin] == -1).all()
@@ -312,3 +313,14 @@ def test_reference_attributes_each_bin_to_its_nearest_pixel():
         ray = rays[row_index[v], u]
         z = depth[v, u] / 1000.0
         assert z * np.hypot(ray[0], ray[1]) == pytest.approx(scan.ranges[b], rel=1e-5)
+
+
+def test_old_scan_config_names_still_work_and_warn():
+    """issue 9: the names without units are deprecated aliases for one release."""
+    with pytest.warns(DeprecationWarning, match="range_max_m"):
+        c = ScanConfig(range_max=8.0, scan_time_s=0.1)
+    assert c.range_max_m == 8.0
+    with pytest.warns(DeprecationWarning, match="scan_time_s"):
+        assert c.scan_time == 0.1
+    with pytest.raises(TypeError, match="not both"), pytest.warns(DeprecationWarning):
+        ScanConfig(range_min=0.5, range_min_m=0.5)

@@ -17,12 +17,12 @@ mounts = st.builds(
 )
 configs = st.builds(
     ScanConfig,
-    range_min=st.floats(0.0, 1.0),
-    range_max=st.floats(1.5, 8.0),
+    range_min_m=st.floats(0.0, 1.0),
+    range_max_m=st.floats(1.5, 8.0),
     scan_height=st.one_of(st.none(), st.integers(1, 12)),
     row_step=st.integers(1, 3),
     ground_remove=st.booleans(),
-    obstacle_height_max=st.one_of(st.none(), st.floats(0.3, 2.0)),
+    obstacle_height_max_m=st.one_of(st.none(), st.floats(0.3, 2.0)),
 )
 u16_frames = hnp.arrays(np.uint16, (12, 16), elements=st.integers(0, 9000))
 f32_frames = hnp.arrays(
@@ -41,8 +41,8 @@ def test_exact_kernel_matches_reference_and_limits(mount, config, depth):
     # NaN / inf must match; atol: squaring a depth below 1e-19 m underflows to a 0 range
     np.testing.assert_allclose(scan.ranges, ref.ranges, rtol=2e-6, atol=1e-6)
     fin = scan.ranges[np.isfinite(scan.ranges)]
-    assert np.all(fin >= np.float32(config.range_min))
-    assert np.all(fin <= np.float32(config.range_max))
+    assert np.all(fin >= np.float32(config.range_min_m))
+    assert np.all(fin <= np.float32(config.range_max_m))
     assert len(scan) == round((scan.angle_max - scan.angle_min) / scan.angle_increment) + 1
 
 
@@ -56,5 +56,5 @@ def test_column_kernel_matches_reference_and_limits(h, tilt, config, depth):
     ref, _ = conv.convert_reference(depth)
     np.testing.assert_allclose(scan.ranges, ref.ranges, rtol=2e-6, equal_nan=True)
     fin = scan.ranges[np.isfinite(scan.ranges)]
-    assert np.all(fin >= np.float32(config.range_min) * (1 - 1e-6))
-    assert np.all(fin <= np.float32(config.range_max) * (1 + 1e-6))
+    assert np.all(fin >= np.float32(config.range_min_m) * (1 - 1e-6))
+    assert np.all(fin <= np.float32(config.range_max_m) * (1 + 1e-6))

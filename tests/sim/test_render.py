@@ -152,7 +152,7 @@ def test_laser_and_depth_camera_agree_on_a_wall():
                     "thickness": 0.1})
     mount = SensorMount.from_degrees(0.25, 0.0)
     depth = _cam(scene).render(mount, 0.0, 0.0, 0.0)
-    conv = DepthToScan(KINECT, ScanConfig(range_max=6.0, scan_height=1), mount)
+    conv = DepthToScan(KINECT, ScanConfig(range_max_m=6.0, scan_height=1), mount)
     dscan = conv.convert(depth)
     from depthnav.sim import LaserConfig
 
@@ -265,7 +265,7 @@ def test_floor_only_frames_give_no_obstacle_for_any_mount(h, tilt, roll, yaw, no
     mount = SensorMount.from_degrees(h, tilt, roll)
     cam = DepthCamera(scene, DepthCameraConfig(camera=SMALL))
     frame = cam.render(mount, 0.0, 0.0, yaw, noise=noise, rng=1)
-    conv = DepthToScan(SMALL, ScanConfig(range_max=4.0), mount)
+    conv = DepthToScan(SMALL, ScanConfig(range_max_m=4.0), mount)
     r = conv.convert(frame).ranges
     if noise:
         assert np.isfinite(r).mean() < 0.05

@@ -365,7 +365,7 @@ def _run(src: DepthSource, out: Path, fmt: Any, *, scan_config: ScanConfig,
     calibrators = _Calibrators(calibrator) if calibrator is not None else None
     cliffs = _Cliffs(cliff) if cliff is not None else None
     scan_frame = scan_config.output_frame_id
-    dt_ns = int(round(scan_config.scan_time * 1e9)) or 33_333_333
+    dt_ns = int(round(scan_config.scan_time_s * 1e9)) or 33_333_333
     t0 = time.perf_counter()
     bar = _progress_bar(progress, src.count)
     events = (src.iter_messages(copy_others=copy_topics) if is_bag

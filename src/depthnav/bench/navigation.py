@@ -111,8 +111,8 @@ def _time_local_costmap(n: int, seed: int) -> list[float]:
     base = DepthCameraConfig()
     cam_model = _scaled_camera(base.camera, 1)
     cam = DepthCamera(scene, replace(base, camera=cam_model))
-    conv = DepthToScan(cam_model, ScanConfig(range_min=0.45, range_max=5.0,
-                                             obstacle_height_max=spec.height_m),
+    conv = DepthToScan(cam_model, ScanConfig(range_min_m=0.45, range_max_m=5.0,
+                                             obstacle_height_max_m=spec.height_m),
                        spec.camera.mount)
     rng = np.random.default_rng(seed)
     poses = [(0.2 + 0.01 * i, 0.05 * math.sin(i / 10), 0.1) for i in range(n + 2)]

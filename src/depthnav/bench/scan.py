@@ -62,9 +62,9 @@ class NumpyColumnReference:
         delta = np.arctan((self.rows - camera.cy) / camera.fy)
         self.row_factor = (tilt_compensation_factor(delta, mount.tilt_rad) / 1000.0)[:, None]
         self.floor_mm = ((floor_depth_m(delta, mount.height_m, mount.tilt_rad)
-                          - config.ground_margin) * 1000.0)[:, None]
+                          - config.ground_margin_m) * 1000.0)[:, None]
         self.col_factor = np.sqrt(1 + ((np.arange(camera.width) - camera.cx) / camera.fx) ** 2)
-        self.rmin, self.rmax = config.range_min, config.range_max
+        self.rmin, self.rmax = config.range_min_m, config.range_max_m
 
     def convert(self, depth: np.ndarray) -> np.ndarray:
         band = depth[self.rows].astype(np.float32)
@@ -99,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
     conv_a.convert(frames[0])
     first_a = time.perf_counter() - t0
     t0 = time.perf_counter()
-    cfg_b = ScanConfig(projection="exact", ground_remove=True, obstacle_height_max=1.5)
+    cfg_b = ScanConfig(projection="exact", ground_remove=True, obstacle_height_max_m=1.5)
     conv_b = DepthToScan(camera, cfg_b, mount)
     conv_b.convert(frames[0])
     first_b = time.perf_counter() - t0

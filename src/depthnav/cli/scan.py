@@ -82,21 +82,21 @@ def build_scan_config(args: argparse.Namespace):
 
     params = load_scan_params(args.params) if args.params else ScanParams()
     for w in params.warnings:
-        log.warning("%s: %s", args.params, w)
+        log.warning("%s", w)  # names the file and the key
     fields = dict(params.scan)
     overrides = {
         "projection": args.projection,
-        "range_min": args.range_min,
-        "range_max": args.range_max,
+        "range_min_m": args.range_min,
+        "range_max_m": args.range_max,
         "scan_height": args.scan_height,
         "row_step": args.row_step,
-        "ground_margin": args.ground_margin,
-        "obstacle_height_max": args.obstacle_height_max,
+        "ground_margin_m": args.ground_margin,
+        "obstacle_height_max_m": args.obstacle_height_max,
         "output_frame_id": args.frame_id,
     }
     fields.update({k: v for k, v in overrides.items() if v is not None})
     if args.angle_increment is not None:
-        fields["angle_increment"] = math.radians(args.angle_increment)
+        fields["angle_increment_rad"] = math.radians(args.angle_increment)
     if args.no_ground_remove:
         fields["ground_remove"] = False
     return ScanConfig(**fields), params

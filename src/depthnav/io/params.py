@@ -52,24 +52,31 @@ __all__ = [
 #: ROS key -> (ScanConfig field, python type).  ``float`` accepts ints too.
 SCAN_PARAM_MAP: dict[str, tuple[str, type]] = {
     # laserscan_kinect (thesis package)
-    "range_min": ("range_min", float),
-    "range_max": ("range_max", float),
+    "range_min": ("range_min_m", float),
+    "range_max": ("range_max_m", float),
     "scan_height": ("scan_height", int),
     "depth_img_row_step": ("row_step", int),
     "ground_remove_en": ("ground_remove", bool),
-    "ground_margin": ("ground_margin", float),
+    "ground_margin": ("ground_margin_m", float),
     "tilt_compensation_en": ("tilt_compensation", bool),
     "output_frame_id": ("output_frame_id", str),
     # depthimage_to_laserscan
     "output_frame": ("output_frame_id", str),
-    "scan_time": ("scan_time", float),
+    "scan_time": ("scan_time_s", float),
     # depthnav's own names (a depthnav params file may use the field names directly)
     "row_step": ("row_step", int),
     "ground_remove": ("ground_remove", bool),
     "tilt_compensation": ("tilt_compensation", bool),
-    "obstacle_height_max": ("obstacle_height_max", float),
+    "obstacle_height_max": ("obstacle_height_max_m", float),
     "projection": ("projection", str),
-    "angle_increment": ("angle_increment", float),
+    "angle_increment": ("angle_increment_rad", float),
+    # the unit-suffixed field names themselves
+    "range_min_m": ("range_min_m", float),
+    "range_max_m": ("range_max_m", float),
+    "ground_margin_m": ("ground_margin_m", float),
+    "obstacle_height_max_m": ("obstacle_height_max_m", float),
+    "angle_increment_rad": ("angle_increment_rad", float),
+    "scan_time_s": ("scan_time_s", float),
 }
 
 #: mount keys (laserscan_kinect / depth_sensor_pose names; angles in degrees)
@@ -293,8 +300,8 @@ def read_ros_params(data: Mapping[str, Any], table: Mapping[str, ParamKey], *,
 #: laserscan_kinect / depthimage_to_laserscan keys -> ScanConfig fields (``scan``) and the
 #: mount (``mount``, degrees as in the file).  depthnav's own field names are accepted too.
 SCAN_KEYS: dict[str, ParamKey] = key_table(
-    (ParamKey(name, fname, typ, target="scan", nullable=name in ("scan_height",
-                                                               "obstacle_height_max"))
+    (ParamKey(name, fname, typ, target="scan",
+              nullable=fname in ("scan_height", "obstacle_height_max_m"))
      for name, (fname, typ) in SCAN_PARAM_MAP.items()),
     (ParamKey(name, fname, float, "m" if fname == "height_m" else "deg", target="mount")
      for name, fname in MOUNT_PARAM_MAP.items()),

@@ -286,8 +286,8 @@ class CliffDetector:
         self._k = np.hypot(rays[..., 0], rays[..., 1])  # horizontal range per metre of depth
         self._floor_in_range = self._descends & (self._z_floor * self._k <= cfg.range_max_m)
         # the converter's angle grid (exact projection) for the same camera and mount
-        t = build_tables(cam, ScanConfig(range_min=cfg.range_min_m, range_max=cfg.range_max_m,
-                                         angle_increment=cfg.angle_increment), mount)
+        t = build_tables(cam, ScanConfig(range_min_m=cfg.range_min_m, range_max_m=cfg.range_max_m,
+                                         angle_increment_rad=cfg.angle_increment), mount)
         self._angle_min, self._inc, self._n_bins = t.angle_min, t.angle_increment, t.n_bins
         # every pixel covers the bins between its left and right edges (as the converter);
         # b0 > b1 marks a pixel that looks backward

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from depthnav.core.deprecation import renamed_fields
 from depthnav.core.errors import ConfigError
 from depthnav.core.laserscan import LaserScan
 from depthnav.core.validate import require_int_range, require_positive
@@ -50,6 +51,9 @@ PROJECTIONS = ("exact", "column")
 INVALID, FLOOR, OBSTACLE, ABOVE_BAND, OUT_OF_RANGE, BELOW_FLOOR = 0, 1, 2, 3, 4, 5
 
 
+@renamed_fields({"range_min": "range_min_m", "range_max": "range_max_m",
+                 "ground_margin": "ground_margin_m", "obstacle_height_max": "obstacle_height_max_m",
+                 "angle_increment": "angle_increment_rad", "scan_time": "scan_time_s"})
 @dataclass(frozen=True)
 class ScanConfig:
     """Parameters of the conversion, named as in the thesis' ROS package (laserscan_kinect).
@@ -65,70 +69,74 @@ class ScanConfig:
         Use every ``row_step``-th row of the band (>= 1).
     ground_remove : bool
         Drop floor pixels (height within ``ground_margin`` of the floor, or below it).
-    ground_margin : float
+    ground_margin_m : float
         Height above the floor (exact) or depth before the floor (column), metres, under
         which a pixel counts as floor.
     tilt_compensation : bool
         Column projection only: project distances with the tilt (4.5).  The exact projection
         always uses the whole mount.
-    obstacle_height_max : float or None
+    obstacle_height_max_m : float or None
         Ignore points higher than this above the floor, metres (None: no limit).
     projection : {"exact", "column"}
-    angle_increment : float or None
+    angle_increment_rad : float or None
         Bin width, rad.  None: exact -> the camera's angular pitch at the image centre
         ``2 atan(1 / (2 fx))``; column -> depthimage_to_laserscan's one bin per column.
     output_frame_id : str
         ``header.frame_id`` of the scans.
-    scan_time : float
+    scan_time_s : float
         Seconds between scans written into the message (1/30 for a Kinect).
+
+    The names without units (``range_min``, ``range_max``, ``ground_margin``,
+    ``obstacle_height_max``, ``angle_increment``, ``scan_time``) are deprecated aliases
+    (keywords and attributes) kept for one release.
     """
 
-    range_min: float = 0.4
-    range_max: float = 5.0
+    range_min_m: float = 0.4
+    range_max_m: float = 5.0
     scan_height: int | None = None
     row_step: int = 1
     ground_remove: bool = True
-    ground_margin: float = 0.05
+    ground_margin_m: float = 0.05
     tilt_compensation: bool = True
-    obstacle_height_max: float | None = None
+    obstacle_height_max_m: float | None = None
     projection: str = "exact"
-    angle_increment: float | None = None
+    angle_increment_rad: float | None = None
     output_frame_id: str = "camera_depth_frame"
-    scan_time: float = 1.0 / 30.0
+    scan_time_s: float = 1.0 / 30.0
 
     def __post_init__(self) -> None:
-        rmin = require_positive("range_min", self.range_min, allow_zero=True)
-        rmax = require_positive("range_max", self.range_max)
+        rmin = require_positive("range_min_m", self.range_min_m, allow_zero=True)
+        rmax = require_positive("range_max_m", self.range_max_m)
         if rmin >= rmax:
-            raise ConfigError(f"range_min ({rmin:g}) must be < range_max ({rmax:g})")
-        object.__setattr__(self, "range_min", rmin)
-        object.__setattr__(self, "range_max", rmax)
+            raise ConfigError(f"range_min_m ({rmin:g}) must be < range_max_m ({rmax:g})")
+        object.__setattr__(self, "range_min_m", rmin)
+        object.__setattr__(self, "range_max_m", rmax)
         if self.scan_height is not None:
             object.__setattr__(
                 self, "scan_height", require_int_range("scan_height", self.scan_height, 1)
             )
         object.__setattr__(self, "row_step", require_int_range("row_step", self.row_step, 1))
         object.__setattr__(
-            self, "ground_margin",
-            require_positive("ground_margin", self.ground_margin, allow_zero=True),
+            self, "ground_margin_m",
+            require_positive("ground_margin_m", self.ground_margin_m, allow_zero=True),
         )
-        if self.obstacle_height_max is not None:
-            hmax = require_positive("obstacle_height_max", self.obstacle_height_max)
-            if self.ground_remove and hmax <= self.ground_margin:
+        if self.obstacle_height_max_m is not None:
+            hmax = require_positive("obstacle_height_max_m", self.obstacle_height_max_m)
+            if self.ground_remove and hmax <= self.ground_margin_m:
                 raise ConfigError(
-                    f"obstacle_height_max ({hmax:g}) must be above ground_margin "
-                    f"({self.ground_margin:g})"
+                    f"obstacle_height_max_m ({hmax:g}) must be above ground_margin_m "
+                    f"({self.ground_margin_m:g})"
                 )
-            object.__setattr__(self, "obstacle_height_max", hmax)
+            object.__setattr__(self, "obstacle_height_max_m", hmax)
         if self.projection not in PROJECTIONS:
             raise ConfigError(f"projection must be one of {PROJECTIONS}, got {self.projection!r}")
-        if self.angle_increment is not None:
-            inc = require_positive("angle_increment", self.angle_increment)
+        if self.angle_increment_rad is not None:
+            inc = require_positive("angle_increment_rad", self.angle_increment_rad)
             if inc > math.pi / 4:
-                raise ConfigError(f"angle_increment must be <= pi/4 rad, got {inc}")
-            object.__setattr__(self, "angle_increment", inc)
+                raise ConfigError(f"angle_increment_rad must be <= pi/4 rad, got {inc}")
+            object.__setattr__(self, "angle_increment_rad", inc)
         object.__setattr__(
-            self, "scan_time", require_positive("scan_time", self.scan_time, allow_zero=True)
+            self, "scan_time_s", require_positive("scan_time_s", self.scan_time_s, allow_zero=True)
         )
         for name in ("ground_remove", "tilt_compensation"):
             if not isinstance(getattr(self, name), bool):
@@ -295,8 +303,8 @@ def build_tables(camera: CameraModel, config: ScanConfig, mount: SensorMount) ->
     """Compute the conversion tables for one camera, mount and config."""
     rows = band_rows(camera, config)
     h = mount.height_m
-    lo_h = config.ground_margin if config.ground_remove else -np.inf
-    hi_h = np.inf if config.obstacle_height_max is None else config.obstacle_height_max
+    lo_h = config.ground_margin_m if config.ground_remove else -np.inf
+    hi_h = np.inf if config.obstacle_height_max_m is None else config.obstacle_height_max_m
     w = camera.width
     rv = rows.astype(np.float64)
     if config.projection == "exact":
@@ -312,7 +320,7 @@ def build_tables(camera: CameraModel, config: ScanConfig, mount: SensorMount) ->
             raise ConfigError("no pixel of the band looks forward; check the mount's tilt")
         th_lo = np.minimum(theta_e[:, :-1], theta_e[:, 1:])
         th_hi = np.maximum(theta_e[:, :-1], theta_e[:, 1:])
-        inc = config.angle_increment or 2.0 * math.atan(0.5 / camera.fx)
+        inc = config.angle_increment_rad or 2.0 * math.atan(0.5 / camera.fx)
         i_min = round(float(th_lo[forward].min()) / inc)
         i_max = round(float(th_hi[forward].max()) / inc)
         n = i_max - i_min + 1
@@ -349,22 +357,22 @@ def build_tables(camera: CameraModel, config: ScanConfig, mount: SensorMount) ->
     rz = -yn * math.cos(a) - math.sin(a)
     zlo, zhi = _depth_interval(rz, h, -np.inf, hi_h)
     if config.ground_remove:
-        zhi = np.minimum(zhi, floor_depth_m(delta, h, a) - config.ground_margin)
+        zhi = np.minimum(zhi, floor_depth_m(delta, h, a) - config.ground_margin_m)
     bearing = np.arctan(-xn_c)
     theta_e = np.arctan(-xn_e)
     amax_c, amin_c = float(bearing[0]), float(bearing[-1])
-    if config.angle_increment is None:
+    if config.angle_increment_rad is None:
         inc = (amax_c - amin_c) / max(w - 1, 1)
         n = w
     else:
-        inc = config.angle_increment
+        inc = config.angle_increment_rad
         n = int(round((amax_c - amin_c) / inc)) + 1
     th_lo = np.minimum(theta_e[:-1], theta_e[1:])
     th_hi = np.maximum(theta_e[:-1], theta_e[1:])
     b0, b1 = _footprint_bins(th_lo, th_hi, bearing, amin_c, inc, n)
     with np.errstate(divide="ignore"):
-        xmin = config.range_min / colf
-        xmax = config.range_max / colf
+        xmin = config.range_min_m / colf
+        xmax = config.range_max_m / colf
     return ScanTables(
         rows=rows, b0=b0, b1=b1, bearing=bearing, angle_min=amin_c, angle_increment=inc,
         n_bins=n, zlo=_f32(zlo), zhi=_f32(zhi), rowf=rowf.astype(np.float32),
@@ -447,8 +455,8 @@ class DepthToScan:
             inv_scale = np.float32(1.0)
         t = self.tables
         keys = np.full(t.n_bins, K.KEY_NONE, dtype=np.float32)
-        rmin = np.float32(self.config.range_min)
-        rmax = np.float32(self.config.range_max)
+        rmin = np.float32(self.config.range_min_m)
+        rmax = np.float32(self.config.range_max_m)
         if self.config.projection == "exact":
             buf = np.empty(self.camera.width + 1, np.float32)
             h = np.float32(self.mount.height_m)
@@ -531,10 +539,10 @@ class DepthToScan:
         lab = np.zeros(z.shape, np.uint8)
         lab[valid] = FLOOR
         with np.errstate(invalid="ignore"):
-            if cfg.obstacle_height_max is not None:
-                lab[valid & (hz >= cfg.obstacle_height_max)] = ABOVE_BAND
+            if cfg.obstacle_height_max_m is not None:
+                lab[valid & (hz >= cfg.obstacle_height_max_m)] = ABOVE_BAND
             if cfg.ground_remove and cfg.projection == "exact":
-                lab[valid & (hz < -cfg.ground_margin)] = BELOW_FLOOR
+                lab[valid & (hz < -cfg.ground_margin_m)] = BELOW_FLOOR
         lab[obst & in_range] = OBSTACLE
         lab[(obst & ~in_range) | close] = OUT_OF_RANGE
         labels = np.zeros(self.camera.shape, np.uint8)
@@ -575,7 +583,7 @@ class DepthToScan:
                 hz = np.float32(self.mount.height_m) + z * rays[..., 2]
                 r = z * np.sqrt(rays[..., 0] ** 2 + rays[..., 1] ** 2)
                 obst = (hz > np.float32(t.height_lo_m)) & (hz < np.float32(t.height_hi_m))
-                in_range = (r >= np.float32(cfg.range_min)) & (r <= np.float32(cfg.range_max))
+                in_range = (r >= np.float32(cfg.range_min_m)) & (r <= np.float32(cfg.range_max_m))
                 usable = (t.b0 <= t.b1)
                 obst &= usable
             else:
@@ -596,7 +604,7 @@ class DepthToScan:
         z, obst, in_range, close, r, _ = self._band_terms(depth, enc, inv_scale)
         with np.errstate(invalid="ignore"):
             key = np.where(obst & in_range, r, K.KEY_FAR)
-            too_close = r < np.float32(self.config.range_min)
+            too_close = r < np.float32(self.config.range_min_m)
             if self.config.projection == "column":
                 too_close = (z * self.tables.rowf[:, None]) < self.tables.xmin[None, :]
             key = np.where(obst & too_close, K.KEY_CLOSE, key)
@@ -613,9 +621,9 @@ class DepthToScan:
             angle_max=t.angle_min + (t.n_bins - 1) * t.angle_increment,
             angle_increment=t.angle_increment,
             time_increment=0.0,
-            scan_time=self.config.scan_time,
-            range_min=self.config.range_min,
-            range_max=self.config.range_max,
+            scan_time=self.config.scan_time_s,
+            range_min=self.config.range_min_m,
+            range_max=self.config.range_max_m,
             ranges=ranges,
             frame_id=self.config.output_frame_id,
             stamp=stamp,

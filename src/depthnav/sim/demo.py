@@ -187,7 +187,7 @@ def part_group(part: str) -> str:
 
 
 def _scan_config(robot: RobotSpec, **kw: object) -> ScanConfig:
-    base = ScanConfig(range_min=0.5, range_max=5.0, obstacle_height_max=robot.height_m,
+    base = ScanConfig(range_min_m=0.5, range_max_m=5.0, obstacle_height_max_m=robot.height_m,
                       output_frame_id="camera_depth_frame")
     return replace(base, **kw)
 

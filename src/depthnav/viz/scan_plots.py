@@ -47,7 +47,7 @@ def debug_image(
     scan, pixel = converter.convert_reference(depth, encoding, depth_scale=depth_scale)
 
     z = depth_to_metres(depth, encoding, depth_scale)
-    zmax = converter.config.range_max * 1.5
+    zmax = converter.config.range_max_m * 1.5
     with np.errstate(invalid="ignore"):
         g = np.clip(1.0 - np.nan_to_num(z, nan=zmax, posinf=zmax, neginf=0.0) / zmax, 0, 1)
     grey = (40 + 215 * g).astype(np.float32)

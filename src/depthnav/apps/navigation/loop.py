@@ -131,8 +131,8 @@ def run_navigation(cfg: NavRunConfig, *, progress: Callable[[float], None] | Non
         camera = DepthCamera(scene, replace(base_cam, camera=cam_model,
                                             rate_hz=cfg.camera_rate_hz))
         converter = DepthToScan(cam_model, ScanConfig(
-            range_min=0.45, range_max=5.0, obstacle_height_max=spec.height_m,
-            scan_time=1.0 / cfg.camera_rate_hz), spec.camera.mount)
+            range_min_m=0.45, range_max_m=5.0, obstacle_height_max_m=spec.height_m,
+            scan_time_s=1.0 / cfg.camera_rate_hz), spec.camera.mount)
 
     dt = 1.0 / cfg.physics_rate_hz
     ticks_of = lambda hz: max(1, int(round(cfg.physics_rate_hz / hz)))  # noqa: E731
