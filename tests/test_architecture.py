@@ -41,7 +41,7 @@ def test_core_import_does_not_pull_heavy_extras():
     import subprocess
     import sys
 
-    code = ("import sys, depthnav, depthnav.mount; "
+    code = ("import sys, depthnav, depthnav.mount_analysis; "
             "bad = [m for m in ('matplotlib', 'rosbags', 'numba') if m in sys.modules]; "
             "print(','.join(bad))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

@@ -16,6 +16,20 @@ from depthnav.perception.scan import DepthToScan, ScanConfig
 
 __version__ = "0.1.0"
 
+
+def __getattr__(name: str) -> object:
+    """``depthnav.mount`` (the mount-analysis facade) is now ``depthnav.mount_analysis``, so
+    that it no longer shares a name with :mod:`depthnav.geometry.mount`; the old attribute
+    works for one release with a DeprecationWarning (``import depthnav.mount`` does not)."""
+    if name == "mount":
+        import importlib
+        import warnings
+
+        warnings.warn("depthnav.mount is deprecated, use depthnav.mount_analysis",
+                      DeprecationWarning, stacklevel=2)
+        return importlib.import_module("depthnav.mount_analysis")
+    raise AttributeError(f"module 'depthnav' has no attribute {name!r}")
+
 __all__ = [
     "CameraModel",
     "CliffDetector",

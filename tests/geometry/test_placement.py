@@ -3,7 +3,7 @@ import math
 import pytest
 
 from depthnav import CameraModel, ConfigError, SensorMount
-from depthnav.mount import (
+from depthnav.mount_analysis import (
     THESIS_TABLE_4_1,
     dead_zone_exact_m,
     dead_zone_m,
@@ -77,3 +77,12 @@ def test_recommend_reports_infeasible_with_reason():
     rec = recommend_mount(CameraModel.kinect_v1(), 1.5, 0.05, 0.6)
     assert not rec.feasible
     assert "field of view" in rec.explanation
+
+
+def test_old_mount_facade_name_warns():
+    import depthnav
+    import depthnav.mount_analysis
+
+    with pytest.warns(DeprecationWarning, match="mount_analysis"):
+        mod = depthnav.mount
+    assert mod is depthnav.mount_analysis

@@ -46,6 +46,7 @@ from depthnav.nav.controllers.base import (
     as_pose,
 )
 from depthnav.nav.controllers.dwa import footprint_samples
+from depthnav.nav.planners.base import GlobalPlanner
 
 __all__ = [
     "GlobalPlannerLike",
@@ -61,12 +62,10 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 
-@runtime_checkable
-class GlobalPlannerLike(Protocol):
-    """``plan(costmap, start, goal) -> (N, 3) poses`` (or an object with ``.poses``, like
-    :class:`depthnav.nav.planners.Path`); raises NoPathFound / StartOccupied / OutOfBounds."""
-
-    def plan(self, costmap: Any, start: np.ndarray, goal: np.ndarray) -> np.ndarray: ...
+#: Deprecated alias (one release): the one planner protocol is
+#: :class:`depthnav.nav.planners.base.GlobalPlanner` (``plan(costmap, start, goal)`` -> a
+#: :class:`~depthnav.nav.planners.Path`; the navigator also accepts plain ``(N, 3)`` poses).
+GlobalPlannerLike = GlobalPlanner
 
 
 @runtime_checkable
@@ -179,7 +178,7 @@ class Navigator:
     Parameters
     ----------
     params : MoveBaseParams
-    planner : GlobalPlannerLike
+    planner : GlobalPlanner
     controller : LocalController
     costmaps : NavCostmaps
     footprint : sequence of (x, y)
@@ -190,7 +189,7 @@ class Navigator:
         Abort a goal after this long (a simulated run's safety net; move_base has none).
     """
 
-    def __init__(self, params: MoveBaseParams, planner: GlobalPlannerLike,
+    def __init__(self, params: MoveBaseParams, planner: GlobalPlanner,
                  controller: LocalController, costmaps: NavCostmaps, footprint: Any, *,
                  min_rot_vel_radps: float = 0.0, time_limit_s: float | None = None,
                  on_event: Callable[[float, str], None] | None = None) -> None:
