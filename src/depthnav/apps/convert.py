@@ -66,7 +66,6 @@ CLIFF_SCAN_TOPIC = "/cliff_scan"
 ROOT_FRAME = "base_footprint"
 DEFAULT_OPTICAL_FRAME = "camera_depth_optical_frame"
 VIEW_DEPTH_TOPIC = "/camera/depth/image_raw"
-VIEW_INFO_TOPIC = "/camera/depth/camera_info"
 #: a calibrated mount rebuilds the converter's tables only past these changes
 REBUILD_HEIGHT_M = 0.002
 REBUILD_ANGLE_RAD = math.radians(0.05)

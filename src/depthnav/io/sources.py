@@ -392,7 +392,7 @@ class BagSource(DepthSource):
             frame, conn, t, raw = item
             cands = [c for c in (prev, nxt) if c is not None]
             st = frame.stamp_ns or 0
-            stamp_c, cam = min(cands, key=lambda c: abs(c[0] - st))
+            _, cam = min(cands, key=lambda c: abs(c[0] - st))
             try:
                 self._check_size(frame, cam, f"camera info ({info_topic})")
             except BagError as err:

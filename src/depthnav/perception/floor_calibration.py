@@ -136,12 +136,6 @@ def mount_from_plane(plane: np.ndarray) -> SensorMount:
         raise CalibrationError(f"plane {p} is not a floor below the camera: {err}") from err
 
 
-def _normal_of(tilt: np.ndarray | float, roll: np.ndarray | float) -> np.ndarray:
-    ct, st = np.cos(tilt), np.sin(tilt)
-    cr, sr = np.cos(roll), np.sin(roll)
-    return np.stack([-sr * ct, -cr * ct, -st], axis=-1)
-
-
 def depth_sigma_m(z_m: np.ndarray | float, sigma0_m: float = 0.0012,
                   quad_per_m: float = 0.0019, z0_m: float = 0.4) -> np.ndarray:
     """Axial depth noise of a Kinect-like sensor, metres: ``sigma0 + quad (z - z0)^2``.

@@ -43,9 +43,6 @@ from depthnav.sim.scene import Box, Scene, load_scene
 __all__ = ["DemoResult", "ObjectSighting", "bin_pixels", "depth_view_rgb", "part_group",
            "run_demo", "save_demo_files"]
 
-SCAN_NAMES = ("exact", "no_floor_removal", "column")
-
-
 @dataclass(frozen=True)
 class ObjectSighting:
     """What each sensor saw of one scene object.

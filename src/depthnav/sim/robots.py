@@ -357,7 +357,6 @@ class RobotSim:
         self._cands = _band_prims(scene, spec) if scene is not None else np.zeros(0, np.int64)
         if scene is not None:
             self._prims = kernel_prims(scene)
-        self._fp = spec.footprint_array
         e = spec.odometry if noise else OdometryErrors()
         r = spec.wheel_radius_m
         self._r_true = (r * (1 + e.wheel_radius_left_frac), r * (1 + e.wheel_radius_right_frac))

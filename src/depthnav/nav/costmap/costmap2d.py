@@ -228,11 +228,6 @@ class Costmap2D:
             i0, j0, i1, j1 = window
             self.data[j0:j1, i0:i1] = self.default_value
 
-    def resize(self, geometry: GridGeometry) -> None:
-        """Adopt a new geometry; all cells become default_value."""
-        self._geometry = geometry
-        self.data = np.full(geometry.shape, self.default_value, dtype=np.uint8)
-
     def update_origin(self, new_origin_x_m: float, new_origin_y_m: float) -> None:
         """Move an axis-aligned grid (costmap_2d updateOrigin): keep the overlap, reset the rest.
 

@@ -125,7 +125,6 @@ class InflationLayer:
         self.inscribed_radius_m = require_positive("inscribed_radius_m", inscribed_radius_m,
                                                    allow_zero=True)
         self._kernel: _Kernel | None = None
-        self._resolution_m: float | None = None
         self.kernel_builds = 0
 
     def set_inscribed_radius(self, inscribed_radius_m: float) -> None:
@@ -148,7 +147,7 @@ class InflationLayer:
         return self._kernel.lut
 
     def match_size(self, master: Costmap2D) -> None:
-        self._resolution_m = master.resolution_m
+        """Nothing to resize: the kernel is keyed by resolution and rebuilt when it changes."""
 
     def update_bounds(self, robot_pose: Pose2D, bounds: Bounds) -> Bounds:
         # costmap_2d grows the window by the inflation radius so that obstacles changed
