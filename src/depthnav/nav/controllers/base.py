@@ -5,7 +5,6 @@ Frames: every pose, plan and costmap handed to a controller is in one planar wor
 are in the robot's base frame (x forward, y left; ``wz`` counter-clockwise).
 """
 
-from __future__ import annotations
 
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple, Protocol, runtime_checkable
