@@ -140,8 +140,8 @@ class ConvertReport:
                 lines.append(f"         {n}")
         if self.cliff_points:
             lines.append(f"cliff:   {self.cliff_points} points")
-        for t, n in sorted(self.not_copied.items()):
-            lines.append(f"warning: {t}: {n} messages not copied")
+        for topic, count in sorted(self.not_copied.items()):
+            lines.append(f"warning: {topic}: {count} messages not copied")
         for w in self.warnings:
             lines.append(f"warning: {w}")
         for p in self.problems[:10]:
@@ -336,8 +336,9 @@ def convert_source(
     if out.exists() and not force:
         raise InputError(f"output {out} exists; use --force to overwrite it")
     own = not isinstance(source, DepthSource)
-    src = (open_depth_source(source, topic=topic, depth_scale=depth_scale, camera=camera,
-                             skip_bad=skip_bad) if own else source)
+    src: Any = (source if isinstance(source, DepthSource) else
+                open_depth_source(source, topic=topic, depth_scale=depth_scale, camera=camera,
+                                  skip_bad=skip_bad))
     try:
         check_not_input(src.input_paths, out)
         return _run(src, out, fmt, scan_config=scan_config, mount=mount, calibrator=calibrator,
@@ -349,7 +350,7 @@ def convert_source(
             src.close()
 
 
-def _run(src: DepthSource, out: Path, fmt: Any, *, scan_config: ScanConfig,
+def _run(src: Any, out: Path, fmt: Any, *, scan_config: ScanConfig,
          mount: SensorMount | None, calibrator: Any, out_topic: str, copy_topics: bool,
          cliff: Any, view: bool, force: bool, progress: bool, writer_cls: Any,
          debug_period_ns: int = 0) -> ConvertReport:
@@ -393,7 +394,7 @@ def _run(src: DepthSource, out: Path, fmt: Any, *, scan_config: ScanConfig,
     return report
 
 
-def _loop(src: DepthSource, out: Path, report: ConvertReport, *, writer_cls: Any, force: bool,
+def _loop(src: Any, out: Path, report: ConvertReport, *, writer_cls: Any, force: bool,
           events: Any, mount: SensorMount | None, calibrators: Any, cliffs: Any,
           converters: _Converters, out_topic: str, copy_topics: bool, view: bool,
           calibrating: bool, scan_frame: str, dt_ns: int, bar: Any,

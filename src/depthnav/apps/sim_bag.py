@@ -159,6 +159,7 @@ def run_folder_to_bag(run_dir: str | Path, out_path: str | Path, force: bool = F
                 arr = read_depth_file(run / depth_files[i])
                 w.write_msg(SIM_TOPICS["depth"], "sensor_msgs/msg/Image",
                             f.image(arr, "16UC1", t, optical), t)
+                assert camera is not None  # depth frames come with camera_info.yaml
                 w.write_msg(SIM_TOPICS["camera_info"], "sensor_msgs/msg/CameraInfo",
                             f.camera_info(camera, t, optical), t)
             elif kind == "odom":
@@ -185,8 +186,10 @@ def run_folder_to_bag(run_dir: str | Path, out_path: str | Path, force: bool = F
                               angular=vec(x=0.0, y=0.0, z=float(cmd["w"][i])))
                 w.write_msg(SIM_TOPICS["cmd_vel"], "geometry_msgs/msg/Twist", msg, t)
             elif kind in scans:
+                sc = scans[kind]
+                assert sc is not None
                 w.write_msg(SIM_TOPICS[kind], "sensor_msgs/msg/LaserScan",
-                            f.laser_scan(_laser_scan(scans[kind], i, t)), t)
+                            f.laser_scan(_laser_scan(sc, i, t)), t)
         counts = dict(w.counts)
     return counts
 

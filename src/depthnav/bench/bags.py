@@ -85,6 +85,7 @@ def write_synthetic_bag(path: str | Path, n_frames: int, *, rate_hz: float = 30.
         for i in range(n_frames):
             t = START_NS + i * dt
             if compressed:
+                assert payloads is not None
                 fmt, data = payloads[i % len(base)]
                 msg = f.compressed_image(fmt, data, t, OPTICAL_FRAME)
             else:

@@ -24,6 +24,7 @@ import platform
 import sys
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -232,7 +233,7 @@ def run_sweep(*, heights=HEIGHTS_M, tilts=TILTS_DEG, rolls=ROLLS_DEG, scenes=SCE
     rng = np.random.default_rng(seed)
     o3d = _open3d() if open3d else None
     combos = [(h, t, r, s) for h in heights for t in tilts for r in rolls for s in scenes]
-    it = combos
+    it: Any = combos
     if progress:
         from tqdm import tqdm
 
@@ -260,7 +261,7 @@ def run_sweep(*, heights=HEIGHTS_M, tilts=TILTS_DEG, rolls=ROLLS_DEG, scenes=SCE
         # a confident wrong answer: status ok, but not the floor
         wrong = res.status == "ok" and (abs(eh) > 0.05 or abs(et) > 2.0)
         case = SweepCase(h, t, r, s, cover, res.status, eh, et, er, sh, st, sr, wrong, ms)
-        if o3d is not None and res.candidate_count >= 3:
+        if o3d is not None and res.candidate_count >= 3 and res.candidate_mask is not None:
             case.o3d_err_height_m, case.o3d_err_tilt_deg, case.o3d_ms = _open3d_case(
                 o3d, camera, depth, res.candidate_mask, true)
         out.append(case)
@@ -340,7 +341,7 @@ def format_table(cases: list[SweepCase]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    kw = {}
+    kw: dict[str, Any] = {}
     if args.quick:
         kw = {"heights": (0.4, 1.0, 1.5), "tilts": (10.0, 30.0), "rolls": (0.0, 3.0)}
     t0 = time.perf_counter()

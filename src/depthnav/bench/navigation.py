@@ -58,6 +58,7 @@ def dwa_fixture(discretize_by_time: bool = False):
     local = build_costmap(cfg.local_costmap, None, ("scan",))
     pose = (0.6, 0.05, 0.1)
     laser = Laser(scene, LaserConfig())
+    assert spec.laser is not None  # ReMeDi carries a laser
     lx, ly, lyaw = spec.laser.world_pose(pose)
     scan = laser.scan(lx, ly, spec.laser.z_m, lyaw, noise=False)
     for ly_ in local.obstacle_layers:
@@ -117,6 +118,7 @@ def _time_local_costmap(n: int, seed: int) -> list[float]:
     rng = np.random.default_rng(seed)
     poses = [(0.2 + 0.01 * i, 0.05 * math.sin(i / 10), 0.1) for i in range(n + 2)]
     feeds = []
+    assert spec.laser is not None  # ReMeDi carries a laser
     for p in poses:
         lx, ly, lyaw = spec.laser.world_pose(p)
         scan = laser.scan(lx, ly, spec.laser.z_m, lyaw, noise=True, rng=rng)

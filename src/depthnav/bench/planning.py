@@ -30,6 +30,7 @@ import platform
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -60,7 +61,7 @@ def _default_map() -> Path:
     return Path("../shared/data") / DEFAULT_MAP
 
 
-def _time(fn: Callable[[], object], repeats: int, warmup: int = 1) -> np.ndarray:
+def _time(fn: Callable[..., object], repeats: int, warmup: int = 1) -> np.ndarray:
     for _ in range(warmup):
         fn()
     out = np.empty(repeats)
@@ -153,7 +154,7 @@ def run(args: argparse.Namespace) -> int:
         costmaps[label] = lc
         infl = lc.layers_of(InflationLayer)[0]
         cm = lc.costmap
-        static_costs = lc.layers[0].costs
+        static_costs = lc.layers[0].costs  # type: ignore[attr-defined]  # the static layer
 
         def inflate_once(cm=cm, infl=infl, static_costs=static_costs) -> None:
             cm.data[...] = static_costs
@@ -175,12 +176,14 @@ def run(args: argparse.Namespace) -> int:
     cells = np.argwhere(passable)
     a = cells[np.argmin(cells.sum(axis=1))]
     b = cells[np.argmax(cells.sum(axis=1))]
-    start = (*map(float, cm.cell_to_world(a[1], a[0])), 0.0)
-    goal = (*map(float, cm.cell_to_world(b[1], b[0])), 0.0)
+    sx, sy = map(float, cm.cell_to_world(a[1], a[0]))
+    ex, ey = map(float, cm.cell_to_world(b[1], b[0]))
+    start, goal = (sx, sy, 0.0), (ex, ey, 0.0)
 
-    dij = make_planner("dijkstra", pcfg)
-    ast = make_planner("astar", pcfg)
-    ast4 = make_planner("astar", GlobalPlannerConfig(connectivity=4))
+    # the concrete planners (their last_visited and full_potential are not in the protocol)
+    dij: Any = make_planner("dijkstra", pcfg)
+    ast: Any = make_planner("astar", pcfg)
+    ast4: Any = make_planner("astar", GlobalPlannerConfig(connectivity=4))
     p_dij = dij.plan(cm, start, goal)
     n_dij = dij.last_visited
     p8 = ast.plan(cm, start, goal)
@@ -277,11 +280,11 @@ def run(args: argparse.Namespace) -> int:
                               footprint=SQUARE, footprint_padding_m=0.0, update_frequency_hz=4.0)
     olay = ObstacleLayer(ObstacleLayerConfig(observation_sources=srcs))
     local = LayeredCostmap(local_cfg, [olay, InflationLayer(InflationLayerConfig(0.8, 3.0))])
-    k = [0]
+    tick = [0]
 
     def local_update() -> None:
-        k[0] += 1
-        dx = 0.01 * (k[0] % 50)
+        tick[0] += 1
+        dx = 0.01 * (tick[0] % 50)
         olay.add_scan("scan", laser, (robot[0] + 0.2, robot[1], 0.3, robot[2]))
         olay.add_scan("scan2", depth, (robot[0] + 0.1, robot[1], 0.6, robot[2]))
         local.update_map((robot[0] + dx, robot[1], robot[2]))

@@ -6,6 +6,7 @@ import argparse
 import math
 import sys
 from dataclasses import replace
+from typing import Any
 
 from depthnav.core.errors import ConfigError, InputError
 
@@ -188,9 +189,9 @@ def _stream(args, source, camera, prior, config) -> int:
 
     tcfg = TrackerConfig(window=args.window, method="median" if args.median else "mean")
     tracker = None
-    estimates = []
+    estimates: list[Any] = []
     bad: list[str] = []
-    last = None
+    last: tuple[Any, Any] | None = None
     n = source.count
     every = 1 if (n is None or n <= _LIST_MAX) else max(1, n // _LIST_MAX)
     print(f"{source.describe()}")
@@ -233,6 +234,7 @@ def _stream(args, source, camera, prior, config) -> int:
             print(f"  {b}")
         if len(bad) > 20:
             print(f"  ... and {len(bad) - 20} more")
+    assert last is not None  # at least one frame was read
     f, est = last
     if args.debug_image:
         from depthnav.viz.calibration import calibration_debug_image
@@ -250,6 +252,7 @@ def _stream(args, source, camera, prior, config) -> int:
         print("no estimate: no frame had a usable floor", file=sys.stderr)
         return 1
     m = est.mount
+    assert m is not None  # a tracked estimate has a mount
     print(f"estimate ({est.window_count} frames in the window, {tcfg.method}): "
           f"height {m.height_m:.4f} m +- {est.height_std_m * 1000:.1f} mm, "
           f"tilt {m.tilt_deg:.3f} +- {math.degrees(est.tilt_std_rad):.3f} deg, "

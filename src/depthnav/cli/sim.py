@@ -207,7 +207,7 @@ def run_drive(args: argparse.Namespace) -> int:
 
     if bar is not None:
         def progress(t_s: float) -> None:
-            bar.update(min(t_s, bar.total) - bar.n)
+            bar.update(min(t_s, float(bar.total or 0.0)) - bar.n)
     try:
         if to_bag:
             with tempfile.TemporaryDirectory(prefix=".depthnav-run.", dir=out.parent) as td:

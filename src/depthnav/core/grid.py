@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from depthnav.core.errors import ConfigError, InputError, OutOfBounds
 from depthnav.core.validate import require_finite, require_positive
@@ -98,7 +99,7 @@ class GridGeometry:
         return self.origin_yaw_rad == 0.0
 
     # -- conversions ------------------------------------------------------------------
-    def world_to_grid(self, x_m: np.ndarray, y_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def world_to_grid(self, x_m: ArrayLike, y_m: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """World metres -> continuous grid coordinates in cells (cell ix spans [ix, ix+1))."""
         x = np.asarray(x_m, dtype=np.float64) - self.origin_x_m
         y = np.asarray(y_m, dtype=np.float64) - self.origin_y_m
@@ -116,7 +117,7 @@ class GridGeometry:
             x, y = c * x - s * y, s * x + c * y
         return x + self.origin_x_m, y + self.origin_y_m
 
-    def world_to_cell(self, x_m: np.ndarray, y_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def world_to_cell(self, x_m: ArrayLike, y_m: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """World metres -> integer cell indices ``(ix, iy)`` (int64, floor; may be off-grid).
 
         Use :meth:`in_bounds` on the result, or :meth:`world_to_cell_checked`.
@@ -146,7 +147,7 @@ class GridGeometry:
         iy = np.asarray(iy)
         return (ix >= 0) & (ix < self.width) & (iy >= 0) & (iy < self.height)
 
-    def contains(self, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
+    def contains(self, x_m: ArrayLike, y_m: ArrayLike) -> np.ndarray:
         """Boolean mask of world points that fall on the grid."""
         return self.in_bounds(*self.world_to_cell(x_m, y_m))
 
@@ -247,7 +248,7 @@ class OccupancyGrid:
     def shape(self) -> tuple[int, int]:
         return (self.height, self.width)
 
-    def world_to_cell(self, x_m: np.ndarray, y_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def world_to_cell(self, x_m: ArrayLike, y_m: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """See :meth:`GridGeometry.world_to_cell`."""
         return self.geometry.world_to_cell(x_m, y_m)
 
@@ -258,7 +259,7 @@ class OccupancyGrid:
     def in_bounds(self, ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
         return self.geometry.in_bounds(ix, iy)
 
-    def value_at(self, x_m: np.ndarray, y_m: np.ndarray, outside: int = UNKNOWN) -> np.ndarray:
+    def value_at(self, x_m: ArrayLike, y_m: ArrayLike, outside: int = UNKNOWN) -> np.ndarray:
         """Cell values at world points (int8); points off the grid give ``outside``."""
         ix, iy = self.world_to_cell(x_m, y_m)
         ok = self.in_bounds(ix, iy)

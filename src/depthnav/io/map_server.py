@@ -144,8 +144,9 @@ def _read_image_channels(image_path: Path) -> tuple[np.ndarray, np.ndarray | Non
     from PIL import Image, UnidentifiedImageError
 
     try:
-        with Image.open(image_path) as im:
-            im.load()
+        with Image.open(image_path) as opened:
+            opened.load()
+            im: Image.Image = opened
             mode = im.mode
             if mode == "1":
                 im = im.convert("L")

@@ -9,6 +9,7 @@ from __future__ import annotations
 import io
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -41,7 +42,7 @@ def write_scan(path: str | Path, scan: LaserScan) -> None:
             buf.write(f"{i},{a:.9f},{float(r):.6f}\n")
         atomic_write_text(p, buf.getvalue())
     elif suffix == ".npz":
-        meta = {k: np.float64(getattr(scan, k)) for k in _META}
+        meta: dict[str, Any] = {k: np.float64(getattr(scan, k)) for k in _META}
         with atomic_path(p) as tmp, open(tmp, "wb") as fh:
             np.savez(
                 fh, ranges=scan.ranges, intensities=scan.intensities,
@@ -62,10 +63,10 @@ def read_scan(path: str | Path) -> LaserScan:
         return LaserScan.from_dict(json.loads(p.read_text()))
     if suffix == ".npz":
         with np.load(p) as z:
-            stamp = int(z["stamp_ns"])
+            stamp_npz = int(z["stamp_ns"])
             return LaserScan(
                 ranges=z["ranges"], intensities=z["intensities"], frame_id=str(z["frame_id"]),
-                stamp=None if stamp < 0 else stamp, **{k: float(z[k]) for k in _META},
+                stamp=None if stamp_npz < 0 else stamp_npz, **{k: float(z[k]) for k in _META},
             )
     if suffix == ".csv":
         meta: dict[str, str] = {}
@@ -76,7 +77,8 @@ def read_scan(path: str | Path) -> LaserScan:
                 meta[k] = v
             elif line and line[0].isdigit():
                 ranges.append(float(line.split(",")[2]))
-        stamp = None if meta.get("stamp_ns", "None") == "None" else int(meta["stamp_ns"])
+        stamp = (None if meta.get("stamp_ns", "None") == "None"
+                             else int(meta["stamp_ns"]))
         return LaserScan(ranges=np.array(ranges, np.float32), frame_id=meta.get("frame_id", ""),
-                         stamp=stamp, **{k: float(meta[k]) for k in _META})
+                         stamp=stamp, **{k: float(meta[k]) for k in _META})  # type: ignore[arg-type]
     raise InputError(f"unsupported scan file {suffix!r}")

@@ -383,7 +383,7 @@ class BagSource(DepthSource):
         depth_topic = self.stream.topic
         info_topic = self.info_topic
         topics = None if copy_others else [t for t in (depth_topic, info_topic) if t]
-        cache: dict[bytes, CameraModel] = {}
+        cache: dict[tuple, CameraModel] = {}
         prev: tuple[int, CameraModel] | None = None  # (stamp, camera) of the last info
         pending: collections.deque = collections.deque()
         frames_seen = 0

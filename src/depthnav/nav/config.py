@@ -37,7 +37,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields, replace
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, overload
 
 from depthnav.core.errors import ConfigError
 from depthnav.core.validate import require_positive
@@ -107,6 +107,14 @@ class _Reader:
                 self.used.add(k)
                 return self.data[k]
         return None
+
+    @overload
+    def num(self, keys: str | tuple[str, ...], default: float, *,
+            lo: float | None = None, allow_inf: bool = False) -> float: ...
+
+    @overload
+    def num(self, keys: str | tuple[str, ...], default: None, *,
+            lo: float | None = None, allow_inf: bool = False) -> float | None: ...
 
     def num(self, keys: str | tuple[str, ...], default: float | None, *,
             lo: float | None = None, allow_inf: bool = False) -> float | None:
@@ -639,9 +647,9 @@ def nav_config_from_mapping(tree: Mapping[str, Any], *, source: str = "",
         "clearing_rotation_allowed": r.bool_("clearing_rotation_allowed", True),
         "max_planning_retries": r.int_("max_planning_retries", -1),
     }
-    defaults = {f.name: f.default for f in fields(MoveBaseParams)}
+    defaults: dict[str, Any] = {f.name: f.default for f in fields(MoveBaseParams)}
     for key, fname in _MOVE_BASE_KEYS.items():
-        mb[fname] = r.num(key, defaults[fname], lo=0.0)
+        mb[fname] = r.num(key, float(defaults[fname]), lo=0.0)
     r.ignore(*_MOVE_BASE_NO_EFFECT)
     costmaps = {}
     for ns in ("global_costmap", "local_costmap"):
@@ -658,8 +666,8 @@ def nav_config_from_mapping(tree: Mapping[str, Any], *, source: str = "",
     mb["recovery_behaviors"] = _recoveries(r, mb, tree, circ, warnings)
     rot = _Reader(tree.get("rotate_recovery") or {}, "rotate_recovery", warnings)
     r.ignore("rotate_recovery")
-    rot_src = tree.get("TrajectoryPlannerROS") if isinstance(tree.get("TrajectoryPlannerROS"),
-                                                             Mapping) else {}
+    tp = tree.get("TrajectoryPlannerROS")
+    rot_src: Mapping[str, Any] = tp if isinstance(tp, Mapping) else {}
     mb["rotate_max_vel_radps"] = float(rot_src.get("max_rotational_vel", 1.0))
     mb["rotate_acc_lim_radps2"] = float(rot_src.get("acc_lim_th", 3.2))
     rot.ignore("sim_granularity", "frequency")

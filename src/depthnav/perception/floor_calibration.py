@@ -696,7 +696,7 @@ class FloorCalibrator:
         cand_mask = np.zeros(flat.size, dtype=bool)
         cand_mask[self._cand_flat[sel]] = True
         cand_mask = cand_mask.reshape(cam.shape)
-        base = {"candidate_count": n_cand, "candidate_mask": cand_mask}
+        base: dict[str, Any] = {"candidate_count": n_cand, "candidate_mask": cand_mask}
         if n_cand < cfg.min_floor_points:
             return FloorCalibration(
                 status="too_few_floor_points",

@@ -247,7 +247,7 @@ class FloorTracker:
                     used = True
         v = self._value()
         if v is not None:
-            mount = SensorMount(float(v[0]), float(v[1]), float(v[2]))
+            mount: SensorMount | None = SensorMount(float(v[0]), float(v[1]), float(v[2]))
             source = "tracked"
         else:
             mount = self.prior.nominal

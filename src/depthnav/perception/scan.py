@@ -464,6 +464,7 @@ class DepthToScan:
             g = (t.first_bin, t.n_row_bins, t.gather, t.extra_ptr, t.extra_bin, t.extra_px)
             if t.rays is None:
                 a, b = t.ray_a, t.ray_b
+                assert a is not None and b is not None
                 K.exact_separable(depth, t.rows, inv_scale, h, lo, hi, a[0], a[1], a[2],
                                   b[0], b[1], b[2], *g, rmin * rmin, rmax * rmax, keys, buf)
             else:
@@ -587,6 +588,8 @@ class DepthToScan:
                 usable = (t.b0 <= t.b1)
                 obst &= usable
             else:
+                assert t.rowf is not None and t.zlo is not None and t.zhi is not None
+                assert t.xmin is not None and t.xmax is not None and t.colf is not None
                 x = z * t.rowf[:, None]
                 obst = (z > t.zlo[:, None]) & (z < t.zhi[:, None])
                 in_range = (x >= t.xmin[None, :]) & (x <= t.xmax[None, :])
@@ -606,7 +609,9 @@ class DepthToScan:
             key = np.where(obst & in_range, r, K.KEY_FAR)
             too_close = r < np.float32(self.config.range_min_m)
             if self.config.projection == "column":
-                too_close = (z * self.tables.rowf[:, None]) < self.tables.xmin[None, :]
+                rowf, xmin = self.tables.rowf, self.tables.xmin
+                assert rowf is not None and xmin is not None
+                too_close = (z * rowf[:, None]) < xmin[None, :]
             key = np.where(obst & too_close, K.KEY_CLOSE, key)
             key = np.where(close, K.KEY_CLOSE, key)
             key = np.where(np.isnan(z), K.KEY_NONE, key).astype(np.float32)

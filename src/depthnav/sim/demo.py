@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -183,7 +184,7 @@ def part_group(part: str) -> str:
     return base + "s" if base != name and not base.endswith("s") else base
 
 
-def _scan_config(robot: RobotSpec, **kw: object) -> ScanConfig:
+def _scan_config(robot: RobotSpec, **kw: Any) -> ScanConfig:
     base = ScanConfig(range_min_m=0.5, range_max_m=5.0, obstacle_height_max_m=robot.height_m,
                       output_frame_id="camera_depth_frame")
     return replace(base, **kw)

@@ -60,7 +60,7 @@ def kernel_holes(scene: Scene) -> np.ndarray:
     return np.ascontiguousarray(np.column_stack([a, np.cos(a[:, 4]), np.sin(a[:, 4])]))
 
 
-def cast_rays(scene: Scene, origin: np.ndarray, dirs: np.ndarray, *,
+def cast_rays(scene: Scene, origin: np.ndarray | tuple[float, float, float], dirs: np.ndarray, *,
               prims: np.ndarray | None = None, holes: np.ndarray | None = None) -> Hits:
     """Cast rays from one world point.
 

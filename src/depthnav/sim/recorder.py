@@ -226,10 +226,10 @@ def quaternion_xyzw(rot: np.ndarray) -> list[float]:
     else:
         s = math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1]) * 2
         q = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, s / 4, (m[1, 0] - m[0, 1]) / s]
-    q = np.array(q)
-    if q[3] < 0:
-        q = -q
-    return [float(v) for v in q / np.linalg.norm(q)]
+    qa = np.array(q)
+    if qa[3] < 0:
+        qa = -qa
+    return [float(v) for v in qa / np.linalg.norm(qa)]
 
 
 def _rot_z(yaw: float) -> np.ndarray:
@@ -294,7 +294,12 @@ def record_run(scene: Scene, robot: RobotSpec, commands: TeleopScript | Waypoint
         tmp = w.path
         (tmp / "depth").mkdir()
         t0 = cfg.start_stamp_ns
-        gt, odom, imu_rows, cmd_rows, coll_rows, depth_rows = [], [], [], [], [], []
+        gt: list[tuple] = []
+        odom: list[tuple] = []
+        imu_rows: list[tuple] = []
+        cmd_rows: list[tuple] = []
+        coll_rows: list[tuple] = []
+        depth_rows: list[tuple] = []
         laser_stamps: list[int] = []
         laser_scans: list[LaserScan] = []
         next_depth, next_laser = 0.0, 0.0

@@ -81,7 +81,8 @@ def run_navigation(cfg: NavRunConfig, *, progress: Callable[[float], None] | Non
     if "scan" in topics and spec.laser is None:
         raise ConfigError(f"robot {spec.name!r} has no laser; use --sensors depth")
     rng = np.random.default_rng(cfg.seed)
-    start = tuple(float(v) for v in (cfg.start if cfg.start is not None else scene.start))
+    s0 = cfg.start if cfg.start is not None else scene.start
+    start = (float(s0[0]), float(s0[1]), float(s0[2]))
     if cfg.start_jitter_m > 0 or cfg.start_jitter_rad > 0:
         j = rng.standard_normal(3)
         start = (start[0] + cfg.start_jitter_m * j[0], start[1] + cfg.start_jitter_m * j[1],
@@ -124,7 +125,7 @@ def run_navigation(cfg: NavRunConfig, *, progress: Callable[[float], None] | Non
     # one rate per sensor: scans carry scan_time = 1 / laser_rate_hz (issue 9)
     laser = Laser(scene, LaserConfig(rate_hz=cfg.laser_rate_hz)) if "scan" in topics else None
     camera = None
-    converter = None
+    converter: DepthToScan | None = None
     if "scan2" in topics:
         base_cam = DepthCameraConfig()
         cam_model = _scaled_camera(base_cam.camera, cfg.camera_scale)
@@ -156,7 +157,7 @@ def run_navigation(cfg: NavRunConfig, *, progress: Callable[[float], None] | Non
     tm = {"laser": [0.0, 0], "camera": [0.0, 0], "convert": [0.0, 0], "local_costmap": [0.0, 0],
           "global_costmap": [0.0, 0], "navigator": [0.0, 0]}
 
-    def timed(key: str, fn: Callable[[], Any]) -> Any:
+    def timed(key: str, fn: Callable[..., Any]) -> Any:
         t0 = time.perf_counter()
         out = fn()
         tm[key][0] += time.perf_counter() - t0
@@ -178,6 +179,7 @@ def run_navigation(cfg: NavRunConfig, *, progress: Callable[[float], None] | Non
             lx, ly, lz, lyaw = sim.laser_pose()
             scan = timed("laser", lambda lx=lx, ly=ly, lz=lz, lyaw=lyaw: laser.scan(
                 lx, ly, lz, lyaw, noise=cfg.noise, rng=rng))
+            assert spec.laser is not None  # checked: sensors with scan need a laser
             ex, ey, eyaw = spec.laser.world_pose(tuple(pose_est))
             costmaps.add_scan("scan", scan, (ex, ey, spec.laser.z_m, eyaw), t)
             laser_scans.append((t, scan))
@@ -186,6 +188,7 @@ def run_navigation(cfg: NavRunConfig, *, progress: Callable[[float], None] | Non
             cx, cy, cyaw = sim.camera_pose()
             depth = timed("camera", lambda cx=cx, cy=cy, cyaw=cyaw: camera.render(
                 spec.camera.mount, cx, cy, cyaw, noise=cfg.noise, rng=rng))
+            assert converter is not None  # built with the camera
             scan2 = timed("convert", lambda depth=depth: converter.convert(depth))
             if cfg.depth_inf_as_nan:
                 scan2 = replace(scan2, ranges=np.where(np.isposinf(scan2.ranges), np.nan,

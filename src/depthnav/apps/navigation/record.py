@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -65,7 +66,7 @@ def write_run(result: NavRunResult, out_dir: str | Path, *, force: bool = False,
         for name, scans in (("laser.npz", result.laser_scans),
                             ("depth_scan.npz", result.depth_scans)):
             w.scans(name, [ns(ts) for ts, _ in scans], [sc for _, sc in scans])
-        plans = {f"plan_{i}": p for i, (_, p) in enumerate(result.plans)}
+        plans: dict[str, Any] = {f"plan_{i}": p for i, (_, p) in enumerate(result.plans)}
         np.savez_compressed(tmp / "plans.npz", t_s=np.array([tp for tp, _ in result.plans]),
                             **plans)
         gcm, lcm = result.global_costmap, result.local_costmap

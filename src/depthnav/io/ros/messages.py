@@ -19,7 +19,7 @@ from __future__ import annotations
 import io
 import math
 import struct
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -111,7 +111,7 @@ def decode_image(msg: Any, topic: str | None = None, index: int | None = None):
     buf = np.frombuffer(data, dtype=np.uint8)
     if step != w * dtype.itemsize:
         buf = np.ascontiguousarray(buf.reshape(h, step)[:, : w * dtype.itemsize])
-    order = ">" if msg.is_bigendian else "<"
+    order: Literal[">", "<"] = ">" if msg.is_bigendian else "<"
     arr = buf.view(dtype.newbyteorder(order)).reshape(h, w)
     if msg.is_bigendian:
         arr = arr.astype(dtype)

@@ -103,7 +103,7 @@ class GridView(NamedTuple):
 
     @property
     def shape(self) -> tuple[int, int]:
-        return self.costs.shape  # type: ignore[return-value]
+        return self.costs.shape
 
     def world_to_cell(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         ix = np.floor((np.asarray(x) - self.origin_x_m) / self.resolution_m).astype(np.int64)

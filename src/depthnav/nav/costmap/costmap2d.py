@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from depthnav.core.errors import ConfigError
 from depthnav.core.grid import GridGeometry
@@ -61,7 +62,7 @@ class Bounds:
             max(self.max_x, max_x), max(self.max_y, max_y),
         )
 
-    def expand_points(self, x_m: np.ndarray, y_m: np.ndarray) -> Bounds:
+    def expand_points(self, x_m: ArrayLike, y_m: ArrayLike) -> Bounds:
         x = np.asarray(x_m)
         y = np.asarray(y_m)
         if x.size == 0:
@@ -173,11 +174,11 @@ class Costmap2D:
     def origin_yaw_rad(self) -> float:
         return self._geometry.origin_yaw_rad
 
-    def world_to_cell(self, x_m: np.ndarray, y_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def world_to_cell(self, x_m: ArrayLike, y_m: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """World metres -> (ix, iy) int64 (floor; may be off the grid)."""
         return self._geometry.world_to_cell(x_m, y_m)
 
-    def world_to_grid(self, x_m: np.ndarray, y_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def world_to_grid(self, x_m: ArrayLike, y_m: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         return self._geometry.world_to_grid(x_m, y_m)
 
     def cell_to_world(self, ix: np.ndarray, iy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -210,7 +211,7 @@ class Costmap2D:
         return (i0, j0, i1, j1)
 
     # -- queries ----------------------------------------------------------------------
-    def cost_at(self, x_m: np.ndarray, y_m: np.ndarray,
+    def cost_at(self, x_m: ArrayLike, y_m: ArrayLike,
                 outside: int = NO_INFORMATION) -> np.ndarray:
         """Cost at world points (uint8, vectorised); points off the grid give ``outside``."""
         ix, iy = self.world_to_cell(x_m, y_m)

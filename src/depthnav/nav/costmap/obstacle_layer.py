@@ -228,7 +228,8 @@ class ObstacleLayer:
         src = self.config.source(source)
         if len(sensor_pose) != 4:
             raise ConfigError(f"sensor_pose must be (x, y, z, yaw), got {sensor_pose!r}")
-        pose = tuple(float(v) for v in sensor_pose)
+        pose = (float(sensor_pose[0]), float(sensor_pose[1]), float(sensor_pose[2]),
+                float(sensor_pose[3]))
         if time_s is None:
             time_s = scan.stamp * 1e-9 if scan.stamp is not None else self.last_time_s
         self.last_time_s = max(self.last_time_s, float(time_s))
@@ -247,7 +248,8 @@ class ObstacleLayer:
                    time_s: float = 0.0) -> None:
         """Queue already-projected world-frame returns (x, y) of ``source``."""
         self.config.source(source)
-        pose = tuple(float(v) for v in sensor_pose)
+        pose = (float(sensor_pose[0]), float(sensor_pose[1]), float(sensor_pose[2]),
+                float(sensor_pose[3]))
         self._obs[source] = [_Observation(np.asarray(x_m, np.float64),
                                           np.asarray(y_m, np.float64), pose, float(time_s))]
 

@@ -36,6 +36,7 @@ import logging
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from depthnav.core.errors import NoPathFound, OutOfBounds, StartOccupied
 from depthnav.nav.costmap.costmap2d import FREE_SPACE, LETHAL_OBSTACLE, Costmap2D
@@ -66,7 +67,7 @@ class Potential:
         return self.values < POT_HIGH
 
 
-def _wrap(a: np.ndarray) -> np.ndarray:
+def _wrap(a: ArrayLike) -> np.ndarray:
     return (np.asarray(a) + math.pi) % (2 * math.pi) - math.pi
 
 
@@ -158,8 +159,8 @@ class GlobalPlannerBase:
     def _pose_cell(costmap: Costmap2D, pose: tuple[float, float, float], what: str,
                    ) -> tuple[int, int, float, float]:
         x, y = float(pose[0]), float(pose[1])
-        gx, gy = costmap.world_to_grid(x, y)
-        gx, gy = float(gx), float(gy)
+        gxa, gya = costmap.world_to_grid(x, y)
+        gx, gy = float(gxa), float(gya)
         ix, iy = math.floor(gx), math.floor(gy)
         if not (0 <= ix < costmap.size_x and 0 <= iy < costmap.size_y):
             raise OutOfBounds(
@@ -276,7 +277,7 @@ class GlobalPlannerBase:
         if (gix, giy) == self._pose_cell(costmap, goal_pose, "goal")[:2]:
             xy[-1] = (float(goal_pose[0]), float(goal_pose[1]))
         yaw = apply_orientation(xy, float(start_pose[2]), float(goal_pose[2]),
-                                cfg.orientation_mode, cfg.orientation_window_size)
+                                str(cfg.orientation_mode), cfg.orientation_window_size)
         cix, ciy = costmap.world_to_cell(xy[:, 0], xy[:, 1])
         return Path(np.column_stack([xy, yaw]), frame_id="map", cost=goal_cost,
                     planner=self.name, cells=np.stack([cix, ciy], axis=1))
