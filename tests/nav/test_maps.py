@@ -63,12 +63,25 @@ def test_negated_benchmark_map_marks_the_white_blobs_occupied(shared_data):
     pix = np.asarray(Image.open(yp.with_suffix(".pgm")))
     # negate: 1 -> white (255) is occupied, black free; and the image is flipped vertically
     np.testing.assert_array_equal(grid.data == 100, (pix == 255)[::-1])
-    assert (grid.data == 100).mean() == pytest.approx(0.2061, abs=1e-3)
+    # independent truth: map_server's trinary rule on the raw pixels (negate: p = pix / 255)
+    doc = yaml.safe_load(yp.read_text())
+    p = pix.astype(float)[::-1] / 255.0
+    assert (grid.data == 100).mean() == pytest.approx((p > doc["occupied_thresh"]).mean(),
+                                                      abs=0.0)
+    assert 0.0 < (grid.data == 100).mean() < 1.0
 
 
 def test_turtlebot3_map_unknown_fraction_and_rotated_stata_origin(shared_data):
-    tb = load_map(shared_data / "maps" / "turtlebot3" / "map.yaml")
-    assert (tb.data == -1).mean() == pytest.approx(0.941, abs=2e-3)
+    tb_yaml = shared_data / "maps" / "turtlebot3" / "map.yaml"
+    tb = load_map(tb_yaml)
+    # independent truth: map_server's trinary rule, p = (255 - pix) / 255 without negate
+    doc = yaml.safe_load(tb_yaml.read_text())
+    pix = np.asarray(Image.open(tb_yaml.with_name(doc["image"])).convert("L"), float)[::-1]
+    p = (255.0 - pix) / 255.0
+    unknown = (p >= doc["free_thresh"]) & (p <= doc["occupied_thresh"])
+    np.testing.assert_array_equal(tb.data == -1, unknown)
+    np.testing.assert_array_equal(tb.data == 100, p > doc["occupied_thresh"])
+    assert 0.5 < unknown.mean() < 1.0  # mostly unexplored around the TurtleBot3 world
     stata = load_map(shared_data / "maps" / "mit" / "stata_basement.yaml")
     assert stata.origin[2] == pytest.approx(3.14)
     # the grid's x axis points along yaw 3.14: cell (10, 0) lies ~0.5 m in -x of the origin

@@ -57,13 +57,42 @@ def test_floor_depth_for_other_mounts(h, tilt):
     assert np.all(np.isinf(z[~fin]))
 
 
+
+def _independent_floor_rays(camera, height_m, tilt_rad, roll_rad, pixel_rays=None):
+    """Floor-frame rays built by hand, not with the production ``floor_rays``: the rows of
+    R (floor axes in optical coordinates) are up = (-sin r cos t, -cos r cos t, -sin t)
+    (tilt t down, roll r right side down), left = (-cos r, sin r, 0) (horizontal, so
+    orthogonal to the optical axis' vertical plane), forward = left x up."""
+    ct, st, cr, sr = math.cos(tilt_rad), math.sin(tilt_rad), math.cos(roll_rad), math.sin(roll_rad)
+    up = np.array([-sr * ct, -cr * ct, -st])
+    left = np.array([-cr, sr, 0.0])
+    fwd = np.cross(left, up)
+    if pixel_rays is None:
+        v, u = np.mgrid[0:camera.height, 0:camera.width].astype(float)
+        pixel_rays = np.stack([(u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy,
+                               np.ones_like(u)], axis=-1)
+    return pixel_rays @ np.stack([fwd, left, up]).T
+
+
+def test_independent_rays_are_a_rotation_of_the_pinhole_rays():
+    r = _independent_floor_rays(SMALL, 1.0, math.radians(25.0), math.radians(4.0))
+    v, u = np.mgrid[0:SMALL.height, 0:SMALL.width].astype(float)
+    norm = np.sqrt(((u - SMALL.cx) / SMALL.fx) ** 2 + ((v - SMALL.cy) / SMALL.fy) ** 2 + 1)
+    np.testing.assert_allclose(np.linalg.norm(r, axis=-1), norm, rtol=1e-12)
+    # the optical axis points forward and down by the tilt, with no sideways part, and the
+    # production rotation agrees with the hand-built one
+    t, rr = math.radians(25.0), math.radians(4.0)
+    axis = _independent_floor_rays(SMALL, 1.0, t, rr, np.array([[0.0, 0.0, 1.0]]))[0]
+    np.testing.assert_allclose(axis, [math.cos(t), 0.0, -math.sin(t)], atol=1e-12)
+    from depthnav.geometry.rays import floor_rays
+
+    np.testing.assert_allclose(floor_rays(SMALL, SensorMount(1.0, t, rr)), r, atol=1e-12)
+
 def test_floor_with_roll_matches_the_mount_plane():
     """With roll, a pixel's floor depth is -h / ray_z of its floor-frame ray."""
     scene = _scene(FAR_BOX)
     mount = SensorMount.from_degrees(0.8, 20.0, 3.0)
-    from depthnav.geometry.rays import floor_rays
-
-    rays = floor_rays(SMALL, mount)
+    rays = _independent_floor_rays(SMALL, 0.8, math.radians(20.0), math.radians(3.0))
     expect = np.where(rays[..., 2] < 0, 0.8 / -np.minimum(rays[..., 2], -1e-300), np.inf)
     z = _cam(scene, SMALL).hits(mount).t
     assert np.allclose(z, expect, rtol=1e-9)
@@ -233,14 +262,13 @@ def _reference_render(scene, origin, dirs):
     ("table_room", (0.1, 0.0, 0.0)), ("table_room", (3.0, 1.0, -2.5)),
     ("hospital", (8.0, 1.1, 1.4)), ("two_rooms_door", (1.0, 2.0, 0.1))])
 def test_kernel_matches_a_numpy_reference(scene_name, pose):
-    from depthnav.geometry.rays import floor_rays
     from depthnav.sim import load_scene
 
     scene = load_scene(scene_name)
     mount = SensorMount.from_degrees(1.25, 30.0, 2.0)
     hits = _cam(scene, SMALL).hits(mount, *pose)
     c, s = math.cos(pose[2]), math.sin(pose[2])
-    r = floor_rays(SMALL, mount)
+    r = _independent_floor_rays(SMALL, 1.25, math.radians(30.0), math.radians(2.0))
     world = np.stack([c * r[..., 0] - s * r[..., 1], s * r[..., 0] + c * r[..., 1], r[..., 2]],
                      axis=-1)
     t_ref, part_ref = _reference_render(scene, (pose[0], pose[1], 1.25), world)
@@ -275,12 +303,11 @@ def test_floor_only_frames_give_no_obstacle_for_any_mount(h, tilt, roll, yaw, no
 
 def test_distorted_camera_rays_follow_the_lens_model():
     """With plumb_bob distortion every pixel is ray cast along its undistorted ray."""
-    from depthnav.geometry.rays import floor_rays
-
     cam = CameraModel(160, 120, 142.575, 142.575, 79.5, 59.5, distortion=(0.1, -0.05, 0, 0, 0))
     mount = SensorMount.from_degrees(0.9, 35.0)
     z = _cam(_scene(FAR_BOX), cam).hits(mount).t
-    rz = floor_rays(cam, mount)[..., 2]
+    # the lens model's undistorted pixel rays, rotated by hand (not by floor_rays)
+    rz = _independent_floor_rays(cam, 0.9, math.radians(35.0), 0.0, cam.pixel_rays)[..., 2]
     expect = np.where(rz < 0, 0.9 / -np.minimum(rz, -1e-300), np.inf)
     assert np.allclose(z, expect, rtol=1e-9)
     plain = _cam(_scene(FAR_BOX), SMALL).hits(mount).t

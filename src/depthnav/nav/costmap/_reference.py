@@ -6,8 +6,6 @@ import math
 
 import numpy as np
 
-from depthnav.nav.costmap.inflation_layer import inflation_cost
-
 __all__ = ["bresenham_cells", "inflation_reference"]
 
 
@@ -44,17 +42,33 @@ def bresenham_cells(x0: int, y0: int, x1: int, y1: int, max_length: float) -> li
     return out
 
 
+def _compute_cost_reference(distance_cells: float, resolution_m: float,
+                            inscribed_radius_m: float, cost_scaling_factor: float) -> int:
+    """costmap_2d ``InflationLayer::computeCost``, written out again from its source
+    (independent of the production :func:`~depthnav.nav.costmap.inflation_layer.inflation_cost`):
+    0 cells -> LETHAL 254; within the inscribed radius -> 253; beyond,
+    ``(unsigned char)((253 - 1) * exp(-k * (d * res - inscribed)))``."""
+    if distance_cells == 0:
+        return 254
+    d_m = distance_cells * resolution_m
+    if d_m <= inscribed_radius_m:
+        return 253
+    return int((253 - 1) * math.exp(-cost_scaling_factor * (d_m - inscribed_radius_m)))
+
+
 def inflation_reference(data: np.ndarray, resolution_m: float, inflation_radius: float,
                         inscribed_radius_m: float, cost_scaling_factor: float) -> np.ndarray:
-    """Inflation with scipy's exact EDT and costmap_2d's formula (unknown cells untouched
-    unless the cost is >= INSCRIBED)."""
-    from scipy import ndimage
-
+    """Inflation with scipy's exact EDT and costmap_2d's formula per cell (unknown cells
+    untouched unless the cost is >= INSCRIBED)."""
+    from scipy import ndimage  # scipy is a core dependency; imported here to keep it lazy
 
     d = ndimage.distance_transform_edt(data != 254)
     r = int(max(0.0, math.ceil(inflation_radius / resolution_m - 1e-9)))
-    cost = np.where(d <= r, inflation_cost(d * resolution_m, inscribed_radius_m,
-                                           cost_scaling_factor), 0).astype(np.uint8)
+    cost = np.zeros(data.shape, dtype=np.uint8)
+    for (iy, ix), dc in np.ndenumerate(d):
+        if dc <= r:
+            cost[iy, ix] = _compute_cost_reference(float(dc), resolution_m, inscribed_radius_m,
+                                                   cost_scaling_factor)
     out = data.copy()
     unk = data == 255
     take = ~unk & (cost > data)
