@@ -319,3 +319,13 @@ def test_tum_frame_calibrates_to_a_plausible_floor(shared_data):
         assert res.height_std_m < 0.01 and math.degrees(res.tilt_std_rad) < 0.5
         rows = np.nonzero(res.inlier_mask.any(axis=1))[0]
         assert rows.max() >= 440  # the floor fills the bottom rows
+
+
+def test_status_is_an_enum_that_still_compares_as_text():
+    from depthnav.perception.floor_calibration import CalibrationStatus, FloorCalibration
+
+    r = FloorCalibration(status="ambiguous")
+    assert r.status is CalibrationStatus.AMBIGUOUS and r.status == "ambiguous"
+    assert r.to_dict()["status"] == "ambiguous" and type(r.to_dict()["status"]) is str
+    with pytest.raises(ConfigError, match="status must be one of"):
+        FloorCalibration(status="fine")

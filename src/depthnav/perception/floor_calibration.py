@@ -54,11 +54,11 @@ frame of the wrong size or dtype raises :class:`InputError`.
 
 from __future__ import annotations
 
-import functools
 import logging
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
+from enum import StrEnum
 from typing import Any
 
 import numpy as np
@@ -79,6 +79,7 @@ from depthnav.perception import _ransac
 
 __all__ = [
     "STATUSES",
+    "CalibrationStatus",
     "FloorCalibration",
     "FloorCalibrationConfig",
     "FloorCalibrator",
@@ -91,7 +92,16 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-STATUSES = ("ok", "too_few_floor_points", "ambiguous", "ill_conditioned")
+class CalibrationStatus(StrEnum):
+    """Outcome of one calibration (a ``str``: compares equal to its value)."""
+
+    OK = "ok"
+    TOO_FEW_FLOOR_POINTS = "too_few_floor_points"
+    AMBIGUOUS = "ambiguous"
+    ILL_CONDITIONED = "ill_conditioned"
+
+
+STATUSES = tuple(s.value for s in CalibrationStatus)
 
 _HALF_PI = math.pi / 2
 
@@ -495,8 +505,9 @@ class FloorCalibration:
 
     Attributes
     ----------
-    status : str
-        ``"ok"``, ``"too_few_floor_points"``, ``"ambiguous"`` or ``"ill_conditioned"``.
+    status : CalibrationStatus
+        ``"ok"``, ``"too_few_floor_points"``, ``"ambiguous"`` or ``"ill_conditioned"`` (a
+        :class:`CalibrationStatus`; plain strings are accepted and converted).
     message : str
         One line explaining the status.
     height_m, tilt_rad, roll_rad : float
@@ -522,7 +533,7 @@ class FloorCalibration:
         Pixels (grid positions only) that were candidates / inliers, for debug images.
     """
 
-    status: str
+    status: CalibrationStatus
     message: str = ""
     height_m: float = math.nan
     tilt_rad: float = math.nan
@@ -540,6 +551,13 @@ class FloorCalibration:
     below_count: int = 0
     candidate_mask: np.ndarray | None = field(default=None, repr=False, compare=False)
     inlier_mask: np.ndarray | None = field(default=None, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        try:
+            object.__setattr__(self, "status", CalibrationStatus(self.status))
+        except ValueError:
+            raise ConfigError(f"status must be one of {', '.join(STATUSES)}, "
+                              f"got {self.status!r}") from None
 
     @property
     def ok(self) -> bool:
@@ -569,7 +587,7 @@ class FloorCalibration:
             return float(x) if math.isfinite(x) else None
 
         return {
-            "status": self.status, "message": self.message,
+            "status": self.status.value, "message": self.message,
             "height_m": num(self.height_m), "tilt_rad": num(self.tilt_rad),
             "roll_rad": num(self.roll_rad),
             "tilt_deg": num(math.degrees(self.tilt_rad)),
@@ -582,6 +600,55 @@ class FloorCalibration:
             "planes": [vars(p) for p in self.planes],
             "below_count": self.below_count, "iterations": self.iterations,
         }
+
+
+
+# ---------------------------------------------------------------------- stage results
+@dataclass(frozen=True)
+class _Candidates:
+    """Stage 1: the frame's floor candidates (grid pixels with a floor-like depth)."""
+
+    encoding: str
+    depth_scale: float | None
+    quantum: float  # depth step of a 16UC1 frame, metres (0 for 32FC1)
+    flat: np.ndarray  # the frame, flattened
+    z: np.ndarray  # metres at every candidate-table pixel
+    sel: np.ndarray  # indices (into the table) of the candidates
+    count: int
+    mask: np.ndarray  # (H, W) bool
+
+
+@dataclass(frozen=True)
+class _WorkSet:
+    """Stage 2: the candidates RANSAC works on."""
+
+    work: np.ndarray
+    scale: float  # candidates per working point
+    min_pts: int
+    pts: np.ndarray
+    rays: np.ndarray
+    sig: np.ndarray
+    thr: np.ndarray
+
+
+@dataclass(frozen=True)
+class _Fit:
+    """Stage 5: the final plane ``n . p + d = 0`` and its working-set inliers."""
+
+    normal: np.ndarray
+    d: float
+    inliers: np.ndarray
+    allowed: np.ndarray | None  # candidates not at the foot of an object (None: all)
+    grid_z: np.ndarray
+
+
+@dataclass(frozen=True)
+class _Score:
+    """Stage 6: inliers among all candidates, their mask, pixels below the plane."""
+
+    inliers: int
+    inlier_mask: np.ndarray
+    below: int
 
 
 # ---------------------------------------------------------------------- calibrator
@@ -679,46 +746,91 @@ class FloorCalibrator:
         InputError
             When the frame's shape or dtype does not fit the camera.
         """
-        cam, cfg = self.camera, self.config
         depth = np.asarray(depth)
-        cam.check_frame(depth.shape)
-        enc = infer_encoding(depth, encoding)
+        self.camera.check_frame(depth.shape)
         if rng is None:
             rng = np.random.default_rng(seed)
+        c = self._candidates(depth, depth_scale, encoding)
+        base: dict[str, Any] = {"candidate_count": c.count, "candidate_mask": c.mask}
+        empty = np.zeros(self.camera.shape, dtype=bool)
+        if c.count < self.config.min_floor_points:
+            return FloorCalibration(
+                status=CalibrationStatus.TOO_FEW_FLOOR_POINTS,
+                message=f"{c.count} floor candidates "
+                        f"(< min_floor_points {self.config.min_floor_points})",
+                inlier_mask=empty, **base)
+        ws = self._working_set(c)
+        found, iterations = self._extract_planes(ws, rng)
+        if not found:
+            return FloorCalibration(
+                status=CalibrationStatus.TOO_FEW_FLOOR_POINTS,
+                message=f"no floor-like plane with >= {self.config.min_floor_points} inliers "
+                        f"among {c.count} floor candidates", iterations=iterations,
+                inlier_mask=empty, **base)
+        # refine every plane once so the guard compares good planes
+        refined = [self._refine(ws.pts, ws.rays, ws.sig, ws.thr, n, d, inl, rng, rounds=1)
+                   for n, d, inl in found]
+        refined.sort(key=lambda t: -t[2].size)
+        choice = self._choose_plane(refined, ws.min_pts)
+        cands = [self._plane_candidate(n2, d2, inl2, ws.scale) for n2, d2, inl2 in refined]
+        fit = self._final_fit(c, ws, refined[choice], rng)
+        mount = mount_from_plane(np.append(fit.normal, fit.d))
+        inl = fit.inliers
+        cfg = self.config
+        use = inl if inl.size <= cfg.ground_max_points else inl[
+            :: math.ceil(inl.size / cfg.ground_max_points)]
+        std, rms = self._uncertainty(ws.pts[use], ws.rays[use], ws.sig[use], mount, fit.normal,
+                                     fit.d, self._cand_flat[ws.work[use]])
+        score = self._score(c, fit)
+        status, message, cands = self._judge(refined, cands, choice, fit, ws, mount, std,
+                                             score, c.count)
+        return FloorCalibration(
+            status=status, message=message, height_m=mount.height_m, tilt_rad=mount.tilt_rad,
+            roll_rad=mount.roll_rad, plane=np.append(fit.normal, fit.d), height_std_m=std[0],
+            tilt_std_rad=std[1], roll_std_rad=std[2], inlier_count=score.inliers,
+            inlier_ratio=score.inliers / c.count, residual_rms_m=rms, iterations=iterations,
+            planes=tuple(cands), below_count=score.below, inlier_mask=score.inlier_mask, **base)
+
+    # -------------------------------------------------------------- stages
+    def _candidates(self, depth: np.ndarray, depth_scale: float | None,
+                    encoding: str | None) -> _Candidates:
+        """Stage 1: grid pixels whose depth fits a floor inside the prior."""
+        enc = infer_encoding(depth, encoding)
         quantum = 0.0
         if enc == "16UC1":
             quantum = 1.0 / (1000.0 if depth_scale is None else float(depth_scale))
         flat = depth.reshape(-1)
         z = depth_to_metres(flat[self._cand_flat], enc, depth_scale)
-        mask_c = (z >= self._cand_zlo) & (z <= self._cand_zhi)
-        sel = np.flatnonzero(mask_c)
-        n_cand = int(sel.size)
-        cand_mask = np.zeros(flat.size, dtype=bool)
-        cand_mask[self._cand_flat[sel]] = True
-        cand_mask = cand_mask.reshape(cam.shape)
-        base: dict[str, Any] = {"candidate_count": n_cand, "candidate_mask": cand_mask}
-        if n_cand < cfg.min_floor_points:
-            return FloorCalibration(
-                status="too_few_floor_points",
-                message=f"{n_cand} floor candidates (< min_floor_points {cfg.min_floor_points})",
-                inlier_mask=np.zeros(cam.shape, dtype=bool), **base)
-        # ---- working set: at most work_points candidates, evenly spread over the image
-        step = max(1, math.ceil(n_cand / cfg.work_points))
-        work = sel[::step]
-        scale = n_cand / work.size  # candidates per working point
-        min_pts = max(3, math.ceil(cfg.min_floor_points / scale))
-        zc = z[work].astype(np.float64)
-        rays = self._cand_rays[work]
-        pts = rays * zc[:, None]
-        sig = np.sqrt(cfg.sigma_m(zc) ** 2 + quantum**2 / 12.0)
-        thr = cfg.ransac_dist_m + cfg.ransac_sigmas * sig
+        sel = np.flatnonzero((z >= self._cand_zlo) & (z <= self._cand_zhi))
+        mask = np.zeros(flat.size, dtype=bool)
+        mask[self._cand_flat[sel]] = True
+        return _Candidates(enc, depth_scale, quantum, flat, z, sel, int(sel.size),
+                           mask.reshape(self.camera.shape))
 
-        # ---- extract planes one after the other (the first: the largest floor-like plane)
-        remaining = np.arange(work.size)
+    def _working_set(self, c: _Candidates) -> _WorkSet:
+        """Stage 2: at most ``work_points`` candidates, evenly spread over the image, with
+        their points, noise and RANSAC thresholds."""
+        cfg = self.config
+        step = max(1, math.ceil(c.count / cfg.work_points))
+        work = c.sel[::step]
+        scale = c.count / work.size  # candidates per working point
+        min_pts = max(3, math.ceil(cfg.min_floor_points / scale))
+        zc = c.z[work].astype(np.float64)
+        rays = self._cand_rays[work]
+        sig = np.sqrt(cfg.sigma_m(zc) ** 2 + c.quantum**2 / 12.0)
+        return _WorkSet(work, scale, min_pts, rays * zc[:, None], rays, sig,
+                        cfg.ransac_dist_m + cfg.ransac_sigmas * sig)
+
+    def _extract_planes(self, ws: _WorkSet, rng: np.random.Generator
+                        ) -> tuple[list[tuple[np.ndarray, float, np.ndarray]], int]:
+        """Stage 3: planes one after the other (the first: the largest floor-like one)."""
+        cfg = self.config
+        pts, thr = ws.pts, ws.thr
+        remaining = np.arange(ws.work.size)
         found: list[tuple[np.ndarray, float, np.ndarray]] = []
         iterations = 0
         for k in range(cfg.max_planes):
-            if remaining.size < min_pts:
+            if remaining.size < ws.min_pts:
                 break
             m = min(cfg.ransac_sample_points, remaining.size)
             sub = remaining if m == remaining.size else rng.choice(remaining, m, replace=False)
@@ -731,25 +843,19 @@ class FloorCalibrator:
                 break
             res = np.abs(pts[remaining] @ n + d)
             inl = remaining[res <= thr[remaining]]
-            if inl.size < min_pts:
+            if inl.size < ws.min_pts:
                 break
             found.append((n, d, inl))
-            keep = np.ones(work.size, dtype=bool)
+            keep = np.ones(ws.work.size, dtype=bool)
             keep[inl] = False
-            keep_r = keep[remaining]
-            remaining = remaining[keep_r]
-        if not found:
-            return FloorCalibration(
-                status="too_few_floor_points",
-                message=f"no floor-like plane with >= {cfg.min_floor_points} inliers among "
-                        f"{n_cand} floor candidates", iterations=iterations,
-                inlier_mask=np.zeros(cam.shape, dtype=bool), **base)
+            remaining = remaining[keep[remaining]]
+        return found, iterations
 
-        # ---- refine every plane once so the guard compares good planes
-        refined = [self._refine(pts, rays, sig, thr, n, d, inl, rng, rounds=1)
-                   for n, d, inl in found]
-        # ---- wrong-plane guard: the largest plane, unless a large parallel plane lies below
-        refined.sort(key=lambda t: -t[2].size)
+    def _choose_plane(self, refined: list[tuple[np.ndarray, float, np.ndarray]],
+                      min_pts: int) -> int:
+        """Stage 4, the wrong-plane guard: the largest plane, unless a large parallel plane
+        lies below it (the larger one is then a table top or a bed)."""
+        cfg = self.config
         n0, d0, inl0 = refined[0]
         choice = 0
         for j, (n2, d2, inl2) in enumerate(refined[1:], start=1):
@@ -757,60 +863,67 @@ class FloorCalibrator:
             big = inl2.size >= max(min_pts, cfg.lower_plane_fraction * inl0.size)
             if (ang <= cfg.parallel_tol_rad and big and d2 > d0 + cfg.plane_separation_m
                     and d2 > refined[choice][1]):
-                choice = j  # the larger plane is a table top / bed above the floor
-        cands = []
-        for n2, d2, inl2 in refined:
-            mt = mount_from_plane(np.append(n2, d2))
-            cands.append(PlaneCandidate(mt.height_m, mt.tilt_rad, mt.roll_rad,
-                                        round(inl2.size * scale),
-                                        self.prior.contains(mt, cfg.prior_slack_m,
-                                                            cfg.prior_slack_rad)))
-        n, d, inl = refined[choice]
-        n, d, inl = self._refine(pts, rays, sig, thr, n, d, inl, rng,
+                choice = j
+        return choice
+
+    def _plane_candidate(self, n: np.ndarray, d: float, inl: np.ndarray,
+                         scale: float) -> PlaneCandidate:
+        cfg = self.config
+        mt = mount_from_plane(np.append(n, d))
+        return PlaneCandidate(mt.height_m, mt.tilt_rad, mt.roll_rad, round(inl.size * scale),
+                              self.prior.contains(mt, cfg.prior_slack_m, cfg.prior_slack_rad))
+
+    def _final_fit(self, c: _Candidates, ws: _WorkSet,
+                   plane: tuple[np.ndarray, float, np.ndarray],
+                   rng: np.random.Generator) -> _Fit:
+        """Stage 5: refit the chosen plane; drop floor pixels just below something standing
+        on the floor (the foot of a wall, a cabinet, a chair leg), then refit again."""
+        cfg = self.config
+        n, d, inl = self._refine(ws.pts, ws.rays, ws.sig, ws.thr, *plane, rng,
                                  rounds=cfg.refit_iterations)
-        zg = depth_to_metres(flat[self._grid_flat], enc, depth_scale)
+        zg = depth_to_metres(c.flat[self._grid_flat], c.encoding, c.depth_scale)
         allowed_all = None
         if cfg.foot_px > 0:
-            # drop floor pixels just below something standing on the floor (the foot of a
-            # wall, a cabinet, a chair leg lies within the inlier band), then refit
-            blocked = self._below_objects(zg, n, d, quantum)
-            allowed = ~blocked[self._cand[work]]
-            if np.count_nonzero(allowed[inl]) >= min_pts:
-                n, d, inl = self._refine(pts, rays, sig, thr, n, d, inl[allowed[inl]], rng,
+            blocked = self._below_objects(zg, n, d, c.quantum)
+            allowed = ~blocked[self._cand[ws.work]]
+            if np.count_nonzero(allowed[inl]) >= ws.min_pts:
+                n, d, inl = self._refine(ws.pts, ws.rays, ws.sig, ws.thr, n, d,
+                                         inl[allowed[inl]], rng,
                                          rounds=cfg.refit_iterations, allowed=allowed)
-                blocked = self._below_objects(zg, n, d, quantum)
-                allowed_all = ~blocked[self._cand[sel]]
-        mount = mount_from_plane(np.append(n, d))
-        use = inl if inl.size <= cfg.ground_max_points else inl[
-            :: math.ceil(inl.size / cfg.ground_max_points)]
-        std, rms = self._uncertainty(pts[use], rays[use], sig[use], mount, n, d,
-                                     self._cand_flat[work[use]])
+                blocked = self._below_objects(zg, n, d, c.quantum)
+                allowed_all = ~blocked[self._cand[c.sel]]
+        return _Fit(n, d, inl, allowed_all, zg)
 
-        # ---- every candidate against the final plane (counts and the debug mask)
-        z_all = z[sel].astype(np.float64)
-        rays_all = self._cand_rays[sel]
-        nr_all = rays_all @ n
+    def _score(self, c: _Candidates, fit: _Fit) -> _Score:
+        """Stage 6: every candidate against the final plane (counts, the debug mask) and
+        the valid grid pixels clearly below it."""
+        cfg, n, d = self.config, fit.normal, fit.d
+        z_all = c.z[c.sel].astype(np.float64)
+        nr_all = self._cand_rays[c.sel] @ n
         res_all = np.abs(z_all * nr_all + d)
-        sig_all = np.sqrt(cfg.sigma_m(z_all) ** 2 + quantum**2 / 12.0)
+        sig_all = np.sqrt(cfg.sigma_m(z_all) ** 2 + c.quantum**2 / 12.0)
         tight = np.minimum(cfg.ransac_dist_m + cfg.ransac_sigmas * sig_all,
                            cfg.refit_dist_m + cfg.refit_sigmas * np.abs(nr_all) * sig_all)
         is_inl = res_all <= tight
-        if allowed_all is not None:
-            is_inl &= allowed_all
-        n_inl = int(np.count_nonzero(is_inl))
-        inl_mask = np.zeros(flat.size, dtype=bool)
-        inl_mask[self._cand_flat[sel[is_inl]]] = True
-        inl_mask = inl_mask.reshape(cam.shape)
-
-        # ---- valid grid pixels clearly below the chosen plane
-        ok_g = np.flatnonzero(np.isfinite(zg))
-        zg_ok = zg[ok_g].astype(np.float64)
+        if fit.allowed is not None:
+            is_inl &= fit.allowed
+        inl_mask = np.zeros(c.flat.size, dtype=bool)
+        inl_mask[self._cand_flat[c.sel[is_inl]]] = True
+        ok_g = np.flatnonzero(np.isfinite(fit.grid_z))
+        zg_ok = fit.grid_z[ok_g].astype(np.float64)
         dist = zg_ok * (self._grid_rays[ok_g] @ n) + d
         below = dist < -(cfg.below_margin_m + cfg.below_sigmas * cfg.sigma_m(zg_ok))
-        n_below = int(np.count_nonzero(below))
+        return _Score(int(np.count_nonzero(is_inl)), inl_mask.reshape(self.camera.shape),
+                      int(np.count_nonzero(below)))
 
-        status = "ok"
-        message = f"floor plane from {n_inl} of {n_cand} candidates"
+    def _judge(self, refined: list[tuple[np.ndarray, float, np.ndarray]],
+               cands: list[PlaneCandidate], choice: int, fit: _Fit, ws: _WorkSet,
+               mount: SensorMount, std: tuple[float, float, float], score: _Score, n_cand: int
+               ) -> tuple[CalibrationStatus, str, list[PlaneCandidate]]:
+        """Stage 7: the status and its one-line message; the chosen candidate first."""
+        cfg, n, inl = self.config, fit.normal, fit.inliers
+        status = CalibrationStatus.OK
+        message = f"floor plane from {score.inliers} of {n_cand} candidates"
         if choice != 0:
             message += (f"; a larger plane {cands[0].height_m - mount.height_m:+.2f} m above "
                         "it (table top?) was not taken")
@@ -820,31 +933,26 @@ class FloorCalibrator:
             ang = math.acos(min(1.0, abs(float(n @ n2))))
             if pc.in_prior and cfg.parallel_tol_rad < ang <= cfg.rival_max_angle_rad and \
                     inl2.size >= cfg.rival_plane_fraction * inl.size:
-                status = "ambiguous"
+                status = CalibrationStatus.AMBIGUOUS
                 message = (f"two non-parallel planes fit the prior ({math.degrees(ang):.1f} deg "
-                           f"apart, {round(inl.size * scale)} and {pc.inliers} inliers)")
+                           f"apart, {round(inl.size * ws.scale)} and {pc.inliers} inliers)")
                 break
         cands = [cands[choice]] + [c for j, c in enumerate(cands) if j != choice]
-        if status == "ok" and n_below > max(cfg.below_min_points,
-                                            cfg.below_max_fraction * n_inl):
-            status = "ambiguous"
-            message = (f"{n_below} valid pixels lie below the lowest plane found "
-                       f"({n_inl} inliers): it may be a table top, not the floor")
+        if status == "ok" and score.below > max(cfg.below_min_points,
+                                                cfg.below_max_fraction * score.inliers):
+            status = CalibrationStatus.AMBIGUOUS
+            message = (f"{score.below} valid pixels lie below the lowest plane found "
+                       f"({score.inliers} inliers): it may be a table top, not the floor")
         if status == "ok" and not self.prior.contains(mount, cfg.prior_slack_m,
                                                       cfg.prior_slack_rad):
-            status = "ambiguous"
+            status = CalibrationStatus.AMBIGUOUS
             message = "the refitted plane left the prior's range"
         if status == "ok" and not (std[0] <= cfg.max_height_std_m
                                    and max(std[1], std[2]) <= cfg.max_angle_std_rad):
-            status = "ill_conditioned"
+            status = CalibrationStatus.ILL_CONDITIONED
             message = (f"floor seen too little or too far: std height {std[0] * 1000:.1f} mm, "
                        f"tilt {math.degrees(std[1]):.2f} deg, roll {math.degrees(std[2]):.2f} deg")
-        return FloorCalibration(
-            status=status, message=message, height_m=mount.height_m, tilt_rad=mount.tilt_rad,
-            roll_rad=mount.roll_rad, plane=np.append(n, d), height_std_m=std[0],
-            tilt_std_rad=std[1], roll_std_rad=std[2], inlier_count=n_inl,
-            inlier_ratio=n_inl / n_cand, residual_rms_m=rms, iterations=iterations,
-            planes=tuple(cands), below_count=n_below, inlier_mask=inl_mask, **base)
+        return status, message, cands
 
     # -------------------------------------------------------------- pieces
     def _accept(self, normals: np.ndarray, d: np.ndarray) -> np.ndarray:
@@ -974,12 +1082,6 @@ class FloorCalibrator:
         return (float(sd[0]), float(sd[1]), float(sd[2])), rms
 
 
-@functools.lru_cache(maxsize=8)
-def _calibrator(camera: CameraModel, prior: FloorPrior, config: FloorCalibrationConfig
-                ) -> FloorCalibrator:
-    return FloorCalibrator(camera, prior, config)
-
-
 def calibrate_floor(
     depth: np.ndarray,
     camera: CameraModel,
@@ -1023,11 +1125,13 @@ def calibrate_floor(
     >>> rz = floor_rays(cam, true)[..., 2]
     >>> depth = np.where(rz < 0, 0.8 / -rz, np.nan).astype(np.float32)
     >>> res = calibrate_floor(depth, cam)
-    >>> res.status, round(res.height_m, 4), round(res.mount.tilt_deg, 3)
+    >>> str(res.status), round(res.height_m, 4), round(res.mount.tilt_deg, 3)
     ('ok', 0.8, 25.0)
     """
     pr = prior if prior is not None else FloorPrior.none()
     cfg = config if config is not None else FloorCalibrationConfig()
-    return _calibrator(camera, pr, cfg).calibrate(depth, depth_scale, encoding=encoding,
-                                                  rng=rng, seed=seed)
+    # a new calibrator per call (no cached shared instance); reuse a FloorCalibrator for
+    # many frames of one camera
+    return FloorCalibrator(camera, pr, cfg).calibrate(depth, depth_scale, encoding=encoding,
+                                                      rng=rng, seed=seed)
 
