@@ -209,3 +209,20 @@ def test_a_pluggable_localizer_drives_the_navigator():
     with pytest.raises(ConfigError, match="has no pose"):
         run_navigation(NavRunConfig(goal=(1.0, 0.0), sensors="laser"),
                        localizer=lambda sim, start: object())
+
+
+def test_planner_ros_names_reach_the_unit_named_fields():
+    """The file's ``default_tolerance`` (a ROS name) sets ``default_tolerance_m``, with no
+    'no effect' warning and no DeprecationWarning (the mapping is a table, not an alias)."""
+    import warnings
+
+    from depthnav.apps.navigation.costmaps import _PlannerAdapter
+    from depthnav.nav.config import nav_config_from_mapping
+
+    cfg = nav_config_from_mapping({"base_global_planner": "global_planner/GlobalPlanner",
+                                   "GlobalPlanner": {"default_tolerance": 0.3}})
+    assert not any("default_tolerance" in w for w in cfg.warnings)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DeprecationWarning)
+        adapter = _PlannerAdapter(cfg.move_base.base_global_planner, cfg.global_planner)
+    assert adapter.planner.config.default_tolerance_m == 0.3

@@ -133,8 +133,8 @@ def test_inflation_kernel_is_cached_until_a_parameter_changes():
 
 
 def test_bad_inflation_parameters():
-    with pytest.raises(ConfigError, match="inflation_radius must be >= 0"):
-        InflationLayerConfig(inflation_radius=-0.1)
+    with pytest.raises(ConfigError, match="inflation_radius_m must be >= 0"):
+        InflationLayerConfig(inflation_radius_m=-0.1)
     with pytest.raises(ConfigError, match="cost_scaling_factor"):
         InflationLayerConfig(cost_scaling_factor=float("nan"))
 
@@ -144,9 +144,9 @@ def test_square_footprint_radii_and_padding():
     fp = Footprint(SQUARE)
     assert fp.inscribed_radius_m == pytest.approx(0.28)
     assert fp.circumscribed_radius_m == pytest.approx(0.28 * math.sqrt(2))
-    padded = Footprint(SQUARE, footprint_padding=0.02)
+    padded = Footprint(SQUARE, footprint_padding_m=0.02)
     assert padded.inscribed_radius_m == pytest.approx(0.30)
-    circ = Footprint(None, robot_radius=0.5)
+    circ = Footprint(None, robot_radius_m=0.5)
     assert circ.is_circular and circ.inscribed_radius_m == 0.5
     assert len(circ.polygon) == 16
     assert parse_footprint("[[0.3, 0.2], [-0.3, 0.2], [0, -0.4]]")[2] == (0.0, -0.4)
@@ -156,8 +156,8 @@ def test_square_footprint_radii_and_padding():
 def test_bad_footprints_are_clear_errors():
     with pytest.raises(ConfigError, match="at least 3 points"):
         Footprint(((0.1, 0.1), (0.2, 0.2)))
-    with pytest.raises(ConfigError, match="robot_radius must be > 0"):
-        Footprint(None, robot_radius=-0.2)
+    with pytest.raises(ConfigError, match="robot_radius_m must be > 0"):
+        Footprint(None, robot_radius_m=-0.2)
     with pytest.raises(ConfigError, match=r"\[x, y\]"):
         parse_footprint("[[1, 2, 3], [1, 2], [3, 4]]")
     with pytest.raises(ConfigError, match="at least 3 points"):
@@ -207,7 +207,7 @@ def test_circular_footprint_collides_in_the_inscribed_zone():
     cm = Costmap2D(40, 40, 0.05)
     cm.data[20, 20] = LETHAL_OBSTACLE
     inflate(cm, 0.6, 0.3, 3.0)
-    chk = FootprintCostChecker(Footprint(None, robot_radius=0.3), 0.05)
+    chk = FootprintCostChecker(Footprint(None, robot_radius_m=0.3), 0.05)
     c = chk.costs(cm, np.array([[1.025, 1.025 + 0.2, 0.0], [1.025, 1.025 + 0.45, 0.0]]))
     assert c[0] == COLLISION and 0 < c[1] < 253
 

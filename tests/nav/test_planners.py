@@ -196,9 +196,9 @@ def test_goal_tolerance(name):
     with pytest.raises(NoPathFound, match="obstacle"):
         make_planner(name).plan(cm, _pose(cm, 3, 3), goal)
     with pytest.raises(NoPathFound, match="default_tolerance"):
-        make_planner(name, GlobalPlannerConfig(default_tolerance=0.3)).plan(
+        make_planner(name, GlobalPlannerConfig(default_tolerance_m=0.3)).plan(
             cm, _pose(cm, 3, 3), goal)
-    path = make_planner(name, GlobalPlannerConfig(default_tolerance=0.6)).plan(
+    path = make_planner(name, GlobalPlannerConfig(default_tolerance_m=0.6)).plan(
         cm, _pose(cm, 3, 3), goal)
     end = path.poses[-1]
     assert max(abs(end[0] - goal[0]), abs(end[1] - goal[1])) <= 0.6 + 1e-9
@@ -264,8 +264,8 @@ def test_registry_and_bad_configs():
         GlobalPlannerConfig(neutral_cost=200, lethal_cost=150)
     with pytest.raises(ConfigError, match="connectivity must be 4 or 8"):
         GlobalPlannerConfig(connectivity=6)
-    with pytest.raises(ConfigError, match="default_tolerance must be >= 0"):
-        GlobalPlannerConfig(default_tolerance=-1.0)
+    with pytest.raises(ConfigError, match="default_tolerance_m must be >= 0"):
+        GlobalPlannerConfig(default_tolerance_m=-1.0)
 
 
 # ---------------------------------------------------------------------------- kernels

@@ -46,7 +46,7 @@ from depthnav.nav.controllers.dwa import DWAConfig
 from depthnav.nav.costmap.layered import LAYER_TYPES, CostmapConfig, PluginSpec
 from depthnav.nav.costmap.obstacle_layer import DATA_TYPES, ObservationSource
 from depthnav.nav.footprint import parse_footprint
-from depthnav.nav.planners.base import GlobalPlannerConfig
+from depthnav.nav.planners.base import PLANNER_ROS_NAMES, GlobalPlannerConfig
 from depthnav.nav.velocity import VelocityFilterConfig
 
 __all__ = [
@@ -562,7 +562,7 @@ def _planner_from(data: Any, ns: str, warnings: list[str]) -> dict[str, Any]:
     r.finish()
     # keys ROS' planner reads that depthnav's planner has no use for: say so, do not drop
     # them silently (planner_window_x, outline_map, visualize_potential ...)
-    effective = {f.name for f in fields(GlobalPlannerConfig)}
+    effective = {f.name for f in fields(GlobalPlannerConfig)} | set(PLANNER_ROS_NAMES)
     for key in out:
         if key not in effective:
             warnings.append(f"parameter {ns}/{key} has no effect in depthnav; ignored")

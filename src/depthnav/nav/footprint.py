@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from depthnav.core.deprecation import renamed_fields
 from depthnav.core.errors import ConfigError
 from depthnav.core.validate import require_finite, require_positive
 
@@ -73,6 +74,7 @@ def polygon_inscribed_circumscribed(polygon: np.ndarray) -> tuple[float, float]:
     return rmin, rmax
 
 
+@renamed_fields({"robot_radius": "robot_radius_m", "footprint_padding": "footprint_padding_m"})
 @dataclass(frozen=True)
 class Footprint:
     """A robot footprint: a polygon (``footprint``) or a circle (``robot_radius``).
@@ -82,26 +84,27 @@ class Footprint:
     footprint : sequence of (x, y) or str or None
         Polygon vertices in the base frame, metres (>= 3 points), or a ROS string
         ``"[[x, y], ...]"``.  None: use ``robot_radius``.
-    robot_radius : float
+    robot_radius_m : float
         Circle radius in metres (> 0), used when ``footprint`` is None.
-    footprint_padding : float
+    footprint_padding_m : float
         Metres added to every vertex coordinate away from the origin (>= 0).
     """
 
     footprint: tuple[tuple[float, float], ...] | None = None
-    robot_radius: float = 0.46
-    footprint_padding: float = 0.0
+    robot_radius_m: float = 0.46
+    footprint_padding_m: float = 0.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "footprint", parse_footprint(self.footprint))
         if self.footprint is None:
-            object.__setattr__(self, "robot_radius",
-                               require_positive("robot_radius", self.robot_radius))
+            object.__setattr__(self, "robot_radius_m",
+                               require_positive("robot_radius_m", self.robot_radius_m))
         else:
-            object.__setattr__(self, "robot_radius",
-                               require_positive("robot_radius", self.robot_radius, allow_zero=True))
-        object.__setattr__(self, "footprint_padding",
-                           require_positive("footprint_padding", self.footprint_padding,
+            object.__setattr__(self, "robot_radius_m",
+                               require_positive("robot_radius_m", self.robot_radius_m,
+                                                allow_zero=True))
+        object.__setattr__(self, "footprint_padding_m",
+                           require_positive("footprint_padding_m", self.footprint_padding_m,
                                             allow_zero=True))
 
     @property
@@ -112,25 +115,25 @@ class Footprint:
     def polygon(self) -> np.ndarray:
         """Padded polygon vertices, shape (M, 2), float64, base frame metres."""
         if self.footprint is None:
-            r = self.robot_radius + self.footprint_padding
+            r = self.robot_radius_m + self.footprint_padding_m
             a = np.arange(16) * (2 * math.pi / 16)
             return np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
         p = np.asarray(self.footprint, dtype=np.float64)
-        pad = self.footprint_padding
+        pad = self.footprint_padding_m
         return p + np.sign(p) * pad
 
     @property
     def inscribed_radius_m(self) -> float:
         """Radius of the largest origin-centred circle inside the footprint."""
         if self.footprint is None:
-            return self.robot_radius + self.footprint_padding
+            return self.robot_radius_m + self.footprint_padding_m
         return polygon_inscribed_circumscribed(self.polygon)[0]
 
     @property
     def circumscribed_radius_m(self) -> float:
         """Radius of the smallest origin-centred circle containing the footprint."""
         if self.footprint is None:
-            return self.robot_radius + self.footprint_padding
+            return self.robot_radius_m + self.footprint_padding_m
         return polygon_inscribed_circumscribed(self.polygon)[1]
 
     def transformed(self, x_m: float, y_m: float, yaw_rad: float) -> np.ndarray:

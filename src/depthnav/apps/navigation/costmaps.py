@@ -21,6 +21,7 @@ from depthnav.nav.costmap import (
     StaticLayerConfig,
 )
 from depthnav.nav.planners import GlobalPlannerConfig, make_planner
+from depthnav.nav.planners.base import PLANNER_ROS_NAMES
 from depthnav.sim import (
     rasterize_scene,
 )
@@ -55,7 +56,7 @@ def build_costmap(params: CostmapConfig, grid: Any, topics: Sequence[str]) -> An
                 name=p.name))
         elif p.kind == "inflation":
             layers.append(InflationLayer(InflationLayerConfig(
-                inflation_radius=params.inflation_radius_m,
+                inflation_radius_m=params.inflation_radius_m,
                 cost_scaling_factor=params.cost_scaling_factor,
                 inflate_unknown=params.inflate_unknown), name=p.name))
         else:
@@ -110,7 +111,9 @@ class _PlannerAdapter:
 
 
         known = {f.name for f in dc_fields(GlobalPlannerConfig)}
-        cfg = GlobalPlannerConfig(**{k: v for k, v in params.items() if k in known})
+        # the file's ROS names -> the config's unit-suffixed fields (the table is data)
+        named = {PLANNER_ROS_NAMES.get(k, k): v for k, v in params.items()}
+        cfg = GlobalPlannerConfig(**{k: v for k, v in named.items() if k in known})
         self.planner = make_planner(name, cfg)
         self.name = name
 

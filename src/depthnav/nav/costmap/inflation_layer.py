@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from depthnav.core.deprecation import renamed_fields
 from depthnav.core.validate import require_positive
 from depthnav.nav.costmap import _kernels
 from depthnav.nav.costmap.costmap2d import (
@@ -35,24 +36,26 @@ from depthnav.nav.costmap.layer import CellWindow, Pose2D
 __all__ = ["InflationLayer", "InflationLayerConfig", "inflation_cost", "inflate"]
 
 
+@renamed_fields({"inflation_radius": "inflation_radius_m"})
 @dataclass(frozen=True)
 class InflationLayerConfig:
     """Parameters with costmap_2d's names (metres, 1/m).
 
-    inflation_radius : float, m (>= 0), default 0.55
+    inflation_radius_m : float, m (>= 0), default 0.55 (``inflation_radius``: deprecated
+        alias)
     cost_scaling_factor : float, 1/m (>= 0), default 10.0
     inflate_unknown : bool, default False
     enabled : bool
     """
 
-    inflation_radius: float = 0.55
+    inflation_radius_m: float = 0.55
     cost_scaling_factor: float = 10.0
     inflate_unknown: bool = False
     enabled: bool = True
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "inflation_radius",
-                           require_positive("inflation_radius", self.inflation_radius,
+        object.__setattr__(self, "inflation_radius_m",
+                           require_positive("inflation_radius_m", self.inflation_radius_m,
                                             allow_zero=True))
         object.__setattr__(self, "cost_scaling_factor",
                            require_positive("cost_scaling_factor", self.cost_scaling_factor,
@@ -132,7 +135,7 @@ class InflationLayer:
                                                    allow_zero=True)
 
     def _get_kernel(self, resolution_m: float) -> _Kernel:
-        key = (resolution_m, self.config.inflation_radius, self.inscribed_radius_m,
+        key = (resolution_m, self.config.inflation_radius_m, self.inscribed_radius_m,
                self.config.cost_scaling_factor)
         if self._kernel is None or self._kernel.key != key:
             self._kernel = _Kernel(*key)
@@ -152,7 +155,7 @@ class InflationLayer:
     def update_bounds(self, robot_pose: Pose2D, bounds: Bounds) -> Bounds:
         # costmap_2d grows the window by the inflation radius so that obstacles changed
         # near its edge re-inflate the cells around them
-        return bounds.pad(self.config.inflation_radius)
+        return bounds.pad(self.config.inflation_radius_m)
 
     def update_costs(self, master: Costmap2D, window: CellWindow) -> None:
         if not self.enabled:

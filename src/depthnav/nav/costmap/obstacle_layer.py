@@ -135,12 +135,13 @@ class ObservationSource:
             )
 
 
+@renamed_fields({"max_obstacle_height": "max_obstacle_height_m"})
 @dataclass(frozen=True)
 class ObstacleLayerConfig:
     """costmap_2d ObstacleLayer parameters.
 
     observation_sources : tuple of ObservationSource
-    max_obstacle_height : float, m, default 2.0
+    max_obstacle_height_m : float, m, default 2.0 (``max_obstacle_height``: deprecated alias)
     track_unknown_space : bool, default False
     combination_method : int, 0 overwrite or 1 maximum (default)
     footprint_clearing_enabled : bool, default True
@@ -148,7 +149,7 @@ class ObstacleLayerConfig:
     """
 
     observation_sources: tuple[ObservationSource, ...] = field(default_factory=tuple)
-    max_obstacle_height: float = 2.0
+    max_obstacle_height_m: float = 2.0
     track_unknown_space: bool = False
     combination_method: int = 1
     footprint_clearing_enabled: bool = True
@@ -295,7 +296,7 @@ class ObstacleLayer:
         for src in self.config.observation_sources:
             if not src.marking:
                 continue
-            zmax = min(src.max_obstacle_height_m, self.config.max_obstacle_height)
+            zmax = min(src.max_obstacle_height_m, self.config.max_obstacle_height_m)
             for ob in self._obs[src.name]:
                 z = ob.origin[2]
                 if z < src.min_obstacle_height_m or z > zmax or ob.x.size == 0:

@@ -12,11 +12,13 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from depthnav.core.deprecation import renamed_fields
 from depthnav.core.errors import ConfigError
 from depthnav.core.validate import require_int_range, require_positive
 from depthnav.nav.costmap.costmap2d import Costmap2D
 
 __all__ = [
+    "PLANNER_ROS_NAMES",
     "ORIENTATION_MODES",
     "PLANNERS",
     "GlobalPlanner",
@@ -31,12 +33,18 @@ ORIENTATION_MODES = ("none", "forward", "interpolate", "forward_then_interpolate
                      "leftward", "rightward")
 
 
+#: ROS (global_planner / navfn) parameter names -> GlobalPlannerConfig fields, where they differ
+PLANNER_ROS_NAMES = {"default_tolerance": "default_tolerance_m",
+                     "planner_frequency": "planner_frequency_hz"}
+
+
+@renamed_fields(PLANNER_ROS_NAMES)
 @dataclass(frozen=True)
 class GlobalPlannerConfig:
     """ROS global_planner parameters (same names and defaults except allow_unknown's note).
 
     allow_unknown : bool, default True -- plan through NO_INFORMATION cells
-    default_tolerance : float, m, default 0.0 -- accept the nearest reachable cell within
+    default_tolerance_m : float, m, default 0.0 -- accept the nearest reachable cell within
         this (square) distance of an unreachable goal (navfn's behaviour)
     use_dijkstra : bool, default True -- False: A* (used by the name "global_planner")
     use_quadratic : bool, default True -- quadratic potential interpolation (Dijkstra)
@@ -50,11 +58,11 @@ class GlobalPlannerConfig:
     path_step : float, cells, default 0.5 -- gradient descent step
     connectivity : {8, 4}, default 8 -- A* neighbourhood (not a ROS parameter; the
         Dijkstra wavefront is 4-neighbour with interpolation by construction)
-    planner_frequency : float, Hz -- informational (the navigator replans)
+    planner_frequency_hz : float, Hz -- informational (the navigator replans)
     """
 
     allow_unknown: bool = True
-    default_tolerance: float = 0.0
+    default_tolerance_m: float = 0.0
     use_dijkstra: bool = True
     use_quadratic: bool = True
     use_grid_path: bool = False
@@ -65,11 +73,11 @@ class GlobalPlannerConfig:
     orientation_window_size: int = 1
     path_step: float = 0.5
     connectivity: int = 8
-    planner_frequency: float = 0.0
+    planner_frequency_hz: float = 0.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "default_tolerance",
-                           require_positive("default_tolerance", self.default_tolerance,
+        object.__setattr__(self, "default_tolerance_m",
+                           require_positive("default_tolerance_m", self.default_tolerance_m,
                                             allow_zero=True))
         require_int_range("lethal_cost", self.lethal_cost, 1, 255)
         require_int_range("neutral_cost", self.neutral_cost, 1, 252)
@@ -84,8 +92,8 @@ class GlobalPlannerConfig:
         object.__setattr__(self, "path_step", require_positive("path_step", self.path_step))
         if self.connectivity not in (4, 8) or isinstance(self.connectivity, bool):
             raise ConfigError(f"connectivity must be 4 or 8, got {self.connectivity!r}")
-        object.__setattr__(self, "planner_frequency",
-                           require_positive("planner_frequency", self.planner_frequency,
+        object.__setattr__(self, "planner_frequency_hz",
+                           require_positive("planner_frequency_hz", self.planner_frequency_hz,
                                             allow_zero=True))
 
     def cost_lut(self) -> np.ndarray:

@@ -245,7 +245,7 @@ class GlobalPlannerBase:
             reached, visited = self._expand(data, nx, ny, start, gix + nx * giy, full_potential)
             full_done = full_potential or not reached
         if not reached:
-            if cfg.default_tolerance <= 0.0:
+            if cfg.default_tolerance_m <= 0.0:
                 raise NoPathFound(
                     f"no path from ({start_pose[0]:.3f}, {start_pose[1]:.3f}) to "
                     f"({goal_pose[0]:.3f}, {goal_pose[1]:.3f}) m on the costmap"
@@ -308,7 +308,7 @@ class GlobalPlannerBase:
     def _tolerance_goal(self, costmap: Costmap2D, goal_pose, start_pose,
                         ) -> tuple[int, int, float, float]:
         """navfn: the reachable cell nearest the goal within +-default_tolerance (square)."""
-        tol = self.config.default_tolerance
+        tol = self.config.default_tolerance_m
         gx, gy = costmap.world_to_grid(float(goal_pose[0]), float(goal_pose[1]))
         r = int(math.ceil(tol / costmap.resolution_m))
         cx, cy = math.floor(float(gx)), math.floor(float(gy))
