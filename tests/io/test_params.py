@@ -155,3 +155,12 @@ def test_mount_file_typo_warns_with_file_and_key(tmp_path, caplog):
         mount = load_mount_yaml(p)
     assert mount.roll_rad == 0.0  # the typo is not read ...
     assert f"{p}: unknown parameter sensor_rol_angle ignored" in caplog.text  # ... but said
+
+
+def test_key_table_ranges_name_file_key_and_unit():
+    from depthnav.io.params import ParamKey, key_table, read_ros_params
+
+    table = key_table(ParamKey("tilt_angle_max", "tilt_max_rad", float, "deg", lo=-90, hi=90))
+    with pytest.raises(ConfigError, match=r"tilt_angle_max in pose.yaml must be in \[-90, 90\] "
+                                          r"deg, got 120"):
+        read_ros_params({"tilt_angle_max": 120}, table, source="pose.yaml")

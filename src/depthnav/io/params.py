@@ -208,6 +208,8 @@ class ParamKey:
     factor : file value * factor = field value (degrees -> radians: pi / 180)
     target : which group of fields the value belongs to (``config``, ``mount``, ``prior`` ...)
     nullable : ``null`` in the file is kept as None
+    lo, hi : allowed range of the file value (inclusive; None: open), checked here so the
+        error names the file and the key
     """
 
     name: str
@@ -217,6 +219,8 @@ class ParamKey:
     factor: float = 1.0
     target: str = "config"
     nullable: bool = False
+    lo: float | None = None
+    hi: float | None = None
 
 
 def key_table(*groups: Any) -> dict[str, ParamKey]:
@@ -287,6 +291,13 @@ def read_ros_params(data: Mapping[str, Any], table: Mapping[str, ParamKey], *,
                 v = None
             else:
                 v = typed_param(key, value, k.type, source)
+                if k.type in (int, float) and (
+                        (k.lo is not None and v < k.lo) or (k.hi is not None and v > k.hi)):
+                    lo = "-inf" if k.lo is None else f"{k.lo:g}"
+                    hi = "inf" if k.hi is None else f"{k.hi:g}"
+                    unit = f" {k.unit}" if k.unit else ""
+                    raise ConfigError(f"parameter {key}{' in ' + source if source else ''} "
+                                      f"must be in [{lo}, {hi}]{unit}, got {value!r}")
                 if k.factor != 1.0 and k.type is float:
                     v = v * k.factor
             out.values.setdefault(k.target, {})[k.field] = v
