@@ -32,7 +32,7 @@ N_BAGS = 5
 @pytest.fixture(scope="module")
 def sim(tmp_path_factory):
     """N_BAGS ROS 1 bags of short simulated drives (seeded), the robot and frame counts."""
-    from depthnav.io.sim_bag import run_folder_to_bag
+    from depthnav.apps.sim_bag import run_folder_to_bag
     from depthnav.sim.recorder import DriveConfig, TeleopScript, record_run
     from depthnav.sim.robots import robot_preset
     from depthnav.sim.scene import load_scene

@@ -42,9 +42,9 @@ def test_ros1_flat_laserscan_kinect(tmp_path):
     p = tmp_path / "p.yaml"
     p.write_text(ROS1)
     params = load_scan_params(p)
-    assert params.scan == {"output_frame_id": "camera_depth_frame", "range_min": 0.45,
-                           "range_max": 6.0, "scan_height": 400, "row_step": 2,
-                           "ground_remove": True, "ground_margin": 0.06,
+    assert params.scan == {"output_frame_id": "camera_depth_frame", "range_min_m": 0.45,
+                           "range_max_m": 6.0, "scan_height": 400, "row_step": 2,
+                           "ground_remove": True, "ground_margin_m": 0.06,
                            "tilt_compensation": True}
     assert params.mount == {"height_m": 0.82, "tilt_deg": 25.0}
     assert any("some_other_node_key" in w for w in params.warnings)
@@ -55,7 +55,7 @@ def test_ros2_layout(tmp_path):
     p = tmp_path / "p.yaml"
     p.write_text(ROS2)
     params = load_scan_params(p)
-    assert params.scan == {"range_min": 0.45, "scan_height": 300, "ground_remove": False}
+    assert params.scan == {"range_min_m": 0.45, "scan_height": 300, "ground_remove": False}
     assert params.mount == {"height_m": 1.2, "tilt_deg": 10.0}
     assert flatten_ros_params(yaml.safe_load(ROS2))["scan_height"] == 300
 
@@ -100,5 +100,67 @@ def test_combined_file_leaves_other_nodes_sections_alone(tmp_path):
                  "    mount_height_min: 0.3\n"
                  "cliff_detector:\n  ros__parameters:\n    block_size: 8\n")
     params = load_scan_params(p)
-    assert params.scan == {"range_min": 0.5}
+    assert params.scan == {"range_min_m": 0.5}
     assert params.warnings == []
+
+
+def test_one_reader_key_table_types_units_and_warnings():
+    """read_ros_params: the key table is data (type, unit, factor, target); wrong types name
+    the key and the file; unknown and no-effect keys warn naming the file and the key."""
+    from depthnav.io.params import ParamKey, key_table, read_ros_params
+
+    table = key_table(ParamKey("tilt_angle_min", "tilt_min_rad", float, "deg", math.pi / 180),
+                      ParamKey("used_depth_height", "used_rows", int, nullable=True),
+                      ParamKey("sensor_mount_height", "height_m", float, "m", target="mount"))
+    data = {"node": {"ros__parameters": {"tilt_angle_min": 90, "used_depth_height": None,
+                                         "sensor_mount_height": 0.5, "mystery_key": 1,
+                                         "use_sim_time": True}}}
+    read = read_ros_params(data, table, source="pose.yaml")
+    assert read.group("config") == {"tilt_min_rad": math.pi / 2, "used_rows": None}
+    assert read.group("mount") == {"height_m": 0.5}
+    assert read.warnings == [
+        "pose.yaml: unknown parameter mystery_key ignored",
+        "pose.yaml: parameter use_sim_time has no effect in depthnav; ignored",
+    ]
+    with pytest.raises(ConfigError, match=r"used_depth_height in pose.yaml must be an integer"):
+        read_ros_params({"used_depth_height": 2.5}, table, source="pose.yaml")
+
+
+def test_dataclass_keys_type_from_annotations_not_defaults():
+    """A bool field typed from its annotation (the old calibration reader guessed float)."""
+    from dataclasses import dataclass
+
+    from depthnav.io.params import dataclass_keys, key_table, read_ros_params
+
+    @dataclass(frozen=True)
+    class C:
+        flag: bool = False
+        n: int = 3
+        x_m: float = 1  # an int default on a float field
+        rows: int | None = None
+
+    table = key_table(dataclass_keys(C))
+    assert {k.name: (k.type, k.nullable) for k in table.values()} == {
+        "flag": (bool, False), "n": (int, False), "x_m": (float, False), "rows": (int, True)}
+    assert read_ros_params({"flag": True, "x_m": 2.5}, table).group("config") == {
+        "flag": True, "x_m": 2.5}
+    with pytest.raises(ConfigError, match="flag must be true or false"):
+        read_ros_params({"flag": 1}, table)
+
+
+def test_mount_file_typo_warns_with_file_and_key(tmp_path, caplog):
+    p = tmp_path / "mount.yaml"
+    p.write_text("sensor_mount_height: 0.5\nsensor_tilt_angle: 20\nsensor_rol_angle: 3\n")
+    with caplog.at_level("WARNING", logger="depthnav.io.params"):
+        mount = load_mount_yaml(p)
+    assert mount.roll_rad == 0.0  # the typo is not read ...
+    assert f"{p}: unknown parameter sensor_rol_angle ignored" in caplog.text  # ... but said
+
+
+def test_key_table_ranges_name_file_key_and_unit():
+    from depthnav.io.params import ParamKey, key_table, read_ros_params
+
+    table = key_table(ParamKey("tilt_angle_max", "tilt_max_rad", float, "deg", lo=-90, hi=90))
+    with pytest.raises(ConfigError, match=r"tilt_angle_max in pose.yaml must be in \[-90, 90\] "
+                                          r"deg, got 120"):
+        read_ros_params({"tilt_angle_max": 120}, table, source="pose.yaml")

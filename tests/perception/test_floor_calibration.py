@@ -347,3 +347,13 @@ def test_roll_sigma_covers_the_disagreement_of_the_image_halves(shared_data):
     gap = abs(_roll_of_plane_fit(left) - _roll_of_plane_fit(right))
     assert math.degrees(gap) > 0.5  # the real floor is not one plane across the image
     assert res.roll_std_rad >= 0.5 * gap  # ... and the reported sigma says so
+
+
+def test_status_is_an_enum_that_still_compares_as_text():
+    from depthnav.perception.floor_calibration import CalibrationStatus, FloorCalibration
+
+    r = FloorCalibration(status="ambiguous")
+    assert r.status is CalibrationStatus.AMBIGUOUS and r.status == "ambiguous"
+    assert r.to_dict()["status"] == "ambiguous" and type(r.to_dict()["status"]) is str
+    with pytest.raises(ConfigError, match="status must be one of"):
+        FloorCalibration(status="fine")

@@ -30,8 +30,8 @@ def test_isolated_pixel_is_not_the_nearest_obstacle(projection):
     frame = wall(4.0)
     frame[200:211, 400:411] = 0  # a hole in the wall (a dark patch) ...
     frame[205, 405] = 2000       # ... with one stray reading at 2 m in its middle
-    on = DepthToScan(CAM, ScanConfig(projection=projection, range_max=6.0), MOUNT)
-    off = DepthToScan(CAM, ScanConfig(projection=projection, range_max=6.0, min_neighbors=0),
+    on = DepthToScan(CAM, ScanConfig(projection=projection, range_max_m=6.0), MOUNT)
+    off = DepthToScan(CAM, ScanConfig(projection=projection, range_max_m=6.0, min_neighbors=0),
                       MOUNT)
     r_off, _ = nearest(off.convert(frame))
     r_on, _ = nearest(on.convert(frame))
@@ -49,7 +49,7 @@ def test_two_centimetre_leg_at_three_metres_is_kept(projection):
     assert 3 <= hits.sum() <= 4  # 3-4 pixels wide, as a real leg at that range
     frame = wall(5.0)
     frame[:, hits] = int(z_leg * 1000)
-    conv = DepthToScan(CAM, ScanConfig(projection=projection, range_max=6.0), MOUNT)
+    conv = DepthToScan(CAM, ScanConfig(projection=projection, range_max_m=6.0), MOUNT)
     r, bearing = nearest(conv.convert(frame))
     assert r == pytest.approx(math.hypot(z_leg, 0.19), rel=2e-3)
     assert math.degrees(bearing) == pytest.approx(-math.degrees(math.atan2(0.19, z_leg)), abs=0.2)
@@ -58,7 +58,7 @@ def test_two_centimetre_leg_at_three_metres_is_kept(projection):
 def test_one_pixel_wide_wire_survives_with_its_vertical_neighbours():
     frame = wall(5.0)
     frame[100:300, 500] = 2500  # a 1-pixel-wide vertical wire 2.5 m ahead
-    r, _ = nearest(DepthToScan(CAM, ScanConfig(range_max=6.0), MOUNT).convert(frame))
+    r, _ = nearest(DepthToScan(CAM, ScanConfig(range_max_m=6.0), MOUNT).convert(frame))
     assert r == pytest.approx(2.5 * math.hypot(1.0, (500 - CAM.cx) / CAM.fx), rel=1e-4)
 
 
@@ -70,7 +70,7 @@ def test_dense_speckle_takes_the_full_band_path_and_matches_the_reference():
     speckle = holes & (rng.random(CAM.shape) < 0.05)
     frame[speckle] = rng.integers(500, 3000, int(speckle.sum()))  # > 5 % from the wall
     for projection in ("exact", "column"):
-        conv = DepthToScan(CAM, ScanConfig(projection=projection, range_max=6.0), MOUNT)
+        conv = DepthToScan(CAM, ScanConfig(projection=projection, range_max_m=6.0), MOUNT)
         scan = conv.convert(frame)
         ref, _ = conv.convert_reference(frame)
         np.testing.assert_allclose(scan.ranges, ref.ranges, rtol=2e-6, equal_nan=True)

@@ -27,10 +27,10 @@ def cameras(draw):
 
 mounts = st.builds(SensorMount, height_m=st.floats(0.1, 2.5),
                    tilt_rad=st.floats(-0.4, 1.3), roll_rad=st.floats(-0.3, 0.3))
-configs = st.builds(ScanConfig, range_min=st.floats(0.0, 1.0), range_max=st.floats(1.5, 10.0),
+configs = st.builds(ScanConfig, range_min_m=st.floats(0.0, 1.0), range_max_m=st.floats(1.5, 10.0),
                     projection=st.sampled_from(["exact", "column"]),
                     min_neighbors=st.integers(0, 4),
-                    obstacle_height_max=st.one_of(st.none(), st.floats(0.3, 3.0)))
+                    obstacle_height_max_m=st.one_of(st.none(), st.floats(0.3, 3.0)))
 
 
 def _frame(draw, camera, dtype):
@@ -55,8 +55,8 @@ def test_rep117_invariants(camera, mount, config, dtype, data):
     assert r.dtype == np.float32 and r.ndim == 1 and len(r) >= 1
     fin = np.isfinite(r)
     # finite ranges lie within [range_min, range_max]; everything else is NaN or +-inf
-    assert np.all(r[fin] >= np.float32(config.range_min) * (1 - 1e-6))
-    assert np.all(r[fin] <= np.float32(config.range_max) * (1 + 1e-6))
+    assert np.all(r[fin] >= np.float32(config.range_min_m) * (1 - 1e-6))
+    assert np.all(r[fin] <= np.float32(config.range_max_m) * (1 + 1e-6))
     assert np.all(np.isnan(r[~fin]) | np.isinf(r[~fin]))
     assert np.all(np.isfinite(scan.angles()))
     assert scan.angle_increment > 0 and math.isclose(
@@ -94,7 +94,7 @@ def test_invalid_options_raise_depthnav_errors(kwargs):
                                                                  allow_infinity=True))
 def test_bad_config_values_raise_depthnav_errors(rmin, rmax):
     try:
-        cfg = ScanConfig(range_min=rmin, range_max=rmax)
+        cfg = ScanConfig(range_min_m=rmin, range_max_m=rmax)
     except DepthnavError:
         return
-    assert 0 <= cfg.range_min < cfg.range_max < math.inf
+    assert 0 <= cfg.range_min_m < cfg.range_max_m < math.inf

@@ -78,7 +78,7 @@ def test_recorded_run_follows_the_documented_layout(tmp_path):
                      "ground_truth.csv", "imu.csv", "laser.npz", "meta.yaml", "odom.csv",
                      "scene.yaml"]
     meta = yaml.safe_load((out / "meta.yaml").read_text())
-    assert meta["format"] == "depthnav-sim-run" and meta["version"] == 1
+    assert meta["format"] == "depthnav-sim-run" and meta["version"] == 2
     assert meta["camera"]["count"] == 6 and meta["laser"]["count"] == 11
     assert meta["camera"]["mount"]["z"] == 1.25
     q = meta["camera"]["T_base_optical"]["rotation_xyzw"]
@@ -165,7 +165,7 @@ def test_cli_render_drive_map_and_errors(tmp_path, capsys):
 
 def test_cli_drive_to_a_bag(tmp_path, capsys):
     pytest.importorskip("rosbags", reason="bag output needs the ros extra (rosbags)")
-    pytest.importorskip("depthnav.io.sim_bag", reason="depthnav.io.sim_bag not present")
+    pytest.importorskip("depthnav.apps.sim_bag", reason="depthnav.apps.sim_bag not present")
     cmds = tmp_path / "c.yaml"
     cmds.write_text("commands:\n  - {v: 0.3, duration: 0.3}\n")
     out = tmp_path / "run.mcap"

@@ -44,6 +44,7 @@ __all__ = [
     "BatchResult",
     "Engine",
     "ItemOutcome",
+    "quiet_dask_logs",
     "TMP_DIR",
     "check_scheduler_address",
     "execute_item",
@@ -253,7 +254,7 @@ def execute_item(task_name: str, input_path: str, out_dir: str, name: str,
     The outputs appear in ``out_dir`` only complete, each by one rename, after the task
     returned; on error none appear.
     """
-    from depthnav.batch.tasks import get_task
+    from depthnav.batch.tasks import get_task  # lazy: worker-side, keeps the driver light
 
     t0 = time.perf_counter()
     out = Path(out_dir)
@@ -316,7 +317,7 @@ def run_batch(task_name: str, items: Sequence[BatchItem], out_dir: str | Path, o
     BatchError
         Unusable output folder, unknown task.
     """
-    from depthnav.batch.tasks import get_task
+    from depthnav.batch.tasks import get_task  # lazy: worker-side, keeps the driver light
 
     task = get_task(task_name)
     out = _prepare_out_dir(Path(out_dir))
@@ -397,3 +398,10 @@ def _prepare_out_dir(out: Path) -> Path:
     if not os.access(out, os.W_OK | os.X_OK):
         raise BatchError(f"--out-dir {out} is not writable")
     return out
+
+
+def quiet_dask_logs() -> None:
+    """Dask logs its cluster's start and stop at INFO: keep only its errors (no -v)."""
+    for name in list(logging.root.manager.loggerDict):
+        if name.split(".")[0] in ("distributed", "dask", "bokeh", "tornado"):
+            logging.getLogger(name).setLevel(logging.ERROR)

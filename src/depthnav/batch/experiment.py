@@ -1,13 +1,13 @@
 """Navigation experiments over seeds and parameter sweeps on the batch engine.
 
 Every (sweep point, sensor set, seed) is one independent simulator run
-(:func:`depthnav.nav.experiment.run_experiment` with one seed); the engine runs them serially
+(:func:`depthnav.apps.experiment.run_experiment` with one seed); the engine runs them serially
 or on Dask workers and they are put back in the serial order, so
-:func:`depthnav.nav.experiment.summarize` gives the serial run's rows (the wall-clock column
+:func:`depthnav.apps.experiment.summarize` gives the serial run's rows (the wall-clock column
 ``sim / real time`` aside: it measures the machine).  A worker returns a small
 :class:`RunRecord` (the fields the summary reads), not the run's maps and scans.
 
-Sweep parameters are :class:`~depthnav.nav.run.NavRunConfig` fields (``camera_rate_hz``,
+Sweep parameters are :class:`~depthnav.apps.navigation.NavRunConfig` fields (``camera_rate_hz``,
 ``start_jitter_m`` ...) or dotted move_base parameter paths merged over the experiment's
 overrides (``costmap_common.inflation_radius``).
 """
@@ -33,7 +33,7 @@ _FIXED = {"goal", "scene", "robot", "start", "sensors", "seed", "overrides"}
 
 @dataclass(frozen=True)
 class RunRecord:
-    """What :func:`~depthnav.nav.experiment.summarize` needs of one run (picklable, small)."""
+    """What :func:`~depthnav.apps.experiment.summarize` needs of one run (picklable, small)."""
 
     sensors: str
     seed: int
@@ -64,7 +64,7 @@ def parse_sweep(specs: Sequence[str]) -> list[tuple[str, list[Any]]]:
     """
     import yaml
 
-    from depthnav.nav.run import NavRunConfig
+    from depthnav.apps.navigation import NavRunConfig  # lazy: worker-side, keeps the driver light
 
     fields = {f.name for f in dataclasses.fields(NavRunConfig)} - _FIXED
     out: list[tuple[str, list[Any]]] = []
@@ -88,7 +88,7 @@ def parse_sweep(specs: Sequence[str]) -> list[tuple[str, list[Any]]]:
 
 
 def _run_kwargs(name: str, point: SweepPoint) -> dict[str, Any]:
-    from depthnav.nav.experiment import EXPERIMENTS
+    from depthnav.apps.experiment import EXPERIMENTS  # lazy: worker-side, keeps the driver light
 
     kw: dict[str, Any] = {}
     overrides = copy.deepcopy(EXPERIMENTS[name].overrides)
@@ -110,12 +110,12 @@ def _run_kwargs(name: str, point: SweepPoint) -> dict[str, Any]:
 
 def run_one(name: str, sensors: str, seed: int, point: SweepPoint) -> RunRecord:
     """One simulator run of experiment ``name`` (on a worker); its :class:`RunRecord`."""
-    from depthnav.nav.experiment import run_experiment
+    from depthnav.apps.experiment import run_experiment  # lazy: worker-side, keeps the driver light
 
     r = run_experiment(name, [seed], sensors=[sensors], **_run_kwargs(name, point))[sensors][0]
     return RunRecord(
         sensors=sensors, seed=int(seed), point=point, reached=bool(r.reached),
-        collisions=tuple((float(t), str(n), tuple(float(v) for v in p))
+        collisions=tuple((float(t), str(n), (float(p[0]), float(p[1]), float(p[2])))
                          for t, n, p in r.collisions),
         clearance_m=dict(r.clearance_m), plan_clearance_m=dict(r.plan_clearance_m),
         sim_time_s=float(r.sim_time_s), path_length_m=float(r.path_length_m),
@@ -130,7 +130,7 @@ def run_experiment_grid(name: str, seeds: Sequence[int], sensors: Sequence[str] 
     """Every sweep point x sensor set x seed of experiment ``name`` on ``engine``.
 
     Returns, per sweep point (the Cartesian product of ``sweep``, in order), the records by
-    sensor set in seed order: what :func:`~depthnav.nav.experiment.run_experiment` gives for
+    sensor set in seed order: what :func:`~depthnav.apps.experiment.run_experiment` gives for
     that point, reduced to :class:`RunRecord`.
 
     Raises
@@ -140,8 +140,8 @@ def run_experiment_grid(name: str, seeds: Sequence[int], sensors: Sequence[str] 
     Exception
         A run's own error, re-raised here (from a worker too).
     """
-    from depthnav.nav.experiment import EXPERIMENTS
-    from depthnav.nav.run import NavRunConfig
+    from depthnav.apps.experiment import EXPERIMENTS  # lazy: worker-side, keeps the driver light
+    from depthnav.apps.navigation import NavRunConfig  # lazy: worker-side, keeps the driver light
 
     if name not in EXPERIMENTS:
         raise ConfigError(f"unknown experiment {name!r}; known: {', '.join(EXPERIMENTS)}")
@@ -160,9 +160,9 @@ def run_experiment_grid(name: str, seeds: Sequence[int], sensors: Sequence[str] 
             raise ConfigError(f"--sweep {dict(p)}: {err}") from err
     calls = [(name, s, int(seed), p) for p in points for s in sets for seed in seeds]
     records: list[RunRecord | None] = [None] * len(calls)
-    for i, rec, err in engine.map_unordered(run_one, calls, label=f"depthnav-exp-{name}"):
-        if err is not None:
-            raise err
+    for i, rec, failure in engine.map_unordered(run_one, calls, label=f"depthnav-exp-{name}"):
+        if failure is not None:
+            raise failure
         records[i] = rec
         if progress is not None:
             progress(rec)

@@ -93,7 +93,7 @@ class Manifest:
     def compact(self) -> None:
         """Rewrite the file atomically with the latest completion per input (and the intents
         of inputs without one), so that re-runs do not grow it without bound."""
-        from depthnav.io.atomic import atomic_write_text
+        from depthnav.io.atomic import atomic_write_text  # lazy: worker-side
 
         lines = [json.dumps(e, sort_keys=True, allow_nan=True) + "\n"
                  for _, e in sorted(self.entries.items())]

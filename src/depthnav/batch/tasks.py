@@ -87,7 +87,7 @@ class _TrackerFactory:
         self.prior, self.config = prior, config
 
     def __call__(self, camera: Any) -> Any:
-        from depthnav.perception.floor_tracker import FloorTracker
+        from depthnav.perception.floor_tracker import FloorTracker  # lazy: worker-side
 
         return FloorTracker(camera, self.prior, self.config)
 
@@ -103,8 +103,8 @@ def _scan_names(name: str, o: ScanOptions) -> tuple[str, ...]:
 
 
 def _scan_run(path: Path, work: Path, name: str, o: ScanOptions) -> dict[str, Any]:
-    from depthnav.io.run_convert import convert_source
-    from depthnav.io.sources import open_depth_source
+    from depthnav.apps.convert import convert_source  # lazy: worker-side, keeps the driver light
+    from depthnav.io.sources import open_depth_source  # lazy: worker-side, keeps the driver light
 
     out = work / _scan_names(name, o)[0]
     with open_depth_source(path, topic=o.topic, depth_scale=o.depth_scale, camera=o.camera,
@@ -154,11 +154,11 @@ def _f(v: float, digits: int = 6) -> str:
 
 
 def _calibrate_run(path: Path, work: Path, name: str, o: CalibrateOptions) -> dict[str, Any]:
-    from depthnav.io.atomic import atomic_write_text
-    from depthnav.io.params import save_mount_yaml
-    from depthnav.io.sources import open_depth_source
-    from depthnav.perception.floor_stream import track_floor
-    from depthnav.perception.floor_tracker import TrackerConfig
+    from depthnav.io.atomic import atomic_write_text  # lazy: worker-side, keeps the driver light
+    from depthnav.io.params import save_mount_yaml  # lazy: worker-side, keeps the driver light
+    from depthnav.io.sources import open_depth_source  # lazy: worker-side, keeps the driver light
+    from depthnav.perception.floor_stream import track_floor  # lazy: worker-side
+    from depthnav.perception.floor_tracker import TrackerConfig  # lazy: worker-side
 
     tcfg = TrackerConfig(window=o.window, method=o.method)
     lines = [",".join(CALIB_COLUMNS)]
@@ -195,6 +195,7 @@ def _calibrate_run(path: Path, work: Path, name: str, o: CalibrateOptions) -> di
     if last.source != "tracked":
         raise InputError("no estimate: no frame had a usable floor")
     m = last.mount
+    assert m is not None  # a tracked estimate has a mount
     save_mount_yaml(work / f"{name}.mount.yaml", m,
                     std={"height_m": last.height_std_m, "tilt_rad": last.tilt_std_rad,
                          "roll_rad": last.roll_std_rad})
@@ -225,10 +226,10 @@ def _cliff_names(name: str, o: CliffOptions) -> tuple[str, ...]:
 
 
 def _cliff_run(path: Path, work: Path, name: str, o: CliffOptions) -> dict[str, Any]:
-    from depthnav.io.atomic import atomic_write_text
-    from depthnav.io.cliff_files import write_cliff_points
-    from depthnav.io.sources import open_depth_source
-    from depthnav.perception.cliff import CliffDetector
+    from depthnav.io.atomic import atomic_write_text  # lazy: worker-side, keeps the driver light
+    from depthnav.io.cliff_files import write_cliff_points  # lazy: worker-side
+    from depthnav.io.sources import open_depth_source  # lazy: worker-side, keeps the driver light
+    from depthnav.perception.cliff import CliffDetector  # lazy: worker-side, keeps the driver light
 
     detectors: dict[Any, Any] = {}
     rows = ["index,stamp_ns,cliff_pixels,blocks,nearest_m"]

@@ -42,7 +42,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def make_sim_bags(folder: Path, n: int, seconds: float) -> tuple[list[Path], Any]:
     """``n`` ROS 1 bags of seeded simulated drives; returns the bags and the camera mount."""
-    from depthnav.io.sim_bag import run_folder_to_bag
+    from depthnav.apps.sim_bag import run_folder_to_bag
     from depthnav.sim.recorder import DriveConfig, TeleopScript, record_run
     from depthnav.sim.robots import robot_preset
     from depthnav.sim.scene import load_scene
@@ -93,9 +93,8 @@ def _pass(task: str, items: list, out: Path, options: Any, engine: Any) -> dict[
 def run(args: argparse.Namespace) -> int:
     import distributed  # noqa: F401  (extra 'batch'; imported first so its loggers exist)
 
-    from depthnav.batch.engine import Engine
+    from depthnav.batch.engine import Engine, quiet_dask_logs
     from depthnav.batch.inputs import name_items
-    from depthnav.cli.batch import quiet_dask_logs
 
     if not getattr(args, "verbose", False):
         quiet_dask_logs()
@@ -129,7 +128,7 @@ def run(args: argparse.Namespace) -> int:
                 start = time.perf_counter() - t1
                 _pass(args.task, items, tmp / "cold", options, eng)  # numba compiles
                 r = _pass(args.task, items, tmp / "out", options, eng)
-                from depthnav.io.run_convert import peak_rss_mb
+                from depthnav.apps.convert import peak_rss_mb
 
                 rss = max(eng.client.run(peak_rss_mb).values())
             # what the cluster adds per task beyond the task's own time on its worker

@@ -47,9 +47,9 @@ def dwa_fixture(discretize_by_time: bool = False):
     """(planner, pose, velocity, plan, local costmap) before the table in table_room."""
     from dataclasses import replace
 
+    from depthnav.apps.navigation import build_costmap, laser_plane_map
     from depthnav.nav.config import load_preset
     from depthnav.nav.controllers import DWAPlanner
-    from depthnav.nav.run import build_costmap, laser_plane_map
     from depthnav.sim import Laser, LaserConfig, load_scene, robot_preset
 
     scene = load_scene("table_room")
@@ -58,6 +58,7 @@ def dwa_fixture(discretize_by_time: bool = False):
     local = build_costmap(cfg.local_costmap, None, ("scan",))
     pose = (0.6, 0.05, 0.1)
     laser = Laser(scene, LaserConfig())
+    assert spec.laser is not None  # ReMeDi carries a laser
     lx, ly, lyaw = spec.laser.world_pose(pose)
     scan = laser.scan(lx, ly, spec.laser.z_m, lyaw, noise=False)
     for ly_ in local.obstacle_layers:
@@ -90,8 +91,9 @@ def time_dwa(n: int, discretize_by_time: bool = False) -> tuple[list[float], int
 def _time_local_costmap(n: int, seed: int) -> list[float]:
     from dataclasses import replace
 
+    from depthnav.apps.navigation import build_costmap
+    from depthnav.apps.navigation.loop import _scaled_camera
     from depthnav.nav.config import load_preset
-    from depthnav.nav.run import _scaled_camera, build_costmap
     from depthnav.perception.scan import DepthToScan, ScanConfig
     from depthnav.sim import (
         DepthCamera,
@@ -110,12 +112,13 @@ def _time_local_costmap(n: int, seed: int) -> list[float]:
     base = DepthCameraConfig()
     cam_model = _scaled_camera(base.camera, 1)
     cam = DepthCamera(scene, replace(base, camera=cam_model))
-    conv = DepthToScan(cam_model, ScanConfig(range_min=0.45, range_max=5.0,
-                                             obstacle_height_max=spec.height_m),
+    conv = DepthToScan(cam_model, ScanConfig(range_min_m=0.45, range_max_m=5.0,
+                                             obstacle_height_max_m=spec.height_m),
                        spec.camera.mount)
     rng = np.random.default_rng(seed)
     poses = [(0.2 + 0.01 * i, 0.05 * math.sin(i / 10), 0.1) for i in range(n + 2)]
     feeds = []
+    assert spec.laser is not None  # ReMeDi carries a laser
     for p in poses:
         lx, ly, lyaw = spec.laser.world_pose(p)
         scan = laser.scan(lx, ly, spec.laser.z_m, lyaw, noise=True, rng=rng)
@@ -139,8 +142,8 @@ def _time_local_costmap(n: int, seed: int) -> list[float]:
 def run(args: argparse.Namespace) -> int:
     import numba
 
-    from depthnav.nav.experiment import EXPERIMENTS
-    from depthnav.nav.run import NavRunConfig, run_navigation
+    from depthnav.apps.experiment import EXPERIMENTS
+    from depthnav.apps.navigation import NavRunConfig, run_navigation
 
     print(f"machine: {platform.platform()}, {platform.processor() or platform.machine()}, "
           f"{os.cpu_count()} CPUs; python {platform.python_version()}, numpy "

@@ -30,6 +30,7 @@ import platform
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -60,7 +61,7 @@ def _default_map() -> Path:
     return Path("../shared/data") / DEFAULT_MAP
 
 
-def _time(fn: Callable[[], object], repeats: int, warmup: int = 1) -> np.ndarray:
+def _time(fn: Callable[..., object], repeats: int, warmup: int = 1) -> np.ndarray:
     for _ in range(warmup):
         fn()
     out = np.empty(repeats)
@@ -147,13 +148,13 @@ def run(args: argparse.Namespace) -> int:
     costmaps = {}
     for label, radius, k in (("Nav2 defaults 0.55 m, k 10", 0.55, 10.0),
                              ("thesis 0.8 m, k 3", 0.8, 3.0)):
-        cfg = CostmapConfig(footprint=SQUARE, footprint_padding=0.0)
+        cfg = CostmapConfig(footprint=SQUARE, footprint_padding_m=0.0)
         lc = make_costmap(cfg, grid, inflation=InflationLayerConfig(radius, k))
         lc.update_map((1.0, 1.0, 0.0))
         costmaps[label] = lc
         infl = lc.layers_of(InflationLayer)[0]
         cm = lc.costmap
-        static_costs = lc.layers[0].costs
+        static_costs = lc.layers[0].costs  # type: ignore[attr-defined]  # the static layer
 
         def inflate_once(cm=cm, infl=infl, static_costs=static_costs) -> None:
             cm.data[...] = static_costs
@@ -175,12 +176,14 @@ def run(args: argparse.Namespace) -> int:
     cells = np.argwhere(passable)
     a = cells[np.argmin(cells.sum(axis=1))]
     b = cells[np.argmax(cells.sum(axis=1))]
-    start = (*map(float, cm.cell_to_world(a[1], a[0])), 0.0)
-    goal = (*map(float, cm.cell_to_world(b[1], b[0])), 0.0)
+    sx, sy = map(float, cm.cell_to_world(a[1], a[0]))
+    ex, ey = map(float, cm.cell_to_world(b[1], b[0]))
+    start, goal = (sx, sy, 0.0), (ex, ey, 0.0)
 
-    dij = make_planner("dijkstra", pcfg)
-    ast = make_planner("astar", pcfg)
-    ast4 = make_planner("astar", GlobalPlannerConfig(connectivity=4))
+    # the concrete planners (their last_visited and full_potential are not in the protocol)
+    dij: Any = make_planner("dijkstra", pcfg)
+    ast: Any = make_planner("astar", pcfg)
+    ast4: Any = make_planner("astar", GlobalPlannerConfig(connectivity=4))
     p_dij = dij.plan(cm, start, goal)
     n_dij = dij.last_visited
     p8 = ast.plan(cm, start, goal)
@@ -270,18 +273,18 @@ def run(args: argparse.Namespace) -> int:
                           -3 * math.pi / 4, 3 * math.pi / 4, 720, 10.0)
     depth = ray_cast_scan(blocked, grid.geometry, (robot[0] + 0.1, robot[1], robot[2]),
                           -0.5, 0.5, 640, 5.0)
-    srcs = (ObservationSource("scan", clearing=True, obstacle_range=2.5, raytrace_range=3.0),
-            ObservationSource("scan2", clearing=True, obstacle_range=2.5, raytrace_range=3.0,
+    srcs = (ObservationSource("scan", clearing=True, obstacle_range_m=2.5, raytrace_range_m=3.0),
+            ObservationSource("scan2", clearing=True, obstacle_range_m=2.5, raytrace_range_m=3.0,
                               inf_is_valid=True))
-    local_cfg = CostmapConfig(rolling_window=True, width=6.0, height=6.0, resolution=0.05,
-                              footprint=SQUARE, footprint_padding=0.0, update_frequency=4.0)
+    local_cfg = CostmapConfig(rolling_window=True, width_m=6.0, height_m=6.0, resolution_m=0.05,
+                              footprint=SQUARE, footprint_padding_m=0.0, update_frequency_hz=4.0)
     olay = ObstacleLayer(ObstacleLayerConfig(observation_sources=srcs))
     local = LayeredCostmap(local_cfg, [olay, InflationLayer(InflationLayerConfig(0.8, 3.0))])
-    k = [0]
+    tick = [0]
 
     def local_update() -> None:
-        k[0] += 1
-        dx = 0.01 * (k[0] % 50)
+        tick[0] += 1
+        dx = 0.01 * (tick[0] % 50)
         olay.add_scan("scan", laser, (robot[0] + 0.2, robot[1], 0.3, robot[2]))
         olay.add_scan("scan2", depth, (robot[0] + 0.1, robot[1], 0.6, robot[2]))
         local.update_map((robot[0] + dx, robot[1], robot[2]))

@@ -2,7 +2,7 @@
 
 Called by :mod:`depthnav.cli.scan` (which parses the arguments, builds the ScanConfig and
 the mount) when the input is not one image; this module only builds the source, the
-optional calibrator / cliff detector, calls :func:`depthnav.io.run_convert.convert_source`
+optional calibrator / cliff detector, calls :func:`depthnav.apps.convert.convert_source`
 and prints its report.
 """
 
@@ -83,10 +83,11 @@ def calibrator_settings(args: argparse.Namespace, mount: SensorMount | None) -> 
     config = FloorCalibrationConfig()
     prior = FloorPrior.none()
     if params:
-        config, warnings = FloorCalibrationConfig.from_ros_params(params)
-        prior, _ = FloorPrior.from_ros_params(params)
+        src = f"{args.params} (depth_sensor_pose)"
+        config, warnings = FloorCalibrationConfig.from_ros_params(params, src)
+        prior, _ = FloorPrior.from_ros_params(params, src)
         for w in warnings:
-            log.info("depth_sensor_pose parameters: %s", w)
+            log.warning("%s", w)
     if mount is not None:
         prior = FloorPrior.rough(mount.height_m, mount.tilt_rad, mount.roll_rad)
     return prior, config
@@ -99,9 +100,9 @@ def build_cliff_detector(args: argparse.Namespace) -> Any:
     params = node_params(_param_file(args), "cliff_detector", _CLIFF_KEYS)
     if not params:
         return CliffConfig()
-    config, warnings = CliffConfig.from_ros_params(params)
+    config, warnings = CliffConfig.from_ros_params(params, f"{args.params} (cliff_detector)")
     for w in warnings:
-        log.info("cliff_detector parameters: %s", w)
+        log.warning("%s", w)
     return config
 
 
@@ -146,7 +147,7 @@ def _sigterm_as_interrupt():
 
 def _convert(args: argparse.Namespace, inputs: list[str], scan_config: ScanConfig,
              mount: SensorMount | None, camera: Any, auto: bool) -> int:
-    from depthnav.io.run_convert import convert_source
+    from depthnav.apps.convert import convert_source
     from depthnav.io.sources import open_depth_source
 
     with open_depth_source(inputs if len(inputs) > 1 else inputs[0],

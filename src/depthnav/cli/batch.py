@@ -23,7 +23,7 @@ from typing import Any
 
 from depthnav.core.errors import ConfigError
 
-__all__ = ["COMMANDS", "add_engine_arguments", "engine_from_args", "quiet_dask_logs", "register",
+__all__ = ["COMMANDS", "add_engine_arguments", "engine_from_args", "register",
            "run"]
 
 
@@ -135,18 +135,10 @@ def add_engine_arguments(p: argparse.ArgumentParser) -> None:
                    help="seconds to reach --scheduler (10)")
 
 
-def quiet_dask_logs() -> None:
-    """Dask logs its cluster's start and stop at INFO: keep only its errors (no -v)."""
-    import logging
-
-    for name in list(logging.root.manager.loggerDict):
-        if name.split(".")[0] in ("distributed", "dask", "bokeh", "tornado"):
-            logging.getLogger(name).setLevel(logging.ERROR)
-
 
 def engine_from_args(args: argparse.Namespace, n_tasks: int) -> Any:
     """The Engine the options ask for (a local cluster of min(CPUs, tasks) by default)."""
-    from depthnav.batch.engine import Engine
+    from depthnav.batch.engine import Engine, quiet_dask_logs
 
     workers = args.workers
     if workers == 0 and args.scheduler is None:

@@ -6,6 +6,7 @@ import argparse
 import math
 import sys
 from dataclasses import replace
+from typing import Any
 
 from depthnav.core.errors import ConfigError, InputError
 
@@ -127,7 +128,7 @@ def _check_outputs(args: argparse.Namespace) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from depthnav.geometry.camera import CameraModel
+    from depthnav.io.camera_info import load_camera_info_yaml
     from depthnav.io.sources import open_depth_source
 
     prior, config, warnings = build_prior(args)
@@ -136,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
     _check_outputs(args)
     if args.window < 1:
         raise ConfigError(f"--window must be >= 1, got {args.window}")
-    camera = CameraModel.from_camera_info(args.camera_info) if args.camera_info else None
+    camera = load_camera_info_yaml(args.camera_info) if args.camera_info else None
     source = open_depth_source(args.inputs, topic=args.topic, depth_scale=args.depth_scale,
                                camera=camera, skip_bad=True)
     with source:
@@ -196,9 +197,9 @@ def _stream(args, source, camera, prior, config) -> int:
     from depthnav.perception.floor_tracker import TrackerConfig
 
     tcfg = TrackerConfig(window=args.window, method="median" if args.median else "mean")
-    estimates = []
+    estimates: list[Any] = []
     bad: list[str] = []
-    last = None
+    last: tuple[Any, Any] | None = None
     n = source.count
     every = 1 if (n is None or n <= _LIST_MAX) else max(1, n // _LIST_MAX)
     print(f"{source.describe()}")
@@ -234,6 +235,7 @@ def _stream(args, source, camera, prior, config) -> int:
             print(f"  {b}")
         if len(bad) > 20:
             print(f"  ... and {len(bad) - 20} more")
+    assert last is not None  # at least one frame was read
     f, est = last
     if args.debug_image:
         from depthnav.viz.calibration import calibration_debug_image
@@ -251,6 +253,7 @@ def _stream(args, source, camera, prior, config) -> int:
         print("no estimate: no frame had a usable floor", file=sys.stderr)
         return 1
     m = est.mount
+    assert m is not None  # a tracked estimate has a mount
     print(f"estimate ({est.window_count} frames in the window, {tcfg.method}): "
           f"height {m.height_m:.4f} m +- {est.height_std_m * 1000:.1f} mm, "
           f"tilt {m.tilt_deg:.3f} +- {math.degrees(est.tilt_std_rad):.3f} deg, "

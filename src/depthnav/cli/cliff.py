@@ -56,17 +56,18 @@ def register(sub: argparse._SubParsersAction) -> None:
 def build_cliff_settings(args: argparse.Namespace):
     """``(CameraModel, SensorMount, CliffConfig)`` from --camera-info, --params, the flags and
     the mount options (flags win over the parameter file)."""
-    from depthnav.geometry.camera import CameraModel
+    from depthnav.io.camera_info import load_camera_info_yaml
     from depthnav.perception.cliff import CliffConfig
 
-    camera = CameraModel.from_camera_info(args.camera_info) if args.camera_info else None
+    camera = load_camera_info_yaml(args.camera_info) if args.camera_info else None
     values: dict = {}
     mount_kw: dict = {}
     if args.params:
         from depthnav.io.params import read_yaml_mapping
         from depthnav.perception.cliff import parse_cliff_params
 
-        values, mount_kw, warnings = parse_cliff_params(read_yaml_mapping(args.params))
+        values, mount_kw, warnings = parse_cliff_params(read_yaml_mapping(args.params),
+                                                      source=str(args.params))
         for w in warnings:
             print(f"depthnav: warning: {args.params}: {w}")
     for flag, name in (("ground_margin", "ground_margin_m"), ("block_size", "block_size"),
@@ -90,13 +91,13 @@ def build_cliff_settings(args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace) -> int:
-    from depthnav.io.atomic import check_writable
+    from depthnav.io.atomic import check_outputs
     from depthnav.io.depth_image import read_depth_file
     from depthnav.perception.cliff import CliffDetector
 
-    for out in (args.output, args.scan_out, args.plot):
-        if out:
-            check_writable(out, force=args.force)
+    check_outputs([o for o in (args.output, args.scan_out, args.plot) if o],
+                  [args.input, args.camera_info, getattr(args, "params", None),
+                   getattr(args, "mount", None)], force=args.force)
     if args.output and Path(args.output).suffix.lower() not in (".json", ".csv"):
         raise InputError(f"-o must end in .json or .csv, got {args.output}")
     camera, mount, config = build_cliff_settings(args)

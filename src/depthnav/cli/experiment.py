@@ -9,7 +9,7 @@ __all__ = ["register", "run"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from depthnav.nav.experiment import EXPERIMENTS
+    from depthnav.apps.experiment import EXPERIMENTS
 
     p = sub.add_parser(
         "experiment",
@@ -47,8 +47,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from depthnav.apps.experiment import EXPERIMENTS, format_table, run_experiment, summarize
     from depthnav.core.errors import ConfigError
-    from depthnav.nav.experiment import EXPERIMENTS, format_table, run_experiment, summarize
 
     if args.seeds < 1:
         raise ConfigError(f"--seeds must be >= 1, got {args.seeds}")
@@ -79,11 +79,11 @@ def run(args: argparse.Namespace) -> int:
 
 def _run_grid(args: argparse.Namespace, spec) -> int:  # noqa: ANN001
     """Seeds x sensor sets x sweep points on the batch engine; the serial tables."""
+    from depthnav.apps.experiment import format_table, summarize
     from depthnav.batch.experiment import parse_sweep, run_experiment_grid
     from depthnav.cli.batch import engine_from_args
     from depthnav.core.errors import ConfigError
     from depthnav.io.atomic import check_writable
-    from depthnav.nav.experiment import format_table, summarize
 
     sweep = parse_sweep(args.sweep)
     if args.plot:

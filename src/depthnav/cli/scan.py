@@ -82,21 +82,21 @@ def build_scan_config(args: argparse.Namespace):
 
     params = load_scan_params(args.params) if args.params else ScanParams()
     for w in params.warnings:
-        log.warning("%s: %s", args.params, w)
+        log.warning("%s", w)  # names the file and the key
     fields = dict(params.scan)
     overrides = {
         "projection": args.projection,
-        "range_min": args.range_min,
-        "range_max": args.range_max,
+        "range_min_m": args.range_min,
+        "range_max_m": args.range_max,
         "scan_height": args.scan_height,
         "row_step": args.row_step,
-        "ground_margin": args.ground_margin,
-        "obstacle_height_max": args.obstacle_height_max,
+        "ground_margin_m": args.ground_margin,
+        "obstacle_height_max_m": args.obstacle_height_max,
         "output_frame_id": args.frame_id,
     }
     fields.update({k: v for k, v in overrides.items() if v is not None})
     if args.angle_increment is not None:
-        fields["angle_increment"] = math.radians(args.angle_increment)
+        fields["angle_increment_rad"] = math.radians(args.angle_increment)
     if args.no_ground_remove:
         fields["ground_remove"] = False
     return ScanConfig(**fields), params
@@ -132,8 +132,8 @@ def run(args: argparse.Namespace) -> int:
 def _run_single(args: argparse.Namespace, config, mount) -> int:
     import numpy as np
 
-    from depthnav.geometry.camera import CameraModel
     from depthnav.io.atomic import check_outputs
+    from depthnav.io.camera_info import load_camera_info_yaml
     from depthnav.io.depth_image import infer_encoding, read_depth_file
     from depthnav.io.scan_files import SCAN_FORMATS, write_scan
     from depthnav.perception.scan import DepthToScan
@@ -148,7 +148,7 @@ def _run_single(args: argparse.Namespace, config, mount) -> int:
                             getattr(args, "mount", None)], force=args.force)
     if not args.camera_info:
         raise ConfigError("--camera-info is needed for an image file (bags carry their own)")
-    camera = CameraModel.from_camera_info(args.camera_info)
+    camera = load_camera_info_yaml(args.camera_info)
     depth = read_depth_file(args.inputs[0], expected_shape=camera.shape)
     encoding = infer_encoding(depth, args.encoding)
     camera.check_frame(depth.shape)

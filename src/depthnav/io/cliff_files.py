@@ -7,13 +7,13 @@ from pathlib import Path
 from typing import Any
 
 from depthnav.core.errors import InputError
+from depthnav.io.atomic import atomic_write_text
 
 __all__ = ["write_cliff_points"]
 
 
 def write_cliff_points(path: str | Path, result: Any) -> None:
     """Write a CliffResult's points: .json (points, pixels, scan) or .csv (x, y, z, u, v)."""
-    from depthnav.io.atomic import atomic_write_text
 
     p = Path(path)
     suffix = p.suffix.lower()

@@ -31,9 +31,9 @@ from typing import Any
 import numpy as np
 
 from depthnav.core.errors import InputError
+from depthnav.core.grid import OccupancyGrid
 from depthnav.io.atomic import atomic_path, atomic_write_text
 from depthnav.io.textfile import load_yaml_file
-from depthnav.nav.maps import OccupancyGrid
 
 __all__ = ["MAP_MODES", "MapMetadata", "load_map", "load_map_image", "parse_map_yaml", "save_map"]
 
@@ -135,8 +135,9 @@ def _read_image_channels(image_path: Path) -> tuple[np.ndarray, np.ndarray | Non
     from PIL import Image, UnidentifiedImageError
 
     try:
-        with Image.open(image_path) as im:
-            im.load()
+        with Image.open(image_path) as opened:
+            opened.load()
+            im: Image.Image = opened
             mode = im.mode
             if mode == "1":
                 im = im.convert("L")

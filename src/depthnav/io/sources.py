@@ -36,7 +36,10 @@ import numpy as np
 
 from depthnav.core.errors import BagError, DepthnavError, InputError
 from depthnav.geometry.camera import CameraModel
+from depthnav.io.bags import BagReader, find_depth_streams, select_depth_stream
+from depthnav.io.camera_info import load_camera_info_yaml
 from depthnav.io.depth_image import infer_encoding, read_depth_file
+from depthnav.io.run_folder import is_run_folder
 
 __all__ = [
     "BagSource",
@@ -244,7 +247,6 @@ def _sim_run_source(folder: Path, depth_scale: float | None, camera: CameraModel
     """A simulator run folder (docs/sim.md): ``depth.csv`` stamps, ``camera_info.yaml``."""
     import csv
 
-    from depthnav.io.camera_info import load_camera_info_yaml
 
     with (folder / "depth.csv").open(newline="") as f:
         rows = list(csv.DictReader(f))
@@ -260,13 +262,8 @@ def _sim_run_source(folder: Path, depth_scale: float | None, camera: CameraModel
 
 
 def _is_sim_run(folder: Path) -> bool:
-    meta = folder / "meta.yaml"
-    if not (meta.is_file() and (folder / "depth.csv").is_file()):
-        return False
-    try:
-        return "depthnav-sim-run" in meta.read_text()[:2000]
-    except OSError:
-        return False
+    """A run folder (format + version in meta.yaml) with a depth listing."""
+    return (folder / "depth.csv").is_file() and is_run_folder(folder)
 
 
 def _folder_images(folder: Path) -> list[Path]:
@@ -298,7 +295,6 @@ class BagSource(DepthSource):
                  depth_scale: float | None = None, camera: CameraModel | None = None,
                  skip_bad: bool = False) -> None:
         super().__init__(skip_bad)
-        from depthnav.io.bags import BagReader, find_depth_streams, select_depth_stream
 
         self.path = Path(path)
         self.reader = BagReader(self.path)
@@ -388,7 +384,7 @@ class BagSource(DepthSource):
         depth_topic = self.stream.topic
         info_topic = self.info_topic
         topics = None if copy_others else [t for t in (depth_topic, info_topic) if t]
-        cache: dict[bytes, CameraModel] = {}
+        cache: dict[tuple, CameraModel] = {}
         prev: tuple[int, CameraModel] | None = None  # (stamp, camera) of the last info
         pending: collections.deque = collections.deque()
         frames_seen = 0
@@ -397,7 +393,7 @@ class BagSource(DepthSource):
             frame, conn, t, raw = item
             cands = [c for c in (prev, nxt) if c is not None]
             st = frame.stamp_ns or 0
-            stamp_c, cam = min(cands, key=lambda c: abs(c[0] - st))
+            _, cam = min(cands, key=lambda c: abs(c[0] - st))
             try:
                 self._check_size(frame, cam, f"camera info ({info_topic})")
             except BagError as err:

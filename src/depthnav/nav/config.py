@@ -37,11 +37,16 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields, replace
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, overload
 
 from depthnav.core.errors import ConfigError
 from depthnav.core.validate import require_positive
+from depthnav.io.params import read_yaml_mapping, typed_param
 from depthnav.nav.controllers.dwa import DWAConfig
+from depthnav.nav.costmap.layered import LAYER_TYPES, CostmapConfig, PluginSpec
+from depthnav.nav.costmap.obstacle_layer import DATA_TYPES, ObservationSource
+from depthnav.nav.footprint import parse_footprint
+from depthnav.nav.planners.base import PLANNER_ROS_NAMES, GlobalPlannerConfig
 from depthnav.nav.velocity import VelocityFilterConfig
 
 __all__ = [
@@ -74,24 +79,13 @@ RECOVERY_TYPES = {
     "rotate_recovery/RotateRecovery": "rotate",
 }
 
-LAYER_TYPES = {
-    "costmap_2d::StaticLayer": "static",
-    "costmap_2d::ObstacleLayer": "obstacle",
-    "costmap_2d::VoxelLayer": "obstacle",
-    "costmap_2d::InflationLayer": "inflation",
-    "nav2_costmap_2d::StaticLayer": "static",
-    "nav2_costmap_2d::ObstacleLayer": "obstacle",
-    "nav2_costmap_2d::VoxelLayer": "obstacle",
-    "nav2_costmap_2d::InflationLayer": "inflation",
-    "depthnav::CliffLayer": "cliff",
-}
-
-
 # ----------------------------------------------------------------------------- typed reads
 
 
 class _Reader:
-    """Typed access to one parameter namespace; records which keys were used."""
+    """Typed access to one parameter namespace (types checked by the one checker,
+    :func:`depthnav.io.params.typed_param`); records which keys were used, so that every
+    key left over is a warning naming it."""
 
     def __init__(self, data: Mapping[str, Any], ns: str, warnings: list[str]) -> None:
         if not isinstance(data, Mapping):
@@ -114,6 +108,14 @@ class _Reader:
                 return self.data[k]
         return None
 
+    @overload
+    def num(self, keys: str | tuple[str, ...], default: float, *,
+            lo: float | None = None, allow_inf: bool = False) -> float: ...
+
+    @overload
+    def num(self, keys: str | tuple[str, ...], default: None, *,
+            lo: float | None = None, allow_inf: bool = False) -> float | None: ...
+
     def num(self, keys: str | tuple[str, ...], default: float | None, *,
             lo: float | None = None, allow_inf: bool = False) -> float | None:
         keys = (keys,) if isinstance(keys, str) else keys
@@ -121,9 +123,7 @@ class _Reader:
         if v is None:
             return default
         k = next(k for k in keys if k in self.data)
-        if isinstance(v, bool) or not isinstance(v, int | float):
-            raise ConfigError(f"parameter {self._name(k)} must be a number, got {v!r}")
-        v = float(v)
+        v = typed_param(self._name(k), v, float)
         if math.isnan(v) or (math.isinf(v) and not allow_inf):
             raise ConfigError(f"parameter {self._name(k)} must be finite, got {v!r}")
         if lo is not None and v < lo:
@@ -136,8 +136,9 @@ class _Reader:
         if v is None:
             return default
         k = next(k for k in keys if k in self.data)
-        if isinstance(v, bool) or not isinstance(v, int | float) or int(v) != v:
-            raise ConfigError(f"parameter {self._name(k)} must be an integer, got {v!r}")
+        if isinstance(v, float) and v.is_integer():
+            v = int(v)  # ROS files write 2.0 for ints at times
+        v = typed_param(self._name(k), v, int)
         if lo is not None and v < lo:
             raise ConfigError(f"parameter {self._name(k)} must be >= {lo}, got {v!r}")
         return int(v)
@@ -148,9 +149,7 @@ class _Reader:
         if v is None:
             return default
         k = next(k for k in keys if k in self.data)
-        if not isinstance(v, bool):
-            raise ConfigError(f"parameter {self._name(k)} must be true or false, got {v!r}")
-        return v
+        return bool(typed_param(self._name(k), v, bool))
 
     def str_(self, keys: str | tuple[str, ...], default: str) -> str:
         keys = (keys,) if isinstance(keys, str) else keys
@@ -158,9 +157,7 @@ class _Reader:
         if v is None:
             return default
         k = next(k for k in keys if k in self.data)
-        if not isinstance(v, str):
-            raise ConfigError(f"parameter {self._name(k)} must be a string, got {v!r}")
-        return v
+        return str(typed_param(self._name(k), v, str))
 
     def ignore(self, *keys: str) -> None:
         self.used.update(k for k in keys if k in self.data)
@@ -175,76 +172,14 @@ class _Reader:
 # ----------------------------------------------------------------------------- dataclasses
 
 
-@dataclass(frozen=True)
-class ObservationSourceParams:
-    """One ObstacleLayer observation source (costmap_2d names, metres / seconds); ``layer`` is
-    the obstacle plugin it belongs to."""
-
-    name: str
-    topic: str
-    sensor_frame: str = ""
-    data_type: str = "LaserScan"
-    marking: bool = True
-    clearing: bool = False
-    inf_is_valid: bool = False
-    obstacle_range_m: float = 2.5
-    raytrace_range_m: float = 3.0
-    min_obstacle_height_m: float = 0.0
-    max_obstacle_height_m: float = 2.0
-    expected_update_rate_s: float = 0.0
-    observation_persistence_s: float = 0.0
-    layer: str = ""
+#: Deprecated alias (one release): the observation source is one validated class,
+#: :class:`depthnav.nav.costmap.ObservationSource`.
+ObservationSourceParams = ObservationSource
 
 
-@dataclass(frozen=True)
-class PluginSpec:
-    """A costmap plugin: its namespace ``name`` and ``type`` (e.g. costmap_2d::StaticLayer)."""
-
-    name: str
-    type: str
-
-    @property
-    def kind(self) -> str:
-        """``static`` / ``obstacle`` / ``inflation`` / ``cliff``."""
-        return LAYER_TYPES[self.type]
-
-
-@dataclass(frozen=True)
-class CostmapParams:
-    """A costmap's parameters (costmap_2d names with units).  ``layers`` holds, per plugin
-    name, the plugin namespace's values after defaults were applied."""
-
-    name: str
-    plugins: tuple[PluginSpec, ...]
-    global_frame: str = "map"
-    robot_base_frame: str = "base_link"
-    update_frequency_hz: float = 5.0
-    publish_frequency_hz: float = 0.0
-    rolling_window: bool = False
-    width_m: float = 10.0
-    height_m: float = 10.0
-    resolution_m: float = 0.05
-    origin_x_m: float = 0.0
-    origin_y_m: float = 0.0
-    track_unknown_space: bool = False
-    footprint: tuple[tuple[float, float], ...] | None = None
-    robot_radius_m: float = 0.46
-    footprint_padding_m: float = 0.01
-    inflation_radius_m: float = 0.55
-    cost_scaling_factor: float = 10.0
-    inflate_unknown: bool = False
-    sources: tuple[ObservationSourceParams, ...] = ()
-    lethal_cost_threshold: int = 100
-    unknown_cost_value: int = -1
-    trinary_costmap: bool = True
-    track_unknown_static: bool = True
-    transform_tolerance_s: float = 0.2
-
-    def plugin(self, kind: str) -> PluginSpec | None:
-        return next((p for p in self.plugins if p.kind == kind), None)
-
-    def source(self, topic: str) -> ObservationSourceParams | None:
-        return next((s for s in self.sources if s.topic == topic), None)
+#: Deprecated alias (one release): a costmap's parameters are one validated class,
+#: :class:`depthnav.nav.costmap.CostmapConfig` (same unit-suffixed field names).
+CostmapParams = CostmapConfig
 
 
 @dataclass(frozen=True)
@@ -322,8 +257,8 @@ class NavConfig:
     move_base: MoveBaseParams
     local_planner: DWAConfig
     global_planner: dict[str, Any]
-    global_costmap: CostmapParams
-    local_costmap: CostmapParams
+    global_costmap: CostmapConfig
+    local_costmap: CostmapConfig
     velocity_filter: VelocityFilterConfig
     warnings: tuple[str, ...] = ()
     source: str = ""
@@ -426,7 +361,6 @@ def _dwa_from(r: _Reader, footprint: tuple[tuple[float, float], ...],
 
 
 def _footprint(value: Any, where: str) -> tuple[tuple[float, float], ...] | None:
-    from depthnav.nav.footprint import parse_footprint
 
     try:
         return parse_footprint(value)
@@ -456,7 +390,7 @@ def _plugins(r: _Reader, ns: str, static_map: bool | None) -> tuple[PluginSpec, 
     return tuple(out)
 
 
-def _costmap_from(data: Mapping[str, Any], ns: str, warnings: list[str]) -> CostmapParams:
+def _costmap_from(data: Mapping[str, Any], ns: str, warnings: list[str]) -> CostmapConfig:
     r = _Reader(data, ns, warnings)
     static_map = r.bool_("static_map", False) if r.has("static_map") else None
     plugins = _plugins(r, ns, static_map)
@@ -487,13 +421,13 @@ def _costmap_from(data: Mapping[str, Any], ns: str, warnings: list[str]) -> Cost
         origin_x_m=r.num("origin_x", 0.0), origin_y_m=r.num("origin_y", 0.0),
         footprint=fp, robot_radius_m=robot_radius,
         footprint_padding_m=r.num("footprint_padding", 0.01, lo=0.0),
-        transform_tolerance_s=r.num("transform_tolerance", 0.2, lo=0.0),
+        transform_tolerance_s=r.num("transform_tolerance", 0.3, lo=0.0),
     )
     if not kw["resolution_m"] > 0:
         raise ConfigError(f"parameter {ns}/resolution must be > 0, got {kw['resolution_m']!r}")
     r.ignore("map_type", "map_topic", "always_send_full_costmap", "publish_voxel_map",
              "footprint_topic", "use_maximum", "static_map")
-    sources: list[ObservationSourceParams] = []
+    sources: list[ObservationSource] = []
     plugin_names = {p.name for p in plugins}
     for p in plugins:
         sub = r.raw(p.name)
@@ -544,20 +478,20 @@ def _costmap_from(data: Mapping[str, Any], ns: str, warnings: list[str]) -> Cost
     kw.setdefault("cost_scaling_factor", top["cost_scaling_factor"])
     kw.setdefault("track_unknown_space", top["track_unknown_space"])
     r.finish(skip=plugin_names)
-    return CostmapParams(**kw)
+    return CostmapConfig(**kw)
 
 
 def _source_from(spec: Any, where: str, name: str, top: dict[str, Any], parent: _Reader,
-                 warnings: list[str]) -> ObservationSourceParams:
+                 warnings: list[str]) -> ObservationSource:
     sr = _Reader(spec, where, warnings)
     data_type = sr.str_("data_type", "LaserScan")
-    if data_type not in ("LaserScan", "PointCloud", "PointCloud2"):
+    if data_type not in DATA_TYPES:
         raise ConfigError(f"{where}/data_type must be LaserScan, PointCloud or PointCloud2, "
                           f"got {data_type!r}")
     obstacle_range = parent.num("obstacle_range", top["obstacle_range"], lo=0.0)
     raytrace_range = parent.num("raytrace_range", top["raytrace_range"], lo=0.0)
     max_h = parent.num("max_obstacle_height", top["max_obstacle_height"], lo=0.0)
-    out = ObservationSourceParams(
+    out = ObservationSource(
         name=name,
         topic=sr.str_("topic", name),
         sensor_frame=sr.str_("sensor_frame", ""),
@@ -626,6 +560,12 @@ def _planner_from(data: Any, ns: str, warnings: list[str]) -> dict[str, Any]:
         raise ConfigError(f"parameter {ns}/orientation_mode must be in [0, 6], "
                           f"got {out['orientation_mode']!r}")
     r.finish()
+    # keys ROS' planner reads that depthnav's planner has no use for: say so, do not drop
+    # them silently (planner_window_x, outline_map, visualize_potential ...)
+    effective = {f.name for f in fields(GlobalPlannerConfig)} | set(PLANNER_ROS_NAMES)
+    for key in out:
+        if key not in effective:
+            warnings.append(f"parameter {ns}/{key} has no effect in depthnav; ignored")
     return out
 
 
@@ -707,9 +647,9 @@ def nav_config_from_mapping(tree: Mapping[str, Any], *, source: str = "",
         "clearing_rotation_allowed": r.bool_("clearing_rotation_allowed", True),
         "max_planning_retries": r.int_("max_planning_retries", -1),
     }
-    defaults = {f.name: f.default for f in fields(MoveBaseParams)}
+    defaults: dict[str, Any] = {f.name: f.default for f in fields(MoveBaseParams)}
     for key, fname in _MOVE_BASE_KEYS.items():
-        mb[fname] = r.num(key, defaults[fname], lo=0.0)
+        mb[fname] = r.num(key, float(defaults[fname]), lo=0.0)
     r.ignore(*_MOVE_BASE_NO_EFFECT)
     costmaps = {}
     for ns in ("global_costmap", "local_costmap"):
@@ -726,8 +666,8 @@ def nav_config_from_mapping(tree: Mapping[str, Any], *, source: str = "",
     mb["recovery_behaviors"] = _recoveries(r, mb, tree, circ, warnings)
     rot = _Reader(tree.get("rotate_recovery") or {}, "rotate_recovery", warnings)
     r.ignore("rotate_recovery")
-    rot_src = tree.get("TrajectoryPlannerROS") if isinstance(tree.get("TrajectoryPlannerROS"),
-                                                             Mapping) else {}
+    tp = tree.get("TrajectoryPlannerROS")
+    rot_src: Mapping[str, Any] = tp if isinstance(tp, Mapping) else {}
     mb["rotate_max_vel_radps"] = float(rot_src.get("max_rotational_vel", 1.0))
     mb["rotate_acc_lim_radps2"] = float(rot_src.get("acc_lim_th", 3.2))
     rot.ignore("sim_granularity", "frequency")
@@ -770,7 +710,6 @@ def load_nav_config(*paths: str | Path, holonomic: bool = False) -> NavConfig:
     ``costmap_common`` is loaded into both costmaps; every other file is read as the
     move_base namespace (``DWAPlannerROS:`` / ``global_costmap:`` ... inside it).
     """
-    from depthnav.io.params import read_yaml_mapping
 
     if not paths:
         raise ConfigError("load_nav_config needs at least one parameter file")

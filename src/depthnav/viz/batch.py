@@ -14,6 +14,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from depthnav.io.atomic import atomic_path
+
 __all__ = ["save_calibration_overview"]
 
 
@@ -33,7 +35,6 @@ def save_calibration_overview(path: str | Path, series: Sequence[dict[str, Any]]
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from depthnav.io.atomic import atomic_path
 
     t0 = min(int(s["t_ns"].min()) for s in series if len(s["t_ns"]))
     span_s = max((int(s["t_ns"].max()) - t0) / 1e9 for s in series if len(s["t_ns"]))

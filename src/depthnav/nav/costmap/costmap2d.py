@@ -3,7 +3,7 @@
 Cost values (costmap_2d / Nav2 ``cost_values.h``): 0 free, 1..252 inflated costs,
 253 inscribed (the robot centre here means a collision), 254 lethal, 255 unknown.
 ``data[iy, ix]``, row 0 at the origin (the same convention as
-:class:`depthnav.nav.maps.OccupancyGrid`).  The origin may carry a yaw (a global costmap
+:class:`depthnav.core.grid.OccupancyGrid`).  The origin may carry a yaw (a global costmap
 built on a rotated map keeps the map's cells); rolling windows are axis aligned.
 """
 
@@ -13,9 +13,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from depthnav.core.errors import ConfigError
-from depthnav.nav.maps import GridGeometry
+from depthnav.core.grid import GridGeometry
 
 __all__ = [
     "FREE_SPACE",
@@ -61,7 +62,7 @@ class Bounds:
             max(self.max_x, max_x), max(self.max_y, max_y),
         )
 
-    def expand_points(self, x_m: np.ndarray, y_m: np.ndarray) -> Bounds:
+    def expand_points(self, x_m: ArrayLike, y_m: ArrayLike) -> Bounds:
         x = np.asarray(x_m)
         y = np.asarray(y_m)
         if x.size == 0:
@@ -173,11 +174,11 @@ class Costmap2D:
     def origin_yaw_rad(self) -> float:
         return self._geometry.origin_yaw_rad
 
-    def world_to_cell(self, x_m: np.ndarray, y_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def world_to_cell(self, x_m: ArrayLike, y_m: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """World metres -> (ix, iy) int64 (floor; may be off the grid)."""
         return self._geometry.world_to_cell(x_m, y_m)
 
-    def world_to_grid(self, x_m: np.ndarray, y_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def world_to_grid(self, x_m: ArrayLike, y_m: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         return self._geometry.world_to_grid(x_m, y_m)
 
     def cell_to_world(self, ix: np.ndarray, iy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -210,7 +211,7 @@ class Costmap2D:
         return (i0, j0, i1, j1)
 
     # -- queries ----------------------------------------------------------------------
-    def cost_at(self, x_m: np.ndarray, y_m: np.ndarray,
+    def cost_at(self, x_m: ArrayLike, y_m: ArrayLike,
                 outside: int = NO_INFORMATION) -> np.ndarray:
         """Cost at world points (uint8, vectorised); points off the grid give ``outside``."""
         ix, iy = self.world_to_cell(x_m, y_m)
@@ -227,11 +228,6 @@ class Costmap2D:
         else:
             i0, j0, i1, j1 = window
             self.data[j0:j1, i0:i1] = self.default_value
-
-    def resize(self, geometry: GridGeometry) -> None:
-        """Adopt a new geometry; all cells become default_value."""
-        self._geometry = geometry
-        self.data = np.full(geometry.shape, self.default_value, dtype=np.uint8)
 
     def update_origin(self, new_origin_x_m: float, new_origin_y_m: float) -> None:
         """Move an axis-aligned grid (costmap_2d updateOrigin): keep the overlap, reset the rest.

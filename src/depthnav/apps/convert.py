@@ -39,7 +39,10 @@ import numpy as np
 from depthnav.core.errors import ConfigError, DepthnavError, InputError
 from depthnav.geometry.camera import CameraModel
 from depthnav.geometry.mount import SensorMount
-from depthnav.io.sources import DepthFrame, DepthSource, open_depth_source
+from depthnav.io.bags import BagWriter, output_format
+from depthnav.io.depth_image import depth_to_metres
+from depthnav.io.sources import BagSource, DepthFrame, DepthSource, open_depth_source
+from depthnav.perception.cliff import CliffDetector
 from depthnav.perception.scan import DepthToScan, ScanConfig
 
 __all__ = [
@@ -63,7 +66,6 @@ CLIFF_SCAN_TOPIC = "/cliff_scan"
 ROOT_FRAME = "base_footprint"
 DEFAULT_OPTICAL_FRAME = "camera_depth_optical_frame"
 VIEW_DEPTH_TOPIC = "/camera/depth/image_raw"
-VIEW_INFO_TOPIC = "/camera/depth/camera_info"
 #: a calibrated mount rebuilds the converter's tables only past these changes
 REBUILD_HEIGHT_M = 0.002
 REBUILD_ANGLE_RAD = math.radians(0.05)
@@ -138,8 +140,8 @@ class ConvertReport:
                 lines.append(f"         {n}")
         if self.cliff_points:
             lines.append(f"cliff:   {self.cliff_points} points")
-        for t, n in sorted(self.not_copied.items()):
-            lines.append(f"warning: {t}: {n} messages not copied")
+        for topic, count in sorted(self.not_copied.items()):
+            lines.append(f"warning: {topic}: {count} messages not copied")
         for w in self.warnings:
             lines.append(f"warning: {w}")
         for p in self.problems[:10]:
@@ -253,8 +255,6 @@ class _Cliffs:
         elif callable(c) and not hasattr(c, "__dataclass_fields__"):
             d = c(camera, mount)
         else:
-            from depthnav.perception.cliff import CliffDetector
-
             d = CliffDetector(camera, mount, c)
         self._det[camera] = d
         return d
@@ -330,15 +330,15 @@ def convert_source(
     """
     if mount is None and calibrator is None:
         raise ConfigError("the camera mount is needed: give a mount or a calibrator")
-    from depthnav.io.bags import BagWriter, output_format
 
     fmt = output_format(output_path)  # fail early on a bad extension
     out = Path(output_path)
     if out.exists() and not force:
         raise InputError(f"output {out} exists; use --force to overwrite it")
     own = not isinstance(source, DepthSource)
-    src = (open_depth_source(source, topic=topic, depth_scale=depth_scale, camera=camera,
-                             skip_bad=skip_bad) if own else source)
+    src: Any = (source if isinstance(source, DepthSource) else
+                open_depth_source(source, topic=topic, depth_scale=depth_scale, camera=camera,
+                                  skip_bad=skip_bad))
     try:
         check_not_input(src.input_paths, out)
         return _run(src, out, fmt, scan_config=scan_config, mount=mount, calibrator=calibrator,
@@ -350,11 +350,10 @@ def convert_source(
             src.close()
 
 
-def _run(src: DepthSource, out: Path, fmt: Any, *, scan_config: ScanConfig,
+def _run(src: Any, out: Path, fmt: Any, *, scan_config: ScanConfig,
          mount: SensorMount | None, calibrator: Any, out_topic: str, copy_topics: bool,
          cliff: Any, view: bool, force: bool, progress: bool, writer_cls: Any,
          debug_period_ns: int = 0) -> ConvertReport:
-    from depthnav.io.sources import BagSource
 
     report = ConvertReport(source=src.describe(), output=str(out),
                            output_format=fmt.describe(), frames_total=src.count)
@@ -366,7 +365,7 @@ def _run(src: DepthSource, out: Path, fmt: Any, *, scan_config: ScanConfig,
     calibrators = _Calibrators(calibrator) if calibrator is not None else None
     cliffs = _Cliffs(cliff) if cliff is not None else None
     scan_frame = scan_config.output_frame_id
-    dt_ns = int(round(scan_config.scan_time * 1e9)) or 33_333_333
+    dt_ns = int(round(scan_config.scan_time_s * 1e9)) or 33_333_333
     t0 = time.perf_counter()
     bar = _progress_bar(progress, src.count)
     events = (src.iter_messages(copy_others=copy_topics) if is_bag
@@ -395,7 +394,7 @@ def _run(src: DepthSource, out: Path, fmt: Any, *, scan_config: ScanConfig,
     return report
 
 
-def _loop(src: DepthSource, out: Path, report: ConvertReport, *, writer_cls: Any, force: bool,
+def _loop(src: Any, out: Path, report: ConvertReport, *, writer_cls: Any, force: bool,
           events: Any, mount: SensorMount | None, calibrators: Any, cliffs: Any,
           converters: _Converters, out_topic: str, copy_topics: bool, view: bool,
           calibrating: bool, scan_frame: str, dt_ns: int, bar: Any,
@@ -584,7 +583,6 @@ def _write_view(w: Any, frame: DepthFrame, conn: Any, raw: bytes | None, src: De
             depth, enc = frame.depth, frame.encoding
             if enc == "16UC1" and frame.depth_scale != 1000.0:
                 # ROS reads 16UC1 as millimetres: other scales (TUM 5000) go out as metres
-                from depthnav.io.depth_image import depth_to_metres
 
                 depth, enc = depth_to_metres(depth, enc, frame.depth_scale), "32FC1"
             w.write_msg(depth_topic + ("" if frame.topic is None or conn is None

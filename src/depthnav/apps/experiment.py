@@ -19,12 +19,13 @@ from __future__ import annotations
 
 import math
 import statistics
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from depthnav.apps.navigation import NavRunConfig, NavRunResult, run_navigation
 from depthnav.core.errors import ConfigError
-from depthnav.nav.run import NavRunConfig, NavRunResult, run_navigation
+from depthnav.sim import load_scene
 
 __all__ = [
     "EXPERIMENTS",
@@ -91,7 +92,6 @@ class ExperimentSummary:
 def _scene_points(spec: ExperimentSpec) -> tuple[tuple[float, float, float] | None,
                                                  tuple[float, ...]]:
     """Start / goal of an experiment; scenes may name them (``points:`` in the scene)."""
-    from depthnav.sim import load_scene
 
     try:
         scene = load_scene(spec.scene)
@@ -142,8 +142,11 @@ def _median(v: list[float]) -> float:
     return statistics.median(v) if v else math.nan
 
 
-def summarize(results: dict[str, list[NavRunResult]], focus: str) -> list[ExperimentSummary]:
-    """Per sensor set: goals reached, runs with a collision, clearance to ``focus``."""
+def summarize(results: Mapping[str, Sequence[Any]], focus: str) -> list[ExperimentSummary]:
+    """Per sensor set: goals reached, runs with a collision, clearance to ``focus``.
+
+    A run is a :class:`NavRunResult` or anything with its ``reached``, ``collisions``,
+    ``clearance_m`` and ``plan_clearance_m`` (``depthnav.batch``'s run records)."""
     rows = []
     for s, runs in results.items():
         clear = [r.clearance_m.get(focus, math.inf) for r in runs]

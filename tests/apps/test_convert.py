@@ -13,19 +13,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from depthnav.apps.convert import convert_source
 from depthnav.cli.main import main
 from depthnav.core.errors import BagError, InputError
 from depthnav.geometry.camera import CameraModel
 from depthnav.geometry.mount import SensorMount
 from depthnav.io.bags import BagReader, BagWriter
 from depthnav.io.depth_image import write_depth_png
-from depthnav.io.run_convert import convert_source
 from depthnav.io.sources import open_depth_source
 from depthnav.perception.scan import DepthToScan, ScanConfig
 
 CAM = CameraModel(64, 48, 57.0, 57.0, 31.5, 23.5)
 MOUNT = SensorMount.from_degrees(0.8, 20.0)
-CFG = ScanConfig(range_max=6.0, output_frame_id="cam_scan")
+CFG = ScanConfig(range_max_m=6.0, output_frame_id="cam_scan")
 T0 = 1_700_000_000_000_000_000
 DT = 33_333_333
 

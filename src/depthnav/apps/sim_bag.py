@@ -34,9 +34,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from depthnav.core.errors import InputError
+from depthnav.core.laserscan import LaserScan
+from depthnav.io.bags import BagWriter
+from depthnav.io.camera_info import load_camera_info_yaml
+from depthnav.io.depth_image import read_depth_file
+from depthnav.io.run_folder import read_run_meta
 
 __all__ = ["SIM_TOPICS", "run_folder_to_bag"]
 
@@ -96,24 +100,12 @@ def run_folder_to_bag(run_dir: str | Path, out_path: str | Path, force: bool = F
         ``run_dir`` is not a depthnav-sim-run folder, or a file in it is malformed;
         ``out_path`` exists and not ``force``.
     """
-    from depthnav.io.bags import BagWriter
-    from depthnav.io.camera_info import load_camera_info_yaml
-    from depthnav.io.depth_image import read_depth_file
 
     run = Path(run_dir)
     o, r = Path(out_path).resolve(), run.resolve()
     if o == r or r in o.parents or o in r.parents:
         raise InputError(f"output {out_path} would overwrite or sit inside the run {run}")
-    meta_path = run / "meta.yaml"
-    if not meta_path.is_file():
-        raise InputError(f"{run} is not a simulator run folder (no meta.yaml)")
-    try:
-        meta = yaml.safe_load(meta_path.read_text()) or {}
-    except yaml.YAMLError as err:
-        raise InputError(f"{meta_path} is not valid YAML: {err}") from err
-    if meta.get("format") != "depthnav-sim-run":
-        raise InputError(f"{meta_path}: format is {meta.get('format')!r}, "
-                         "expected 'depthnav-sim-run'")
+    meta = read_run_meta(run)
     frames = {"map": "map", "odom": "odom", "base": "base_link",
               "camera": "camera_depth_optical_frame", "laser": "laser", "imu": "imu_link"}
     frames.update(meta.get("frames") or {})
@@ -167,6 +159,7 @@ def run_folder_to_bag(run_dir: str | Path, out_path: str | Path, force: bool = F
                 arr = read_depth_file(run / depth_files[i])
                 w.write_msg(SIM_TOPICS["depth"], "sensor_msgs/msg/Image",
                             f.image(arr, "16UC1", t, optical), t)
+                assert camera is not None  # depth frames come with camera_info.yaml
                 w.write_msg(SIM_TOPICS["camera_info"], "sensor_msgs/msg/CameraInfo",
                             f.camera_info(camera, t, optical), t)
             elif kind == "odom":
@@ -193,14 +186,15 @@ def run_folder_to_bag(run_dir: str | Path, out_path: str | Path, force: bool = F
                               angular=vec(x=0.0, y=0.0, z=float(cmd["w"][i])))
                 w.write_msg(SIM_TOPICS["cmd_vel"], "geometry_msgs/msg/Twist", msg, t)
             elif kind in scans:
+                sc = scans[kind]
+                assert sc is not None
                 w.write_msg(SIM_TOPICS[kind], "sensor_msgs/msg/LaserScan",
-                            f.laser_scan(_laser_scan(scans[kind], i, t)), t)
+                            f.laser_scan(_laser_scan(sc, i, t)), t)
         counts = dict(w.counts)
     return counts
 
 
 def _laser_scan(laser: dict[str, Any], i: int, stamp: int):
-    from depthnav.core.laserscan import LaserScan
 
     return LaserScan(
         angle_min=float(laser["angle_min"]), angle_max=float(laser["angle_max"]),
