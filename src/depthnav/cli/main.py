@@ -31,6 +31,7 @@ COMMAND_MODULES: dict[str, str] = {
     "navigate": "depthnav.cli.navigate",
     "experiment": "depthnav.cli.experiment",
     "bench": "depthnav.cli.bench",
+    "node": "depthnav.cli.node",
 }
 
 EPILOG = """examples:

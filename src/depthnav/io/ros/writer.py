@@ -79,8 +79,10 @@ class BagWriter:
         Output; its extension picks the format (:func:`output_format`).
     force : bool
         Replace an existing output (only once the new one is complete).
-    compress : bool
-        Compress the chunks: lz4 for ROS 1, zstd for MCAP (sqlite3: ignored).
+    compress : bool or {"lz4", "bz2"}
+        Compress the chunks: lz4 (or ``"bz2"``) for ROS 1, zstd for MCAP (sqlite3: ignored).
+        ROS 1 LZ4 chunks use the frame layout of ROS's own roslz4 (independent blocks,
+        content checksum, no content size), so ``rosbag`` reads them.
 
     Attributes
     ----------
@@ -90,7 +92,10 @@ class BagWriter:
         Messages written per topic.
     """
 
-    def __init__(self, path: str | Path, *, force: bool = False, compress: bool = False) -> None:
+    def __init__(self, path: str | Path, *, force: bool = False,
+                 compress: bool | str = False) -> None:
+        if compress not in (False, True, "lz4", "bz2"):
+            raise InputError(f"compress must be false, true, 'lz4' or 'bz2', got {compress!r}")
         self.path = Path(path)
         self.format = output_format(self.path)
         self.force = force
@@ -136,8 +141,11 @@ class BagWriter:
                 self._inner = self._tmpdir / p.name
                 self._writer = rb1.Writer(self._inner)
                 self._writer.chunk_threshold = 4 << 20
-                if self.compress:
+                if self.compress == "bz2":
+                    self._writer.set_compression(rb1.Writer.CompressionFormat.BZ2)
+                elif self.compress:
                     self._writer.set_compression(rb1.Writer.CompressionFormat.LZ4)
+                    self._writer.compressor = _roslz4_compress
             else:
                 rb2 = require_rosbags("rosbags.rosbag2")
                 stem = p.stem if self.format.single_file else p.name
@@ -245,6 +253,21 @@ def _replace(src: Path, dst: Path) -> None:
         os.replace(src, dst)
     else:
         os.replace(src, dst)
+
+
+def _roslz4_compress(data: bytes) -> bytes:
+    """One LZ4 frame as ROS's roslz4 writes and accepts it.
+
+    roslz4 rejects frames with linked blocks, a stored content size or without the content
+    checksum ("malformed data to decompress"), which are lz4.frame's defaults (and so what
+    rosbags writes); it accepts 64 KB - 4 MB blocks (it writes 1 MB ones).
+    """
+    import lz4.frame  # optional, a dependency of rosbags
+
+    return lz4.frame.compress(
+        data, block_size=lz4.frame.BLOCKSIZE_MAX1MB, block_linked=False,
+        content_checksum=True, store_size=False,
+    )
 
 
 def _latched_qos() -> Any:

@@ -1,0 +1,106 @@
+"""ROS 2 nodes through the real middleware (PyPI's Jazzy rclpy + Fast DDS, loopback only).
+
+The node runs as ``depthnav node NAME --ros2`` in a subprocess; a test peer (peer_ros2.py,
+another subprocess) publishes depth frames + camera info and records the raw CDR of what
+the node publishes.  Expected values: closed form (a wall at distance d ahead of a level
+camera reads d in the centre bin; beyond range_max +inf) and the in-process converter.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import pickle
+
+import numpy as np
+import pytest
+
+from depthnav.io.ros.messages import MessageFactory
+from depthnav.perception.scan import DepthToScan
+from depthnav.ros.params import scan_configs, scan_params
+from tests.ros._middleware import (
+    CAMERA,
+    CAMERA_KW,
+    HERE,
+    PY,
+    Proc,
+    random_domain,
+    require_rclpy,
+    ros2_env,
+    run_peer,
+    wall_frames,
+)
+
+DIST = [1.5, 2.0, 2.5, 3.0]
+T0 = 1_700_000_000_123_456_789
+
+
+def _start_node(tmp_path, env, args):
+    log = tmp_path / "node.log"
+    return Proc([PY, "-m", "depthnav.ros", *args], env, log), log
+
+
+def _spec(tmp_path, frames, phases, **kw):
+    np.save(tmp_path / "frames.npy", frames)
+    spec = {"frames": str(tmp_path / "frames.npy"), "camera": CAMERA_KW,
+            "image_topic": "/cam/depth", "info_topic": "/cam/info", "frame_id": "cam_optical",
+            "output_topic": "/scan_out", "outputs": {"/scan_out": "sensor_msgs/msg/LaserScan"},
+            "phases": phases, "node_name": "/depthnav_scan", **kw}
+    (tmp_path / "spec.json").write_text(json.dumps(spec))
+    return tmp_path / "spec.json"
+
+
+def test_scan_node_ros2_values_stamps_params_lazy(tmp_path):
+    require_rclpy()
+    env = ros2_env(random_domain())
+    frames = wall_frames(DIST)
+    node, log = _start_node(tmp_path, env, [
+        "scan", "--ros2", "--ros-args", "-r", "image:=/cam/depth", "-r", "camera_info:=/cam/info",
+        "-r", "scan:=/scan_out", "-p", "output_frame_id:=scan_frame",
+        "-p", "sensor_mount_height:=0.5", "-p", "range_min:=0.3"])
+    try:
+        phases = [[[i, T0 + i * 33_000_000] for i in range(4)],
+                  [[i, T0 + (10 + i) * 33_000_000] for i in range(4)]]
+        spec = _spec(tmp_path, frames, phases, set_params={"range_max": 2.2},
+                     bad_params={"range_min": 9.0})
+        run_peer([PY, str(HERE / "peer_ros2.py"), str(spec), str(tmp_path / "out.pkl")],
+                 env, 90, log)
+    finally:
+        node.stop()
+    out = pickle.loads((tmp_path / "out.pkl").read_bytes())
+    # lazy subscription: no camera subscription until someone listened to the scan
+    assert out["lazy_before"] == 0
+    assert out["lazy_after"] >= 1
+    assert out["events"][0] == ("set_params", [True])
+    ok, reason = out["events"][1][1][0]
+    assert ok is False and "range_min" in reason
+    raws = out["received"]["/scan_out"]
+    assert len(raws) == 8
+    f = MessageFactory(2)
+    msgs = [f.typestore.deserialize_cdr(r, "sensor_msgs/msg/LaserScan") for r in raws]
+    stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in msgs]
+    assert stamps == [s for ph in phases for _, s in ph]
+    assert {m.header.frame_id for m in msgs} == {"scan_frame"}
+    # closed form: the centre bin reads the wall distance; beyond range_max 2.2 -> +inf
+    for k, m in enumerate(msgs):
+        d = DIST[k % 4]
+        r = np.asarray(m.ranges)
+        centre = r[len(r) // 2]
+        limit = 5.0 if k < 4 else 2.2
+        assert m.range_max == pytest.approx(limit)
+        if d <= limit:
+            assert centre == pytest.approx(d, abs=1e-3)
+        else:
+            assert centre == math.inf
+    # and bin for bin what the in-process converter makes from the same parameters
+    for k, m in enumerate(msgs):
+        given = {"output_frame_id": "scan_frame", "sensor_mount_height": 0.5,
+                 "range_min": 0.3, **({"range_max": 2.2} if k >= 4 else {})}
+        values = {n: p.default for n, p in scan_params().items()} | given
+        cfg, mount, _ = scan_configs(values, CAMERA.height)
+        ref = DepthToScan(CAMERA, cfg, mount).convert(frames[k % 4], stamp=stamps[k])
+        np.testing.assert_array_equal(np.asarray(m.ranges), ref.ranges)
+        assert m.angle_min == pytest.approx(ref.angle_min)
+        assert m.angle_increment == pytest.approx(ref.angle_increment)
+        # the CDR on the wire is what rosbags serialises for that scan
+        assert raws[k] == f.serialize(f.laser_scan(ref), "sensor_msgs/msg/LaserScan")
