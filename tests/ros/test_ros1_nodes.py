@@ -1,0 +1,110 @@
+"""ROS 1 nodes through the real middleware (Debian's rospy, own rosmaster on loopback).
+
+``depthnav node scan --ros1`` runs under an interpreter that has Debian's rospy
+(``.venv-ros1``, made by .ci/run); the test peer (peer_ros1.py) publishes frames, changes
+parameters on the parameter server and replays a bag written by Debian's rosbag.
+Expected values: closed form (a wall at distance d ahead of a level camera reads d in the
+centre bin; beyond range_max +inf) and the in-process converter.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from depthnav.perception.scan import DepthToScan
+from depthnav.ros.params import scan_configs, scan_params
+from tests.ros._middleware import (
+    CAMERA,
+    CAMERA_KW,
+    HERE,
+    Proc,
+    free_port,
+    ros1_python,
+    run_peer,
+    wall_frames,
+)
+
+DIST = [1.5, 2.0, 2.5, 3.0]
+T0 = 1_700_000_000_123_456_789
+
+
+@pytest.fixture()
+def rosmaster(tmp_path):
+    ros1_python()
+    import os
+
+    port = free_port()
+    env = dict(os.environ)
+    env.update(ROS_MASTER_URI=f"http://127.0.0.1:{port}", ROS_IP="127.0.0.1",
+               ROS_HOSTNAME="127.0.0.1", ROS_HOME=str(tmp_path / "roshome"),
+               ROS_LOG_DIR=str(tmp_path / "roslog"), PYTHONUNBUFFERED="1")
+    master = Proc(["rosmaster", "--core", "-p", str(port)], env, tmp_path / "master.log")
+    import socket
+    import time
+
+    end = time.monotonic() + 20
+    while time.monotonic() < end:
+        with socket.socket() as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                break
+        time.sleep(0.1)
+    yield env
+    master.stop()
+
+
+def test_scan_node_ros1_values_stamps_params_lazy_bag(tmp_path, rosmaster):
+    py = ros1_python()
+    env = rosmaster
+    frames = wall_frames(DIST)
+    node = Proc([py, "-m", "depthnav.ros", "scan", "--ros1", "image:=/cam/depth",
+                 "camera_info:=/cam/info", "scan:=/scan_out", "_output_frame_id:=scan_frame",
+                 "_sensor_mount_height:=0.5", "_range_min:=0.3", "_param_poll_period:=0.2"],
+                env, tmp_path / "node.log")
+    ns = [T0 + k * 33_000_000 for k in range(12)]
+    phases = [
+        {"frames": [[i, ns[i]] for i in range(4)]},
+        {"set_params": {"range_max": 2.2}, "frames": [[i, ns[4 + i]] for i in range(4)]},
+        {"set_params": {"range_min": 9.0}, "settle_s": 1.0,  # rejected: old values stay
+         "bag": str(tmp_path / "recorded.bag"), "compression": "lz4",
+         "frames": [[i, ns[8 + i]] for i in range(4)]},
+    ]
+    np.save(tmp_path / "frames.npy", frames)
+    spec = {"frames": str(tmp_path / "frames.npy"), "camera": CAMERA_KW,
+            "image_topic": "/cam/depth", "info_topic": "/cam/info", "frame_id": "cam_optical",
+            "output_topic": "/scan_out", "node_name": "/depthnav_scan", "phases": phases}
+    (tmp_path / "spec.json").write_text(json.dumps(spec))
+    try:
+        run_peer([py, str(HERE / "peer_ros1.py"), str(tmp_path / "spec.json"),
+                  str(tmp_path / "out.json")], env, 120, tmp_path / "node.log")
+    finally:
+        node.stop()
+    log = (tmp_path / "node.log").read_text(errors="replace")
+    out = json.loads((tmp_path / "out.json").read_text())
+    assert out["lazy_before"] == 0
+    assert out["lazy_after"] >= 1
+    assert "parameter update rejected" in log and "range_min" in log
+    scans = out["scans"]
+    assert [s["stamp"] for s in scans] == ns
+    assert {s["frame_id"] for s in scans} == {"scan_frame"}
+    for k, s in enumerate(scans):
+        r = np.array([float(x) for x in s["ranges"]], np.float32)
+        d = DIST[k % 4]
+        limit = 5.0 if k < 4 else 2.2
+        assert s["range_max"] == pytest.approx(limit)
+        centre = r[len(r) // 2]
+        if d <= limit:
+            assert centre == pytest.approx(d, abs=1e-3)
+        else:
+            assert centre == math.inf
+        given = {"output_frame_id": "scan_frame", "sensor_mount_height": 0.5,
+                 "range_min": 0.3, **({"range_max": 2.2} if k >= 4 else {})}
+        values = {n: p.default for n, p in scan_params().items()} | given
+        cfg, mount, _ = scan_configs(values, CAMERA.height)
+        ref = DepthToScan(CAMERA, cfg, mount).convert(frames[k % 4])
+        np.testing.assert_array_equal(r, ref.ranges)
+        assert s["angle_min"] == pytest.approx(ref.angle_min)
+        assert s["angle_increment"] == pytest.approx(ref.angle_increment)
