@@ -107,7 +107,8 @@ class Proc:
         return int(self.p.returncode)
 
     def text(self) -> str:
-        self._fh.flush()
+        if not self._fh.closed:
+            self._fh.flush()
         return self.log.read_text(errors="replace")
 
 

@@ -104,3 +104,48 @@ def test_scan_node_ros2_values_stamps_params_lazy(tmp_path):
         assert m.angle_increment == pytest.approx(ref.angle_increment)
         # the CDR on the wire is what rosbags serialises for that scan
         assert raws[k] == f.serialize(f.laser_scan(ref), "sensor_msgs/msg/LaserScan")
+
+
+CYCLONE_LOOPBACK = (
+    '<CycloneDDS><Domain id="any"><General><Interfaces>'
+    '<NetworkInterface address="127.0.0.1"/></Interfaces>'
+    '<AllowMulticast>false</AllowMulticast></General>'
+    '<Discovery><ParticipantIndex>auto</ParticipantIndex><MaxAutoParticipantIndex>30'
+    '</MaxAutoParticipantIndex><Peers><Peer address="127.0.0.1"/></Peers></Discovery>'
+    '</Domain></CycloneDDS>'
+)
+
+
+def test_scan_cdr_seen_by_independent_cyclone_dds_peer(tmp_path):
+    require_rclpy()
+    pytest.importorskip("cyclonedds", reason="cyclonedds not installed (pip cyclonedds)")
+    env = ros2_env(random_domain())
+    frames = wall_frames(DIST)
+    node, log = _start_node(tmp_path, env, [
+        "scan", "--ros2", "--ros-args", "-r", "image:=/cam/depth", "-r", "camera_info:=/cam/info",
+        "-r", "scan:=/scan_out", "-p", "lazy:=false", "-p", "sensor_mount_height:=0.5"])
+    cenv = dict(env, CYCLONEDDS_URI=CYCLONE_LOOPBACK)
+    cyc = Proc([PY, str(HERE / "peer_cyclone.py"), "/scan_out", "4",
+                str(tmp_path / "cyc.pkl"), "60"], cenv, tmp_path / "cyclone.log")
+    try:
+        import time
+
+        time.sleep(2.0)  # let Cyclone and Fast DDS discover each other on loopback
+        phases = [[[i, T0 + i * 33_000_000] for i in range(4)]]
+        spec = _spec(tmp_path, frames, phases)
+        run_peer([PY, str(HERE / "peer_ros2.py"), str(spec), str(tmp_path / "out.pkl")],
+                 env, 90, log)
+        cyc.p.wait(70)
+    finally:
+        cyc.stop()
+        node.stop()
+    got = pickle.loads((tmp_path / "cyc.pkl").read_bytes())
+    assert len(got["raw"]) == 4, cyc.text()[-2000:]
+    f = MessageFactory(2)
+    for k, raw in enumerate(got["raw"]):
+        values = {n: p.default for n, p in scan_params().items()} | {"sensor_mount_height": 0.5}
+        cfg, mount, _ = scan_configs(values, CAMERA.height)
+        stamp = T0 + k * 33_000_000
+        ref = DepthToScan(CAMERA, cfg, mount).convert(frames[k], stamp=stamp)
+        assert got["decoded"][k] == (stamp, "camera_depth_frame")
+        assert raw == f.serialize(f.laser_scan(ref), "sensor_msgs/msg/LaserScan")
