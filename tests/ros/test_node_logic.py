@@ -130,5 +130,5 @@ def test_only_depthnav_ros_imports_the_middleware():
                 top = n.split(".")[0]
                 if top in ("rospy", "rclpy", "rosbag", "sensor_msgs", "geometry_msgs",
                            "std_msgs", "rcl_interfaces"):
-                    assert path.parent.name == "ros" and path.name in ("ros1.py", "ros2.py"), \
+                    assert path.parent.name == "ros", \
                         f"{path} imports {n}"

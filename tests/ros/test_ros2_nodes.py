@@ -57,7 +57,8 @@ def test_scan_node_ros2_values_stamps_params_lazy(tmp_path):
     node, log = _start_node(tmp_path, env, [
         "scan", "--ros2", "--ros-args", "-r", "image:=/cam/depth", "-r", "camera_info:=/cam/info",
         "-r", "scan:=/scan_out", "-p", "output_frame_id:=scan_frame",
-        "-p", "sensor_mount_height:=0.5", "-p", "range_min:=0.3"])
+        "-p", "sensor_mount_height:=0.5", "-p", "range_min:=0.3",
+        "-p", "image_qos_reliability:=reliable"])  # exact counts: no lost frames
     try:
         phases = [[[i, T0 + i * 33_000_000] for i in range(4)],
                   [[i, T0 + (10 + i) * 33_000_000] for i in range(4)]]
@@ -123,7 +124,8 @@ def test_scan_cdr_seen_by_independent_cyclone_dds_peer(tmp_path):
     frames = wall_frames(DIST)
     node, log = _start_node(tmp_path, env, [
         "scan", "--ros2", "--ros-args", "-r", "image:=/cam/depth", "-r", "camera_info:=/cam/info",
-        "-r", "scan:=/scan_out", "-p", "lazy:=false", "-p", "sensor_mount_height:=0.5"])
+        "-r", "scan:=/scan_out", "-p", "lazy:=false", "-p", "sensor_mount_height:=0.5",
+        "-p", "image_qos_reliability:=reliable"])
     cenv = dict(env, CYCLONEDDS_URI=CYCLONE_LOOPBACK)
     cyc = Proc([PY, str(HERE / "peer_cyclone.py"), "/scan_out", "4",
                 str(tmp_path / "cyc.pkl"), "60"], cenv, tmp_path / "cyclone.log")

@@ -19,6 +19,7 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
     "planners": ("depthnav.bench.planning", "maps, inflation and global planners vs alternatives"),
     "nav": ("depthnav.bench.navigation", "local costmap, DWA cycle and navigation loop speed"),
     "bags": ("depthnav.bench.bags", "bag-to-bag conversion throughput and memory"),
+    "ros": ("depthnav.bench.ros", "live scan node on ROS 1 / ROS 2: latency and CPU per frame"),
 }
 
 

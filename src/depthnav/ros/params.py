@@ -109,6 +109,8 @@ _SCAN_COMMON = (
               "compressedDepth)", "node"),
     NodeParam("qos_reliability", "reliable", "publisher reliability: reliable or best_effort",
               "node (ROS 2)"),
+    NodeParam("image_qos_reliability", "best_effort", "camera subscription reliability "
+              "(sensor data: best_effort; reliable avoids losing large frames)", "node (ROS 2)"),
     NodeParam("qos_depth", 10, "publisher queue depth", "node"),
     NodeParam("lazy", True, "subscribe to the camera only while someone listens", "node"),
     NodeParam("param_poll_period", 1.0, "ROS 1: seconds between checks of ~parameters "
@@ -170,6 +172,8 @@ CALIBRATE_PARAMS = _table(
     NodeParam("tracker_window", 10, "frames in the tracker window", "TrackerConfig.window"),
     NodeParam("lazy", True, "subscribe to the camera only while someone listens", "node"),
     NodeParam("qos_reliability", "reliable", "publisher reliability", "node (ROS 2)"),
+    NodeParam("image_qos_reliability", "best_effort", "camera subscription reliability",
+              "node (ROS 2)"),
     NodeParam("qos_depth", 10, "publisher queue depth", "node"),
     NodeParam("param_poll_period", 1.0, "ROS 1: seconds between ~parameter checks", "node"),
 )
@@ -197,6 +201,8 @@ CLIFF_PARAMS = _table(
     NodeParam("output_frame_id", "camera_depth_frame", "frame of the cliff scan", "node"),
     NodeParam("lazy", True, "subscribe to the camera only while someone listens", "node"),
     NodeParam("qos_reliability", "reliable", "publisher reliability", "node (ROS 2)"),
+    NodeParam("image_qos_reliability", "best_effort", "camera subscription reliability",
+              "node (ROS 2)"),
     NodeParam("qos_depth", 10, "publisher queue depth", "node"),
     NodeParam("param_poll_period", 1.0, "ROS 1: seconds between ~parameter checks", "node"),
 )
@@ -288,9 +294,10 @@ def _check_node_values(values: Mapping[str, Any]) -> None:
     if values.get("image_transport", "raw") not in ("raw", "compressedDepth"):
         raise ConfigError("parameter image_transport must be raw or compressedDepth, got "
                           f"{values['image_transport']!r}")
-    if values.get("qos_reliability", "reliable") not in ("reliable", "best_effort"):
-        raise ConfigError("parameter qos_reliability must be reliable or best_effort, got "
-                          f"{values['qos_reliability']!r}")
+    for key in ("qos_reliability", "image_qos_reliability"):
+        if values.get(key, "reliable") not in ("reliable", "best_effort"):
+            raise ConfigError(f"parameter {key} must be reliable or best_effort, got "
+                              f"{values[key]!r}")
     if not 1 <= int(values.get("qos_depth", 10)) <= 1000:
         raise ConfigError(f"parameter qos_depth must be in 1..1000, got {values['qos_depth']}")
 

@@ -131,21 +131,27 @@ class Ros2Node:
     def _listened(self) -> bool:
         return any(p.get_subscription_count() > 0 for p in self._pubs.values())
 
+    def _sub_qos(self) -> Any:
+        qos = self._QoSProfile(depth=self._sensor_qos.depth,
+                               reliability=self._sensor_qos.reliability)
+        if self.core.values.get("image_qos_reliability") == "reliable":
+            qos.reliability = self._Reliability.RELIABLE
+        return qos
+
     def _update_subscriptions(self) -> None:
         want = (not self.core.values.get("lazy", True)) or self._listened()
         if want and not self._subs:
+            sensor_qos = self._sub_qos()
             image_topic, info_topic = self.core.input_topics
             if self.core.values.get("image_transport") == "compressedDepth":
                 self._subs.append(self.node.create_subscription(
                     self._types[COMPRESSED_IMAGE], image_topic + "/compressedDepth",
-                    self._on_compressed, self._sensor_qos, raw=True))
+                    self._on_compressed, sensor_qos, raw=True))
             else:
                 self._subs.append(self.node.create_subscription(
-                    self._types[IMAGE], image_topic, self._on_image, self._sensor_qos,
-                    raw=True))
+                    self._types[IMAGE], image_topic, self._on_image, sensor_qos, raw=True))
             self._subs.append(self.node.create_subscription(
-                self._types[CAMERA_INFO], info_topic, self._on_info, self._sensor_qos,
-                raw=True))
+                self._types[CAMERA_INFO], info_topic, self._on_info, sensor_qos, raw=True))
         elif not want and self._subs:
             for s in self._subs:
                 self.node.destroy_subscription(s)
@@ -157,7 +163,8 @@ class Ros2Node:
             if alias in changes and isinstance(self.core, ScanNode):
                 changes[target] = changes.pop(alias)
         old_qos = (self.core.values.get("qos_reliability"), self.core.values.get("qos_depth"))
-        old_transport = self.core.values.get("image_transport")
+        old_transport = (self.core.values.get("image_transport"),
+                         self.core.values.get("image_qos_reliability"))
         try:
             warnings = self.core.set_params(changes)
         except DepthnavError as err:
@@ -167,7 +174,8 @@ class Ros2Node:
         if (self.core.values.get("qos_reliability"),
                 self.core.values.get("qos_depth")) != old_qos:
             self._make_publishers()
-        if self.core.values.get("image_transport") != old_transport:
+        if (self.core.values.get("image_transport"),
+                self.core.values.get("image_qos_reliability")) != old_transport:
             for s in self._subs:
                 self.node.destroy_subscription(s)
             self._subs = []
