@@ -132,3 +132,45 @@ def test_only_depthnav_ros_imports_the_middleware():
                            "std_msgs", "rcl_interfaces"):
                     assert path.parent.name == "ros", \
                         f"{path} imports {n}"
+
+
+def test_auto_calibrate_moves_the_scan_to_the_floors_mount():
+    from depthnav import CameraModel, SensorMount
+    from tests._helpers.render import render_m, to_u16
+
+    cam = CameraModel(320, 240, 286.0, 286.0, 159.5, 119.5)
+    truth = SensorMount.from_degrees(0.8, 25.0, 0.0)
+    # floor + a wall 2.0 m ahead (1 m high): closed form centre range 2.0 m
+    frame = to_u16(render_m(cam, truth, boxes=[(2.0, 2.5, -3.0, 3.0, 0.0, 1.0)]))
+    given = {"sensor_mount_height": 0.75, "sensor_tilt_angle": 22.0, "ground_remove_en": True,
+             "range_max": 6.0, "auto_calibrate": True, "auto_calibrate_every": 1}
+    node = ScanNode(given)
+    node.on_camera_info(cam)
+    for k in range(4):
+        scan = node.on_image(frame, None, k)
+    m = node.converter.mount
+    assert abs(m.height_m - 0.8) < 0.005 and abs(m.tilt_deg - 25.0) < 0.2
+    assert node.floor_estimate.source == "tracked"
+    c = round(-scan.angle_min / scan.angle_increment)
+    assert scan.ranges[c] == pytest.approx(2.0, abs=0.01)
+    rebuilds = node.rebuilds
+    node.on_image(frame, None, 5)
+    assert node.rebuilds == rebuilds  # same floor: no rebuild
+    # without it the wrong parameter mount sees the floor as obstacles / misses
+    plain = ScanNode({k: v for k, v in given.items() if not k.startswith("auto")})
+    plain.on_camera_info(cam)
+    assert plain.converter.mount.height_m == 0.75
+
+
+def test_calibrate_rate_skips_frames_in_between():
+    from depthnav import CameraModel, SensorMount
+    from depthnav.ros.nodes import CalibrateNode
+    from tests._helpers.render import render_m, to_u16
+
+    cam = CameraModel(320, 240, 286.0, 286.0, 159.5, 119.5)
+    frame = to_u16(render_m(cam, SensorMount.from_degrees(0.8, 25.0)))
+    node = CalibrateNode({"rate": 10.0, "track": False})
+    node.on_camera_info(cam)
+    outs = [node.on_image(frame, None, k * 33_333_333) for k in range(7)]  # 30 Hz, 0.2 s
+    assert [o is not None for o in outs] == [True, False, False, False, True, False, False]
+    assert abs(outs[0].height_m - 0.8) < 0.005

@@ -24,8 +24,8 @@ from depthnav.core.laserscan import LaserScan
 from depthnav.geometry.camera import CameraModel
 from depthnav.geometry.mount import SensorMount
 from depthnav.perception.cliff import CliffDetector, CliffResult
-from depthnav.perception.floor_calibration import FloorCalibrator
-from depthnav.perception.floor_tracker import FloorEstimate, FloorTracker
+from depthnav.perception.floor_calibration import FloorCalibrator, FloorPrior
+from depthnav.perception.floor_tracker import FloorEstimate, FloorTracker, TrackerConfig
 from depthnav.perception.scan import DepthToScan
 from depthnav.ros.params import (
     CALIBRATE_PARAMS,
@@ -113,6 +113,10 @@ class ScanNode(NodeBase):
         self.profile = profile
         self._converter: DepthToScan | None = None
         self._mount_override: SensorMount | None = None
+        self._tracker: FloorTracker | None = None
+        self._frames = 0
+        #: the last floor estimate of ``auto_calibrate`` (None before / without it)
+        self.floor_estimate: FloorEstimate | None = None
         super().__init__(scan_params(profile), params, warn)
 
     @property
@@ -127,6 +131,38 @@ class ScanNode(NodeBase):
 
     def _invalidate(self) -> None:
         self._converter = None
+        if self._tracker is not None:  # a tracked mount is re-tracked under the new values
+            self._tracker = None
+            self._mount_override = None
+
+    def _auto_calibrate(self, depth: np.ndarray, encoding: str | None, stamp_ns: int) -> None:
+        """Feed the tracker; move the converter to its mount when it changed noticeably
+        (1 mm / 0.05 deg: a rebuild, not per frame).  Before the first good fit the
+        parameters' mount is used (the fallback); a jump is warned about."""
+        self._frames += 1
+        if (self._frames - 1) % int(self.values["auto_calibrate_every"]):
+            return
+        if self._tracker is None:
+            assert self.camera is not None
+            _, mount, _ = scan_configs(self.values)
+            tol = float(self.values["auto_calibrate_tolerance"])
+            prior = FloorPrior.rough(mount.height_m, mount.tilt_rad, mount.roll_rad,
+                                     height_tol_m=tol, tilt_tol_rad=tol * math.radians(50.0))
+            self._tracker = FloorTracker(self.camera, prior, tracker=TrackerConfig(window=30))
+        est = self._tracker.update(depth, encoding=encoding, stamp_ns=stamp_ns)
+        self.floor_estimate = est
+        if est.jump:
+            self._warn(f"auto_calibrate: the mount jumped (now height {est.mount.height_m:.3f} m,"
+                       f" tilt {est.mount.tilt_deg:.2f} deg)")
+        if est.source != "tracked" or est.mount is None:
+            return
+        cur = self._mount_override
+        m = est.mount
+        if (cur is None or abs(cur.height_m - m.height_m) > 1e-3
+                or abs(cur.tilt_rad - m.tilt_rad) > math.radians(0.05)
+                or abs(cur.roll_rad - m.roll_rad) > math.radians(0.05)):
+            self._mount_override = m
+            self._converter = None
 
     def set_mount(self, mount: SensorMount | None) -> None:
         """Use ``mount`` instead of the parameters' (a calibrated mount; None: back to the
@@ -150,6 +186,10 @@ class ScanNode(NodeBase):
     def on_image(self, depth: np.ndarray, encoding: str | None, stamp_ns: int
                  ) -> LaserScan | None:
         """Convert one frame (stamp copied); None while no camera_info has arrived."""
+        if self.camera is None:
+            return None
+        if self.values["auto_calibrate"]:
+            self._auto_calibrate(depth, encoding, stamp_ns)
         conv = self.converter
         if conv is None:
             return None
@@ -193,6 +233,7 @@ class CalibrateNode(NodeBase):
                  warn: Logger | None = None) -> None:
         self._tracker: FloorTracker | None = None
         self._calibrator: FloorCalibrator | None = None
+        self._last_ns: int | None = None
         super().__init__(CALIBRATE_PARAMS, params, warn)
 
     input_topics = ("image", "camera_info")
@@ -208,6 +249,10 @@ class CalibrateNode(NodeBase):
                  ) -> CalibrateOutput | None:
         if self.camera is None:
             return None
+        rate = float(self.values["rate"])
+        if rate > 0 and self._last_ns is not None and stamp_ns - self._last_ns < 1e9 / rate:
+            return None  # depth_sensor_pose's rate: skip frames in between
+        self._last_ns = stamp_ns
         prior, config, tracker_cfg = calibrate_configs(self.values)
         if self.values["track"]:
             if self._tracker is None:

@@ -90,6 +90,8 @@ _SCAN_COMMON = (
               "node"),
     NodeParam("threads_num", 1, "laserscan_kinect's worker threads (depthnav: one core)",
               "", no_effect=True),
+    NodeParam("scan_offset", 0.5, "depthimage_to_laserscan's band position; depthnav's band "
+              "is always centred on cy", "", no_effect=True),
     # depthnav's own
     NodeParam("projection", "exact", "exact (whole mount) or column (thesis' method)",
               "ScanConfig.projection"),
@@ -107,6 +109,12 @@ _SCAN_COMMON = (
               "ScanConfig.output_frame_id"),
     NodeParam("image_transport", "raw", "raw or compressedDepth (subscribes image/"
               "compressedDepth)", "node"),
+    NodeParam("auto_calibrate", False, "track the mount from the floor (FloorTracker; the "
+              "parameters' mount +- auto_calibrate_tolerance is the prior and the fallback)",
+              "FloorTracker"),
+    NodeParam("auto_calibrate_every", 5, "feed every n-th frame to the tracker", "node"),
+    NodeParam("auto_calibrate_tolerance", 0.1, "prior half-width: height m (tilt: x 50 deg)",
+              "FloorPrior.rough"),
     NodeParam("qos_reliability", "reliable", "publisher reliability: reliable or best_effort",
               "node (ROS 2)"),
     NodeParam("image_qos_reliability", "best_effort", "camera subscription reliability "
@@ -130,8 +138,17 @@ SCAN_PROFILES: dict[str, tuple[dict[str, Any], tuple[str, str]]] = {
     ),
 }
 
-#: depthimage_to_laserscan's alias of output_frame_id
-SCAN_ALIASES = {"output_frame": "output_frame_id"}
+#: other spellings of the peers -> the table's name (used when the table has the target):
+#: depthimage_to_laserscan's output_frame; ROS 1 cliff_detector's depth_img_step_row/col
+#: (its ROS 2 node and laserscan_kinect say depth_img_row_step)
+ALIASES = {"output_frame": "output_frame_id", "depth_img_step_row": "depth_img_row_step",
+           "depth_img_step_col": "depth_img_col_step"}
+SCAN_ALIASES = ALIASES  # kept name
+
+
+def aliases_for(table: Mapping[str, NodeParam]) -> dict[str, str]:
+    """The aliases that apply to ``table`` (alias not in it, target in it)."""
+    return {a: t for a, t in ALIASES.items() if a not in table and t in table}
 
 
 def scan_params(profile: str = "laserscan_kinect") -> dict[str, NodeParam]:
@@ -219,8 +236,9 @@ def merged_values(table: Mapping[str, NodeParam], given: Mapping[str, Any]
     """
     values = {k: p.default for k, p in table.items()}
     warnings: list[str] = []
+    alias = aliases_for(table)
     for key, value in given.items():
-        name = SCAN_ALIASES.get(key, key) if key not in table else key
+        name = alias.get(key, key)
         if name not in table:
             warnings.append(f"unknown parameter {key} ignored")
             continue

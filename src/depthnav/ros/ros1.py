@@ -31,7 +31,7 @@ from depthnav.io.ros.messages import (
 )
 from depthnav.ros._common import StampPairer, cliff_polygon_points
 from depthnav.ros.nodes import CalibrateNode, CliffNode, NodeBase, ScanNode, make_node
-from depthnav.ros.params import SCAN_ALIASES
+from depthnav.ros.params import aliases_for
 
 __all__ = ["run"]
 
@@ -95,9 +95,10 @@ class Ros1Node:
 
     def _read_params(self) -> dict[str, Any]:
         got = self.rospy.get_param("~", {})
+        alias = aliases_for(self.core.table)
         out: dict[str, Any] = {}
         for k, v in (got.items() if isinstance(got, dict) else ()):
-            k = SCAN_ALIASES.get(k, k) if isinstance(self.core, ScanNode) else k
+            k = alias.get(k, k)
             if k in self.core.table:
                 out[k] = v
         return out

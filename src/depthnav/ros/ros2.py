@@ -34,7 +34,7 @@ from depthnav.io.ros.messages import (
 )
 from depthnav.ros._common import StampPairer, cliff_polygon_points
 from depthnav.ros.nodes import CalibrateNode, CliffNode, NodeBase, ScanNode, make_node
-from depthnav.ros.params import SCAN_ALIASES
+from depthnav.ros.params import aliases_for
 
 __all__ = ["run"]
 
@@ -84,11 +84,11 @@ class Ros2Node:
         given: dict[str, Any] = {}
         for pname, p in self.core.table.items():
             given[pname] = self.node.declare_parameter(pname, p.default).value
-        if isinstance(self.core, ScanNode):
-            for alias, target in SCAN_ALIASES.items():
-                v = self.node.declare_parameter(alias, self.core.table[target].default).value
-                if v != self.core.table[target].default:
-                    given[target] = v
+        self._aliases = aliases_for(self.core.table)
+        for alias, target in self._aliases.items():
+            v = self.node.declare_parameter(alias, self.core.table[target].default).value
+            if v != self.core.table[target].default:
+                given[target] = v
         for w in self.core.set_params(given):
             self._warn(w)
         self.node.add_on_set_parameters_callback(self._on_set_params)
@@ -159,8 +159,8 @@ class Ros2Node:
 
     def _on_set_params(self, params: list[Any]) -> Any:
         changes = {p.name: p.value for p in params}
-        for alias, target in SCAN_ALIASES.items():
-            if alias in changes and isinstance(self.core, ScanNode):
+        for alias, target in self._aliases.items():
+            if alias in changes:
                 changes[target] = changes.pop(alias)
         old_qos = (self.core.values.get("qos_reliability"), self.core.values.get("qos_depth"))
         old_transport = (self.core.values.get("image_transport"),
