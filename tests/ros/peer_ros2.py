@@ -29,7 +29,15 @@ def main() -> int:
     node = Node("depthnav_test_peer")
     f = MessageFactory(2)
     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-    pub_img = node.create_publisher(Image, spec["image_topic"], qos)
+    if spec.get("compressed"):
+        from sensor_msgs.msg import CompressedImage
+
+        from depthnav.io.ros.messages import encode_compressed_depth
+
+        pub_img = node.create_publisher(CompressedImage, spec["image_topic"] + "/compressedDepth",
+                                        qos)
+    else:
+        pub_img = node.create_publisher(Image, spec["image_topic"], qos)
     pub_info = node.create_publisher(CameraInfo, spec["info_topic"], qos)
     out: dict = {"received": {}, "lazy_before": None, "events": []}
 
@@ -64,8 +72,13 @@ def main() -> int:
     def send(i: int, stamp: int) -> None:
         info = f.serialize(f.camera_info(cam, stamp, spec["frame_id"]),
                            "sensor_msgs/msg/CameraInfo")
-        img = f.serialize(f.image(frames[i], "16UC1", stamp, spec["frame_id"]),
-                          "sensor_msgs/msg/Image")
+        if spec.get("compressed"):
+            fmt, data = encode_compressed_depth(frames[i])
+            img = f.serialize(f.compressed_image(fmt, data, stamp, spec["frame_id"]),
+                              "sensor_msgs/msg/CompressedImage")
+        else:
+            img = f.serialize(f.image(frames[i], "16UC1", stamp, spec["frame_id"]),
+                              "sensor_msgs/msg/Image")
         pub_info.publish(info)
         pub_img.publish(img)
 

@@ -151,3 +151,45 @@ def test_scan_cdr_seen_by_independent_cyclone_dds_peer(tmp_path):
         ref = DepthToScan(CAMERA, cfg, mount).convert(frames[k], stamp=stamp)
         assert got["decoded"][k] == (stamp, "camera_depth_frame")
         assert raw == f.serialize(f.laser_scan(ref), "sensor_msgs/msg/LaserScan")
+
+
+def test_compressed_depth_input_and_debug_image(tmp_path):
+    require_rclpy()
+    env = ros2_env(random_domain())
+    frames = wall_frames(DIST)
+    node, log = _start_node(tmp_path, env, [
+        "scan", "--ros2", "--ros-args", "-r", "image:=/cam/depth", "-r", "camera_info:=/cam/info",
+        "-r", "scan:=/scan_out", "-r", "debug_image:=/dbg", "-p", "sensor_mount_height:=0.5",
+        "-p", "range_max:=2.2", "-p", "image_transport:=compressedDepth",
+        "-p", "publish_dbg_info:=true", "-p", "image_qos_reliability:=reliable"])
+    try:
+        spec = _spec(tmp_path, frames, [[[i, T0 + i * 33_000_000] for i in range(4)]],
+                     compressed=True,
+                     outputs={"/scan_out": "sensor_msgs/msg/LaserScan",
+                              "/dbg": "sensor_msgs/msg/Image"})
+        run_peer([PY, str(HERE / "peer_ros2.py"), str(spec), str(tmp_path / "out.pkl")],
+                 env, 90, log)
+    finally:
+        node.stop()
+    out = pickle.loads((tmp_path / "out.pkl").read_bytes())
+    f = MessageFactory(2)
+    scans = [f.typestore.deserialize_cdr(r, "sensor_msgs/msg/LaserScan")
+             for r in out["received"]["/scan_out"]]
+    dbg = [f.typestore.deserialize_cdr(r, "sensor_msgs/msg/Image")
+           for r in out["received"]["/dbg"]]
+    assert len(scans) == 4 and len(dbg) == 4
+    for k, (s, img) in enumerate(zip(scans, dbg, strict=True)):
+        centre = np.asarray(s.ranges)[len(s.ranges) // 2]
+        # compressedDepth PNG is lossless for 16UC1: the same closed form as raw frames
+        assert centre == (pytest.approx(DIST[k], abs=1e-3) if DIST[k] <= 2.2 else math.inf)
+        assert img.encoding == "mono8" and (img.width, img.height) == (160, 120)
+        got = np.asarray(img.data).reshape(120, 160)
+        # closed form: a wall pixel's horizontal range is d sqrt(1 + ((u - cx) / fx)^2);
+        # obstacle (255) within range_max 2.2, out of range (180) beyond; the band is every
+        # row clipped to the image, row step 2 (laserscan_kinect's default): odd rows unused
+        u = np.arange(160)
+        rng = DIST[k] * np.sqrt(1 + ((u - CAMERA.cx) / CAMERA.fx) ** 2)
+        want = np.zeros((120, 160), np.uint8)
+        want[0::2] = np.where(rng <= 2.2, 255, 180)
+        np.testing.assert_array_equal(got, want)
+        assert img.header.stamp.sec * 10**9 + img.header.stamp.nanosec == T0 + k * 33_000_000

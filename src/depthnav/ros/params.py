@@ -243,7 +243,7 @@ def merged_values(table: Mapping[str, NodeParam], given: Mapping[str, Any]
             warnings.append(f"unknown parameter {key} ignored")
             continue
         p = table[name]
-        if p.no_effect:
+        if p.no_effect and value != p.default:
             warnings.append(f"parameter {key} has no effect in depthnav; ignored")
         values[name] = typed_param(key, value, p.type)
     return values, warnings

@@ -143,7 +143,8 @@ class Ros1Node:
             image_topic, info_topic = self.core.input_topics
             if self.core.values.get("image_transport") == "compressedDepth":
                 self._subs.append(rospy.Subscriber(
-                    image_topic + "/compressedDepth", m["CompressedImage"],
+                    # as image_transport: the remapped base topic + the transport's suffix
+                    rospy.resolve_name(image_topic) + "/compressedDepth", m["CompressedImage"],
                     lambda msg: self._on_image(msg, True), queue_size=2, buff_size=1 << 24))
             else:
                 self._subs.append(rospy.Subscriber(

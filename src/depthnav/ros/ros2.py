@@ -145,7 +145,9 @@ class Ros2Node:
             image_topic, info_topic = self.core.input_topics
             if self.core.values.get("image_transport") == "compressedDepth":
                 self._subs.append(self.node.create_subscription(
-                    self._types[COMPRESSED_IMAGE], image_topic + "/compressedDepth",
+                    # as image_transport: the remapped base topic + the transport's suffix
+                    self._types[COMPRESSED_IMAGE],
+                    self.node.resolve_topic_name(image_topic) + "/compressedDepth",
                     self._on_compressed, sensor_qos, raw=True))
             else:
                 self._subs.append(self.node.create_subscription(
