@@ -52,7 +52,15 @@ def main() -> int:
     time.sleep(1.0)
     out["lazy_before"] = pub_img.get_num_connections()
     scans: list = []
-    rospy.Subscriber(spec["output_topic"], LaserScan, scans.append, queue_size=50)
+    otype = spec.get("output_type", "sensor_msgs/LaserScan").split("/")
+    ocls = getattr(__import__(otype[0] + ".msg", fromlist=[otype[1]]), otype[1])
+    rospy.Subscriber(spec["output_topic"], ocls, scans.append, queue_size=50)
+    extra: dict[str, list] = {}
+    for topic, typ in spec.get("extra_outputs", {}).items():
+        pkg, name = typ.split("/")
+        cls = getattr(__import__(pkg + ".msg", fromlist=[name]), name)
+        extra[topic] = []
+        rospy.Subscriber(topic, cls, extra[topic].append, queue_size=50)
     end = time.monotonic() + 20
     while pub_img.get_num_connections() == 0 and time.monotonic() < end:
         time.sleep(0.05)
@@ -95,11 +103,24 @@ def main() -> int:
             send(i, ns, n)
     time.sleep(0.3)
     for s in scans:
+        if not isinstance(s, LaserScan):
+            out["scans"].append({"data": s.data})
+            continue
         out["scans"].append({
             "stamp": s.header.stamp.to_nsec(), "frame_id": s.header.frame_id,
             "angle_min": s.angle_min, "angle_increment": s.angle_increment,
             "range_max": s.range_max, "range_min": s.range_min,
             "ranges": [repr(float(r)) for r in s.ranges]})
+    out["extra"] = {}
+    for topic, msgs in extra.items():
+        rec = []
+        for m in msgs:
+            if hasattr(m, "polygon"):
+                rec.append({"stamp": m.header.stamp.to_nsec(), "frame_id": m.header.frame_id,
+                            "points": [[p.x, p.y, p.z] for p in m.polygon.points]})
+            else:
+                rec.append({"data": m.data})
+        out["extra"][topic] = rec
     with open(sys.argv[2], "w") as fh:
         json.dump(out, fh)
     rospy.signal_shutdown("done")

@@ -108,3 +108,63 @@ def test_scan_node_ros1_values_stamps_params_lazy_bag(tmp_path, rosmaster):
         np.testing.assert_array_equal(r, ref.ranges)
         assert s["angle_min"] == pytest.approx(ref.angle_min)
         assert s["angle_increment"] == pytest.approx(ref.angle_increment)
+
+
+def _ros1_run(tmp_path, env, py, node_args, frame, cam_kw, outputs, main_topic, n=2,
+              main_type="sensor_msgs/LaserScan"):
+    node = Proc([py, "-m", "depthnav.ros", *node_args], env, tmp_path / "node.log")
+    np.save(tmp_path / "frames.npy", frame[None])
+    spec = {"frames": str(tmp_path / "frames.npy"), "camera": cam_kw,
+            "image_topic": "/cam/depth", "info_topic": "/cam/info", "frame_id": "cam_optical",
+            "output_topic": main_topic, "output_type": main_type, "extra_outputs": outputs,
+            "node_name": "/x",
+            "phases": [{"frames": [[0, T0 + k * 33_000_000] for k in range(n)]}]}
+    (tmp_path / "spec.json").write_text(json.dumps(spec))
+    try:
+        run_peer([py, str(HERE / "peer_ros1.py"), str(tmp_path / "spec.json"),
+                  str(tmp_path / "out.json")], env, 120, tmp_path / "node.log")
+    finally:
+        node.stop()
+    return json.loads((tmp_path / "out.json").read_text())
+
+
+def test_cliff_and_calibrate_nodes_ros1(tmp_path, rosmaster):
+    from depthnav import CameraModel, SensorMount
+    from depthnav.geometry.rays import floor_rays
+    from tests._helpers.render import render_m, to_u16
+
+    py = ros1_python()
+    cam = CameraModel(320, 240, 286.0, 286.0, 159.5, 119.5)
+    cam_kw = dict(width=320, height=240, fx=286.0, fy=286.0, cx=159.5, cy=119.5)
+    mount = SensorMount.from_degrees(0.6, 30.0, 0.0)
+    upper = render_m(cam, mount, max_depth_m=8.0)
+    lower = render_m(cam, SensorMount(1.1, mount.tilt_rad), max_depth_m=8.0)
+    d = floor_rays(cam, mount)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x_hit = np.where(d[..., 2] < 0, 0.6 / -d[..., 2] * d[..., 0], np.inf)
+    frame = to_u16(np.where(x_hit > 1.5, lower, upper))  # the floor ends 1.5 m ahead
+    out = _ros1_run(tmp_path, rosmaster, py,
+                    ["cliff", "--ros1", "image:=/cam/depth", "camera_info:=/cam/info",
+                     "_sensor_mount_height:=0.6", "_sensor_tilt_angle:=30.0",
+                     "_range_max:=6.0", "_used_depth_height:=240", "_output_frame_id:=cam"],
+                    frame, cam_kw, {"/points": "geometry_msgs/PolygonStamped"}, "/cliff_scan")
+    s = out["scans"][-1]
+    r = np.array([float(x) for x in s["ranges"]])
+    i0 = round(-s["angle_min"] / s["angle_increment"])
+    assert abs(np.min(r[i0 - 2:i0 + 3]) - 1.5) < 0.02
+    pts = np.array(out["extra"]["/points"][-1]["points"])
+    assert len(pts) > 50 and pts[:, 0].min() > 1.45
+    assert np.allclose(pts[:, 2], -0.6, atol=1e-3)
+    assert out["extra"]["/points"][-1]["frame_id"] == "cam"
+
+    sub = tmp_path / "calib"
+    sub.mkdir()
+    truth = SensorMount.from_degrees(0.8, 25.0, 0.0)
+    out = _ros1_run(sub, rosmaster, py,
+                    ["calibrate", "--ros1", "image:=/cam/depth", "camera_info:=/cam/info",
+                     "height:=/h", "tilt_angle:=/t", "_track:=false"],
+                    to_u16(render_m(cam, truth, max_depth_m=6.0)), cam_kw,
+                    {"/t": "std_msgs/Float64"}, "/h", main_type="std_msgs/Float64")
+    assert len(out["scans"]) == 2 and len(out["extra"]["/t"]) == 2
+    assert abs(out["scans"][-1]["data"] - 0.8) < 0.005
+    assert abs(out["extra"]["/t"][-1]["data"] - 25.0) < 0.2
