@@ -32,6 +32,7 @@ COMMAND_MODULES: dict[str, str] = {
     "experiment": "depthnav.cli.experiment",
     "bench": "depthnav.cli.bench",
     "node": "depthnav.cli.node",
+    "view": "depthnav.cli.view",
 }
 
 EPILOG = """examples:
