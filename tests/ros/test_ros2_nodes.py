@@ -193,3 +193,33 @@ def test_compressed_depth_input_and_debug_image(tmp_path):
         want[0::2] = np.where(rng <= 2.2, 255, 180)
         np.testing.assert_array_equal(got, want)
         assert img.header.stamp.sec * 10**9 + img.header.stamp.nanosec == T0 + k * 33_000_000
+
+
+def test_old_parameter_file_with_integers_for_floats(tmp_path):
+    """A laserscan_kinect-style ROS 2 YAML (integers where the node has doubles, a
+    downward camera written negative with tilt_sign: -1) starts the node unchanged."""
+    require_rclpy()
+    env = ros2_env(random_domain())
+    (tmp_path / "lk.yaml").write_text(
+        "/**:\n  ros__parameters:\n    sensor_mount_height: 0.5\n    sensor_tilt_angle: 0\n"
+        "    range_max: 3\n    output_frame_id: lk_frame\n    depth_img_row_step: 1\n"
+        "    tilt_sign: -1\n")
+    frames = wall_frames(DIST)
+    node, log = _start_node(tmp_path, env, [
+        "scan", "--ros2", "--ros-args", "-r", "image:=/cam/depth", "-r", "camera_info:=/cam/info",
+        "-r", "scan:=/scan_out", "--params-file", str(tmp_path / "lk.yaml"),
+        "-p", "image_qos_reliability:=reliable"])
+    try:
+        spec = _spec(tmp_path, frames, [[[i, T0 + i * 33_000_000] for i in range(3)]])
+        run_peer([PY, str(HERE / "peer_ros2.py"), str(spec), str(tmp_path / "out.pkl")],
+                 env, 90, log)
+    finally:
+        node.stop()
+    out = pickle.loads((tmp_path / "out.pkl").read_bytes())
+    f = MessageFactory(2)
+    msgs = [f.typestore.deserialize_cdr(r, "sensor_msgs/msg/LaserScan")
+            for r in out["received"]["/scan_out"]]
+    assert len(msgs) == 3
+    for k, m in enumerate(msgs):
+        assert m.header.frame_id == "lk_frame" and m.range_max == 3.0
+        assert np.asarray(m.ranges)[len(m.ranges) // 2] == pytest.approx(DIST[k], abs=1e-3)

@@ -298,6 +298,11 @@ class CliffNode(NodeBase):
     def _invalidate(self) -> None:
         self._detector = None
 
+    @property
+    def mount(self) -> SensorMount | None:
+        """The detector's mount (None before the first frame)."""
+        return None if self._detector is None else self._detector.mount
+
     def on_image(self, depth: np.ndarray, encoding: str | None, stamp_ns: int
                  ) -> CliffResult | None:
         if self.camera is None:

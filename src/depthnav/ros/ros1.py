@@ -225,7 +225,8 @@ class Ros1Node:
             if res is None:
                 return
             self._pubs["cliff_scan"].publish(self._scan_msg(res.scan, header.stamp))
-            pts = cliff_polygon_points(res, core._detector.mount.height_m)  # type: ignore
+            assert core.mount is not None
+            pts = cliff_polygon_points(res, core.mount.height_m)
             poly = self.msgs["PolygonStamped"]()
             poly.header = self._header(header.stamp,
                                        str(core.values.get("output_frame_id", "")))

@@ -81,12 +81,22 @@ class Ros2Node:
         self.factory = MessageFactory(2)
         store = self.factory.typestore
         self._des = store.deserialize_cdr
+        from rcl_interfaces.msg import ParameterDescriptor
+
+        # dynamic typing: an old YAML's `sensor_tilt_angle: 0` (an int for a double) must not
+        # abort the start; depthnav checks every type itself (typed_param) and rejects
+        # wrong ones with the parameter's name
+        def declare(pname: str, default: Any) -> Any:
+            desc = ParameterDescriptor(dynamic_typing=True, description=doc.get(pname, ""))
+            return self.node.declare_parameter(pname, default, desc).value
+
+        doc = {n: p.doc for n, p in self.core.table.items()}
         given: dict[str, Any] = {}
         for pname, p in self.core.table.items():
-            given[pname] = self.node.declare_parameter(pname, p.default).value
+            given[pname] = declare(pname, p.default)
         self._aliases = aliases_for(self.core.table)
         for alias, target in self._aliases.items():
-            v = self.node.declare_parameter(alias, self.core.table[target].default).value
+            v = declare(alias, self.core.table[target].default)
             if v != self.core.table[target].default:
                 given[target] = v
         for w in self.core.set_params(given):
@@ -247,8 +257,8 @@ class Ros2Node:
 
     def _polygon(self, res: Any, stamp: int) -> Any:
         t = self.factory.typestore.types
-        cfg_mount = self.core._detector.mount  # type: ignore[attr-defined]
-        pts = cliff_polygon_points(res, cfg_mount.height_m)
+        assert isinstance(self.core, CliffNode) and self.core.mount is not None
+        pts = cliff_polygon_points(res, self.core.mount.height_m)
         p32 = t["geometry_msgs/msg/Point32"]
         poly = t["geometry_msgs/msg/Polygon"](
             points=[p32(x=float(x), y=float(y), z=float(z)) for x, y, z in pts])
