@@ -115,7 +115,14 @@ def main() -> int:
     for topic, msgs in extra.items():
         rec = []
         for m in msgs:
-            if hasattr(m, "polygon"):
+            if hasattr(m, "transforms"):
+                rec.append({"transforms": [
+                    {"stamp": t.header.stamp.to_nsec(), "parent": t.header.frame_id,
+                     "child": t.child_frame_id,
+                     "q": [t.transform.rotation.x, t.transform.rotation.y,
+                           t.transform.rotation.z, t.transform.rotation.w]}
+                    for t in m.transforms]})
+            elif hasattr(m, "polygon"):
                 rec.append({"stamp": m.header.stamp.to_nsec(), "frame_id": m.header.frame_id,
                             "points": [[p.x, p.y, p.z] for p in m.polygon.points]})
             else:

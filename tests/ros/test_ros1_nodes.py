@@ -168,3 +168,33 @@ def test_cliff_and_calibrate_nodes_ros1(tmp_path, rosmaster):
     assert len(out["scans"]) == 2 and len(out["extra"]["/t"]) == 2
     assert abs(out["scans"][-1]["data"] - 0.8) < 0.005
     assert abs(out["extra"]["/t"][-1]["data"] - 25.0) < 0.2
+
+
+def _rotate(q, v):
+    """Rotate v by the unit quaternion q = (x, y, z, w) (hand-written, v' = q v q*)."""
+    x, y, z, w = q
+    r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                  [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                  [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    return r @ np.asarray(v, float)
+
+
+def test_scan_node_publishes_tf_of_the_level_scan_frame(tmp_path, rosmaster):
+    py = ros1_python()
+    out = _ros1_run(tmp_path, rosmaster, py,
+                    ["scan", "--ros1", "image:=/cam/depth", "camera_info:=/cam/info",
+                     "_sensor_mount_height:=0.5", "_sensor_tilt_angle:=30.0",
+                     "_output_frame_id:=scan_level", "_publish_tf:=true"],
+                    wall_frames([2.0])[0], CAMERA_KW, {"/tf": "tf2_msgs/TFMessage"}, "/scan")
+    tfs = [t for m in out["extra"]["/tf"] for t in m["transforms"]]
+    assert len(tfs) == 2
+    t = tfs[-1]
+    assert (t["parent"], t["child"]) == ("cam_optical", "scan_level")
+    assert t["stamp"] == out["scans"][-1]["stamp"]
+    # the optical axis (0, 0, 1) tilted 30 deg down is (cos 30, 0, -sin 30) in the level
+    # scan frame; the scan frame's z (up) is (0, -cos 30, -sin 30) in the optical frame
+    a = math.radians(30.0)
+    np.testing.assert_allclose(_rotate(t["q"], [math.cos(a), 0, -math.sin(a)]), [0, 0, 1],
+                               atol=1e-6)
+    np.testing.assert_allclose(_rotate(t["q"], [0, 0, 1]), [0, -math.cos(a), -math.sin(a)],
+                               atol=1e-6)

@@ -195,6 +195,17 @@ class ScanNode(NodeBase):
             return None
         return conv.convert(depth, encoding, stamp=stamp_ns)
 
+    def scan_frame_rotation(self) -> tuple[float, float, float, float] | None:
+        """Quaternion ``(x, y, z, w)`` of the scan frame (x forward level, y left, z up, at the
+        optical centre) in the camera's optical frame, from the current mount: the tf
+        ``image frame -> output_frame_id`` (None before the first camera_info)."""
+        from depthnav.io.ros.messages import quaternion_from_matrix
+
+        conv = self.converter
+        if conv is None:
+            return None
+        return quaternion_from_matrix(conv.mount.rotation_floor_from_optical().T)
+
     def debug_image(self, depth: np.ndarray, encoding: str | None) -> np.ndarray | None:
         """mono8 picture of the pixel classes (floor 60, obstacle 255, above band 120, out
         of range 180, below the floor 30, unused 0)."""

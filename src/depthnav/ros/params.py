@@ -109,6 +109,8 @@ _SCAN_COMMON = (
               "ScanConfig.output_frame_id"),
     NodeParam("image_transport", "raw", "raw or compressedDepth (subscribes image/"
               "compressedDepth)", "node"),
+    NodeParam("publish_tf", False, "broadcast /tf: the image's frame -> output_frame_id (the "
+              "level scan frame at the optical centre, from the current mount)", "node"),
     NodeParam("auto_calibrate", False, "track the mount from the floor (FloorTracker; the "
               "parameters' mount +- auto_calibrate_tolerance is the prior and the fallback)",
               "FloorTracker"),

@@ -80,6 +80,7 @@ class Ros1Node:
         rospy.init_node(defaults.get(name, name), argv=["depthnav", *argv],
                         disable_signals=False)
         self.lock = threading.Lock()
+        self._tf_pub: Any = None
         self.core: NodeBase = make_node(name, {}, profile=profile, warn=rospy.logwarn)
         for w in self.core.set_params(self._read_params()):
             rospy.logwarn(w)
@@ -87,6 +88,8 @@ class Ros1Node:
         self._subs: list[Any] = []
         self._pubs: dict[str, Any] = {}
         self._make_publishers()
+        if self.core.values.get("publish_tf"):
+            self._make_tf_publisher()  # now: subscribers connect before the first frame
         rospy.Timer(rospy.Duration(0.2), lambda _e: self._update_subscriptions())
         period = float(self.core.values.get("param_poll_period", 1.0))
         if period > 0:
@@ -201,6 +204,8 @@ class Ros1Node:
             if scan is None:
                 return
             self._pubs["scan"].publish(self._scan_msg(scan, header.stamp))
+            if core.values["publish_tf"]:
+                self._publish_tf(header, scan.frame_id)
             dbg = self._pubs["debug_image"]
             if core.values["publish_dbg_info"] and dbg.get_num_connections() > 0:
                 img = core.debug_image(depth, enc)
@@ -233,6 +238,26 @@ class Ros1Node:
             p32 = self.msgs["Point32"]
             poly.polygon.points = [p32(x=float(x), y=float(y), z=float(z)) for x, y, z in pts]
             self._pubs["points"].publish(poly)
+
+    def _make_tf_publisher(self) -> None:
+        from tf2_msgs.msg import TFMessage
+
+        self._tf_pub = self.rospy.Publisher("/tf", TFMessage, queue_size=10)
+        self._TFMessage = TFMessage
+
+    def _publish_tf(self, header: Any, child: str) -> None:
+        q = self.core.scan_frame_rotation()  # type: ignore[attr-defined]
+        if q is None or not header.frame_id:
+            return
+        if self._tf_pub is None:
+            self._make_tf_publisher()
+        from geometry_msgs.msg import Quaternion, Transform, TransformStamped, Vector3
+
+        t = TransformStamped(header=self._header(header.stamp, header.frame_id),
+                             child_frame_id=child,
+                             transform=Transform(translation=Vector3(0.0, 0.0, 0.0),
+                                                 rotation=Quaternion(*q)))
+        self._tf_pub.publish(self._TFMessage(transforms=[t]))
 
     def spin(self) -> None:
         self.rospy.spin()

@@ -103,9 +103,12 @@ class Ros2Node:
             self._warn(w)
         self.node.add_on_set_parameters_callback(self._on_set_params)
         self._pairer = StampPairer()
+        self._tf_pub: Any = None
         self._subs: list[Any] = []
         self._pubs: dict[str, Any] = {}
         self._make_publishers()
+        if self.core.values.get("publish_tf"):
+            self._publish_tf(0, "", "")  # creates the /tf publisher before the first frame
         self._update_subscriptions()
         self._timer = self.node.create_timer(0.2, self._update_subscriptions)
 
@@ -233,6 +236,8 @@ class Ros2Node:
             if scan is None:
                 return
             self._send("scan", f.laser_scan(scan))
+            if core.values["publish_tf"]:
+                self._publish_tf(stamp, frame, scan.frame_id)
             if (core.values["publish_dbg_info"]
                     and self._pubs["debug_image"].get_subscription_count() > 0):
                 img = core.debug_image(depth, enc)
@@ -254,6 +259,22 @@ class Ros2Node:
                 return
             self._send("cliff_scan", f.laser_scan(res.scan))
             self._send("points", self._polygon(res, stamp))
+
+    def _publish_tf(self, stamp: int, parent: str, child: str) -> None:
+        if self._tf_pub is None:
+            try:
+                from tf2_msgs.msg import TFMessage
+            except ImportError:
+                self._warn("publish_tf needs tf2_msgs (not among the PyPI wheels); no /tf")
+                self._tf_pub = False
+                return
+            self._tf_pub = self.node.create_publisher(TFMessage, "/tf", self._pub_qos())
+        q = self.core.scan_frame_rotation()  # type: ignore[attr-defined]
+        if self._tf_pub is False or q is None or not parent:
+            return
+        f = self.factory
+        msg = f.tf_message([f.transform(parent, child, (0.0, 0.0, 0.0), q, stamp)])
+        self._tf_pub.publish(f.serialize(msg, "tf2_msgs/msg/TFMessage"))
 
     def _polygon(self, res: Any, stamp: int) -> Any:
         t = self.factory.typestore.types
