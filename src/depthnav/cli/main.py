@@ -47,6 +47,8 @@ EPILOG = """examples:
   depthnav navigate --scene table_room --robot remedi --goal 4 0 -o run/
   depthnav experiment table
   depthnav bench scan
+  depthnav node scan --ros2 --ros-args -r image:=/camera/depth/image_raw
+  depthnav view run.bag --mount mount.yaml        live view in Foxglove (ws://127.0.0.1:8765)
 run 'depthnav COMMAND --help' for a command's options."""
 
 
