@@ -223,3 +223,16 @@ def test_old_parameter_file_with_integers_for_floats(tmp_path):
     for k, m in enumerate(msgs):
         assert m.header.frame_id == "lk_frame" and m.range_max == 3.0
         assert np.asarray(m.ranges)[len(m.ranges) // 2] == pytest.approx(DIST[k], abs=1e-3)
+
+
+def test_impossible_parameter_at_start_is_one_line_exit_2():
+    require_rclpy()
+    import subprocess
+
+    out = subprocess.run([PY, "-m", "depthnav.ros", "scan", "--ros2", "--ros-args",
+                          "-p", "range_min:=9.0"], env=ros2_env(random_domain()),
+                         capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL)
+    assert out.returncode == 2
+    errors = [ln for ln in out.stderr.splitlines() if ln.startswith("depthnav: error:")]
+    assert errors == ["depthnav: error: scan parameters: range_min (9) must be < range_max (5)"]
+    assert "Traceback" not in out.stderr

@@ -55,7 +55,9 @@ def _import_rospy() -> Any:
 
 def _missing(err: BaseException) -> str:
     return ("ROS 1 nodes need rospy and sensor_msgs (Debian: apt-get install python3-rospy "
-            f"python3-sensor-msgs python3-geometry-msgs; ROS: source setup.bash): {err}")
+            "python3-sensor-msgs python3-geometry-msgs; ROS: source setup.bash; ROS 2 packages "
+            "in the same environment shadow ROS 1's std_msgs / sensor_msgs: use a separate "
+            f"one): {err}")
 
 
 def _stamp_ns(header: Any) -> int:
