@@ -119,6 +119,13 @@ def main() -> int:
             wait_for(main_topic, count)
     spin(0.3)
     out["received"] = received
+    # lazy subscription, the other way: nobody listens any more -> the node unsubscribes
+    for sub in subs:
+        node.destroy_subscription(sub)
+    end = time.monotonic() + 5
+    while pub_img.get_subscription_count() > 0 and time.monotonic() < end:
+        spin(0.05)
+    out["lazy_end"] = pub_img.get_subscription_count()
     with open(sys.argv[2], "wb") as fh:
         pickle.dump(out, fh)
     node.destroy_node()

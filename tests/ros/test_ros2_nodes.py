@@ -72,6 +72,7 @@ def test_scan_node_ros2_values_stamps_params_lazy(tmp_path):
     # lazy subscription: no camera subscription until someone listened to the scan
     assert out["lazy_before"] == 0
     assert out["lazy_after"] >= 1
+    assert out["lazy_end"] == 0  # unsubscribed again once the last listener left
     assert out["events"][0] == ("set_params", [True])
     ok, reason = out["events"][1][1][0]
     assert ok is False and "range_min" in reason
