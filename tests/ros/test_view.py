@@ -162,3 +162,19 @@ def test_view_streams_scan_and_mount_to_a_websocket_client(tmp_path):
     inc = (end_angle - start) / (len(ranges) - 1)
     i0 = round(-start / inc)
     assert ranges[i0] == pytest.approx(2.0, abs=0.01)
+
+
+def test_view_streams_the_simulator_and_rejects_no_source():
+    pytest.importorskip("foxglove", reason="foxglove-sdk not installed (pip 'depthnav[view]')")
+    run = [sys.executable, "-m", "depthnav.cli.main", "view"]
+    out = subprocess.run([*run, "--sim", "table_room", "--height", "0.8", "--tilt", "25",
+                          "--frames", "3", "--exit-at-end", "--port", "0", "--rate", "50"],
+                         cwd=str(REPO), capture_output=True, text=True, timeout=120,
+                         stdin=subprocess.DEVNULL)
+    assert out.returncode == 0, out.stderr
+    assert "streamed 3 frames" in out.stdout and "ws://127.0.0.1:" in out.stdout
+    bad = subprocess.run([*run, "--port", "0"], cwd=str(REPO), capture_output=True, text=True,
+                         timeout=60, stdin=subprocess.DEVNULL)
+    assert bad.returncode == 2
+    assert bad.stderr.strip() == ("depthnav: error: give a SOURCE (bag, folder, frames) or "
+                                  "--sim SCENE, not both")

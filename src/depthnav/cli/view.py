@@ -1,18 +1,22 @@
 """``depthnav view SOURCE``: stream scans, depth, debug images and the floor fit to Foxglove.
 
 SOURCE is what ``depthnav scan`` reads (a ROS bag, an image / TUM folder, depth frames, a
-simulator run folder).  Each frame is converted (``DepthToScan``) with the given mount or,
-with ``--auto-calibrate`` (or no mount given), the mount tracked from the floor
-(``FloorTracker``), and streamed by :class:`depthnav.viz.live_view.LiveView` on
-``ws://127.0.0.1:PORT`` at ``--rate`` frames per second.  Nothing is written.
+simulator run folder), or ``--sim SCENE``: the simulated Kinect turning on the spot.  Each
+frame is converted (``DepthToScan``) with the given mount or, with ``--auto-calibrate`` (or
+no mount given), the mount tracked from the floor (``FloorTracker``), and streamed by
+:class:`depthnav.viz.live_view.LiveView` on ``ws://127.0.0.1:PORT`` at ``--rate`` frames
+per second.  Nothing is written.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import itertools
 import logging
 import math
 import time
+import types
 
 from depthnav.cli._common import add_mount_arguments, mount_from_args
 from depthnav.core.errors import ConfigError, InputError
@@ -32,11 +36,19 @@ def register(sub: argparse._SubParsersAction) -> None:
         epilog="examples:\n"
         "  depthnav view run.bag --mount mount.yaml            then ws://127.0.0.1:8765\n"
         "  depthnav view TUM_folder/ --camera-info tum.yaml --auto-calibrate --loop\n"
-        "  depthnav view sim_run/ --height 0.8 --tilt 25 --rate 10",
+        "  depthnav view sim_run/ --height 0.8 --tilt 25 --rate 10\n"
+        "  depthnav view --sim table_room --pose 0 0 0 --height 0.8 --tilt 25",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("inputs", nargs="+", metavar="SOURCE",
+    p.add_argument("inputs", nargs="*", metavar="SOURCE",
                    help="ROS bag, image / TUM / simulator-run folder, or depth frames")
+    p.add_argument("--sim", metavar="SCENE",
+                   help="instead of SOURCE: the simulated Kinect in SCENE (a shipped name or a "
+                   "YAML file), turning on the spot at --pose")
+    p.add_argument("--pose", nargs=3, type=float, default=(0.0, 0.0, 0.0),
+                   metavar=("X", "Y", "YAW_DEG"), help="--sim: camera position (m) and heading")
+    p.add_argument("--spin", type=float, default=10.0, metavar="DEG_PER_S",
+                   help="--sim: turn rate (10 deg/s; 0: still)")
     p.add_argument("--camera-info", metavar="CAM.yaml", help="intrinsics (required for files)")
     p.add_argument("--depth-scale", type=float, metavar="UNITS",
                    help="16-bit depth units per metre (default 1000; TUM 5000)")
@@ -70,10 +82,14 @@ def _stream(args: argparse.Namespace, view, camera, mount) -> int:
     period = 1.0 / args.rate
     t_next = time.monotonic()
     while True:
-        with open_depth_source(args.inputs if len(args.inputs) > 1 else args.inputs[0],
-                               topic=args.topic, depth_scale=args.depth_scale,
-                               camera=camera) as src:
-            for fr in src:
+        if args.sim:
+            src = contextlib.nullcontext(_sim_frames(args, mount, period))
+        else:
+            src = open_depth_source(args.inputs if len(args.inputs) > 1 else args.inputs[0],
+                                    topic=args.topic, depth_scale=args.depth_scale,
+                                    camera=camera)
+        with src as frames:
+            for fr in frames:
                 cam = fr.camera
                 if cam is None:
                     raise InputError(f"{fr.source_name}: no camera model: give --camera-info")
@@ -106,14 +122,33 @@ def _stream(args: argparse.Namespace, view, camera, mount) -> int:
                     return sent
                 t_next += period
                 time.sleep(max(0.0, t_next - time.monotonic()))
-        if not args.loop:
+        if not args.loop or args.sim:
             return sent
+
+
+def _sim_frames(args: argparse.Namespace, mount, period_s: float):
+    """Frames of the simulated Kinect turning on the spot (endless; 16UC1 mm)."""
+    from depthnav.sim.depth_camera import DepthCamera
+    from depthnav.sim.scene import load_scene
+
+    if mount is None:
+        raise ConfigError("--sim needs the mount: give --height and --tilt (or --mount)")
+    cam = DepthCamera(load_scene(args.sim))
+    x, y, yaw_deg = args.pose
+    for k in itertools.count():
+        yaw = math.radians(yaw_deg + args.spin * k * period_s)
+        depth = cam.render(mount, x, y, yaw, rng=k)
+        yield types.SimpleNamespace(depth=depth, encoding="16UC1", depth_scale=1000.0,
+                                    camera=cam.camera, stamp_ns=time.time_ns(),
+                                    source_name=f"{args.sim}#{k}")
 
 
 def run(args: argparse.Namespace) -> int:
     from depthnav.geometry.camera import CameraModel
     from depthnav.viz.live_view import LiveView
 
+    if bool(args.inputs) == bool(args.sim):
+        raise InputError("give a SOURCE (bag, folder, frames) or --sim SCENE, not both")
     if not args.rate > 0:
         raise ConfigError(f"--rate must be > 0 frames per second, got {args.rate}")
     if not 0 <= args.port <= 65535:
