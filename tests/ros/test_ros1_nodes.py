@@ -162,12 +162,14 @@ def test_cliff_and_calibrate_nodes_ros1(tmp_path, rosmaster):
     truth = SensorMount.from_degrees(0.8, 25.0, 0.0)
     out = _ros1_run(sub, rosmaster, py,
                     ["calibrate", "--ros1", "image:=/cam/depth", "camera_info:=/cam/info",
-                     "height:=/h", "tilt_angle:=/t", "_track:=false"],
+                     "_track:=false"],
                     to_u16(render_m(cam, truth, max_depth_m=6.0)), cam_kw,
-                    {"/t": "std_msgs/Float64"}, "/h", main_type="std_msgs/Float64")
-    assert len(out["scans"]) == 2 and len(out["extra"]["/t"]) == 2
+                    {"/depth_sensor_pose/tilt_angle": "std_msgs/Float64"},
+                    "/depth_sensor_pose/height", main_type="std_msgs/Float64")
+    tilt = out["extra"]["/depth_sensor_pose/tilt_angle"]
+    assert len(out["scans"]) == 2 and len(tilt) == 2
     assert abs(out["scans"][-1]["data"] - 0.8) < 0.005
-    assert abs(out["extra"]["/t"][-1]["data"] - 25.0) < 0.2
+    assert abs(tilt[-1]["data"] - 25.0) < 0.2
 
 
 def _rotate(q, v):

@@ -48,20 +48,21 @@ def test_calibrate_node_publishes_the_true_mount(tmp_path):
     require_rclpy()
     truth = SensorMount.from_degrees(0.8, 25.0, 0.0)
     frame = to_u16(render_m(CAM, truth, max_depth_m=6.0))
-    outs = {t: "std_msgs/msg/Float64" for t in ("/height", "/tilt_angle", "/roll_angle",
-                                                "/height_std")}
-    out = _run(tmp_path, ["calibrate"], frame[None], outs, "/height", 3)
+    # depth_sensor_pose's private topics: /depth_sensor_pose/height, ...
+    outs = {f"/depth_sensor_pose/{t}": "std_msgs/msg/Float64"
+            for t in ("height", "tilt_angle", "roll_angle", "height_std")}
+    out = _run(tmp_path, ["calibrate"], frame[None], outs, "/depth_sensor_pose/height", 3)
     assert out["lazy_before"] == 0 and out["lazy_after"] >= 1
     f = MessageFactory(2)
-    val = {t: [f.typestore.deserialize_cdr(r, "std_msgs/msg/Float64").data
-               for r in out["received"][t]] for t in outs}
+    val = {t.rsplit("/", 1)[-1]: [f.typestore.deserialize_cdr(r, "std_msgs/msg/Float64").data
+                                  for r in out["received"][t]] for t in outs}
     # the camera is subscribed best effort (sensor data QoS): a frame may be lost
-    assert 1 <= len(val["/height"]) <= 3
+    assert 1 <= len(val["height"]) <= 3
     # 1 mm depth quantisation: height within 5 mm, tilt and roll within 0.2 deg
-    assert abs(val["/height"][-1] - 0.8) < 0.005
-    assert abs(val["/tilt_angle"][-1] - 25.0) < 0.2
-    assert abs(val["/roll_angle"][-1]) < 0.2
-    assert all(0 <= s < 0.01 for s in val["/height_std"])
+    assert abs(val["height"][-1] - 0.8) < 0.005
+    assert abs(val["tilt_angle"][-1] - 25.0) < 0.2
+    assert abs(val["roll_angle"][-1]) < 0.2
+    assert all(0 <= s < 0.01 for s in val["height_std"])
 
 
 def test_cliff_node_finds_the_drop(tmp_path):

@@ -136,7 +136,10 @@ class Ros1Node:
                                                  "roll_angle_std")}
         else:
             topics = {"points": m["PolygonStamped"], "cliff_scan": m["LaserScan"]}
-        self._pubs = {t: rospy.Publisher(t, cls, queue_size=q) for t, cls in topics.items()}
+        # depth_sensor_pose publishes in its private namespace (/depth_sensor_pose/height)
+        prefix = "~" if isinstance(self.core, CalibrateNode) else ""
+        self._pubs = {t: rospy.Publisher(prefix + t, cls, queue_size=q)
+                      for t, cls in topics.items()}
 
     def _listened(self) -> bool:
         return any(p.get_num_connections() > 0 for p in self._pubs.values())

@@ -137,7 +137,9 @@ class Ros2Node:
                                             "tilt_angle_std", "roll_angle_std")}
         elif isinstance(self.core, CliffNode):
             topics = {"points": POLYGON_STAMPED, "cliff_scan": LASER_SCAN}
-        self._pubs = {t: self.node.create_publisher(self._types[m], t, qos)
+        # depth_sensor_pose publishes in its private namespace (/depth_sensor_pose/height)
+        prefix = "~/" if isinstance(self.core, CalibrateNode) else ""
+        self._pubs = {t: self.node.create_publisher(self._types[m], prefix + t, qos)
                       for t, m in topics.items()}
         self._pub_types = topics
 
