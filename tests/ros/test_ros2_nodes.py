@@ -237,3 +237,37 @@ def test_impossible_parameter_at_start_is_one_line_exit_2():
     errors = [ln for ln in out.stderr.splitlines() if ln.startswith("depthnav: error:")]
     assert errors == ["depthnav: error: scan parameters: range_min (9) must be < range_max (5)"]
     assert "Traceback" not in out.stderr
+
+
+def test_depthimage_to_laserscan_profile_topics_and_names(tmp_path):
+    """--profile depthimage_to_laserscan: topics depth + depth_camera_info, output_frame,
+    one band row, one bin per column (column projection)."""
+    require_rclpy()
+    env = ros2_env(random_domain())
+    frames = wall_frames(DIST)
+    node, log = _start_node(tmp_path, env, [
+        "scan", "--profile", "depthimage_to_laserscan", "--ros2", "--ros-args",
+        "-r", "depth:=/cam/depth", "-r", "depth_camera_info:=/cam/info", "-r", "scan:=/scan_out",
+        "-p", "output_frame:=laser", "-p", "image_qos_reliability:=reliable"])
+    try:
+        spec = _spec(tmp_path, frames, [[[i, T0 + i * 33_000_000] for i in range(4)]])
+        run_peer([PY, str(HERE / "peer_ros2.py"), str(spec), str(tmp_path / "out.pkl")],
+                 env, 90, log)
+    finally:
+        node.stop()
+    out = pickle.loads((tmp_path / "out.pkl").read_bytes())
+    f = MessageFactory(2)
+    msgs = [f.typestore.deserialize_cdr(r, "sensor_msgs/msg/LaserScan")
+            for r in out["received"]["/scan_out"]]
+    assert len(msgs) == 4
+    for k, m in enumerate(msgs):
+        r = np.asarray(m.ranges)
+        assert m.header.frame_id == "laser" and len(r) == CAMERA.width
+        assert (m.range_min, m.range_max) == (pytest.approx(0.45), pytest.approx(10.0))
+        assert m.scan_time == pytest.approx(0.033)
+        # a flat wall at d reads d / cos(bearing) in every bin, to within the difference
+        # between a column's true bearing atan(-(u - cx) / fx) and its bin's uniformly
+        # spaced angle (depthimage_to_laserscan's one bin per column); d at the nearest point
+        theta = m.angle_min + m.angle_increment * np.arange(len(r))
+        np.testing.assert_allclose(r, DIST[k] / np.cos(theta), atol=0.015)
+        assert r.min() == pytest.approx(DIST[k], abs=1e-3)
