@@ -54,7 +54,7 @@ def require_rclpy() -> None:
     try:
         import rclpy  # noqa: F401
         import sensor_msgs.msg  # noqa: F401
-    except ImportError as err:
+    except Exception as err:  # ImportError, or a wheel whose shared libraries do not load
         pytest.skip(f"ROS 2 rclpy wheels not installed ({err}); .ci/run installs "
                     "ros-jazzy-rclpy[fastrtps] where PyPI has them")
 
