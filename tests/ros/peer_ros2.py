@@ -89,6 +89,29 @@ def main() -> int:
 
     main_topic = spec["output_topic"]
     count = 0
+    if spec.get("garbage_first"):
+        # hostile input: a truncated image, an unsupported encoding, an uncalibrated
+        # camera_info; the node must log and go on
+        t = f.typestore.types
+        bad = f.image(frames[0], "16UC1", 5, spec["frame_id"])
+        short = t["sensor_msgs/msg/Image"](header=bad.header, height=bad.height,
+                                            width=bad.width, encoding="16UC1", is_bigendian=0,
+                                            step=bad.step, data=bad.data[:100])
+        rgb = t["sensor_msgs/msg/Image"](header=f.header(6, spec["frame_id"]), height=2,
+                                          width=2, encoding="rgb8", is_bigendian=0, step=6,
+                                          data=np.zeros(12, np.uint8))
+        info = f.camera_info(cam, 5, spec["frame_id"])
+        info6 = f.camera_info(cam, 6, spec["frame_id"])
+        info7 = f.camera_info(cam, 7, spec["frame_id"])
+        info7.k[:] = 0.0
+        for msg, typ in ((info, "CameraInfo"), (short, "Image"), (info6, "CameraInfo"),
+                         (rgb, "Image"), (info7, "CameraInfo")):
+            (pub_info if typ == "CameraInfo" else pub_img).publish(
+                f.serialize(msg, f"sensor_msgs/msg/{typ}"))
+            spin(0.1)
+        img7 = f.image(frames[0], "16UC1", 7, spec["frame_id"])
+        pub_img.publish(f.serialize(img7, "sensor_msgs/msg/Image"))
+        spin(0.5)
     for phase, stamps in enumerate(spec["phases"]):
         if phase > 0 and spec.get("set_params"):
             from rcl_interfaces.srv import SetParameters

@@ -196,6 +196,34 @@ def test_compressed_depth_input_and_debug_image(tmp_path):
         assert img.header.stamp.sec * 10**9 + img.header.stamp.nanosec == T0 + k * 33_000_000
 
 
+def test_hostile_messages_are_logged_and_the_node_goes_on(tmp_path):
+    require_rclpy()
+    env = ros2_env(random_domain())
+    frames = wall_frames(DIST)
+    node, log = _start_node(tmp_path, env, [
+        "scan", "--ros2", "--ros-args", "-r", "image:=/cam/depth", "-r", "camera_info:=/cam/info",
+        "-r", "scan:=/scan_out", "-p", "sensor_mount_height:=0.5",
+        "-p", "image_qos_reliability:=reliable", "-p", "cam_model_update:=true"])
+    try:
+        spec = _spec(tmp_path, frames, [[[i, T0 + i * 33_000_000] for i in range(2)]],
+                     garbage_first=True)
+        run_peer([PY, str(HERE / "peer_ros2.py"), str(spec), str(tmp_path / "out.pkl")],
+                 env, 90, log)
+    finally:
+        rc = node.stop()
+    text = node.text()
+    out = pickle.loads((tmp_path / "out.pkl").read_bytes())
+    f = MessageFactory(2)
+    msgs = [f.typestore.deserialize_cdr(r, "sensor_msgs/msg/LaserScan")
+            for r in out["received"]["/scan_out"]]
+    # no scan from the garbage (stamps 5, 6, 7), both good frames converted afterwards
+    assert [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in msgs] == \
+        [T0, T0 + 33_000_000]
+    assert "size mismatch" in text
+    assert "Traceback" not in text
+    assert rc in (0, -2, 130)  # stopped by our SIGINT, not crashed
+
+
 def test_old_parameter_file_with_integers_for_floats(tmp_path):
     """A laserscan_kinect-style ROS 2 YAML (integers where the node has doubles, a
     downward camera written negative with tilt_sign: -1) starts the node unchanged."""
