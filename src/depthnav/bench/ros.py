@@ -49,6 +49,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ros1-python", default=None, metavar="PY",
                    help="interpreter with rospy and depthnav (default .venv-ros1/bin/python)")
     p.add_argument("--json", default=None, metavar="OUT.json", help="also write the figures")
+    p.add_argument("--force", action="store_true", help="overwrite an existing --json file")
 
 
 def _free_port() -> int:
@@ -124,6 +125,11 @@ def _convert_ms(cam: CameraModel, frames: np.ndarray) -> float:
 
 def run(args: argparse.Namespace) -> int:
     from depthnav.bench.bags import synthetic_depth_frames
+    from depthnav.core.errors import InputError
+    from depthnav.io.atomic import atomic_write_text
+
+    if args.json and Path(args.json).exists() and not args.force:
+        raise InputError(f"output {args.json} exists; use --force to overwrite it")
 
     cam = CameraModel.kinect_v1()
     frames = np.stack(synthetic_depth_frames(cam, MOUNT, n=8))
@@ -178,5 +184,5 @@ def run(args: argparse.Namespace) -> int:
               f"({100 * r['node_cpu_fraction_of_one_core']:.0f} % of one core); "
               f"{r['scans_received']}/{r['frames_sent']} scans; RSS {r['node_rss_mb']:.0f} MB")
     if args.json:
-        Path(args.json).write_text(json.dumps(results, indent=2))
+        atomic_write_text(args.json, json.dumps(results, indent=2))
     return 0
