@@ -21,6 +21,7 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
     "bags": ("depthnav.bench.bags", "bag-to-bag conversion throughput and memory"),
     "batch": ("depthnav.bench.batch", "batch on 1 vs 2 Dask workers: frames/s, overhead, "
               "cluster projection"),
+    "ros": ("depthnav.bench.ros", "live scan node on ROS 1 / ROS 2: latency and CPU per frame"),
 }
 
 

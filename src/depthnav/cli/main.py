@@ -35,6 +35,8 @@ COMMAND_MODULES: dict[str, str] = {
     "experiment": "depthnav.cli.experiment",
     "batch": "depthnav.cli.batch",
     "bench": "depthnav.cli.bench",
+    "node": "depthnav.cli.node",
+    "view": "depthnav.cli.view",
 }
 
 EPILOG = """examples:
@@ -50,6 +52,8 @@ EPILOG = """examples:
   depthnav experiment table
   depthnav batch scan bags/ --out-dir scans/ --height 1.25 --tilt 30
   depthnav bench scan
+  depthnav node scan --ros2 --ros-args -r image:=/camera/depth/image_raw
+  depthnav view run.bag --mount mount.yaml        live view in Foxglove (ws://127.0.0.1:8765)
 run 'depthnav COMMAND --help' for a command's options."""
 
 
