@@ -1,0 +1,205 @@
+"""robot_localization and amcl / nav2_amcl parameter files -> depthnav configs.
+
+Layouts read (as users have them): ROS 1 flat (``frequency: 30``), ROS 1 namespaced
+(``ekf_se: {frequency: 30, ...}``) and ROS 2 (``ekf_filter_node: {ros__parameters: {...}}``),
+several nodes in one file: the node whose keys are the filter's is chosen, or the one named
+by ``node``.  Keys keep their ROS names; angles in amcl files are radians already.  An unknown
+key is a warning naming it (such files configure other nodes too); a known key with a wrong
+type or range is a ConfigError naming key, value and file.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from depthnav.core.errors import ConfigError
+from depthnav.io.params import read_yaml_mapping, typed_param
+from depthnav.localization.fusion import FilterConfig, SensorConfig
+
+__all__ = [
+    "LoadedParams",
+    "filter_config_from_mapping",
+    "load_filter_params",
+    "ros_nodes",
+    "select_node",
+]
+
+#: keys that mark a robot_localization filter node
+FILTER_MARKERS = ("frequency", "two_d_mode", "process_noise_covariance", "odom0", "imu0",
+                  "pose0", "twist0", "world_frame", "sensor_timeout")
+#: keys that mark an amcl node
+AMCL_MARKERS = ("min_particles", "max_particles", "kld_err", "pf_err", "laser_model_type",
+                "odom_model_type", "robot_model_type", "update_min_d", "recovery_alpha_slow")
+
+#: robot_localization keys with no meaning offline (accepted with a note)
+FILTER_NO_EFFECT = frozenset({
+    "publish_tf", "publish_acceleration", "print_diagnostics", "debug", "debug_out_file",
+    "transform_time_offset", "transform_timeout", "smooth_lagged_data", "history_length",
+    "dynamic_process_noise_covariance", "use_control", "stamped_control", "control_timeout",
+    "control_config", "acceleration_limits", "deceleration_limits", "acceleration_gains",
+    "deceleration_gains", "permit_corrected_publication", "reset_on_time_jump",
+    "predict_to_current_time", "use_sim_time", "gravitational_acceleration",
+    "disabled_at_startup", "print_diagnostics", "tf_prefix", "qos_overrides",
+})
+_SENSOR_RE = re.compile(r"^(odom|imu|pose|twist)(\d+)(?:_(.+))?$")
+_SENSOR_NO_EFFECT = frozenset({"queue_size", "nodelay", "pose_use_child_frame"})
+
+
+@dataclass
+class LoadedParams:
+    """A parsed parameter file: the config, the node used, warnings naming ignored keys."""
+
+    config: Any
+    node: str
+    warnings: list[str] = field(default_factory=list)
+    source: str = ""
+
+
+def ros_nodes(data: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    """``{node_name: {param: value}}`` of a ROS 1 or ROS 2 parameter mapping.
+
+    ROS 2: every ``<node>: ros__parameters:`` block (nested groups joined with dots);
+    ROS 1: the top-level scalars form node ``""``, each top-level mapping a node.
+    """
+    nodes: dict[str, dict[str, Any]] = {}
+
+    def flat(prefix: str, node: Mapping[str, Any], out: dict[str, Any]) -> None:
+        for k, v in node.items():
+            if isinstance(v, Mapping):
+                flat(f"{prefix}{k}.", v, out)
+            else:
+                out[f"{prefix}{k}"] = v
+
+    def find(path: list[str], node: Any) -> None:
+        if not isinstance(node, Mapping):
+            return
+        for k, v in node.items():
+            if k == "ros__parameters" and isinstance(v, Mapping):
+                out: dict[str, Any] = {}
+                flat("", v, out)
+                nodes["/".join(path) or "/"] = out
+            else:
+                find([*path, str(k)], v)
+
+    find([], data)
+    if nodes:
+        return {k.strip("/").split("/")[-1] or k: v for k, v in nodes.items()}
+    top = {str(k): v for k, v in data.items() if not isinstance(v, Mapping)}
+    if top:
+        nodes[""] = top
+    for k, v in data.items():
+        if isinstance(v, Mapping):
+            out = {}
+            flat("", v, out)
+            nodes[str(k).strip("/").split("/")[-1]] = out
+    return nodes
+
+
+def select_node(nodes: Mapping[str, Mapping[str, Any]], markers: tuple[str, ...],
+                node: str | None, what: str, source: str) -> tuple[str, Mapping[str, Any]]:
+    """The node named ``node``, else the only one holding one of ``markers``."""
+    if node is not None:
+        if node not in nodes:
+            raise ConfigError(f"node {node!r} not in {source}; it has: "
+                              f"{', '.join(repr(n) for n in nodes) or 'no nodes'}")
+        return node, nodes[node]
+    hits = [n for n, p in nodes.items() if any(m in p for m in markers)]
+    if not hits:
+        raise ConfigError(f"{source} holds no {what} parameters (none of "
+                          f"{', '.join(markers[:4])}...)")
+    if len(hits) > 1:
+        raise ConfigError(f"{source} holds several {what} nodes ({', '.join(hits)}); "
+                          "choose one with --node")
+    return hits[0], nodes[hits[0]]
+
+
+def _matrix(key: str, value: Any, source: str) -> tuple[float, ...]:
+    if not isinstance(value, list | tuple):
+        raise ConfigError(f"parameter {key} in {source} must be a list of 225 numbers")
+    out = tuple(typed_param(key, v, float, source) for v in value)
+    if len(out) != 225:
+        raise ConfigError(f"parameter {key} in {source} must have 225 entries (15 x 15), "
+                          f"got {len(out)}")
+    return out
+
+
+def filter_config_from_mapping(params: Mapping[str, Any], filter_type: str = "ekf",
+                               source: str = "") -> tuple[FilterConfig, list[str]]:
+    """One node's robot_localization parameters -> :class:`FilterConfig` and warnings."""
+    warnings: list[str] = []
+    kw: dict[str, Any] = {"filter_type": filter_type}
+    sensors: dict[str, dict[str, Any]] = {}
+    for key, value in params.items():
+        m = _SENSOR_RE.match(key)
+        if m:
+            name = m.group(1) + m.group(2)
+            s = sensors.setdefault(name, {})
+            sub = m.group(3)
+            if sub is None:
+                s["topic"] = typed_param(key, value, str, source)
+            elif sub == "config":
+                if not isinstance(value, list | tuple) or len(value) != 15:
+                    raise ConfigError(f"parameter {key} in {source} must be 15 booleans, "
+                                      f"got {value!r}")
+                s["config"] = tuple(typed_param(key, v, bool, source) for v in value)
+            elif sub in ("differential", "relative", "remove_gravitational_acceleration"):
+                s[sub] = typed_param(key, value, bool, source)
+            elif sub == "pose_rejection_threshold":
+                s["pose_rejection_threshold"] = typed_param(key, value, float, source)
+            elif sub in ("twist_rejection_threshold", "angular_velocity_rejection_threshold",
+                         "linear_acceleration_rejection_threshold"):
+                v = typed_param(key, value, float, source)
+                s["twist_rejection_threshold"] = min(v, s.get("twist_rejection_threshold",
+                                                              math.inf))
+            elif sub in _SENSOR_NO_EFFECT:
+                pass
+            else:
+                warnings.append(f"unknown parameter {key} ignored")
+            continue
+        if key == "frequency":
+            kw["frequency_hz"] = typed_param(key, value, float, source)
+        elif key == "sensor_timeout":
+            kw["sensor_timeout_s"] = typed_param(key, value, float, source)
+        elif key == "two_d_mode":
+            kw["two_d_mode"] = typed_param(key, value, bool, source)
+        elif key in ("process_noise_covariance", "initial_estimate_covariance"):
+            kw[key] = _matrix(key, value, source)
+        elif key == "initial_state":
+            if not isinstance(value, list | tuple) or len(value) != 15:
+                raise ConfigError(f"parameter initial_state in {source} must be 15 numbers")
+            kw["initial_state"] = tuple(typed_param(key, v, float, source) for v in value)
+        elif key in ("alpha", "kappa", "beta"):
+            kw[key] = typed_param(key, value, float, source)
+        elif key in ("map_frame", "odom_frame", "base_link_frame", "world_frame"):
+            kw[key] = typed_param(key, value, str, source)
+        elif key in FILTER_NO_EFFECT or key.endswith(("_queue_size", "_nodelay")):
+            continue
+        else:
+            warnings.append(f"unknown parameter {key} ignored")
+    built = []
+    for name in sorted(sensors, key=lambda n: (n.rstrip("0123456789"), int(n.lstrip("abcdefghijklmnopqrstuvwxyz")))):
+        s = sensors[name]
+        if "topic" not in s:
+            warnings.append(f"{name}_* parameters without a {name} topic ignored")
+            continue
+        if "config" not in s:
+            s["config"] = (False,) * 15
+            warnings.append(f"{name} has no {name}_config: it fuses nothing")
+        built.append(SensorConfig(name=name, **s))
+    kw["sensors"] = tuple(built)
+    return FilterConfig(**kw), warnings
+
+
+def load_filter_params(path: str | Path, filter_type: str = "ekf",
+                       node: str | None = None) -> LoadedParams:
+    """Read a robot_localization YAML file (see the module docstring)."""
+    data = read_yaml_mapping(path)
+    nodes = ros_nodes(data)
+    name, params = select_node(nodes, FILTER_MARKERS, node, "robot_localization", str(path))
+    cfg, warnings = filter_config_from_mapping(params, filter_type, str(path))
+    return LoadedParams(cfg, name, warnings, str(path))
