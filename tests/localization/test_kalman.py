@@ -69,7 +69,7 @@ def _random_walk(f, rng, steps):
         np.linalg.cholesky(f.P)  # raises if not positive definite
 
 
-@settings(max_examples=25)
+@settings(max_examples=60)
 @given(seed=st.integers(0, 2**32 - 1), ukf=st.booleans(), two_d=st.booleans())
 def test_covariance_stays_symmetric_pd(seed, ukf, two_d):
     f = UKF(two_d_mode=two_d) if ukf else EKF(two_d_mode=two_d)  # alpha 1e-3 (defaults)

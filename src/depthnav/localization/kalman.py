@@ -55,6 +55,11 @@ DEFAULT_PROCESS_NOISE = np.diag([0.05, 0.05, 0.06, 0.03, 0.03, 0.06, 0.025, 0.02
                                  0.01, 0.01, 0.02, 0.01, 0.01, 0.015])
 #: smallest eigenvalue a covariance is clipped to when its Cholesky factorisation fails
 EIG_FLOOR = 1e-12
+#: largest variance kept: a state nobody measures (or one driven through the Euler-angle
+#: singularity at pitch = +-90 deg) would otherwise grow its covariance to overflow
+COV_MAX = 1e12
+#: largest state magnitude kept (m, rad, m/s...), far beyond any robot
+STATE_MAX = 1e9
 
 
 def ensure_pd(P: F64) -> F64:
@@ -76,6 +81,18 @@ def ensure_pd(P: F64) -> F64:
             return Pc
         except np.linalg.LinAlgError:
             floor *= 10.0
+
+
+def bound_covariance(P: F64) -> F64:
+    """Scale rows and columns whose variance exceeds ``COV_MAX`` down to it: ``S P S`` with
+    a positive diagonal ``S`` (a congruence, so positive definiteness is kept)."""
+    d = np.diag(P)
+    if not np.all(np.isfinite(P)) or d.max() > COV_MAX:
+        P = np.nan_to_num(P, nan=0.0, posinf=COV_MAX, neginf=-COV_MAX)
+        d = np.abs(np.diag(P))
+        s = np.sqrt(np.minimum(1.0, COV_MAX / np.maximum(d, 1e-300)))
+        P = P * s[:, None] * s[None, :]
+    return P
 
 
 def _wrap(a: F64) -> F64:
@@ -143,6 +160,8 @@ class _Base:
         self._enforce_2d()
 
     def _enforce_2d(self) -> None:
+        if not np.all(np.abs(self.x) <= STATE_MAX):
+            self.x = np.clip(np.nan_to_num(self.x, nan=0.0), -STATE_MAX, STATE_MAX)
         if not self.two_d_mode:
             return
         idx = list(TWO_D_INDICES)
@@ -225,7 +244,7 @@ class EKF(_Base):
             return
         F = self.jacobian(dt)
         self.x = transfer(self.x, dt)[0]
-        self.P = ensure_pd(F @ self.P @ F.T + self._process_noise(dt))
+        self.P = ensure_pd(bound_covariance(F @ self.P @ F.T + self._process_noise(dt)))
         self._enforce_2d()
 
 
@@ -267,5 +286,5 @@ class UKF(_Base):
         Dc = D * math.sqrt(self._w)
         P = Dc.T @ Dc + self._wm * np.outer(m, m) + self._process_noise(dt)
         self.x = x_new
-        self.P = ensure_pd(P)
+        self.P = ensure_pd(bound_covariance(P))
         self._enforce_2d()
