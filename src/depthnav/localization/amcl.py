@@ -1,0 +1,527 @@
+"""Adaptive Monte Carlo localization with ROS 1 amcl / nav2_amcl semantics.
+
+The filter keeps particles ``(N, 3)`` of base_link in the map frame (REP 105) with
+normalised weights.  :meth:`Amcl.update` takes the odometry pose (base_link in odom) and any
+number of scans (each with its laser pose in base_link: the laser ``/scan`` and the
+converted depth scan ``/scan2`` at once, or one of them); as amcl it
+
+1. updates only when the odometry moved more than ``update_min_d`` in x or y or
+   ``update_min_a`` in yaw since the last update (or on the first scan, after a reset, or
+   when :meth:`request_nomotion_update` was called);
+2. moves the particles with the motion model (``differential`` / ``omnidirectional`` and
+   ROS 1's ``diff`` / ``omni`` / ``*-corrected``, see :mod:`amcl_models`);
+3. weights them with the laser model of every scan and tracks ``w_slow`` / ``w_fast``
+   (``recovery_alpha_slow`` / ``_fast``);
+4. every ``resample_interval`` updates, resamples with KLD sampling (``pf_err``, ``pf_z``,
+   ``min_particles`` .. ``max_particles``, histogram bins 0.5 m x 0.5 m x 10 deg), drawing a
+   uniform free-space particle with probability ``max(0, 1 - w_fast / w_slow)``;
+5. estimates the pose as the weighted mean of the heaviest cluster of occupied bins.
+
+A :class:`JumpDetector` flags estimates that leap further than the odometry moved (the
+thesis' AMCL jumped to wrong places at 50 s and 215 s).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field, fields, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from depthnav.core.errors import ConfigError, InputError
+from depthnav.geometry.se2 import between, compose, inverse, wrap_angle
+from depthnav.localization import _amcl_kernels as K
+from depthnav.localization.amcl_models import (
+    MOTION_MODELS,
+    AmclMap,
+    beam_select,
+    sample_motion,
+    sensor_poses_in_grid,
+)
+
+__all__ = [
+    "Amcl",
+    "AmclConfig",
+    "AmclEstimate",
+    "JumpDetector",
+    "JumpEvent",
+    "kld_limit",
+]
+
+log = logging.getLogger(__name__)
+F64 = NDArray[np.float64]
+LASER_MODELS = ("likelihood_field", "likelihood_field_prob", "beam")
+BIN_XY_M = 0.5
+BIN_TH_RAD = math.radians(10.0)
+
+
+@dataclass(frozen=True)
+class AmclConfig:
+    """nav2_amcl parameters (ROS 1 names are mapped on reading, see params); SI units.
+
+    ``laser_max_range_m`` / ``laser_min_range_m`` <= 0 use each scan's own
+    ``range_max`` / ``range_min``.  ``jump_distance_m`` / ``jump_angle_rad`` configure the
+    jump detector (depthnav's own).
+    """
+
+    min_particles: int = 500
+    max_particles: int = 2000
+    pf_err: float = 0.05
+    pf_z: float = 0.99
+    alpha1: float = 0.2
+    alpha2: float = 0.2
+    alpha3: float = 0.2
+    alpha4: float = 0.2
+    alpha5: float = 0.2
+    robot_model_type: str = "differential"
+    laser_model_type: str = "likelihood_field"
+    max_beams: int = 60
+    laser_max_range_m: float = 100.0
+    laser_min_range_m: float = -1.0
+    laser_likelihood_max_dist_m: float = 2.0
+    z_hit: float = 0.5
+    z_short: float = 0.05
+    z_max: float = 0.05
+    z_rand: float = 0.5
+    sigma_hit_m: float = 0.2
+    lambda_short: float = 0.1
+    do_beamskip: bool = False
+    beam_skip_distance_m: float = 0.5
+    beam_skip_threshold: float = 0.3
+    beam_skip_error_threshold: float = 0.9
+    update_min_d_m: float = 0.25
+    update_min_a_rad: float = 0.2
+    resample_interval: int = 1
+    recovery_alpha_slow: float = 0.0
+    recovery_alpha_fast: float = 0.0
+    initial_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    initial_cov: tuple[float, float, float] = (0.5 * 0.5, 0.5 * 0.5, (math.pi / 12) ** 2)
+    set_initial_pose: bool = False
+    jump_distance_m: float = 0.5
+    jump_angle_rad: float = 0.5
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        def num(name: str, lo: float, hi: float = math.inf, lo_open: bool = False) -> None:
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) \
+                    or v < lo or v > hi or (lo_open and v == lo):
+                rng = f"{'(' if lo_open else '['}{lo}, {hi}]"
+                raise ConfigError(f"{name} must be in {rng}, got {v!r}")
+
+        for n in ("min_particles", "max_particles", "max_beams", "resample_interval"):
+            v = getattr(self, n)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ConfigError(f"{n} must be an integer >= 1, got {v!r}")
+        if self.min_particles > self.max_particles:
+            raise ConfigError(f"min_particles ({self.min_particles}) must be <= max_particles "
+                              f"({self.max_particles})")
+        num("pf_err", 0.0, 1.0, lo_open=True)
+        num("pf_z", 0.0, 1.0, lo_open=True)
+        for n in ("alpha1", "alpha2", "alpha3", "alpha4", "alpha5", "z_hit", "z_short",
+                  "z_max", "z_rand", "lambda_short", "update_min_d_m", "update_min_a_rad",
+                  "beam_skip_distance_m"):
+            num(n, 0.0)
+        for n in ("recovery_alpha_slow", "recovery_alpha_fast", "beam_skip_threshold",
+                  "beam_skip_error_threshold"):
+            num(n, 0.0, 1.0)
+        num("sigma_hit_m", 0.0, lo_open=True)
+        num("laser_likelihood_max_dist_m", 0.0, lo_open=True)
+        num("jump_distance_m", 0.0, lo_open=True)
+        num("jump_angle_rad", 0.0, lo_open=True)
+        if self.robot_model_type not in MOTION_MODELS:
+            raise ConfigError(f"robot_model_type {self.robot_model_type!r} unknown; one of "
+                              f"{', '.join(MOTION_MODELS)}")
+        if self.laser_model_type not in LASER_MODELS:
+            raise ConfigError(f"laser_model_type {self.laser_model_type!r} unknown; one of "
+                              f"{', '.join(LASER_MODELS)}")
+        if self.z_rand <= 0 and self.laser_model_type != "beam":
+            raise ConfigError("z_rand must be > 0 for the likelihood-field models "
+                              f"(log of zero otherwise), got {self.z_rand!r}")
+        for n in ("initial_pose", "initial_cov"):
+            v = tuple(getattr(self, n))
+            if len(v) != 3 or not all(math.isfinite(float(x)) for x in v):
+                raise ConfigError(f"{n} must be 3 finite numbers, got {v!r}")
+        if any(float(c) < 0 for c in self.initial_cov):
+            raise ConfigError(f"initial_cov must be >= 0, got {self.initial_cov!r}")
+
+    @property
+    def alphas(self) -> tuple[float, float, float, float, float]:
+        return (self.alpha1, self.alpha2, self.alpha3, self.alpha4, self.alpha5)
+
+    @classmethod
+    def thesis(cls, **overrides: Any) -> AmclConfig:
+        """The thesis' AMCL (digest section 6 / appendix C): 500-5000 particles, KLD 0.05 /
+        0.99, update after 0.2 m or 0.05 rad, likelihood field with 30 beams, z_hit 0.5,
+        z_rand 0.5, sigma_hit 0.2, max distance 2.0, recovery 0.01 / 0.1, odometry alphas
+        2.5 with ROS 1's legacy ``diff`` model (where alphas scale standard deviations)."""
+        base = cls(min_particles=500, max_particles=5000, pf_err=0.05, pf_z=0.99,
+                   alpha1=2.5, alpha2=2.5, alpha3=2.5, alpha4=2.5, alpha5=2.5,
+                   robot_model_type="diff", laser_model_type="likelihood_field",
+                   max_beams=30, z_hit=0.5, z_rand=0.5, sigma_hit_m=0.2,
+                   laser_likelihood_max_dist_m=2.0, update_min_d_m=0.2,
+                   update_min_a_rad=0.05, recovery_alpha_slow=0.01, recovery_alpha_fast=0.1)
+        return replace(base, **overrides)
+
+    @classmethod
+    def field_names(cls) -> tuple[str, ...]:
+        return tuple(f.name for f in fields(cls))
+
+
+def kld_limit(k: int, pf_err: float, pf_z: float, min_particles: int,
+              max_particles: int) -> int:
+    """amcl's ``pf_resample_limit``: particles needed for ``k`` occupied bins (Fox 2003)."""
+    if k <= 1:
+        return max_particles
+    b = 2.0 / (9.0 * (k - 1))
+    c = math.sqrt(b) * pf_z
+    x = 1.0 - b + c
+    n = int(math.ceil((k - 1) / (2.0 * pf_err) * x * x * x))
+    return min(max(n, min_particles), max_particles)
+
+
+def _kld_limits(k: F64, pf_err: float, pf_z: float, nmin: int, nmax: int) -> F64:
+    km1 = np.maximum(k - 1, 1)
+    b = 2.0 / (9.0 * km1)
+    x = 1.0 - b + np.sqrt(b) * pf_z
+    n = np.ceil(km1 / (2.0 * pf_err) * x ** 3)
+    n = np.clip(n, nmin, nmax)
+    return np.where(k <= 1, nmax, n)
+
+
+def _bin_keys(poses: F64) -> NDArray[np.int64]:
+    keys = np.empty((poses.shape[0], 3), dtype=np.int64)
+    keys[:, 0] = np.floor(poses[:, 0] / BIN_XY_M)
+    keys[:, 1] = np.floor(poses[:, 1] / BIN_XY_M)
+    keys[:, 2] = np.floor(poses[:, 2] / BIN_TH_RAD)
+    return keys
+
+
+@dataclass(frozen=True)
+class AmclEstimate:
+    """The pose estimate: ``pose`` (x_m, y_m, yaw_rad) in the map frame, ``covariance``
+    (3, 3), the cluster's total weight, the particle count."""
+
+    pose: F64
+    covariance: F64
+    weight: float
+    particles: int
+
+
+@dataclass(frozen=True)
+class JumpEvent:
+    """An estimate that moved ``distance_m`` / ``angle_rad`` more than the odometry did."""
+
+    t_s: float
+    before: tuple[float, float, float]
+    after: tuple[float, float, float]
+    distance_m: float
+    angle_rad: float
+
+
+@dataclass
+class JumpDetector:
+    """Flags estimate jumps: ``check(t, estimate, odom_pose)`` compares the estimate's change
+    with the odometry's change since the previous call; beyond ``distance_m`` or
+    ``angle_rad`` it records (and returns) a :class:`JumpEvent`."""
+
+    distance_m: float = 0.5
+    angle_rad: float = 0.5
+    events: list[JumpEvent] = field(default_factory=list)
+    _prev: tuple[F64, F64] | None = None
+
+    def check(self, t_s: float, estimate: ArrayLike, odom_pose: ArrayLike) -> JumpEvent | None:
+        est = np.asarray(estimate, dtype=np.float64).reshape(3)
+        odo = np.asarray(odom_pose, dtype=np.float64).reshape(3)
+        prev = self._prev
+        self._prev = (est.copy(), odo.copy())
+        if prev is None:
+            return None
+        predicted = compose(prev[0], between(prev[1], odo))
+        d = between(predicted, est)
+        dist, ang = float(math.hypot(d[0], d[1])), float(abs(d[2]))
+        if dist > self.distance_m or ang > self.angle_rad:
+            ev = JumpEvent(float(t_s), tuple(float(v) for v in prev[0]),  # type: ignore[arg-type]
+                           tuple(float(v) for v in est), dist, ang)  # type: ignore[arg-type]
+            self.events.append(ev)
+            return ev
+        return None
+
+
+class Amcl:
+    """The particle filter (see the module docstring).
+
+    Parameters
+    ----------
+    cfg : AmclConfig
+    amap : AmclMap or an OccupancyGrid (prepared with ``laser_likelihood_max_dist``)
+    initial_pose : (x, y, yaw), optional
+        Overrides ``cfg.initial_pose``; ``global_localization=True`` starts uniform instead.
+    """
+
+    def __init__(self, cfg: AmclConfig, amap: Any, initial_pose: ArrayLike | None = None,
+                 global_localization: bool = False) -> None:
+        self.cfg = cfg
+        self.map = amap if isinstance(amap, AmclMap) else AmclMap.from_grid(
+            amap, cfg.laser_likelihood_max_dist_m)
+        if self.map.free_xy.shape[0] == 0:
+            raise InputError("the map has no free cell: AMCL cannot place particles")
+        self.rng = np.random.default_rng(cfg.seed)
+        self._pz_cache: dict[float, tuple[F64, float]] = {}
+        self.w_slow = 0.0
+        self.w_fast = 0.0
+        self.updates = 0
+        self._resample_count = 0
+        self._last_odom: F64 | None = None
+        self._force = True
+        self.estimate: AmclEstimate | None = None
+        self.odom_at_estimate: F64 | None = None
+        self.jumps = JumpDetector(cfg.jump_distance_m, cfg.jump_angle_rad)
+        if global_localization:
+            self.global_localization()
+        else:
+            self.set_pose(cfg.initial_pose if initial_pose is None else initial_pose,
+                          cfg.initial_cov)
+
+    # ------------------------------------------------------------------ initialisation
+    def set_pose(self, pose: ArrayLike, cov_diag: ArrayLike | None = None) -> None:
+        """Gaussian particles (``max_particles``) about ``pose`` with variances ``cov_diag``
+        (xx, yy, aa), as amcl's ``initialpose``."""
+        p = np.asarray(pose, dtype=np.float64).reshape(3)
+        cov = np.asarray(self.cfg.initial_cov if cov_diag is None else cov_diag,
+                         dtype=np.float64).reshape(3)
+        n = self.cfg.max_particles
+        g = self.rng.standard_normal((n, 3)) * np.sqrt(np.maximum(cov, 0.0))
+        self.particles = p + g
+        self.particles[:, 2] = wrap_angle(self.particles[:, 2])
+        self.weights = np.full(n, 1.0 / n)
+        self._reset_filter()
+
+    def global_localization(self) -> None:
+        """Uniform particles over the free cells (``max_particles``), random headings."""
+        n = self.cfg.max_particles
+        self.particles = self._random_poses(n)
+        self.weights = np.full(n, 1.0 / n)
+        self._reset_filter()
+
+    def _reset_filter(self) -> None:
+        self.w_slow = self.w_fast = 0.0
+        self._force = True
+        self._estimate()
+
+    def _random_poses(self, n: int) -> F64:
+        free = self.map.free_xy
+        idx = self.rng.integers(0, free.shape[0], n)
+        jitter = (self.rng.random((n, 2)) - 0.5) * self.map.resolution_m
+        yaw = self.rng.uniform(-math.pi, math.pi, n)
+        return np.column_stack([free[idx] + jitter, yaw])
+
+    def request_nomotion_update(self) -> None:
+        """The next :meth:`update` runs the sensor model even without motion."""
+        self._force = True
+
+    # ------------------------------------------------------------------ save / restore
+    def save_state(self) -> dict[str, Any]:
+        """The last estimate and its covariance (what amcl stores as initial_pose_* /
+        initial_cov_* for the next start)."""
+        est = self.estimate
+        if est is None:
+            return {}
+        return {"initial_pose": [float(v) for v in est.pose],
+                "initial_cov": [float(est.covariance[0, 0]), float(est.covariance[1, 1]),
+                                float(est.covariance[2, 2])]}
+
+    def restore_state(self, state: dict[str, Any]) -> None:
+        """Re-initialise from :meth:`save_state` output."""
+        try:
+            self.set_pose(state["initial_pose"], state["initial_cov"])
+        except (KeyError, TypeError, ValueError) as err:
+            raise InputError(f"saved AMCL state is unusable: {err}") from err
+
+    # ------------------------------------------------------------------ update
+    def update(self, odom_pose: ArrayLike, scans: Sequence[tuple[Any, Sequence[float]]],
+               t_s: float = 0.0) -> bool:
+        """One laser callback: ``odom_pose`` (base_link in odom), ``scans`` a list of
+        ``(LaserScan, laser pose (x, y, yaw) in base_link)``.  Returns True when the filter
+        updated (moved far enough, or forced)."""
+        odo = np.asarray(odom_pose, dtype=np.float64).reshape(3)
+        if not np.all(np.isfinite(odo)):
+            raise InputError(f"odometry pose must be finite, got {odo.tolist()}")
+        cfg = self.cfg
+        if self._last_odom is None:
+            self._last_odom = odo.copy()
+            self._force = True
+        delta = odo - self._last_odom
+        delta[2] = float(wrap_angle(delta[2]))
+        moved = (abs(delta[0]) > cfg.update_min_d_m or abs(delta[1]) > cfg.update_min_d_m
+                 or abs(delta[2]) > cfg.update_min_a_rad)
+        if not (moved or self._force):
+            return False
+        if moved:
+            self.particles = sample_motion(self.particles, odo, delta, cfg.robot_model_type,
+                                           cfg.alphas, self.rng)
+        self._last_odom = odo.copy()
+        self._force = False
+        weighted = False
+        for scan, laser_pose in scans:
+            weighted |= self._sensor_update(scan, tuple(float(v) for v in laser_pose))
+        if weighted:
+            self._resample_count += 1
+            if self._resample_count % cfg.resample_interval == 0:
+                self._resample()
+        self.updates += 1
+        self._estimate()
+        self.odom_at_estimate = odo.copy()
+        if self.estimate is not None:
+            self.jumps.check(t_s, self.estimate.pose, odo)
+        return True
+
+    def likelihoods(self, scan: Any, laser_pose: Sequence[float],
+                    particles: ArrayLike | None = None) -> F64:
+        """The laser model's per-particle ``p`` for ``scan`` (no state change)."""
+        parts = self.particles if particles is None else np.asarray(particles, np.float64)
+        cfg = self.cfg
+        r_max = cfg.laser_max_range_m if cfg.laser_max_range_m > 0 else float(scan.range_max)
+        r_min = cfg.laser_min_range_m if cfg.laser_min_range_m > 0 else 0.0
+        beam = cfg.laser_model_type == "beam"
+        ranges, angles = beam_select(np.asarray(scan.ranges, np.float64),
+                                     np.asarray(scan.angles(), np.float64), cfg.max_beams,
+                                     r_max, skip_max=not beam, range_min=r_min)
+        poses_g = sensor_poses_in_grid(parts, tuple(laser_pose), self.map)  # type: ignore[arg-type]
+        out = np.empty(poses_g.shape[0])
+        amap = self.map
+        if beam:
+            K.beam_kernel(poses_g, ranges, angles, amap.occ, amap.resolution_m, r_max,
+                          cfg.z_hit, cfg.z_short, cfg.z_max, cfg.z_rand, cfg.sigma_hit_m,
+                          cfg.lambda_short, out)
+            return out
+        pz_grid, pz_out = self._pz_grid(r_max)
+        if cfg.laser_model_type == "likelihood_field_prob" and cfg.do_beamskip:
+            K.lf_prob_beamskip_kernel(poses_g, ranges, angles, pz_grid, amap.dist_m,
+                                      amap.resolution_m, pz_out, amap.max_dist_m,
+                                      cfg.beam_skip_distance_m, cfg.beam_skip_threshold,
+                                      cfg.beam_skip_error_threshold, out)
+        else:
+            K.lf_kernel(poses_g, ranges, angles, pz_grid, amap.resolution_m, pz_out,
+                        cfg.laser_model_type == "likelihood_field_prob", out)
+        return out
+
+    def _pz_grid(self, range_max: float) -> tuple[F64, float]:
+        hit = self._pz_cache.get(range_max)
+        if hit is None:
+            cfg = self.cfg
+            den = 2 * cfg.sigma_hit_m ** 2
+            d = self.map.dist_m
+            grid = cfg.z_hit * np.exp(-(d * d) / den) + cfg.z_rand / range_max
+            dm = self.map.max_dist_m
+            out = cfg.z_hit * math.exp(-(dm * dm) / den) + cfg.z_rand / range_max
+            hit = (np.ascontiguousarray(grid), float(out))
+            self._pz_cache[range_max] = hit
+        return hit
+
+    def _sensor_update(self, scan: Any, laser_pose: tuple[float, float, float]) -> bool:
+        p = self.likelihoods(scan, laser_pose)
+        w = self.weights * p
+        total = float(w.sum())
+        n = w.size
+        if total > 0 and math.isfinite(total):
+            self.weights = w / total
+            w_avg = total / n
+            cfg = self.cfg
+            if self.w_slow == 0.0:
+                self.w_slow = w_avg
+            else:
+                self.w_slow += cfg.recovery_alpha_slow * (w_avg - self.w_slow)
+            if self.w_fast == 0.0:
+                self.w_fast = w_avg
+            else:
+                self.w_fast += cfg.recovery_alpha_fast * (w_avg - self.w_fast)
+        else:
+            self.weights = np.full(n, 1.0 / n)
+        return True
+
+    def _resample(self) -> None:
+        cfg = self.cfg
+        nmax = cfg.max_particles
+        w_diff = 0.0
+        if self.w_slow > 0:
+            w_diff = max(0.0, 1.0 - self.w_fast / self.w_slow)
+        c = np.cumsum(self.weights)
+        c /= c[-1]
+        picks = np.searchsorted(c, self.rng.random(nmax), side="right")
+        picks = np.minimum(picks, self.weights.size - 1)
+        new = self.particles[picks]
+        if w_diff > 0:
+            rnd = self.rng.random(nmax) < w_diff
+            if rnd.any():
+                new[rnd] = self._random_poses(int(rnd.sum()))
+        # KLD: stop at the first count n with n > limit(k(n)), k = occupied bins so far
+        keys = _bin_keys(new)
+        _, first = np.unique(keys, axis=0, return_index=True)
+        is_new = np.zeros(nmax, dtype=bool)
+        is_new[first] = True
+        k = np.cumsum(is_new)
+        counts = np.arange(1, nmax + 1)
+        lim = _kld_limits(k.astype(np.float64), cfg.pf_err, cfg.pf_z, cfg.min_particles, nmax)
+        stop = np.flatnonzero(counts > lim)
+        n = int(stop[0]) + 1 if stop.size else nmax
+        self.particles = new[:n].copy()
+        self.weights = np.full(n, 1.0 / n)
+        if w_diff > 0:
+            self.w_slow = self.w_fast = 0.0
+
+    def _estimate(self) -> None:
+        """Weighted mean of the heaviest cluster (26-connected occupied histogram bins)."""
+        from scipy.ndimage import label  # scipy: a core dependency
+
+        p, w = self.particles, self.weights
+        keys = _bin_keys(p)
+        lo = keys.min(axis=0)
+        span = keys.max(axis=0) - lo + 1
+        if int(np.prod(span)) <= 4_000_000:
+            occ = np.zeros(tuple(int(s) for s in span), dtype=bool)
+            kk = keys - lo
+            occ[kk[:, 0], kk[:, 1], kk[:, 2]] = True
+            lab, nlab = label(occ, structure=np.ones((3, 3, 3), dtype=bool))
+            pl = lab[kk[:, 0], kk[:, 1], kk[:, 2]]
+            cw = np.bincount(pl, weights=w, minlength=nlab + 1)
+            best = int(np.argmax(cw))
+            sel = pl == best
+        else:  # pathological spread: the whole set
+            sel = np.ones(p.shape[0], dtype=bool)
+        ws = w[sel]
+        tw = float(ws.sum())
+        if tw <= 0:
+            ws = np.full(int(sel.sum()), 1.0)
+            tw = float(ws.sum())
+        ps = p[sel]
+        mx = float(np.dot(ws, ps[:, 0]) / tw)
+        my = float(np.dot(ws, ps[:, 1]) / tw)
+        cs = float(np.dot(ws, np.cos(ps[:, 2])) / tw)
+        sn = float(np.dot(ws, np.sin(ps[:, 2])) / tw)
+        yaw = math.atan2(sn, cs)
+        cov = np.zeros((3, 3))
+        dx, dy = ps[:, 0] - mx, ps[:, 1] - my
+        cov[0, 0] = float(np.dot(ws, dx * dx) / tw)
+        cov[0, 1] = cov[1, 0] = float(np.dot(ws, dx * dy) / tw)
+        cov[1, 1] = float(np.dot(ws, dy * dy) / tw)
+        r = math.hypot(cs, sn)
+        cov[2, 2] = -2.0 * math.log(r) if r > 0 else math.pi ** 2
+        self.estimate = AmclEstimate(np.array([mx, my, yaw]), cov, tw, int(p.shape[0]))
+
+    # ------------------------------------------------------------------ frames
+    def map_to_odom(self) -> F64:
+        """``T_map_odom`` (x, y, yaw): the correction amcl publishes on tf."""
+        if self.estimate is None or self.odom_at_estimate is None:
+            return np.zeros(3)
+        return compose(self.estimate.pose, inverse(self.odom_at_estimate))
+
+    def pose_at(self, odom_pose: ArrayLike) -> F64:
+        """base_link in map for a current odometry pose: ``T_map_odom ⊕ odom_pose``."""
+        if self.odom_at_estimate is None:
+            return self.estimate.pose.copy() if self.estimate is not None else np.zeros(3)
+        return compose(self.map_to_odom(), np.asarray(odom_pose, dtype=np.float64))
