@@ -24,6 +24,8 @@ from depthnav.localization.fusion import FilterConfig, SensorConfig
 __all__ = [
     "LoadedParams",
     "filter_config_from_mapping",
+    "amcl_config_from_mapping",
+    "load_amcl_params",
     "load_filter_params",
     "ros_nodes",
     "select_node",
@@ -182,7 +184,7 @@ def filter_config_from_mapping(params: Mapping[str, Any], filter_type: str = "ek
         else:
             warnings.append(f"unknown parameter {key} ignored")
     built = []
-    for name in sorted(sensors, key=lambda n: (n.rstrip("0123456789"), int(n.lstrip("abcdefghijklmnopqrstuvwxyz")))):
+    for name in sensors:  # the file's order
         s = sensors[name]
         if "topic" not in s:
             warnings.append(f"{name}_* parameters without a {name} topic ignored")
@@ -202,4 +204,98 @@ def load_filter_params(path: str | Path, filter_type: str = "ekf",
     nodes = ros_nodes(data)
     name, params = select_node(nodes, FILTER_MARKERS, node, "robot_localization", str(path))
     cfg, warnings = filter_config_from_mapping(params, filter_type, str(path))
+    return LoadedParams(cfg, name, warnings, str(path))
+
+
+#: amcl (ROS 1) and nav2_amcl key -> (AmclConfig field, type)
+AMCL_PARAM_MAP: dict[str, tuple[str, type]] = {
+    "min_particles": ("min_particles", int),
+    "max_particles": ("max_particles", int),
+    "kld_err": ("pf_err", float),
+    "kld_z": ("pf_z", float),
+    "pf_err": ("pf_err", float),
+    "pf_z": ("pf_z", float),
+    "odom_model_type": ("robot_model_type", str),
+    "robot_model_type": ("robot_model_type", str),
+    "laser_model_type": ("laser_model_type", str),
+    "laser_max_beams": ("max_beams", int),
+    "max_beams": ("max_beams", int),
+    "laser_max_range": ("laser_max_range_m", float),
+    "laser_min_range": ("laser_min_range_m", float),
+    "laser_likelihood_max_dist": ("laser_likelihood_max_dist_m", float),
+    "laser_sigma_hit": ("sigma_hit_m", float),
+    "sigma_hit": ("sigma_hit_m", float),
+    "laser_lambda_short": ("lambda_short", float),
+    "lambda_short": ("lambda_short", float),
+    "do_beamskip": ("do_beamskip", bool),
+    "beam_skip_distance": ("beam_skip_distance_m", float),
+    "beam_skip_threshold": ("beam_skip_threshold", float),
+    "beam_skip_error_threshold": ("beam_skip_error_threshold", float),
+    "update_min_d": ("update_min_d_m", float),
+    "update_min_a": ("update_min_a_rad", float),
+    "resample_interval": ("resample_interval", int),
+    "recovery_alpha_slow": ("recovery_alpha_slow", float),
+    "recovery_alpha_fast": ("recovery_alpha_fast", float),
+    "set_initial_pose": ("set_initial_pose", bool),
+}
+for _i in range(1, 6):
+    AMCL_PARAM_MAP[f"odom_alpha{_i}"] = (f"alpha{_i}", float)
+    AMCL_PARAM_MAP[f"alpha{_i}"] = (f"alpha{_i}", float)
+for _z in ("z_hit", "z_short", "z_max", "z_rand"):
+    AMCL_PARAM_MAP[f"laser_{_z}"] = (_z, float)
+    AMCL_PARAM_MAP[_z] = (_z, float)
+
+#: amcl keys with no meaning offline
+AMCL_NO_EFFECT = frozenset({
+    "base_frame_id", "odom_frame_id", "global_frame_id", "tf_broadcast", "transform_tolerance",
+    "gui_publish_rate", "save_pose_rate", "use_map_topic", "first_map_only",
+    "selective_resampling", "scan_topic", "map_topic", "always_reset_initial_pose",
+    "use_sim_time", "bond_disable_heartbeat_timeout", "restore_defaults", "qos_overrides",
+    "receive_map_topic", "initial_pose.z",
+})
+
+
+def amcl_config_from_mapping(params: Mapping[str, Any], source: str = ""
+                             ) -> tuple[Any, list[str]]:
+    """One node's amcl / nav2_amcl parameters -> :class:`AmclConfig` and warnings.
+
+    ROS 1 ``initial_pose_x/_y/_a`` and ``initial_cov_xx/_yy/_aa``, nav2's
+    ``initial_pose: {x, y, yaw}`` (flattened to ``initial_pose.x``...) are both read.
+    """
+    from depthnav.localization.amcl import AmclConfig
+
+    kw: dict[str, Any] = {}
+    warnings: list[str] = []
+    pose = list(AmclConfig().initial_pose)
+    cov = list(AmclConfig().initial_cov)
+    pose_keys = {"initial_pose_x": 0, "initial_pose_y": 1, "initial_pose_a": 2,
+                 "initial_pose.x": 0, "initial_pose.y": 1, "initial_pose.yaw": 2}
+    cov_keys = {"initial_cov_xx": 0, "initial_cov_yy": 1, "initial_cov_aa": 2}
+    has_pose = False
+    for key, value in params.items():
+        if key in AMCL_PARAM_MAP:
+            fname, typ = AMCL_PARAM_MAP[key]
+            kw[fname] = typed_param(key, value, typ, source)
+        elif key in pose_keys:
+            pose[pose_keys[key]] = typed_param(key, value, float, source)
+            has_pose = True
+        elif key in cov_keys:
+            cov[cov_keys[key]] = typed_param(key, value, float, source)
+        elif key in AMCL_NO_EFFECT:
+            continue
+        else:
+            warnings.append(f"unknown parameter {key} ignored")
+    kw["initial_pose"] = tuple(pose)
+    kw["initial_cov"] = tuple(cov)
+    if has_pose and "set_initial_pose" not in kw:
+        kw["set_initial_pose"] = True
+    return AmclConfig(**kw), warnings
+
+
+def load_amcl_params(path: str | Path, node: str | None = None) -> LoadedParams:
+    """Read an amcl (ROS 1) or nav2_amcl (ROS 2) YAML file."""
+    data = read_yaml_mapping(path)
+    nodes = ros_nodes(data)
+    name, params = select_node(nodes, AMCL_MARKERS, node, "amcl", str(path))
+    cfg, warnings = amcl_config_from_mapping(params, str(path))
     return LoadedParams(cfg, name, warnings, str(path))
