@@ -93,7 +93,7 @@ def test_beam_skipping_by_hand():
     hand = [zh * math.exp(-d * d / (2 * s * s)) + zr / rmax for d in d0]
     np.testing.assert_allclose(out, hand, rtol=1e-12)
     k = np.empty(4)
-    K.lf_prob_beamskip_kernel(poses_g, ranges, angles,
+    K.lf_prob_beamskip_kernel(poses_g, ranges * np.cos(angles), ranges * np.sin(angles),
                               zh * np.exp(-m.dist_m ** 2 / (2 * s * s)) + zr / rmax,
                               m.dist_m, 1.0, zh * math.exp(-4 / (2 * s * s)) + zr / rmax,
                               2.0, 0.5, 0.3, 0.9, k)

@@ -19,6 +19,8 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
     "planners": ("depthnav.bench.planning", "maps, inflation and global planners vs alternatives"),
     "nav": ("depthnav.bench.navigation", "local costmap, DWA cycle and navigation loop speed"),
     "bags": ("depthnav.bench.bags", "bag-to-bag conversion throughput and memory"),
+    "localization": ("depthnav.bench.localization",
+                     "AMCL updates, EKF / UKF steps and covariance robustness"),
 }
 
 

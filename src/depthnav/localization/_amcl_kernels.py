@@ -2,7 +2,9 @@
 :mod:`depthnav.localization.amcl_models`).
 
 ``poses_g`` are laser poses ``(N, 3)`` in the grid frame (metres from cell (0, 0)'s corner),
-``ranges`` / ``angles`` the selected beams ``(B,)``.  ``pz_grid[iy, ix]`` holds the
+``bx`` / ``by`` the selected beams' end points ``(B,)`` in the laser frame (m); the end point
+in the grid is ``(x + c bx - s by, y + s bx + c by)`` with ``c, s`` the laser heading's
+cosine and sine (no trigonometry per beam), its cell ``floor(. * inv_res)``.  ``pz_grid[iy, ix]`` holds the
 likelihood-field value ``z_hit exp(-d^2 / 2 sigma^2) + z_rand / range_max`` of each cell and
 ``pz_out`` the value outside the map.  Results are written into ``out`` (N,).
 """
@@ -18,9 +20,9 @@ __all__ = ["beam_kernel", "lf_kernel", "lf_prob_beamskip_kernel"]
 
 
 @njit(cache=True, inline="always")
-def _lookup(pz_grid, x, y, res, pz_out):
-    fx = math.floor(x / res)
-    fy = math.floor(y / res)
+def _lookup(pz_grid, x, y, inv_res, pz_out):
+    fx = math.floor(x * inv_res)
+    fy = math.floor(y * inv_res)
     h, w = pz_grid.shape
     if fx < 0 or fy < 0 or fx >= w or fy >= h:
         return pz_out
@@ -28,18 +30,18 @@ def _lookup(pz_grid, x, y, res, pz_out):
 
 
 @njit(cache=True)
-def lf_kernel(poses_g, ranges, angles, pz_grid, res, pz_out, log_mode, out):
+def lf_kernel(poses_g, bx, by, pz_grid, inv_res, pz_out, log_mode, out):
     """``log_mode`` False: ``1 + sum pz^3`` (likelihood_field); True: ``exp(sum log pz)``
     (likelihood_field_prob without beam skipping)."""
     n = poses_g.shape[0]
-    b = ranges.shape[0]
+    b = bx.shape[0]
     for i in range(n):
         x, y, th = poses_g[i, 0], poses_g[i, 1], poses_g[i, 2]
+        c, s = math.cos(th), math.sin(th)
         acc = 0.0
         for j in range(b):
-            a = th + angles[j]
-            pz = _lookup(pz_grid, x + ranges[j] * math.cos(a), y + ranges[j] * math.sin(a),
-                         res, pz_out)
+            pz = _lookup(pz_grid, x + c * bx[j] - s * by[j], y + s * bx[j] + c * by[j],
+                         inv_res, pz_out)
             if log_mode:
                 acc += math.log(pz)
             else:
@@ -48,22 +50,22 @@ def lf_kernel(poses_g, ranges, angles, pz_grid, res, pz_out, log_mode, out):
 
 
 @njit(cache=True)
-def lf_prob_beamskip_kernel(poses_g, ranges, angles, pz_grid, dist_grid, res, pz_out,
+def lf_prob_beamskip_kernel(poses_g, bx, by, pz_grid, dist_grid, inv_res, pz_out,
                             dist_out, skip_distance, skip_threshold, skip_error_threshold,
                             out):
     """likelihood_field_prob with amcl's beam skipping (two passes)."""
     n = poses_g.shape[0]
-    b = ranges.shape[0]
+    b = bx.shape[0]
     pz = np.empty((n, b))
     count = np.zeros(b)
     for i in range(n):
         x, y, th = poses_g[i, 0], poses_g[i, 1], poses_g[i, 2]
+        c, s = math.cos(th), math.sin(th)
         for j in range(b):
-            a = th + angles[j]
-            ex = x + ranges[j] * math.cos(a)
-            ey = y + ranges[j] * math.sin(a)
-            pz[i, j] = _lookup(pz_grid, ex, ey, res, pz_out)
-            if _lookup(dist_grid, ex, ey, res, dist_out) < skip_distance:
+            ex = x + c * bx[j] - s * by[j]
+            ey = y + s * bx[j] + c * by[j]
+            pz[i, j] = _lookup(pz_grid, ex, ey, inv_res, pz_out)
+            if _lookup(dist_grid, ex, ey, inv_res, dist_out) < skip_distance:
                 count[j] += 1.0
     use = np.empty(b, dtype=np.bool_)
     skipped = 0

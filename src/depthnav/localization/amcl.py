@@ -201,6 +201,12 @@ def _bin_keys(poses: F64) -> NDArray[np.int64]:
     return keys
 
 
+def _bin_codes(poses: F64) -> NDArray[np.int64]:
+    """One int64 per histogram bin (21 bits per axis, offset to stay positive)."""
+    k = _bin_keys(poses) + (1 << 20)
+    return (k[:, 0] << 42) | (k[:, 1] << 21) | k[:, 2]
+
+
 @dataclass(frozen=True)
 class AmclEstimate:
     """The pose estimate: ``pose`` (x_m, y_m, yaw_rad) in the map frame, ``covariance``
@@ -400,13 +406,15 @@ class Amcl:
                           cfg.lambda_short, out)
             return out
         pz_grid, pz_out = self._pz_grid(r_max)
+        bx, by = ranges * np.cos(angles), ranges * np.sin(angles)
+        inv_res = 1.0 / amap.resolution_m
         if cfg.laser_model_type == "likelihood_field_prob" and cfg.do_beamskip:
-            K.lf_prob_beamskip_kernel(poses_g, ranges, angles, pz_grid, amap.dist_m,
-                                      amap.resolution_m, pz_out, amap.max_dist_m,
-                                      cfg.beam_skip_distance_m, cfg.beam_skip_threshold,
+            K.lf_prob_beamskip_kernel(poses_g, bx, by, pz_grid, amap.dist_m, inv_res, pz_out,
+                                      amap.max_dist_m, cfg.beam_skip_distance_m,
+                                      cfg.beam_skip_threshold,
                                       cfg.beam_skip_error_threshold, out)
         else:
-            K.lf_kernel(poses_g, ranges, angles, pz_grid, amap.resolution_m, pz_out,
+            K.lf_kernel(poses_g, bx, by, pz_grid, inv_res, pz_out,
                         cfg.laser_model_type == "likelihood_field_prob", out)
         return out
 
@@ -460,8 +468,7 @@ class Amcl:
             if rnd.any():
                 new[rnd] = self._random_poses(int(rnd.sum()))
         # KLD: stop at the first count n with n > limit(k(n)), k = occupied bins so far
-        keys = _bin_keys(new)
-        _, first = np.unique(keys, axis=0, return_index=True)
+        _, first = np.unique(_bin_codes(new), return_index=True)
         is_new = np.zeros(nmax, dtype=bool)
         is_new[first] = True
         k = np.cumsum(is_new)

@@ -168,12 +168,17 @@ def beam_select(ranges: F64, angles: F64, max_beams: int, range_max: float,
 
 
 def _endpoint_dist(poses_g: F64, ranges: F64, angles: F64, amap: AmclMap) -> F64:
-    """``(N, B)`` distance-field value at each beam end point (the cap outside the map)."""
-    th = poses_g[:, 2:3] + angles[None, :]
-    ex = poses_g[:, 0:1] + ranges[None, :] * np.cos(th)
-    ey = poses_g[:, 1:2] + ranges[None, :] * np.sin(th)
-    ix = np.floor(ex / amap.resolution_m).astype(np.int64)
-    iy = np.floor(ey / amap.resolution_m).astype(np.int64)
+    """``(N, B)`` distance-field value at each beam end point (the cap outside the map).
+
+    End points: the beam's point ``(r cos a, r sin a)`` in the laser frame rotated by the
+    laser heading (the compiled kernels compute the same expression)."""
+    bx, by = ranges * np.cos(angles), ranges * np.sin(angles)
+    c, s = np.cos(poses_g[:, 2:3]), np.sin(poses_g[:, 2:3])
+    ex = poses_g[:, 0:1] + c * bx[None, :] - s * by[None, :]
+    ey = poses_g[:, 1:2] + s * bx[None, :] + c * by[None, :]
+    inv = 1.0 / amap.resolution_m
+    ix = np.floor(ex * inv).astype(np.int64)
+    iy = np.floor(ey * inv).astype(np.int64)
     h, w = amap.shape
     inside = (ix >= 0) & (ix < w) & (iy >= 0) & (iy < h)
     d = np.full(ex.shape, amap.max_dist_m)

@@ -1,0 +1,213 @@
+"""``depthnav bench localization``: AMCL updates, EKF / UKF steps, covariance robustness.
+
+Cases (Willow Garage map, ``../shared/data/maps/willow/willow-full.yaml``, 0.1 m cells):
+
+* one AMCL update (motion model, likelihood-field weights, KLD resampling, cluster
+  estimate) at 2000 particles x 60 beams and 5000 x 180, next to a plain-NumPy particle
+  filter doing the same work (numpy motion, numpy likelihood field, multinomial resampling,
+  weighted mean) in the same run;
+* the sensor model alone, compiled kernel vs the NumPy reference;
+* the first global-localization update with 20 000 particles;
+* EKF and UKF predict + update (15 states, an odometry twist of 3 entries);
+* covariance robustness: random predict / update steps with robot_localization's default
+  alpha 1e-3, counting non-finite or non-positive-definite covariances.
+
+Medians and 10th percentiles of wall-clock time.  The machine is shared: figures are slower
+than on an idle one.  Targets (issue 11): AMCL <= 1 ms at 2000 x 60, <= 5 ms at 5000 x 180,
+global first update <= 50 ms; 15-state UKF predict + update <= 50 us.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import platform
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["add_arguments", "run"]
+
+DEFAULT_MAP = "maps/willow/willow-full.yaml"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--map", type=Path, default=None,
+                   help=f"map YAML (default: ../shared/data/{DEFAULT_MAP})")
+    p.add_argument("--repeats", type=int, default=30, help="timed runs per case (30)")
+    p.add_argument("--pd-steps", type=int, default=20000,
+                   help="random UKF steps of the robustness check (20000)")
+
+
+def _default_map() -> Path:
+    here = Path(__file__).resolve()
+    for up in here.parents:
+        cand = up.parent / "shared" / "data" / DEFAULT_MAP
+        if cand.is_file():
+            return cand
+    return Path("../shared/data") / DEFAULT_MAP
+
+
+def _time(fn: Callable[[], object], repeats: int, warmup: int = 2) -> tuple[float, float]:
+    for _ in range(warmup):
+        fn()
+    ts = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t0)
+    a = np.array(ts)
+    return float(np.median(a)), float(np.percentile(a, 10))
+
+
+def _scan_at(amap, pose, n_beams: int, range_max: float = 10.0):
+    from depthnav.core.laserscan import LaserScan
+    from depthnav.localization.amcl_models import expected_ranges_numpy, sensor_poses_in_grid
+
+    ang = np.linspace(-2 * math.pi / 3, 2 * math.pi / 3, n_beams)
+    pg = sensor_poses_in_grid(np.array([pose]), (0.0, 0.0, 0.0), amap)
+    r = expected_ranges_numpy(pg, ang, amap, range_max)[0]
+    r = np.where(r >= range_max, np.inf, r)
+    return LaserScan(angle_min=float(ang[0]), angle_max=float(ang[-1]),
+                     angle_increment=float(ang[1] - ang[0]), range_min=0.02,
+                     range_max=range_max, ranges=r.astype(np.float32))
+
+
+def _numpy_filter_update(parts, weights, odom, delta, scan, amap, cfg, rng):
+    """A straightforward particle filter in NumPy: what the compiled filter competes with."""
+    from depthnav.localization.amcl_models import (
+        beam_select,
+        likelihood_field_numpy,
+        sample_motion,
+        sensor_poses_in_grid,
+    )
+
+    p = sample_motion(parts, odom, delta, cfg.robot_model_type, cfg.alphas, rng)
+    r, a = beam_select(scan.ranges, scan.angles(), cfg.max_beams, float(scan.range_max))
+    pg = sensor_poses_in_grid(p, (0.0, 0.0, 0.0), amap)
+    w = weights * likelihood_field_numpy(pg, r, a, amap, cfg.z_hit, cfg.z_rand,
+                                         cfg.sigma_hit_m, float(scan.range_max))
+    w /= w.sum()
+    c = np.cumsum(w)
+    idx = np.minimum(np.searchsorted(c, rng.random(p.shape[0]) * c[-1]), p.shape[0] - 1)
+    p = p[idx]
+    return p, np.average(p[:, :2], axis=0)
+
+
+def measure(map_path: Path, repeats: int, pd_steps: int) -> list[tuple[str, float, float, str]]:
+    from depthnav.io.map_server import load_map
+    from depthnav.localization.amcl import Amcl, AmclConfig
+    from depthnav.localization.amcl_models import (
+        AmclMap,
+        beam_select,
+        likelihood_field_numpy,
+        sensor_poses_in_grid,
+    )
+    from depthnav.localization.kalman import EKF, UKF, ensure_pd
+
+    rows: list[tuple[str, float, float, str]] = []
+    grid = load_map(map_path)
+    amap = AmclMap.from_grid(grid, 2.0)
+    rng = np.random.default_rng(0)
+    pose = amap.free_xy[len(amap.free_xy) // 2]
+    true_pose = np.array([pose[0], pose[1], 0.3])
+    for n, beams in ((2000, 60), (5000, 180)):
+        scan = _scan_at(amap, true_pose, max(beams * 4, 181))
+        cfg = AmclConfig(min_particles=n, max_particles=n, max_beams=beams,
+                         laser_max_range_m=-1.0, update_min_d_m=0.0, update_min_a_rad=0.0)
+        am = Amcl(cfg, amap, initial_pose=true_pose)
+        odom = [np.zeros(3)]
+
+        def step(am=am, odom=odom, scan=scan):
+            odom[0] = odom[0] + np.array([0.05, 0.0, 0.01])
+            am.request_nomotion_update()
+            am.update(odom[0], [(scan, (0.0, 0.0, 0.0))])
+
+        med, p10 = _time(step, repeats)
+        rows.append((f"AMCL update {n} x {beams} (depthnav)", med, p10, "target <= "
+                     + ("1.0 ms" if n == 2000 else "5 ms")))
+        parts = am.particles.copy()
+        wts = np.full(parts.shape[0], 1.0 / parts.shape[0])
+        d = np.array([0.05, 0.0, 0.01])
+        med, p10 = _time(lambda parts=parts, wts=wts, scan=scan, cfg=cfg, d=d:
+                         _numpy_filter_update(parts, wts, d, d, scan, amap, cfg, rng), repeats)
+        rows.append((f"AMCL update {n} x {beams} (plain NumPy filter)", med, p10, "reference"))
+        med, p10 = _time(lambda am=am, scan=scan: am.likelihoods(scan, (0.0, 0.0, 0.0)), repeats)
+        rows.append((f"  sensor model {n} x {beams} (numba kernel)", med, p10, ""))
+        r, a = beam_select(scan.ranges, scan.angles(), beams, float(scan.range_max))
+
+        def ref(am=am, r=r, a=a, scan=scan):
+            pg = sensor_poses_in_grid(am.particles, (0.0, 0.0, 0.0), amap)
+            likelihood_field_numpy(pg, r, a, amap, 0.5, 0.5, 0.2, float(scan.range_max))
+
+        med, p10 = _time(ref, repeats)
+        rows.append((f"  sensor model {n} x {beams} (NumPy reference)", med, p10, ""))
+    # global localization: the first update from 20 000 uniform particles
+    scan = _scan_at(amap, true_pose, 240)
+    cfg = AmclConfig(min_particles=500, max_particles=20000, max_beams=60,
+                     laser_max_range_m=-1.0)
+    ts = []
+    for k in range(max(3, repeats // 6)):
+        am = Amcl(AmclConfig(**{**cfg.__dict__, "seed": k}), amap, global_localization=True)
+        t0 = time.perf_counter()
+        am.update(np.zeros(3), [(scan, (0.0, 0.0, 0.0))])
+        ts.append(time.perf_counter() - t0)
+    rows.append(("AMCL first global update, 20000 particles", float(np.median(ts)),
+                 float(np.percentile(ts, 10)), "target <= 50 ms"))
+    # Kalman filters
+    R = np.eye(3) * 0.01
+    idx = np.array([6, 7, 11])
+    for name, cls in (("EKF", EKF), ("UKF", UKF)):
+        f = cls(two_d_mode=True)
+        z = np.array([0.3, 0.0, 0.1])
+
+        def kstep(f=f, z=z):
+            f.predict(0.02)
+            f.update(idx, z, R)
+
+        med, p10 = _time(kstep, repeats * 20)
+        rows.append((f"{name} 15-state predict + update", med, p10,
+                     "target <= 50 us" if name == "UKF" else ""))
+    # robustness
+    f = UKF()
+    rr = np.random.default_rng(7)
+    bad = 0
+    t0 = time.perf_counter()
+    for _ in range(pd_steps):
+        f.predict(float(rr.uniform(1e-3, 0.5)))
+        k = int(rr.integers(1, 6))
+        ii = np.sort(rr.choice(15, size=k, replace=False))
+        A = rr.normal(0, 1, (k, k))
+        f.update(ii, rr.normal(0, 3, k), A @ A.T * 10.0 ** rr.uniform(-9, 1))
+        try:
+            np.linalg.cholesky(f.P)
+        except np.linalg.LinAlgError:
+            bad += 1
+        if not np.all(np.isfinite(f.x)):
+            bad += 1
+        f.P = ensure_pd(f.P)
+    el = time.perf_counter() - t0
+    rows.append((f"UKF alpha 1e-3, {pd_steps} random steps: {bad} non-PD / NaN",
+                 el / pd_steps, el / pd_steps, "target 0"))
+    return rows
+
+
+def run(args: argparse.Namespace) -> int:
+    import numba
+
+    map_path = args.map or _default_map()
+    if not Path(map_path).is_file():
+        print(f"map not found: {map_path} (give --map)")
+        return 2
+    print(f"depthnav bench localization: map {map_path}")
+    print(f"machine: {platform.platform()}, {platform.processor() or platform.machine()}, "
+          f"python {platform.python_version()}, numpy {np.__version__}, numba {numba.__version__}")
+    print("note: wall-clock on a shared 2-core machine; figures are slower than idle")
+    rows = measure(Path(map_path), args.repeats, args.pd_steps)
+    print(f"{'case':58s} {'median':>10s} {'p10':>10s}  note")
+    for name, med, p10, note in rows:
+        unit, k = ("us", 1e6) if med < 1e-3 else ("ms", 1e3)
+        print(f"{name:58s} {med * k:8.2f}{unit} {p10 * k:8.2f}{unit}  {note}")
+    return 0
