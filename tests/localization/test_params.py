@@ -47,7 +47,7 @@ ekf_filter_node_odom:
     odom0: odometry/wheel
     odom0_config: [true, true, false, false, false, true, false, false, false,
                    false, false, false, false, false, false]
-    process_noise_covariance: [%s]
+    process_noise_covariance: [{}]
 ekf_filter_node_map:
   ros__parameters:
     frequency: 15.0
@@ -57,7 +57,7 @@ ekf_filter_node_map:
 navsat_transform:
   ros__parameters:
     magnetic_declination_radians: 0.0
-""" % ", ".join("0.1" if i % 16 == 0 else "0.0" for i in range(225))
+""".format(", ".join("0.1" if i % 16 == 0 else "0.0" for i in range(225)))
 
 
 def test_ros1_flat(tmp_path):

@@ -30,6 +30,8 @@ COMMAND_MODULES: dict[str, str] = {
     "sim": "depthnav.cli.sim",
     "navigate": "depthnav.cli.navigate",
     "experiment": "depthnav.cli.experiment",
+    "localize": "depthnav.cli.localize",
+    "calibrate-odometry": "depthnav.cli.calibrate_odometry",
     "bench": "depthnav.cli.bench",
 }
 
@@ -44,6 +46,7 @@ EPILOG = """examples:
   depthnav sim render --scene table_room --robot remedi --pose 0 0 0 -o out/
   depthnav navigate --scene table_room --robot remedi --goal 4 0 -o run/
   depthnav experiment table
+  depthnav localize run.bag --filter amcl --map map.yaml --initial-pose 0 0 0 -o amcl.tum
   depthnav bench scan
 run 'depthnav COMMAND --help' for a command's options."""
 

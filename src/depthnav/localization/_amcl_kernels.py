@@ -4,7 +4,8 @@
 ``poses_g`` are laser poses ``(N, 3)`` in the grid frame (metres from cell (0, 0)'s corner),
 ``bx`` / ``by`` the selected beams' end points ``(B,)`` in the laser frame (m); the end point
 in the grid is ``(x + c bx - s by, y + s bx + c by)`` with ``c, s`` the laser heading's
-cosine and sine (no trigonometry per beam), its cell ``floor(. * inv_res)``.  ``pz_grid[iy, ix]`` holds the
+cosine and sine (no trigonometry per beam), its cell ``floor(. * inv_res)``.
+``pz_grid[iy, ix]`` holds the
 likelihood-field value ``z_hit exp(-d^2 / 2 sigma^2) + z_rand / range_max`` of each cell and
 ``pz_out`` the value outside the map.  Results are written into ``out`` (N,).
 """

@@ -22,7 +22,8 @@ from numpy.typing import ArrayLike, NDArray
 from depthnav.core.errors import InputError
 from depthnav.geometry.se2 import between, wrap_angle
 
-__all__ = ["OdometryCalibration", "calibrate_odometry", "interpolate_poses", "wheel_travel_from_poses"]
+__all__ = ["OdometryCalibration", "calibrate_odometry", "interpolate_poses",
+           "wheel_travel_from_poses"]
 
 F64 = NDArray[np.float64]
 

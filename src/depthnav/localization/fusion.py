@@ -139,7 +139,9 @@ class FilterConfig:
 
     @property
     def timeout_s(self) -> float:
-        return self.sensor_timeout_s if self.sensor_timeout_s is not None else 1.0 / self.frequency_hz
+        if self.sensor_timeout_s is not None:
+            return self.sensor_timeout_s
+        return 1.0 / self.frequency_hz
 
     def build(self) -> EKF | UKF:
         Q = np.asarray(self.process_noise_covariance, dtype=np.float64).reshape(15, 15)

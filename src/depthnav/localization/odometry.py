@@ -92,11 +92,13 @@ class OdometryConfig:
 
     @property
     def m_per_tick_left(self) -> float:
-        return 2 * math.pi * self.wheel_radius_m * self.wheel_radius_left_scale / self.ticks_per_rev
+        r = self.wheel_radius_m * self.wheel_radius_left_scale
+        return 2 * math.pi * r / self.ticks_per_rev
 
     @property
     def m_per_tick_right(self) -> float:
-        return 2 * math.pi * self.wheel_radius_m * self.wheel_radius_right_scale / self.ticks_per_rev
+        r = self.wheel_radius_m * self.wheel_radius_right_scale
+        return 2 * math.pi * r / self.ticks_per_rev
 
 
 def ticks_to_travel(ticks_left: ArrayLike, ticks_right: ArrayLike, cfg: OdometryConfig

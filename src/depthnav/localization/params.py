@@ -17,8 +17,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from depthnav.core.errors import ConfigError
-from depthnav.io.params import read_yaml_mapping, typed_param
+from depthnav.core.errors import ConfigError, InputError
+from depthnav.io.params import typed_param
 from depthnav.localization.fusion import FilterConfig, SensorConfig
 
 __all__ = [
@@ -27,6 +27,7 @@ __all__ = [
     "amcl_config_from_mapping",
     "load_amcl_params",
     "load_filter_params",
+    "read_param_file",
     "ros_nodes",
     "select_node",
 ]
@@ -46,7 +47,7 @@ FILTER_NO_EFFECT = frozenset({
     "control_config", "acceleration_limits", "deceleration_limits", "acceleration_gains",
     "deceleration_gains", "permit_corrected_publication", "reset_on_time_jump",
     "predict_to_current_time", "use_sim_time", "gravitational_acceleration",
-    "disabled_at_startup", "print_diagnostics", "tf_prefix", "qos_overrides",
+    "disabled_at_startup", "tf_prefix", "qos_overrides",
 })
 _SENSOR_RE = re.compile(r"^(odom|imu|pose|twist)(\d+)(?:_(.+))?$")
 _SENSOR_NO_EFFECT = frozenset({"queue_size", "nodelay", "pose_use_child_frame"})
@@ -60,6 +61,46 @@ class LoadedParams:
     node: str
     warnings: list[str] = field(default_factory=list)
     source: str = ""
+
+
+#: the largest parameter file read (bytes)
+MAX_PARAM_BYTES = 16 * 1024 * 1024
+
+
+def read_param_file(path: str | Path) -> dict[str, Any]:
+    """A YAML mapping from a regular, UTF-8 file; InputError naming the file otherwise
+    (FIFOs and devices are refused before opening, binary garbage is named as such)."""
+    import os
+    import stat
+
+    import yaml
+
+    p = Path(path)
+    try:
+        st = os.stat(p)
+    except FileNotFoundError:
+        raise InputError(f"parameter file not found: {p}") from None
+    except OSError as err:
+        raise InputError(f"cannot read {p}: {err.strerror}") from err
+    if not stat.S_ISREG(st.st_mode):
+        raise InputError(f"parameter file {p} is not a regular file")
+    if st.st_size > MAX_PARAM_BYTES:
+        raise InputError(f"parameter file {p} is larger than {MAX_PARAM_BYTES} bytes")
+    try:
+        text = p.read_bytes().decode("utf-8")
+    except UnicodeDecodeError:
+        raise InputError(f"parameter file {p} is not UTF-8 text") from None
+    except OSError as err:
+        raise InputError(f"cannot read {p}: {err.strerror}") from err
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        raise InputError(f"{p} is not valid YAML: {str(err).splitlines()[0]}") from err
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise InputError(f"{p} must hold a YAML mapping of parameters")
+    return data
 
 
 def ros_nodes(data: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
@@ -200,7 +241,7 @@ def filter_config_from_mapping(params: Mapping[str, Any], filter_type: str = "ek
 def load_filter_params(path: str | Path, filter_type: str = "ekf",
                        node: str | None = None) -> LoadedParams:
     """Read a robot_localization YAML file (see the module docstring)."""
-    data = read_yaml_mapping(path)
+    data = read_param_file(path)
     nodes = ros_nodes(data)
     name, params = select_node(nodes, FILTER_MARKERS, node, "robot_localization", str(path))
     cfg, warnings = filter_config_from_mapping(params, filter_type, str(path))
@@ -294,7 +335,7 @@ def amcl_config_from_mapping(params: Mapping[str, Any], source: str = ""
 
 def load_amcl_params(path: str | Path, node: str | None = None) -> LoadedParams:
     """Read an amcl (ROS 1) or nav2_amcl (ROS 2) YAML file."""
-    data = read_yaml_mapping(path)
+    data = read_param_file(path)
     nodes = ros_nodes(data)
     name, params = select_node(nodes, AMCL_MARKERS, node, "amcl", str(path))
     cfg, warnings = amcl_config_from_mapping(params, str(path))
