@@ -40,7 +40,7 @@ def test_converges_to_static_orientation_from_identity():
 def test_kernel_matches_reference():
     rng = np.random.default_rng(0)
     g = rng.normal(0, 0.5, (200, 3))
-    a = [*rng.normal(0, 1, (200, 3)), 0, 0, G]
+    a = rng.normal(0, 1, (200, 3)) + np.array([0.0, 0.0, G])
     dt = rng.uniform(0.005, 0.02, 200)
     q = np.array([1.0, 0, 0, 0])
     ref = []
