@@ -1,0 +1,205 @@
+"""Pose sources for the simulator's navigation loop (the navigator's ``Localizer`` shape:
+``pose(t_s) -> (x_m, y_m, yaw_rad)`` in the map frame, ``velocity(t_s) -> (vx, vy, wz)``).
+
+Each wraps a running :class:`depthnav.sim.RobotSim` and reads what a robot would have: the
+encoder ticks and odometry, the IMU samples (when it taps the simulator's steps) and its own
+sensors rendered on the simulator's scene at their rates.  The map frame is the simulator's
+world frame; odometry starts at the start pose's origin (REP 105: ``map -> odom ->
+base_link``).  None imports the navigation layer.
+
+* :class:`WheelOdometryLocalizer` - depthnav's wheel odometry from the encoder ticks;
+* :class:`FusionLocalizer` - robot_localization's EKF / UKF fusing the odometry twist and
+  the IMU's yaw rate (``tap_steps=True`` wraps ``sim.step`` on that instance to see the
+  IMU samples; without it, odometry alone);
+* :class:`AmclLocalizer` - AMCL on a map of the scene, with the laser (``scan``), the
+  converted depth scan (``scan2``, the thesis' AMCL2) or both.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from depthnav.core.errors import ConfigError
+from depthnav.geometry.se2 import between, compose
+from depthnav.localization.amcl import Amcl, AmclConfig
+from depthnav.localization.fusion import FilterConfig, FusionFilter, Measurement, SensorConfig
+from depthnav.localization.odometry import OdometryConfig, WheelOdometry
+
+__all__ = ["AmclLocalizer", "FusionLocalizer", "WheelOdometryLocalizer"]
+
+
+class _OdomTracker:
+    """Body velocity from successive odometry poses."""
+
+    def __init__(self) -> None:
+        self._prev: tuple[float, np.ndarray] | None = None
+        self.vel = np.zeros(3)
+
+    def update(self, t_s: float, odom: np.ndarray) -> np.ndarray:
+        if self._prev is not None and t_s > self._prev[0]:
+            rel = between(self._prev[1], odom)
+            self.vel = rel / (t_s - self._prev[0])
+        self._prev = (t_s, odom.copy())
+        return self.vel
+
+
+class WheelOdometryLocalizer:
+    """Wheel odometry from ``sim.ticks`` (depthnav's own, with covariance), on the start."""
+
+    def __init__(self, sim: Any, start: ArrayLike, cfg: OdometryConfig | None = None) -> None:
+        self.sim = sim
+        self.start = np.asarray(start, dtype=np.float64).reshape(3)
+        self.odometry = WheelOdometry(cfg or OdometryConfig.from_robot(sim.spec))
+        self.odometry.update_ticks(sim.t_s, *sim.ticks)
+
+    def pose(self, t_s: float) -> np.ndarray:
+        self.odometry.update_ticks(t_s, *self.sim.ticks)
+        return compose(self.start, self.odometry.pose())
+
+    def velocity(self, t_s: float) -> np.ndarray:
+        return self.odometry.velocity()
+
+
+class FusionLocalizer:
+    """robot_localization over the simulator: odom0 (vx, vyaw from the odometry) and imu0
+    (yaw rate), two_d_mode; the output is composed onto the start pose."""
+
+    def __init__(self, sim: Any, start: ArrayLike, filter_type: str = "ukf",
+                 cfg: FilterConfig | None = None, tap_steps: bool = True,
+                 odom_twist_var: tuple[float, float] = (1e-3, 1e-2),
+                 gyro_var: float | None = None) -> None:
+        self.sim = sim
+        self.start = np.asarray(start, dtype=np.float64).reshape(3)
+        if cfg is None:
+            cfg = FilterConfig(filter_type=filter_type, two_d_mode=True, sensors=(
+                SensorConfig("odom0", "odom", tuple(i in (6, 7, 11) for i in range(15))),
+                SensorConfig("imu0", "imu", tuple(i == 11 for i in range(15)))))
+        self.filter = FusionFilter(cfg)
+        self._odom = _OdomTracker()
+        self._var = odom_twist_var
+        imu = sim.spec.imu
+        self._gyro_var = gyro_var if gyro_var is not None else (
+            imu.gyro_sigma_radps ** 2 + imu.gyro_bias_radps ** 2)
+        self._t_odom = -math.inf
+        self._period = 1.0 / cfg.frequency_hz
+        if tap_steps:
+            inner = sim.step
+
+            def step(v_cmd: float, w_cmd: float, dt: float) -> Any:
+                r = inner(v_cmd, w_cmd, dt)
+                self.imu(r.t_s, r.imu.gyro_z)
+                return r
+
+            sim.step = step  # this instance only: the IMU sample reaches the filter
+
+    def imu(self, t_s: float, gyro_z_radps: float) -> None:
+        """Feed one IMU yaw-rate sample (rad/s) at ``t_s``."""
+        v = np.full(15, np.nan)
+        v[11] = gyro_z_radps
+        C = np.zeros((15, 15))
+        C[11, 11] = self._gyro_var
+        self.filter.process(Measurement(t_s, "imu0", v, C))
+
+    def _odometry(self, t_s: float) -> None:
+        if t_s - self._t_odom < self._period:
+            return
+        self._t_odom = t_s
+        vel = self._odom.update(t_s, np.asarray(self.sim.odom_pose, dtype=np.float64))
+        v = np.full(15, np.nan)
+        v[6], v[7], v[11] = vel[0], vel[1], vel[2]
+        C = np.zeros((15, 15))
+        C[6, 6] = C[7, 7] = self._var[0]
+        C[11, 11] = self._var[1]
+        self.filter.process(Measurement(t_s, "odom0", v, C))
+
+    def pose(self, t_s: float) -> np.ndarray:
+        self._odometry(t_s)
+        out = self.filter.output(max(t_s, self.filter.t_s or t_s))
+        return compose(self.start, out.pose_2d)
+
+    def velocity(self, t_s: float) -> np.ndarray:
+        x = self.filter.filter.x
+        return np.array([x[6], x[7], x[11]])
+
+
+class AmclLocalizer:
+    """AMCL in the loop: every ``1 / scan_rate_hz`` s the sources in ``sources`` (``"scan"``
+    the laser, ``"scan2"`` the converted depth scan) are rendered at the true pose and fed
+    with ``sim.odom_pose``; ``pose(t)`` is ``T_map_odom ⊕ odom(t)``.
+
+    ``grid`` is the map AMCL knows (an OccupancyGrid; e.g. ``laser_plane_map`` of the scene
+    or a map_server map the scene was extruded from).
+    """
+
+    def __init__(self, sim: Any, start: ArrayLike, grid: Any, cfg: AmclConfig | None = None,
+                 sources: Sequence[str] = ("scan",), scan_rate_hz: float = 10.0,
+                 noise: bool = True, seed: int = 0, global_localization: bool = False
+                 ) -> None:
+        self.sim = sim
+        self.start = np.asarray(start, dtype=np.float64).reshape(3)
+        if not sources or any(s not in ("scan", "scan2") for s in sources):
+            raise ConfigError(f"sources must be 'scan' and / or 'scan2', got {list(sources)!r}")
+        if "scan" in sources and sim.spec.laser is None:
+            raise ConfigError(f"robot {sim.spec.name!r} has no laser; use sources=('scan2',)")
+        if not scan_rate_hz > 0:
+            raise ConfigError(f"scan_rate_hz must be > 0, got {scan_rate_hz!r}")
+        self.amcl = Amcl(cfg or AmclConfig(), grid, initial_pose=self.start,
+                         global_localization=global_localization)
+        self.sources = tuple(sources)
+        self.period_s = 1.0 / scan_rate_hz
+        self.noise = noise
+        self.rng = np.random.default_rng(seed)
+        self._t_last = -math.inf
+        self._odom = _OdomTracker()
+        self._laser = self._camera = self._converter = None
+        if "scan" in sources:
+            from depthnav.sim import Laser, LaserConfig
+
+            self._laser = Laser(sim.scene, LaserConfig())
+        if "scan2" in sources:
+            from depthnav.perception.scan import DepthToScan, ScanConfig
+            from depthnav.sim import DepthCamera, DepthCameraConfig
+
+            cam_cfg = DepthCameraConfig()
+            self._camera = DepthCamera(sim.scene, cam_cfg)
+            self._converter = DepthToScan(cam_cfg.camera, ScanConfig(
+                range_min=0.45, range_max=5.0, obstacle_height_max=sim.spec.height_m),
+                sim.spec.camera.mount)
+
+    def _odom_pose(self) -> np.ndarray:
+        return compose(self.start, np.asarray(self.sim.odom_pose, dtype=np.float64))
+
+    def _scans(self) -> list[tuple[Any, tuple[float, float, float]]]:
+        sim, spec = self.sim, self.sim.spec
+        out = []
+        if self._laser is not None:
+            lx, ly, lz, lyaw = sim.laser_pose()
+            scan = self._laser.scan(lx, ly, lz, lyaw, noise=self.noise, rng=self.rng)
+            out.append((scan, (spec.laser.x_m, spec.laser.y_m, spec.laser.yaw_rad)))
+        if self._camera is not None and self._converter is not None:
+            cx, cy, cyaw = sim.camera_pose()
+            depth = self._camera.render(spec.camera.mount, cx, cy, cyaw, noise=self.noise,
+                                        rng=self.rng)
+            scan2 = self._converter.convert(depth)
+            out.append((scan2, (spec.camera.x_m, spec.camera.y_m, spec.camera.yaw_rad)))
+        return out
+
+    def pose(self, t_s: float) -> np.ndarray:
+        odo = self._odom_pose()
+        self._odom.update(t_s, odo)
+        if t_s - self._t_last >= self.period_s - 1e-9:
+            self._t_last = t_s
+            self.amcl.update(odo, self._scans(), t_s)
+        return self.amcl.pose_at(odo)
+
+    def velocity(self, t_s: float) -> np.ndarray:
+        return self._odom.vel.copy()
+
+    @property
+    def jumps(self) -> list[Any]:
+        return self.amcl.jumps.events

@@ -1,0 +1,52 @@
+"""The in-loop pose sources over a simulated drive in the table room."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from depthnav.localization.amcl import AmclConfig
+from depthnav.localization.sim_localizers import (
+    AmclLocalizer,
+    FusionLocalizer,
+    WheelOdometryLocalizer,
+)
+from depthnav.sim import RobotSim, load_scene, rasterize_scene, robot_preset
+
+
+def _drive(locs, sim, seconds=12.0, dt=0.02):
+    errs = {k: [] for k in locs}
+    for k in range(int(seconds / dt)):
+        t = (k + 1) * dt
+        sim.step(0.3, 0.25 * math.sin(0.4 * t), dt)
+        if k % 5 == 0:
+            for name, loc in locs.items():
+                p = loc.pose(t)
+                errs[name].append((math.hypot(p[0] - sim.pose[0], p[1] - sim.pose[1]),
+                                   abs(math.remainder(p[2] - sim.pose[2], 2 * math.pi))))
+    return {k: np.array(v) for k, v in errs.items()}
+
+
+def test_localizers_follow_the_robot():
+    scene = load_scene("table_room")
+    spec = robot_preset("remedi")
+    start = tuple(scene.start)
+    sim = RobotSim(spec, scene, start, seed=3)
+    grid = rasterize_scene(scene, 0.05, spec.laser.z_m - 0.05, spec.laser.z_m + 0.05)
+    locs = {
+        "odom": WheelOdometryLocalizer(sim, start),
+        "ukf": FusionLocalizer(sim, start, "ukf"),
+        "amcl": AmclLocalizer(sim, start, grid, AmclConfig(max_particles=800,
+                                                           min_particles=200)),
+    }
+    e = _drive(locs, sim)
+    # same ticks and formula as the simulator's odometry, integrated every 5th step instead
+    # of every step: equal within the mid-point rule's error (< 1 mm over the drive)
+    odo = np.asarray(sim.odom_pose)
+    p = locs["odom"].pose(sim.t_s)
+    c, s = math.cos(start[2]), math.sin(start[2])
+    np.testing.assert_allclose(p[:2], [start[0] + c * odo[0] - s * odo[1],
+                                       start[1] + s * odo[0] + c * odo[1]], atol=1e-3)
+    assert e["ukf"][:, 0].max() < 0.3 and e["ukf"][:, 1].max() < math.radians(5)
+    assert e["amcl"][:, 0].mean() < 0.15 and not locs["amcl"].jumps
