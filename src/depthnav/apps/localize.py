@@ -222,14 +222,15 @@ def _madgwick_params(path: Path, node: str | None):
 
 
 def _default_filter_config(kind: str, odom: list[str], imu: list[str]):
-    from depthnav.localization.fusion import FilterConfig, SensorConfig
+    from depthnav.localization.fusion import PLANAR_PROCESS_NOISE, FilterConfig, SensorConfig
 
     sensors = []
     if odom:
         sensors.append(SensorConfig("odom0", odom[0], tuple(i in (6, 7, 11) for i in range(15))))
     if imu:
         sensors.append(SensorConfig("imu0", imu[0], tuple(i == 11 for i in range(15))))
-    return FilterConfig(filter_type=kind, two_d_mode=True, sensors=tuple(sensors))
+    return FilterConfig(filter_type=kind, two_d_mode=True, sensors=tuple(sensors),
+                        process_noise_covariance=PLANAR_PROCESS_NOISE)
 
 
 def _run_fusion(reader: BagReader, odom: list[str], imu: list[str], req: LocalizeRequest,
@@ -246,7 +247,8 @@ def _run_fusion(reader: BagReader, odom: list[str], imu: list[str], req: Localiz
         notes += lp.warnings
     else:
         cfg = _default_filter_config(req.filter, odom, imu)
-        notes.append("no --params: odom0 fuses vx, vy, vyaw; imu0 fuses vyaw (two_d_mode)")
+        notes.append("no --params: odom0 fuses vx, vy, vyaw; imu0 fuses vyaw (two_d_mode, "
+                     "planar process noise)")
     cfg = replace(cfg, filter_type=req.filter)
     by_topic = {}
     for s in cfg.sensors:

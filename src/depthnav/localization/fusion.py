@@ -37,6 +37,7 @@ from depthnav.localization.kalman import (
 )
 
 __all__ = [
+    "PLANAR_PROCESS_NOISE",
     "FilterConfig",
     "FilterOutput",
     "FusionFilter",
@@ -48,6 +49,13 @@ __all__ = [
 F64 = NDArray[np.float64]
 SENSOR_KINDS = ("odom", "imu", "pose", "twist")
 GRAVITY_MPS2 = 9.80665
+#: process noise for a planar robot whose heading is integrated from a measured yaw rate:
+#: robot_localization's defaults on the velocities and accelerations, but small on x, y and
+#: yaw.  With the defaults (0.06 rad^2/s on yaw) an unmeasured yaw's variance grows to
+#: several rad^2 in a minute, and the unscented transform at alpha 1e-3 (a second-order
+#: expansion) then moves the mean *backwards* (E[cos yaw] ~ 1 - var / 2 < 0).
+PLANAR_PROCESS_NOISE = tuple(np.diag([1e-3, 1e-3, 0.06, 0.03, 0.03, 1e-4, 0.025, 0.025, 0.04,
+                                      0.01, 0.01, 0.02, 0.01, 0.01, 0.015]).ravel())
 #: state entries each message kind can provide
 PROVIDES: dict[str, tuple[int, ...]] = {
     "odom": tuple(range(12)),

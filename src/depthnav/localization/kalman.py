@@ -50,6 +50,8 @@ STATE_NAMES = ("x", "y", "z", "roll", "pitch", "yaw", "vx", "vy", "vz", "vroll",
 ANGLE_INDICES = (3, 4, 5)
 #: entries two_d_mode holds at zero: z, roll, pitch, vz, vroll, vpitch, az
 TWO_D_INDICES = (2, 3, 4, 8, 9, 10, 14)
+#: variance the two_d_mode entries are held at
+TWO_D_VARIANCE = 1e-9
 #: robot_localization's default process_noise_covariance diagonal
 DEFAULT_PROCESS_NOISE = np.diag([0.05, 0.05, 0.06, 0.03, 0.03, 0.06, 0.025, 0.025, 0.04,
                                  0.01, 0.01, 0.02, 0.01, 0.01, 0.015])
@@ -164,12 +166,13 @@ class _Base:
             self.x = np.clip(np.nan_to_num(self.x, nan=0.0), -STATE_MAX, STATE_MAX)
         if not self.two_d_mode:
             return
+        # as robot_localization, which fuses zero measurements of these entries with a
+        # variance of 1e-9 at every step: value 0, variance 1e-9, uncorrelated
         idx = list(TWO_D_INDICES)
         self.x[idx] = 0.0
-        keep = np.diag(self.P)[idx].copy()
         self.P[idx, :] = 0.0
         self.P[:, idx] = 0.0
-        self.P[idx, idx] = np.maximum(keep, 1e-9)
+        self.P[idx, idx] = TWO_D_VARIANCE
 
     def _process_noise(self, dt: float) -> F64:
         return self.process_noise * dt

@@ -27,7 +27,13 @@ from numpy.typing import ArrayLike
 from depthnav.core.errors import ConfigError
 from depthnav.geometry.se2 import between, compose
 from depthnav.localization.amcl import Amcl, AmclConfig
-from depthnav.localization.fusion import FilterConfig, FusionFilter, Measurement, SensorConfig
+from depthnav.localization.fusion import (
+    PLANAR_PROCESS_NOISE,
+    FilterConfig,
+    FusionFilter,
+    Measurement,
+    SensorConfig,
+)
 from depthnav.localization.odometry import OdometryConfig, WheelOdometry
 
 __all__ = ["AmclLocalizer", "FusionLocalizer", "WheelOdometryLocalizer"]
@@ -76,7 +82,8 @@ class FusionLocalizer:
         self.sim = sim
         self.start = np.asarray(start, dtype=np.float64).reshape(3)
         if cfg is None:
-            cfg = FilterConfig(filter_type=filter_type, two_d_mode=True, sensors=(
+            cfg = FilterConfig(filter_type=filter_type, two_d_mode=True,
+                               process_noise_covariance=PLANAR_PROCESS_NOISE, sensors=(
                 SensorConfig("odom0", "odom", tuple(i in (6, 7, 11) for i in range(15))),
                 SensorConfig("imu0", "imu", tuple(i == 11 for i in range(15)))))
         self.filter = FusionFilter(cfg)
