@@ -10,7 +10,8 @@ thesis drove them by teleoperation).  Every pose source runs at once on the same
 * ``ukf`` - robot_localization's UKF fusing the odometry twist and the gyro;
 * ``amcl`` - AMCL with the laser (ReMeDi only; the skid-steer platform has none), the
   thesis' parameters (:meth:`AmclConfig.thesis`);
-* ``amcl2`` - the same AMCL on the converted depth scan alone.
+* ``amcl_dn`` - the same with depthnav's motion noise (:meth:`AmclConfig.depthnav`);
+* ``amcl2`` - AMCL (depthnav preset) on the converted depth scan alone.
 
 Per method it records position and heading error against the simulator's true pose at 5 Hz,
 and the episodes with a position error above 0.5 m.  Errors are computed directly (no
@@ -31,7 +32,7 @@ from depthnav.core.errors import ConfigError
 __all__ = ["LocalizationRun", "corridor_loop_grid", "format_localization_table",
            "loop_waypoints", "run_localization", "summarize_localization"]
 
-METHODS = ("odom", "madgwick", "ukf", "amcl", "amcl2")
+METHODS = ("odom", "madgwick", "ukf", "amcl", "amcl_dn", "amcl2")
 RES_M = 0.05
 EPISODE_M = 0.5
 
@@ -168,6 +169,7 @@ def run_localization(robot: str = "remedi", seed: int = 0, laps: int = 2,
     start = (1.0, 1.0, 0.0)
     sim = RobotSim(spec, scene, start, seed=seed)
     amcl_cfg = AmclConfig.thesis(seed=seed)
+    dn_cfg = AmclConfig.depthnav(seed=seed)
     locs: dict[str, Any] = {}
     if "odom" in methods:
         locs["odom"] = WheelOdometryLocalizer(sim, start)
@@ -175,8 +177,11 @@ def run_localization(robot: str = "remedi", seed: int = 0, laps: int = 2,
         locs["ukf"] = FusionLocalizer(sim, start, "ukf", tap_steps=False)
     if "amcl" in methods and spec.laser is not None:
         locs["amcl"] = AmclLocalizer(sim, start, grid, amcl_cfg, ("scan",), 10.0, seed=seed)
+    if "amcl_dn" in methods and spec.laser is not None:
+        locs["amcl_dn"] = AmclLocalizer(sim, start, grid, dn_cfg, ("scan",), 10.0,
+                                        seed=seed + 1000)
     if "amcl2" in methods:
-        a2 = AmclLocalizer(sim, start, grid, amcl_cfg, ("scan2",), depth_rate_hz, seed=seed)
+        a2 = AmclLocalizer(sim, start, grid, dn_cfg, ("scan2",), depth_rate_hz, seed=seed)
         from depthnav.perception.scan import DepthToScan, ScanConfig
         from depthnav.sim import DepthCamera
 
@@ -270,3 +275,27 @@ def format_localization_table(rows: Sequence[dict[str, Any]]) -> str:
                      f"{f(r['head_max_deg'], 7, 2)} {f(r['episodes_per_run'], 6, 1)} "
                      f"{f(r['jumps_per_run'], 5, 1)}")
     return "\n".join(lines)
+
+
+def run_cli(args: Any) -> int:
+    """``depthnav experiment localization`` (called from the experiment command)."""
+    import sys
+
+    robots = ("remedi", "skid_steer")
+    show = not getattr(args, "quiet", False) and sys.stderr.isatty()
+    runs = []
+    for robot in robots:
+        for seed in range(args.seeds):
+            r = run_localization(robot, seed, laps=2)
+            runs.append(r)
+            if show:
+                print(f"  {robot} seed {seed}: {r.distance_m:.0f} m", file=sys.stderr)
+    print("experiment localization: two laps of a 96 m corridor loop (30 x 22 m block), "
+          f"{args.seeds} seed(s) per robot; error against the true pose, 5 Hz samples")
+    print(format_localization_table(summarize_localization(runs)))
+    if args.plot:
+        from depthnav.viz.localization import plot_localization_errors
+
+        plot_localization_errors(runs, args.plot)
+        print(f"wrote {args.plot}")
+    return 0

@@ -23,7 +23,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "  depthnav experiment door --sensors laser+depth",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("name", choices=sorted(EXPERIMENTS), help="which experiment")
+    p.add_argument("name", choices=sorted([*EXPERIMENTS, "localization"]),
+                   help="which experiment (localization: depthnav.apps.localization_experiment)")
     p.add_argument("--seeds", type=int, default=10, metavar="N",
                    help="number of seeds, 0..N-1 (default 10)")
     p.add_argument("--sensors", nargs="+", choices=("laser", "laser+depth", "depth"),
@@ -39,6 +40,10 @@ def run(args: argparse.Namespace) -> int:
 
     if args.seeds < 1:
         raise ConfigError(f"--seeds must be >= 1, got {args.seeds}")
+    if args.name == "localization":
+        from depthnav.apps.localization_experiment import run_cli
+
+        return run_cli(args)
     spec = EXPERIMENTS[args.name]
     show = not args.quiet and sys.stderr.isatty()
 

@@ -168,6 +168,15 @@ class AmclConfig:
         return replace(base, **overrides)
 
     @classmethod
+    def depthnav(cls, **overrides: Any) -> AmclConfig:
+        """The thesis' AMCL with depthnav's motion noise: nav2's ``differential`` model
+        (ROS 1 ``diff-corrected``) with alphas 0.05 and 60 beams.  In the simulated loop it
+        halves the thesis preset's error (docs/localization.md)."""
+        base = cls.thesis(robot_model_type="diff-corrected", alpha1=0.05, alpha2=0.05,
+                          alpha3=0.05, alpha4=0.05, alpha5=0.05, max_beams=60)
+        return replace(base, **overrides)
+
+    @classmethod
     def field_names(cls) -> tuple[str, ...]:
         return tuple(f.name for f in fields(cls))
 
