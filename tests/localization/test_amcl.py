@@ -18,8 +18,10 @@ from depthnav.localization.amcl_models import (
     AmclMap,
     beam_model_numpy,
     beam_select,
+    cluster_labels_numpy,
     likelihood_field_numpy,
     likelihood_field_prob_numpy,
+    motion_parameters,
     sample_motion,
     sensor_poses_in_grid,
 )
@@ -282,3 +284,31 @@ def test_config_errors():
         AmclConfig(robot_model_type="ackermann")
     with pytest.raises(ConfigError, match="sigma_hit_m"):
         AmclConfig(sigma_hit_m=0.0)
+
+
+@pytest.mark.parametrize("model", ["diff", "diff-corrected", "omni", "omni-corrected"])
+def test_motion_kernels_match_numpy(model):
+    rng = np.random.default_rng(9)
+    parts = np.column_stack([rng.normal(0, 1, 500), rng.normal(0, 1, 500),
+                             rng.uniform(-math.pi, math.pi, 500)])
+    g = rng.standard_normal((3, 500))
+    odom, delta = np.array([1.0, 2.0, 0.4]), np.array([0.15, -0.05, 0.12])
+    ref = sample_motion(parts, odom, delta, model, (0.2, 0.1, 0.3, 0.1, 0.2), rng, g)
+    kind, prm = motion_parameters(odom, delta, model, (0.2, 0.1, 0.3, 0.1, 0.2))
+    got = parts.copy()
+    (K.diff_motion_kernel if kind == "diff" else K.omni_motion_kernel)(got, *prm, g)
+    np.testing.assert_allclose(got, ref, atol=1e-12)
+
+
+def test_bin_clusters_kernel_matches_scipy_label():
+    rng = np.random.default_rng(2)
+    keys = np.unique(rng.integers(0, 8, (60, 3)), axis=0)  # sorted lexicographically
+    lab = np.empty(keys.shape[0], dtype=np.int64)
+    n = K.bin_clusters_kernel(keys, lab)
+    ref = cluster_labels_numpy(keys)
+    assert n == ref.max() + 1
+    np.testing.assert_array_equal(lab, ref)
+    # two bins touching at a corner are one cluster, two bins two apart are not
+    two = np.array([[0, 0, 0], [1, 1, 1], [3, 3, 3]])
+    lab = np.empty(3, dtype=np.int64)
+    assert K.bin_clusters_kernel(two, lab) == 2 and lab.tolist() == [0, 0, 1]

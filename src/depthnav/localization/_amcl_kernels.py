@@ -17,7 +17,8 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["beam_kernel", "lf_kernel", "lf_prob_beamskip_kernel"]
+__all__ = ["beam_kernel", "bin_clusters_kernel", "diff_motion_kernel", "lf_kernel",
+           "lf_prob_beamskip_kernel", "omni_motion_kernel"]
 
 
 @njit(cache=True, inline="always")
@@ -119,3 +120,80 @@ def beam_kernel(poses_g, ranges, angles, occ, res, range_max, z_hit, z_short, z_
                 pz += z_rand / range_max
             acc += pz * pz * pz
         out[i] = 1.0 + acc
+
+
+@njit(cache=True)
+def diff_motion_kernel(p, rot1, trans, rot2, sd1, sdt, sd2, g):
+    """Odometry motion of particles ``p`` (N, 3) in place: per particle the sampled
+    ``rot1 - sd1 g0``, ``trans - sdt g1``, ``rot2 - sd2 g2`` (angles wrapped as amcl's
+    ``angle_diff``)."""
+    for i in range(p.shape[0]):
+        a = rot1 - sd1 * g[0, i]
+        r1 = math.atan2(math.sin(a), math.cos(a))
+        tr = trans - sdt * g[1, i]
+        b = rot2 - sd2 * g[2, i]
+        r2 = math.atan2(math.sin(b), math.cos(b))
+        th = p[i, 2]
+        p[i, 0] += tr * math.cos(th + r1)
+        p[i, 1] += tr * math.sin(th + r1)
+        t = th + r1 + r2
+        p[i, 2] = math.atan2(math.sin(t), math.cos(t))
+
+
+@njit(cache=True)
+def omni_motion_kernel(p, bearing0, trans, rot, sdt, sdr, sds, g):
+    """Omnidirectional motion in place (bearing = ``bearing0 + yaw`` per particle)."""
+    for i in range(p.shape[0]):
+        b = bearing0 + p[i, 2]
+        cb, sb = math.cos(b), math.sin(b)
+        t_hat = trans + sdt * g[0, i]
+        r_hat = rot + sdr * g[1, i]
+        s_hat = sds * g[2, i]
+        p[i, 0] += t_hat * cb + s_hat * sb
+        p[i, 1] += t_hat * sb - s_hat * cb
+        t = p[i, 2] + r_hat
+        p[i, 2] = math.atan2(math.sin(t), math.cos(t))
+
+
+@njit(cache=True)
+def _find(parent, i):
+    while parent[i] != i:
+        parent[i] = parent[parent[i]]
+        i = parent[i]
+    return i
+
+
+@njit(cache=True)
+def bin_clusters_kernel(keys, out):
+    """Connected components (26-neighbourhood) of the distinct bins ``keys`` (K, 3) int64,
+    sorted lexicographically; labels 0.. into ``out`` (K,), returns the count."""
+    k = keys.shape[0]
+    parent = np.arange(k)
+    for i in range(k):
+        for dx in range(-1, 2):
+            for dy in range(-1, 2):
+                for dz in range(-1, 2):
+                    if dx == 0 and dy == 0 and dz == 0:
+                        continue
+                    a, b, c = keys[i, 0] + dx, keys[i, 1] + dy, keys[i, 2] + dz
+                    lo, hi = 0, k
+                    while lo < hi:  # binary search for (a, b, c)
+                        mid = (lo + hi) // 2
+                        m0, m1, m2 = keys[mid, 0], keys[mid, 1], keys[mid, 2]
+                        if m0 < a or (m0 == a and (m1 < b or (m1 == b and m2 < c))):
+                            lo = mid + 1
+                        else:
+                            hi = mid
+                    if lo < k and keys[lo, 0] == a and keys[lo, 1] == b and keys[lo, 2] == c:
+                        ri, rj = _find(parent, i), _find(parent, lo)
+                        if ri != rj:
+                            parent[max(ri, rj)] = min(ri, rj)
+    n = 0
+    lab = np.full(k, -1)
+    for i in range(k):
+        r = _find(parent, i)
+        if lab[r] < 0:
+            lab[r] = n
+            n += 1
+        out[i] = lab[r]
+    return n

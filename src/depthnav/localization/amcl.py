@@ -39,7 +39,7 @@ from depthnav.localization.amcl_models import (
     MOTION_MODELS,
     AmclMap,
     beam_select,
-    sample_motion,
+    motion_parameters,
     sensor_poses_in_grid,
 )
 
@@ -377,8 +377,7 @@ class Amcl:
         if not (moved or self._force):
             return False
         if moved:
-            self.particles = sample_motion(self.particles, odo, delta, cfg.robot_model_type,
-                                           cfg.alphas, self.rng)
+            self._move(odo, delta)
         self._last_odom = odo.copy()
         self._force = False
         weighted = False
@@ -394,6 +393,18 @@ class Amcl:
         if self.estimate is not None:
             self.jumps.check(t_s, self.estimate.pose, odo)
         return True
+
+    def _move(self, odo: F64, delta: F64) -> None:
+        """The motion model, compiled (same draws and numbers as ``sample_motion``)."""
+        cfg = self.cfg
+        kind, prm = motion_parameters(odo, delta, cfg.robot_model_type, cfg.alphas)
+        p = np.ascontiguousarray(self.particles, dtype=np.float64)
+        g = self.rng.standard_normal((3, p.shape[0]))
+        if kind == "diff":
+            K.diff_motion_kernel(p, *prm, g)
+        else:
+            K.omni_motion_kernel(p, *prm, g)
+        self.particles = p
 
     def likelihoods(self, scan: Any, laser_pose: Sequence[float],
                     particles: ArrayLike | None = None) -> F64:
@@ -492,23 +503,16 @@ class Amcl:
 
     def _estimate(self) -> None:
         """Weighted mean of the heaviest cluster (26-connected occupied histogram bins)."""
-        from scipy.ndimage import label  # scipy: a core dependency
-
         p, w = self.particles, self.weights
-        keys = _bin_keys(p)
-        lo = keys.min(axis=0)
-        span = keys.max(axis=0) - lo + 1
-        if int(np.prod(span)) <= 4_000_000:
-            occ = np.zeros(tuple(int(s) for s in span), dtype=bool)
-            kk = keys - lo
-            occ[kk[:, 0], kk[:, 1], kk[:, 2]] = True
-            lab, nlab = label(occ, structure=np.ones((3, 3, 3), dtype=bool))
-            pl = lab[kk[:, 0], kk[:, 1], kk[:, 2]]
-            cw = np.bincount(pl, weights=w, minlength=nlab + 1)
-            best = int(np.argmax(cw))
-            sel = pl == best
-        else:  # pathological spread: the whole set
-            sel = np.ones(p.shape[0], dtype=bool)
+        codes = _bin_codes(p)
+        uniq, inv = np.unique(codes, return_inverse=True)
+        keys = np.column_stack([(uniq >> 42) & 0x1FFFFF, (uniq >> 21) & 0x1FFFFF,
+                                uniq & 0x1FFFFF]).astype(np.int64)
+        lab = np.empty(keys.shape[0], dtype=np.int64)
+        nlab = K.bin_clusters_kernel(keys, lab)
+        pl = lab[inv.reshape(-1)]
+        cw = np.bincount(pl, weights=w, minlength=nlab)
+        sel = pl == int(np.argmax(cw))
         ws = w[sel]
         tw = float(ws.sum())
         if tw <= 0:

@@ -45,6 +45,8 @@ __all__ = [
     "MOTION_MODELS",
     "beam_model_numpy",
     "beam_select",
+    "cluster_labels_numpy",
+    "motion_parameters",
     "likelihood_field_numpy",
     "likelihood_field_prob_numpy",
     "sample_motion",
@@ -247,17 +249,16 @@ def beam_model_numpy(poses_g: F64, ranges: F64, angles: F64, amap: AmclMap, z_hi
     return 1.0 + np.sum(pz ** 3, axis=1)
 
 
-def sample_motion(particles: F64, odom_pose: F64, delta: F64, model: str,
-                  alphas: tuple[float, float, float, float, float],
-                  rng: np.random.Generator) -> F64:
-    """Move particles ``(N, 3)`` by the odometry ``delta = odom_pose - old_odom_pose``
-    (odom frame, yaw as an angle difference) under ``model`` (see MOTION_MODELS)."""
+def motion_parameters(odom_pose: F64, delta: F64, model: str,
+                      alphas: tuple[float, float, float, float, float]
+                      ) -> tuple[str, tuple[float, ...]]:
+    """The per-update numbers of a motion model: ``("diff", (rot1, trans, rot2, sd_rot1,
+    sd_trans, sd_rot2))`` or ``("omni", (bearing0, trans, rot, sd_trans, sd_rot,
+    sd_strafe))`` (bearing0: the odometry's bearing of motion relative to its old heading)."""
     kind = MOTION_MODELS.get(model)
     if kind is None:
         raise ConfigError(f"robot_model_type {model!r} unknown; one of {', '.join(MOTION_MODELS)}")
     a1, a2, a3, a4, a5 = alphas
-    p = np.array(particles, dtype=np.float64, copy=True).reshape(-1, 3)
-    n = p.shape[0]
     old_yaw = float(odom_pose[2]) - float(delta[2])
     dx, dy, dth = float(delta[0]), float(delta[1]), float(delta[2])
     trans = math.hypot(dx, dy)
@@ -271,7 +272,31 @@ def sample_motion(particles: F64, odom_pose: F64, delta: F64, model: str,
         v2 = a1 * n2 * n2 + a2 * trans * trans
         if kind == "diff-corrected":
             v1, vt, v2 = math.sqrt(v1), math.sqrt(vt), math.sqrt(v2)
-        g = rng.standard_normal((3, n))
+        return "diff", (rot1, trans, rot2, v1, vt, v2)
+    if kind == "omni-corrected":
+        sd_t = math.sqrt(a3 * trans * trans + a4 * dth * dth)
+        sd_r = math.sqrt(a1 * dth * dth + a2 * trans * trans)
+        sd_s = math.sqrt(a4 * dth * dth + a5 * trans * trans)
+    else:
+        sd_t = a3 * trans * trans + a1 * dth * dth
+        sd_r = a4 * dth * dth + a2 * trans * trans
+        sd_s = a1 * dth * dth + a5 * trans * trans
+    bearing0 = float(_angle_diff(math.atan2(dy, dx), old_yaw))
+    return "omni", (bearing0, trans, dth, sd_t, sd_r, sd_s)
+
+
+def sample_motion(particles: F64, odom_pose: F64, delta: F64, model: str,
+                  alphas: tuple[float, float, float, float, float],
+                  rng: np.random.Generator, normals: F64 | None = None) -> F64:
+    """Move particles ``(N, 3)`` by the odometry ``delta = odom_pose - old_odom_pose``
+    (odom frame, yaw as an angle difference) under ``model`` (see MOTION_MODELS); NumPy
+    reference.  ``normals`` (3, N): the standard-normal draws (else drawn from ``rng``)."""
+    kind, prm = motion_parameters(odom_pose, delta, model, alphas)
+    p = np.array(particles, dtype=np.float64, copy=True).reshape(-1, 3)
+    n = p.shape[0]
+    g = rng.standard_normal((3, n)) if normals is None else normals
+    if kind == "diff":
+        rot1, trans, rot2, v1, vt, v2 = prm
         r1 = _angle_diff(rot1, v1 * g[0])
         tr = trans - vt * g[1]
         r2 = _angle_diff(rot2, v2 * g[2])
@@ -279,17 +304,9 @@ def sample_motion(particles: F64, odom_pose: F64, delta: F64, model: str,
         p[:, 1] += tr * np.sin(p[:, 2] + r1)
         p[:, 2] += r1 + r2
     else:
-        if kind == "omni-corrected":
-            sd_t = math.sqrt(a3 * trans * trans + a4 * dth * dth)
-            sd_r = math.sqrt(a1 * dth * dth + a2 * trans * trans)
-            sd_s = math.sqrt(a4 * dth * dth + a5 * trans * trans)
-        else:
-            sd_t = a3 * trans * trans + a1 * dth * dth
-            sd_r = a4 * dth * dth + a2 * trans * trans
-            sd_s = a1 * dth * dth + a5 * trans * trans
-        bearing = float(_angle_diff(math.atan2(dy, dx), old_yaw)) + p[:, 2]
+        bearing0, trans, dth, sd_t, sd_r, sd_s = prm
+        bearing = bearing0 + p[:, 2]
         cb, sb = np.cos(bearing), np.sin(bearing)
-        g = rng.standard_normal((3, n))
         t_hat = trans + sd_t * g[0]
         r_hat = dth + sd_r * g[1]
         s_hat = sd_s * g[2]
@@ -298,3 +315,19 @@ def sample_motion(particles: F64, odom_pose: F64, delta: F64, model: str,
         p[:, 2] += r_hat
     p[:, 2] = _angle_diff(p[:, 2], 0.0)
     return p
+
+
+def cluster_labels_numpy(keys: NDArray[np.int64]) -> NDArray[np.int64]:
+    """Connected components (26-neighbourhood) of distinct bins ``keys`` (K, 3), labelled
+    0.. in order of first appearance (scipy.ndimage.label on the bins' bounding box)."""
+    from scipy.ndimage import label  # scipy: a core dependency
+
+    lo = keys.min(axis=0)
+    kk = keys - lo
+    occ = np.zeros(tuple(int(v) + 1 for v in kk.max(axis=0)), dtype=bool)
+    occ[kk[:, 0], kk[:, 1], kk[:, 2]] = True
+    lab, _ = label(occ, structure=np.ones((3, 3, 3), dtype=bool))
+    raw = lab[kk[:, 0], kk[:, 1], kk[:, 2]]
+    _, first, inv = np.unique(raw, return_index=True, return_inverse=True)
+    order = np.argsort(np.argsort(first))
+    return order[inv].astype(np.int64)
