@@ -50,3 +50,20 @@ def test_localizers_follow_the_robot():
                                        start[1] + s * odo[0] + c * odo[1]], atol=1e-3)
     assert e["ukf"][:, 0].max() < 0.3 and e["ukf"][:, 1].max() < math.radians(5)
     assert e["amcl"][:, 0].mean() < 0.15 and not locs["amcl"].jumps
+
+
+def test_factory_plugs_into_run_navigation_shape():
+    import pytest
+
+    from depthnav.core.errors import ConfigError
+    from depthnav.localization.sim_localizers import localizer_factory
+
+    scene = load_scene("table_room")
+    sim = RobotSim(robot_preset("remedi"), scene, tuple(scene.start), seed=1)
+    loc = localizer_factory("amcl")(sim, tuple(scene.start))
+    for k in range(100):
+        sim.step(0.2, 0.1, 0.02)
+        p = loc.pose((k + 1) * 0.02)
+    assert math.hypot(p[0] - sim.pose[0], p[1] - sim.pose[1]) < 0.15
+    with pytest.raises(ConfigError, match="localizer must be one of"):
+        localizer_factory("gps")

@@ -36,7 +36,8 @@ from depthnav.localization.fusion import (
 )
 from depthnav.localization.odometry import OdometryConfig, WheelOdometry
 
-__all__ = ["AmclLocalizer", "FusionLocalizer", "WheelOdometryLocalizer"]
+__all__ = ["LOCALIZER_NAMES", "AmclLocalizer", "FusionLocalizer", "WheelOdometryLocalizer",
+           "gmapping_like_map", "localizer_factory"]
 
 
 class _OdomTracker:
@@ -210,3 +211,41 @@ class AmclLocalizer:
     @property
     def jumps(self) -> list[Any]:
         return self.amcl.jumps.events
+
+
+#: names accepted by :func:`localizer_factory` (the navigator's ``--localizer`` values
+#: beyond ``ground_truth``, which stays nav's own)
+LOCALIZER_NAMES = ("odometry", "ekf", "ukf", "amcl", "amcl2")
+
+
+def gmapping_like_map(scene: Any, spec: Any, resolution_m: float = 0.05) -> Any:
+    """The map AMCL gets in the simulator: the scene cut at the laser's height (the robot's
+    whole height band without a laser), as a gmapping map of the laser would be."""
+    from depthnav.sim import rasterize_scene
+
+    if spec.laser is not None:
+        return rasterize_scene(scene, resolution_m, spec.laser.z_m, spec.laser.z_m)
+    return rasterize_scene(scene, resolution_m, spec.ground_clearance_m, spec.height_m)
+
+
+def localizer_factory(name: str, grid: Any = None, amcl: AmclConfig | None = None,
+                      seed: int = 0) -> Any:
+    """A ``(sim, start) -> localizer`` callable, the shape of
+    ``run_navigation(..., localizer=...)``: ``odometry``, ``ekf`` / ``ukf`` (odometry + IMU,
+    tapping ``sim.step``), ``amcl`` (laser, thesis preset with depthnav's motion noise) or
+    ``amcl2`` (converted depth scan).  ``grid``: AMCL's map (default
+    :func:`gmapping_like_map` of the simulator's scene)."""
+    if name not in LOCALIZER_NAMES:
+        raise ConfigError(f"localizer must be one of {', '.join(LOCALIZER_NAMES)}, got {name!r}")
+
+    def make(sim: Any, start: Sequence[float]) -> Any:
+        if name == "odometry":
+            return WheelOdometryLocalizer(sim, start)
+        if name in ("ekf", "ukf"):
+            return FusionLocalizer(sim, start, name, tap_steps=True)
+        g = grid if grid is not None else gmapping_like_map(sim.scene, sim.spec)
+        cfg = amcl or AmclConfig.depthnav(seed=seed)
+        return AmclLocalizer(sim, start, g, cfg, ("scan",) if name == "amcl" else ("scan2",),
+                             10.0 if name == "amcl" else 5.0, seed=seed)
+
+    return make
