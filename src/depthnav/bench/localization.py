@@ -9,6 +9,9 @@ Cases (Willow Garage map, ``../shared/data/maps/willow/willow-full.yaml``, 0.1 m
 * the sensor model alone, compiled kernel vs the NumPy reference;
 * the first global-localization update with 20 000 particles;
 * EKF and UKF predict + update (15 states, an odometry twist of 3 entries);
+* global localization from 5000 uniform particles and recovery from a kidnapping
+  (``recovery_alpha_slow`` 0.001 / ``_fast`` 0.1) on the experiment's corridor loop, the robot
+  driving along it; the time column is the wall time per trial;
 * covariance robustness: random predict / update steps with robot_localization's default
   alpha 1e-3, counting non-finite or non-positive-definite covariances.
 
@@ -39,6 +42,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--repeats", type=int, default=30, help="timed runs per case (30)")
     p.add_argument("--pd-steps", type=int, default=20000,
                    help="random UKF steps of the robustness check (20000)")
+    p.add_argument("--trials", type=int, default=4,
+                   help="global-localization / kidnapping trials (4; 0 skips them)")
 
 
 def _default_map() -> Path:
@@ -96,7 +101,66 @@ def _numpy_filter_update(parts, weights, odom, delta, scan, amap, cfg, rng):
     return p, np.average(p[:, :2], axis=0)
 
 
-def measure(map_path: Path, repeats: int, pd_steps: int) -> list[tuple[str, float, float, str]]:
+def _loop_pose(path: np.ndarray, s_m: float) -> np.ndarray:
+    """Pose at arc length ``s_m`` along the closed polyline ``path`` (heading along it)."""
+    seg = np.diff(path, axis=0)
+    lens = np.hypot(seg[:, 0], seg[:, 1])
+    s_m = s_m % float(lens.sum())
+    i = int(np.searchsorted(np.cumsum(lens), s_m, side="right"))
+    i = min(i, len(lens) - 1)
+    s0 = float(np.cumsum(lens)[i] - lens[i])
+    d = seg[i] / lens[i]
+    xy = path[i] + d * (s_m - s0)
+    return np.array([xy[0], xy[1], math.atan2(d[1], d[0])])
+
+
+def _trials(n: int, seed: int = 0) -> tuple[int, int, list[int], list[int]]:
+    """Global localization from uniform particles (5000) and recovery from a kidnapping on
+    the corridor loop of ``depthnav experiment localization``: the robot drives along the
+    loop, 0.25 m per update, exact odometry, scans ray cast on the map; converged = estimate
+    within 0.5 m and 0.3 rad within 100 updates."""
+    from depthnav.apps.localization_experiment import corridor_loop_grid, loop_waypoints
+    from depthnav.geometry.se2 import between, compose
+    from depthnav.localization.amcl import Amcl, AmclConfig
+    from depthnav.localization.amcl_models import AmclMap
+
+    amap = AmclMap.from_grid(corridor_loop_grid(), 2.0)
+    path = loop_waypoints()
+    rng = np.random.default_rng(seed)
+
+    def run(am, s0: float, odom0: np.ndarray) -> tuple[int | None, np.ndarray]:
+        prev_truth = _loop_pose(path, s0)
+        odom = odom0.copy()
+        for k in range(100):
+            truth = _loop_pose(path, s0 + 0.25 * (k + 1))
+            odom = compose(odom, between(prev_truth, truth))
+            prev_truth = truth
+            am.update(odom, [(_scan_at(amap, truth, 240), (0.0, 0.0, 0.0))])
+            e = am.pose_at(odom)
+            if math.hypot(e[0] - truth[0], e[1] - truth[1]) < 0.5 and \
+                    abs(math.remainder(e[2] - truth[2], 2 * math.pi)) < 0.3:
+                return k + 1, odom
+        return None, odom
+
+    g_ok, k_ok, g_n, k_n = 0, 0, [], []
+    for i in range(n):
+        cfg = AmclConfig(min_particles=500, max_particles=5000, max_beams=60,
+                         laser_max_range_m=-1.0, update_min_d_m=0.2, update_min_a_rad=0.2,
+                         recovery_alpha_slow=0.001, recovery_alpha_fast=0.1, seed=seed + i)
+        am = Amcl(cfg, amap, global_localization=True)
+        r, odom = run(am, float(rng.uniform(0, 96)), np.zeros(3))
+        if r is not None:
+            g_ok += 1
+            g_n.append(r)
+            r2, _ = run(am, float(rng.uniform(0, 96)), odom)  # teleported, odometry unaware
+            if r2 is not None:
+                k_ok += 1
+                k_n.append(r2)
+    return g_ok, k_ok, g_n, k_n
+
+
+def measure(map_path: Path, repeats: int, pd_steps: int, trials: int = 4
+            ) -> list[tuple[str, float, float, str]]:
     from depthnav.io.map_server import load_map
     from depthnav.localization.amcl import Amcl, AmclConfig
     from depthnav.localization.amcl_models import (
@@ -156,6 +220,14 @@ def measure(map_path: Path, repeats: int, pd_steps: int) -> list[tuple[str, floa
         ts.append(time.perf_counter() - t0)
     rows.append(("AMCL first global update, 20000 particles", float(np.median(ts)),
                  float(np.percentile(ts, 10)), "target <= 50 ms"))
+    if trials > 0:
+        t0 = time.perf_counter()
+        g_ok, k_ok, g_n, k_n = _trials(trials)
+        el = (time.perf_counter() - t0) / trials
+        rows.append((f"global localization, 5000 particles: {g_ok} of {trials} converged "
+                     f"(updates {g_n})", el, el, "target 4 of 4"))
+        rows.append((f"kidnapped robot: {k_ok} of {g_ok} recovered within 100 updates "
+                     f"(updates {k_n})", el, el, "target 4 of 4"))
     # Kalman filters
     R = np.eye(3) * 0.01
     idx = np.array([6, 7, 11])
@@ -205,7 +277,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"machine: {platform.platform()}, {platform.processor() or platform.machine()}, "
           f"python {platform.python_version()}, numpy {np.__version__}, numba {numba.__version__}")
     print("note: wall-clock on a shared 2-core machine; figures are slower than idle")
-    rows = measure(Path(map_path), args.repeats, args.pd_steps)
+    rows = measure(Path(map_path), args.repeats, args.pd_steps, args.trials)
     print(f"{'case':58s} {'median':>10s} {'p10':>10s}  note")
     for name, med, p10, note in rows:
         unit, k = ("us", 1e6) if med < 1e-3 else ("ms", 1e3)
