@@ -300,15 +300,27 @@ def test_motion_kernels_match_numpy(model):
     np.testing.assert_allclose(got, ref, atol=1e-12)
 
 
-def test_bin_clusters_kernel_matches_scipy_label():
+def test_bin_clusters_kernel_matches_brute_force():
     rng = np.random.default_rng(2)
-    keys = np.unique(rng.integers(0, 8, (60, 3)), axis=0)  # sorted lexicographically
+    keys = np.unique(np.column_stack([rng.integers(0, 8, 80), rng.integers(0, 8, 80),
+                                      rng.integers(-18, 18, 80)]), axis=0)
     lab = np.empty(keys.shape[0], dtype=np.int64)
-    n = K.bin_clusters_kernel(keys, lab)
-    ref = cluster_labels_numpy(keys)
+    n = K.bin_clusters_kernel(keys, 36, lab)
+    ref = cluster_labels_numpy(keys, 36)
     assert n == ref.max() + 1
     np.testing.assert_array_equal(lab, ref)
-    # two bins touching at a corner are one cluster, two bins two apart are not
-    two = np.array([[0, 0, 0], [1, 1, 1], [3, 3, 3]])
-    lab = np.empty(3, dtype=np.int64)
-    assert K.bin_clusters_kernel(two, lab) == 2 and lab.tolist() == [0, 0, 1]
+    # corner-touching bins join; two apart do not; yaw bins -18 and 17 are neighbours
+    two = np.array([[0, 0, -18], [0, 0, 17], [1, 1, 16], [3, 3, 3]])
+    two = two[np.lexsort(two.T[::-1])]
+    lab = np.empty(4, dtype=np.int64)
+    assert K.bin_clusters_kernel(two, 36, lab) == 2
+    assert lab.tolist() == [0, 0, 0, 1]
+
+
+def test_estimate_across_pi_is_not_split():
+    grid = room_grid()
+    am = Amcl(AmclConfig(max_particles=2000, min_particles=100, seed=3), grid,
+              initial_pose=(4.0, 2.5, math.pi))
+    am.set_pose((4.0, 2.5, math.pi), (0.01, 0.01, math.radians(6) ** 2))
+    # half the particles at yaw > 170 deg, half < -170 deg: one cluster, mean at pi
+    assert abs(math.remainder(am.estimate.pose[2] - math.pi, 2 * math.pi)) < math.radians(1)

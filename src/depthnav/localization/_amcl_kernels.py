@@ -164,9 +164,11 @@ def _find(parent, i):
 
 
 @njit(cache=True)
-def bin_clusters_kernel(keys, out):
-    """Connected components (26-neighbourhood) of the distinct bins ``keys`` (K, 3) int64,
-    sorted lexicographically; labels 0.. into ``out`` (K,), returns the count."""
+def bin_clusters_kernel(keys, n_yaw, out):
+    """Connected components (26-neighbourhood, the yaw axis periodic with ``n_yaw`` bins
+    numbered ``-n_yaw / 2 .. n_yaw / 2 - 1``) of the distinct bins ``keys`` (K, 3) int64,
+    sorted lexicographically; labels 0.. (order of first bin) into ``out``; returns the
+    count."""
     k = keys.shape[0]
     parent = np.arange(k)
     for i in range(k):
@@ -176,6 +178,10 @@ def bin_clusters_kernel(keys, out):
                     if dx == 0 and dy == 0 and dz == 0:
                         continue
                     a, b, c = keys[i, 0] + dx, keys[i, 1] + dy, keys[i, 2] + dz
+                    if c >= n_yaw // 2:
+                        c -= n_yaw
+                    elif c < -(n_yaw // 2):
+                        c += n_yaw
                     lo, hi = 0, k
                     while lo < hi:  # binary search for (a, b, c)
                         mid = (lo + hi) // 2

@@ -57,6 +57,7 @@ F64 = NDArray[np.float64]
 LASER_MODELS = ("likelihood_field", "likelihood_field_prob", "beam")
 BIN_XY_M = 0.5
 BIN_TH_RAD = math.radians(10.0)
+N_YAW_BINS = 36
 
 
 @dataclass(frozen=True)
@@ -206,7 +207,9 @@ def _bin_keys(poses: F64) -> NDArray[np.int64]:
     keys = np.empty((poses.shape[0], 3), dtype=np.int64)
     keys[:, 0] = np.floor(poses[:, 0] / BIN_XY_M)
     keys[:, 1] = np.floor(poses[:, 1] / BIN_XY_M)
-    keys[:, 2] = np.floor(poses[:, 2] / BIN_TH_RAD)
+    # yaw bins -18 .. 17, +pi folded onto -pi
+    keys[:, 2] = (np.floor(poses[:, 2] / BIN_TH_RAD).astype(np.int64) + N_YAW_BINS // 2) \
+        % N_YAW_BINS - N_YAW_BINS // 2
     return keys
 
 
@@ -502,14 +505,17 @@ class Amcl:
             self.w_slow = self.w_fast = 0.0
 
     def _estimate(self) -> None:
-        """Weighted mean of the heaviest cluster (26-connected occupied histogram bins)."""
+        """Weighted mean of the heaviest cluster (26-connected occupied histogram bins).
+
+        Unlike amcl's kd-tree, the yaw axis wraps: a cloud straddling +-pi stays one cluster
+        (amcl splits it and reports half of it, a heading error of about half the spread)."""
         p, w = self.particles, self.weights
         codes = _bin_codes(p)
         uniq, inv = np.unique(codes, return_inverse=True)
         keys = np.column_stack([(uniq >> 42) & 0x1FFFFF, (uniq >> 21) & 0x1FFFFF,
-                                uniq & 0x1FFFFF]).astype(np.int64)
+                                uniq & 0x1FFFFF]).astype(np.int64) - (1 << 20)
         lab = np.empty(keys.shape[0], dtype=np.int64)
-        nlab = K.bin_clusters_kernel(keys, lab)
+        nlab = K.bin_clusters_kernel(keys, N_YAW_BINS, lab)
         pl = lab[inv.reshape(-1)]
         cw = np.bincount(pl, weights=w, minlength=nlab)
         sel = pl == int(np.argmax(cw))

@@ -317,17 +317,25 @@ def sample_motion(particles: F64, odom_pose: F64, delta: F64, model: str,
     return p
 
 
-def cluster_labels_numpy(keys: NDArray[np.int64]) -> NDArray[np.int64]:
-    """Connected components (26-neighbourhood) of distinct bins ``keys`` (K, 3), labelled
-    0.. in order of first appearance (scipy.ndimage.label on the bins' bounding box)."""
-    from scipy.ndimage import label  # scipy: a core dependency
-
-    lo = keys.min(axis=0)
-    kk = keys - lo
-    occ = np.zeros(tuple(int(v) + 1 for v in kk.max(axis=0)), dtype=bool)
-    occ[kk[:, 0], kk[:, 1], kk[:, 2]] = True
-    lab, _ = label(occ, structure=np.ones((3, 3, 3), dtype=bool))
-    raw = lab[kk[:, 0], kk[:, 1], kk[:, 2]]
-    _, first, inv = np.unique(raw, return_index=True, return_inverse=True)
-    order = np.argsort(np.argsort(first))
-    return order[inv].astype(np.int64)
+def cluster_labels_numpy(keys: NDArray[np.int64], n_yaw: int = 36) -> NDArray[np.int64]:
+    """Connected components of distinct bins ``keys`` (K, 3): neighbours differ by at most
+    one bin on each axis, the yaw axis periodic with ``n_yaw`` bins; labels 0.. in order of
+    the first bin (brute force over all pairs, O(K^2))."""
+    k = np.asarray(keys, dtype=np.int64).reshape(-1, 3)
+    d = np.abs(k[:, None, :] - k[None, :, :])
+    d[..., 2] = np.minimum(d[..., 2], n_yaw - d[..., 2])
+    adj = np.all(d <= 1, axis=2)
+    lab = np.full(k.shape[0], -1, dtype=np.int64)
+    n = 0
+    for i in range(k.shape[0]):
+        if lab[i] >= 0:
+            continue
+        stack = [i]
+        lab[i] = n
+        while stack:
+            j = stack.pop()
+            for m in np.flatnonzero(adj[j] & (lab < 0)):
+                lab[m] = n
+                stack.append(int(m))
+        n += 1
+    return lab
