@@ -12,6 +12,10 @@ import numpy as np
 
 __all__ = ["plot_localization_errors"]
 
+#: one colour per method in every panel
+COLORS = {"odom": "tab:blue", "madgwick": "tab:olive", "ukf": "tab:orange",
+          "amcl": "tab:green", "amcl_dn": "tab:red", "amcl2": "tab:purple"}
+
 
 def plot_localization_errors(runs: Sequence[Any], path: str | Path) -> Path:
     """``runs``: objects with ``robot``, ``seed``, ``t_s`` (T,) and ``errors`` {method: (T, 2)
@@ -29,9 +33,10 @@ def plot_localization_errors(runs: Sequence[Any], path: str | Path) -> Path:
     for j, robot in enumerate(robots):
         run = next(r for r in runs if r.robot == robot)
         for m, e in run.errors.items():
+            c = COLORS.get(m)
             if np.isfinite(e[:, 0]).any():
-                axes[0, j].plot(run.t_s, e[:, 0], lw=1, label=m)
-            axes[1, j].plot(run.t_s, np.degrees(e[:, 1]), lw=1, label=m)
+                axes[0, j].plot(run.t_s, e[:, 0], lw=1, label=m, color=c)
+            axes[1, j].plot(run.t_s, np.degrees(e[:, 1]), lw=1, label=m, color=c)
         axes[0, j].set_title(f"{robot}, seed {run.seed}: {run.distance_m:.0f} m driven")
         axes[0, j].set_ylabel("position error (m)")
         axes[0, j].set_yscale("log")
@@ -39,6 +44,7 @@ def plot_localization_errors(runs: Sequence[Any], path: str | Path) -> Path:
         axes[1, j].set_xlabel("time (s)")
         axes[0, j].axhline(0.5, color="grey", ls=":", lw=0.8)
         axes[0, j].legend(fontsize=8, loc="upper left")
+        axes[1, j].legend(fontsize=8, loc="upper left")
     fig.tight_layout()
     out = Path(path)
     with atomic_path(out) as tmp:
