@@ -113,3 +113,31 @@ def test_fusion_differential_odometry_gives_velocity():
     assert outs[-1].state[6] == pytest.approx(0.5, abs=0.02)
     # x lags the truth (the velocity starts at 0 with initial covariance 1e-9) but follows
     assert 0.7 * 2.95 < outs[-1].state[0] < 2.95
+
+
+@pytest.mark.parametrize("cls", [EKF, UKF])
+@pytest.mark.parametrize("two_d", [False, True])
+def test_compiled_steps_match_numpy_reference(cls, two_d):
+    """A well-observed run (pose and twist fused every step, random extra entries): the
+    compiled steps equal the NumPy reference."""
+    a, b = cls(two_d_mode=two_d), cls(two_d_mode=two_d, compiled=False)
+    rng = np.random.default_rng(17)
+    truth = np.zeros(STATE_SIZE)
+    for _ in range(300):
+        dt = float(rng.uniform(1e-3, 0.1))
+        a.predict(dt)
+        b.predict(dt)
+        extra = rng.choice(np.arange(12, 15), size=int(rng.integers(0, 3)), replace=False)
+        idx = np.sort(np.concatenate([np.arange(12), extra]))
+        z = truth[idx] + rng.normal(0, 0.1, idx.size)
+        A = rng.normal(0, 1, (idx.size, idx.size))
+        R = A @ A.T * 1e-3 + np.eye(idx.size) * 1e-2
+        thr = 3.0 if rng.random() < 0.3 else math.inf
+        assert a.update(idx, z, R, thr) == b.update(idx, z, R, thr)
+        np.testing.assert_allclose(a.x, b.x, rtol=1e-6, atol=1e-9)
+        np.testing.assert_allclose(a.P, b.P, rtol=1e-6, atol=1e-9)
+
+
+def test_reference_path_stays_pd():
+    f = UKF(compiled=False)
+    _random_walk(f, np.random.default_rng(5), 500)

@@ -85,6 +85,16 @@ def ensure_pd(P: F64) -> F64:
             floor *= 10.0
 
 
+def _lapack_checked(P: F64) -> F64:
+    """``P`` if LAPACK factorises it, else its eigenvalue repair (the compiled kernels'
+    own check can pass a matrix at the edge that LAPACK refuses)."""
+    try:
+        np.linalg.cholesky(P)
+        return P
+    except np.linalg.LinAlgError:
+        return ensure_pd(P)
+
+
 def bound_covariance(P: F64) -> F64:
     """Scale rows and columns whose variance exceeds ``COV_MAX`` down to it: ``S P S`` with
     a positive diagonal ``S`` (a congruence, so positive definiteness is kept)."""
@@ -144,6 +154,8 @@ class _Base:
     process_noise: F64 = field(default_factory=lambda: DEFAULT_PROCESS_NOISE.copy())
     initial_covariance: F64 = field(default_factory=lambda: np.eye(STATE_SIZE) * 1e-9)
     two_d_mode: bool = False
+    #: use the compiled steps (``_kalman_kernels``); False runs the NumPy reference
+    compiled: bool = True
 
     def __post_init__(self) -> None:
         for name in ("process_noise", "initial_covariance"):
@@ -202,6 +214,22 @@ class _Base:
         d = np.diag(R).copy()
         np.fill_diagonal(R, np.where(d < 1e-9, 1e-9, d))
         R = ensure_pd(R)
+        if self.compiled:
+            from depthnav.localization import _kalman_kernels as KK
+
+            xo, Po = np.empty(STATE_SIZE), np.empty((STATE_SIZE, STATE_SIZE))
+            thr2 = rejection_threshold ** 2 if math.isfinite(rejection_threshold) else math.inf
+            st = KK.joseph_update(self.x, self.P, idx, z, R, thr2, self.two_d_mode, xo, Po)
+            if st == 0:
+                self.x, self.P = xo, _lapack_checked(Po)
+                return True
+            if st == 1:
+                self.rejected += 1
+                return False
+        return self._update_reference(idx, z, R, rejection_threshold)
+
+    def _update_reference(self, idx: np.ndarray, z: F64, R: F64,
+                          rejection_threshold: float) -> bool:
         y = z - self.x[idx]
         ang = np.isin(idx, ANGLE_INDICES)
         y[ang] = _wrap(y[ang])
@@ -245,6 +273,14 @@ class EKF(_Base):
     def predict(self, dt: float) -> None:
         if dt <= 0:
             return
+        if self.compiled:
+            from depthnav.localization import _kalman_kernels as KK
+
+            xo, Po = np.empty(STATE_SIZE), np.empty((STATE_SIZE, STATE_SIZE))
+            if KK.ekf_predict(self.x, self.P, self.process_noise, float(dt),
+                              self.jacobian_step, self.two_d_mode, xo, Po):
+                self.x, self.P = xo, _lapack_checked(Po)
+                return
         F = self.jacobian(dt)
         self.x = transfer(self.x, dt)[0]
         self.P = ensure_pd(bound_covariance(F @ self.P @ F.T + self._process_noise(dt)))
@@ -278,6 +314,14 @@ class UKF(_Base):
     def predict(self, dt: float) -> None:
         if dt <= 0:
             return
+        if self.compiled:
+            from depthnav.localization import _kalman_kernels as KK
+
+            xo, Po = np.empty(STATE_SIZE), np.empty((STATE_SIZE, STATE_SIZE))
+            if KK.ukf_predict(self.x, self.P, self.process_noise, float(dt), self._c,
+                              self._w, self._wm, self.two_d_mode, xo, Po):
+                self.x, self.P = xo, _lapack_checked(Po)
+                return
         L = np.linalg.cholesky(self.P) * math.sqrt(self._c)
         X = np.vstack([self.x, self.x + L.T, self.x - L.T])
         Y = transfer(X, dt)
