@@ -50,6 +50,8 @@ STATE_NAMES = ("x", "y", "z", "roll", "pitch", "yaw", "vx", "vy", "vz", "vroll",
 ANGLE_INDICES = (3, 4, 5)
 #: entries two_d_mode holds at zero: z, roll, pitch, vz, vroll, vpitch, az
 TWO_D_INDICES = (2, 3, 4, 8, 9, 10, 14)
+_TWO_D_MASK = np.zeros(15, dtype=bool)
+_TWO_D_MASK[list(TWO_D_INDICES)] = True
 #: variance the two_d_mode entries are held at
 TWO_D_VARIANCE = 1e-9
 #: robot_localization's default process_noise_covariance diagonal
@@ -198,21 +200,21 @@ class _Base:
         ``R``).  Returns False when the Mahalanobis distance exceeds the threshold (then the
         state is unchanged), True otherwise."""
         idx = np.asarray(indices, dtype=np.int64).reshape(-1)
-        if self.two_d_mode:
-            keep = ~np.isin(idx, TWO_D_INDICES)
-            idx = idx[keep]
-            z = np.asarray(z, dtype=np.float64).reshape(-1)[keep]
-            R = np.asarray(R, dtype=np.float64)[np.ix_(keep, keep)]
-        if idx.size == 0:
-            return True
         z = np.asarray(z, dtype=np.float64).reshape(-1)
         R = np.asarray(R, dtype=np.float64).reshape(idx.size, idx.size)
-        if not (np.all(np.isfinite(z)) and np.all(np.isfinite(R))):
+        if self.two_d_mode:
+            keep = ~_TWO_D_MASK[idx]
+            if not keep.all():
+                idx, z, R = idx[keep], z[keep], R[np.ix_(keep, keep)]
+        if idx.size == 0:
+            return True
+        if not (np.isfinite(z).all() and np.isfinite(R).all()):
             raise InputError("a measurement holds NaN or infinite values")
         R = 0.5 * (R + R.T)
         # robot_localization: zero or negative variances become a small epsilon
-        d = np.diag(R).copy()
-        np.fill_diagonal(R, np.where(d < 1e-9, 1e-9, d))
+        d = R.diagonal()
+        if (d < 1e-9).any():
+            np.fill_diagonal(R, np.maximum(d, 1e-9))
         R = ensure_pd(R)
         if self.compiled:
             from depthnav.localization import _kalman_kernels as KK
