@@ -309,6 +309,11 @@ def test_bin_clusters_kernel_matches_brute_force():
     ref = cluster_labels_numpy(keys, 36)
     assert n == ref.max() + 1
     np.testing.assert_array_equal(lab, ref)
+    lab2 = np.empty_like(lab)
+    lo = keys[:, :2].min(axis=0)
+    span = keys[:, :2].max(axis=0) - lo + 1
+    assert K.bin_clusters_dense_kernel(keys, lo[0], lo[1], span[0], span[1], 36, lab2) == n
+    np.testing.assert_array_equal(lab2, ref)
     # corner-touching bins join; two apart do not; yaw bins -18 and 17 are neighbours
     two = np.array([[0, 0, -18], [0, 0, 17], [1, 1, 16], [3, 3, 3]])
     two = two[np.lexsort(two.T[::-1])]

@@ -17,7 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["beam_kernel", "bin_clusters_kernel", "diff_motion_kernel", "lf_kernel",
+__all__ = ["beam_kernel", "bin_clusters_dense_kernel", "bin_clusters_kernel", "diff_motion_kernel", "lf_kernel",
            "lf_prob_beamskip_kernel", "omni_motion_kernel"]
 
 
@@ -192,6 +192,44 @@ def bin_clusters_kernel(keys, n_yaw, out):
                             hi = mid
                     if lo < k and keys[lo, 0] == a and keys[lo, 1] == b and keys[lo, 2] == c:
                         ri, rj = _find(parent, i), _find(parent, lo)
+                        if ri != rj:
+                            parent[max(ri, rj)] = min(ri, rj)
+    n = 0
+    lab = np.full(k, -1)
+    for i in range(k):
+        r = _find(parent, i)
+        if lab[r] < 0:
+            lab[r] = n
+            n += 1
+        out[i] = lab[r]
+    return n
+
+
+@njit(cache=True)
+def bin_clusters_dense_kernel(keys, lo_x, lo_y, nx, ny, n_yaw, out):
+    """:func:`bin_clusters_kernel` with an index grid over the bins' bounding box
+    (``nx`` x ``ny`` x ``n_yaw``) instead of binary searches; same labels."""
+    k = keys.shape[0]
+    grid = np.full((nx, ny, n_yaw), -1, dtype=np.int64)
+    half = n_yaw // 2
+    for i in range(k):
+        grid[keys[i, 0] - lo_x, keys[i, 1] - lo_y, keys[i, 2] + half] = i
+    parent = np.arange(k)
+    for i in range(k):
+        gx, gy, gz = keys[i, 0] - lo_x, keys[i, 1] - lo_y, keys[i, 2] + half
+        for dx in range(-1, 2):
+            ax = gx + dx
+            if ax < 0 or ax >= nx:
+                continue
+            for dy in range(-1, 2):
+                ay = gy + dy
+                if ay < 0 or ay >= ny:
+                    continue
+                for dz in range(-1, 2):
+                    az = (gz + dz) % n_yaw
+                    j = grid[ax, ay, az]
+                    if j >= 0 and j != i:
+                        ri, rj = _find(parent, i), _find(parent, j)
                         if ri != rj:
                             parent[max(ri, rj)] = min(ri, rj)
     n = 0

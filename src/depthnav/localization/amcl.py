@@ -515,7 +515,13 @@ class Amcl:
         keys = np.column_stack([(uniq >> 42) & 0x1FFFFF, (uniq >> 21) & 0x1FFFFF,
                                 uniq & 0x1FFFFF]).astype(np.int64) - (1 << 20)
         lab = np.empty(keys.shape[0], dtype=np.int64)
-        nlab = K.bin_clusters_kernel(keys, N_YAW_BINS, lab)
+        lo = keys[:, :2].min(axis=0)
+        span = keys[:, :2].max(axis=0) - lo + 1
+        if int(span[0]) * int(span[1]) * N_YAW_BINS <= 8_000_000:
+            nlab = K.bin_clusters_dense_kernel(keys, int(lo[0]), int(lo[1]), int(span[0]),
+                                               int(span[1]), N_YAW_BINS, lab)
+        else:
+            nlab = K.bin_clusters_kernel(keys, N_YAW_BINS, lab)
         pl = lab[inv.reshape(-1)]
         cw = np.bincount(pl, weights=w, minlength=nlab)
         sel = pl == int(np.argmax(cw))
