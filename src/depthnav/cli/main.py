@@ -47,6 +47,7 @@ EPILOG = """examples:
   depthnav navigate --scene table_room --robot remedi --goal 4 0 -o run/
   depthnav experiment table
   depthnav localize run.bag --filter amcl --map map.yaml --initial-pose 0 0 0 -o amcl.tum
+  depthnav calibrate-odometry odom.tum --reference ref.tum --track-width 0.5
   depthnav bench scan
 run 'depthnav COMMAND --help' for a command's options."""
 

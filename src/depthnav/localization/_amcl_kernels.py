@@ -17,8 +17,8 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["beam_kernel", "bin_clusters_dense_kernel", "bin_clusters_kernel", "diff_motion_kernel", "lf_kernel",
-           "lf_prob_beamskip_kernel", "omni_motion_kernel"]
+__all__ = ["beam_kernel", "bin_clusters_dense_kernel", "bin_clusters_kernel",
+           "diff_motion_kernel", "lf_kernel", "lf_prob_beamskip_kernel", "omni_motion_kernel"]
 
 
 @njit(cache=True, inline="always")
