@@ -9,6 +9,7 @@ Cases (Willow Garage map, ``../shared/data/maps/willow/willow-full.yaml``, 0.1 m
 * the sensor model alone, compiled kernel vs the NumPy reference;
 * the first global-localization update with 20 000 particles;
 * EKF and UKF predict + update (15 states, an odometry twist of 3 entries);
+* Madgwick: one sample through the Python update, and per sample in a compiled batch;
 * global localization from 5000 uniform particles and recovery from a kidnapping
   (``recovery_alpha_slow`` 0.001 / ``_fast`` 0.1) on the experiment's corridor loop, the robot
   driving along it; the time column is the wall time per trial;
@@ -242,6 +243,24 @@ def measure(map_path: Path, repeats: int, pd_steps: int, trials: int = 4
         med, p10 = _time(kstep, repeats * 20)
         rows.append((f"{name} 15-state predict + update", med, p10,
                      "target <= 50 us" if name == "UKF" else ""))
+    # Madgwick: one sample through the Python update, and the compiled batch over a "bag"
+    from depthnav.localization.madgwick import MadgwickFilter, madgwick_batch
+
+    mf = MadgwickFilter()
+    tk = [0.0]
+
+    def one():
+        tk[0] += 0.01
+        mf.update(tk[0], (0.01, -0.02, 0.1), (0.1, 0.2, 9.8))
+
+    med, p10 = _time(one, repeats * 20)
+    rows.append(("Madgwick, one sample (Python update)", med, p10, "target <= 1 us"))
+    m = 200_000
+    g = np.tile([0.01, -0.02, 0.1], (m, 1))
+    a = np.tile([0.1, 0.2, 9.8], (m, 1))
+    med, p10 = _time(lambda: madgwick_batch([1.0, 0, 0, 0], g, a, 0.01, 0.1), 5)
+    rows.append(("Madgwick, per sample in a 200 000-sample batch", med / m, p10 / m,
+                 "target <= 0.05 us"))
     # robustness
     f = UKF()
     rr = np.random.default_rng(7)
