@@ -143,3 +143,32 @@ def test_errors_exit_2_and_write_nothing(bags, tmp_path, capsys):
     out.write_text("keep\n")
     assert main(["localize", str(bags / "run.bag"), "--filter", "odom", "-o", str(out)]) == 2
     assert out.read_text() == "keep\n"
+
+
+def test_amcl_to_bag_with_tf(bags, tmp_path):
+    from depthnav.geometry.se2 import compose, yaw_from_quaternion
+    from depthnav.io.ros.reader import BagReader
+
+    out = tmp_path / "amcl_out.mcap"
+    assert main(["localize", str(bags / "run.bag"), "--filter", "amcl", "--map",
+                 str(bags / "room.yaml"), "--initial-pose", "6.5", "2.5", "90", "-o", str(out),
+                 "--no-progress"]) == 0
+    with BagReader(out) as r:
+        assert {t: i.count for t, i in r.topics.items()} == {
+            "/localization/odometry": N // 2, "/localization/pose": N // 2, "/tf": N // 2}
+        msgs = {}
+        for conn, _, raw, i in r.messages():
+            msgs.setdefault(conn.topic, []).append(r.deserialize(raw, conn.msgtype))
+    # map -> odom composed with the odometry gives the published pose (REP 105)
+    _, truth = _truth()
+    odom = _odom(truth)[0]
+    tf = msgs["/tf"][-1].transforms[0]
+    assert (tf.header.frame_id, tf.child_frame_id) == ("map", "odom")
+    t_mo = np.array([tf.transform.translation.x, tf.transform.translation.y,
+                     float(yaw_from_quaternion([tf.transform.rotation.x, tf.transform.rotation.y,
+                                                tf.transform.rotation.z, tf.transform.rotation.w]))])
+    pose = msgs["/localization/odometry"][-1].pose.pose
+    k = N - 2  # the last scan
+    np.testing.assert_allclose(compose(t_mo, odom[k])[:2], [pose.position.x, pose.position.y],
+                               atol=1e-6)
+    assert msgs["/localization/pose"][-1].pose.covariance[0] > 0

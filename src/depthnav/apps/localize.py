@@ -33,7 +33,8 @@ from depthnav.io.ros.messages import IMU, LASER_SCAN, ODOMETRY, TF_MESSAGE, stam
 from depthnav.io.ros.reader import BagReader
 from depthnav.io.trajectory import Trajectory
 
-__all__ = ["FILTERS", "LocalizeRequest", "LocalizeResult", "find_topics", "localize_bag"]
+__all__ = ["FILTERS", "LocalizeRequest", "LocalizeResult", "find_topics", "localize_bag",
+           "write_localization_bag"]
 
 log = logging.getLogger(__name__)
 FILTERS = ("odom", "madgwick", "ekf", "ukf", "amcl")
@@ -60,10 +61,16 @@ class LocalizeRequest:
 
 @dataclass
 class LocalizeResult:
+    """The trajectory, the topics used, notes; for a bag output also the frame, planar
+    covariances (N, 3, 3) and (AMCL) the odometry pose at each output (N, 3)."""
+
     trajectory: Trajectory
     topics: dict[str, list[str]]
     notes: list[str] = field(default_factory=list)
     jumps: list[Any] = field(default_factory=list)
+    frame_id: str = "odom"
+    covariances: np.ndarray | None = None
+    odom_poses: np.ndarray | None = None
 
 
 def _check_bag_path(p: Path) -> None:
@@ -158,17 +165,20 @@ def localize_bag(req: LocalizeRequest, progress: Callable[[int], None] | None = 
         scans = find_topics(reader, LASER_SCAN, list(req.scan_topics) or None, f == "amcl",
                             "LaserScan") if f == "amcl" or req.scan_topics else []
         topics = {"odometry": odom, "imu": imu, "scan": scans}
+        frame, cov, odo = "odom", None, None
         if f == "odom":
             traj, notes, jumps = _run_odom(reader, odom, progress), [], []
         elif f == "madgwick":
             traj, notes, jumps = _run_madgwick(reader, imu, req, progress), [], []
+            frame = "odom"
         elif f in ("ekf", "ukf"):
-            traj, notes, jumps = _run_fusion(reader, odom, imu, req, progress)
+            traj, notes, jumps, frame, cov = _run_fusion(reader, odom, imu, req, progress)
         else:
-            traj, notes, jumps = _run_amcl(reader, odom, scans, req, progress)
+            traj, notes, jumps, cov, odo = _run_amcl(reader, odom, scans, req, progress)
+            frame = "map"
     if len(traj) == 0:
         raise InputError(f"the {f} filter produced no pose from {bag}")
-    return LocalizeResult(traj, topics, notes, jumps)
+    return LocalizeResult(traj, topics, notes, jumps, frame, cov, odo)
 
 
 def _run_odom(reader: BagReader, topics: list[str], progress) -> Trajectory:
@@ -291,7 +301,9 @@ def _run_fusion(reader: BagReader, odom: list[str], imu: list[str], req: Localiz
     st = np.array([o.state for o in outs]).reshape(-1, 15)
     quat = _quat_from_rpy(st[:, 3:6])
     notes.append(f"fused {ff.fused} measurements, rejected {ff.rejected}")
-    return Trajectory(t, st[:, 0:3].copy(), quat), notes, []
+    sel = [0, 1, 5]
+    cov = np.array([o.covariance[np.ix_(sel, sel)] for o in outs]).reshape(-1, 3, 3)
+    return Trajectory(t, st[:, 0:3].copy(), quat), notes, [], cfg.world_frame, cov
 
 
 def _quat_from_rpy(rpy: np.ndarray) -> np.ndarray:
@@ -341,7 +353,7 @@ def _run_amcl(reader: BagReader, odom: list[str], scans: list[str], req: Localiz
     op_a = np.array(op).reshape(-1, 3)[order]
     yaw_u = np.unwrap(op_a[:, 2])
     laser_poses: dict[str, tuple[float, float, float]] = {}
-    out_t, out_p = [], []
+    out_t, out_p, out_o, out_c = [], [], [], []
     for conn, _, raw, i in reader.messages(scans):
         m = reader.deserialize(raw, conn.msgtype, conn.topic, i)
         scan = _scan_from_msg(m)
@@ -366,6 +378,8 @@ def _run_amcl(reader: BagReader, odom: list[str], scans: list[str], req: Localiz
         am.update(o, [(scan, lpose)], t_s=t)
         out_t.append(t)
         out_p.append(am.pose_at(o))
+        out_o.append(o)
+        out_c.append(am.estimate.covariance if am.estimate is not None else np.eye(3))
     if not out_t:
         raise InputError("no scan overlaps the odometry in time")
     p = np.array(out_p)
@@ -374,4 +388,43 @@ def _run_amcl(reader: BagReader, odom: list[str], scans: list[str], req: Localiz
     for ev in am.jumps.events:
         notes.append(f"jump at t = {ev.t_s:.3f} s: {ev.distance_m:.2f} m, "
                      f"{math.degrees(ev.angle_rad):.1f} deg")
-    return traj, notes, list(am.jumps.events)
+    return traj, notes, list(am.jumps.events), np.array(out_c), np.array(out_o)
+
+
+def write_localization_bag(path: Path, res: LocalizeResult, force: bool = False) -> dict:
+    """Write ``res`` as a bag (format by extension): nav_msgs/Odometry on
+    ``/localization/odometry`` (``frame_id`` the filter's world frame, child ``base_link``),
+    geometry_msgs/PoseWithCovarianceStamped on ``/localization/pose`` and, for AMCL, the
+    ``map -> odom`` transform on ``/tf`` (REP 105).  Returns the message counts."""
+    from depthnav.geometry.se2 import compose, inverse
+    from depthnav.io.bags import BagWriter
+
+    tr = res.trajectory
+    n = len(tr)
+    cov6 = np.zeros((n, 36))
+    if res.covariances is not None:
+        c = res.covariances
+        for a, ia in enumerate((0, 1, 5)):
+            for b, ib in enumerate((0, 1, 5)):
+                cov6[:, ia * 6 + ib] = c[:, a, b]
+    with BagWriter(path, force=force) as w:
+        f = w.factory
+        pwc_t = f._t["geometry_msgs/msg/PoseWithCovariance"]
+        pwcs_t = f._t["geometry_msgs/msg/PoseWithCovarianceStamped"]
+        for i in range(n):
+            ns = int(round(tr.stamps_s[i] * 1e9))
+            xyz, q = tr.positions_m[i], tr.quaternions_xyzw[i]
+            w.write_msg("/localization/odometry", "nav_msgs/msg/Odometry",
+                        f.odometry(xyz, q, (0, 0, 0), (0, 0, 0), ns, res.frame_id, "base_link",
+                                   pose_cov=cov6[i]), ns)
+            msg = pwcs_t(header=f.header(ns, res.frame_id, "pose"),
+                         pose=pwc_t(pose=f._pose(xyz, q), covariance=cov6[i]))
+            w.write_msg("/localization/pose", "geometry_msgs/msg/PoseWithCovarianceStamped",
+                        msg, ns)
+            if res.odom_poses is not None:
+                p2 = tr.poses_2d()[i]
+                t_mo = compose(p2, inverse(res.odom_poses[i]))
+                w.write_msg("/tf", "tf2_msgs/msg/TFMessage", f.tf_message([f.transform(
+                    "map", "odom", (t_mo[0], t_mo[1], 0.0), quaternion_from_yaw(t_mo[2]),
+                    ns)]), ns)
+        return dict(w.counts)

@@ -45,22 +45,25 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "/scan2)")
     p.add_argument("--laser-pose", nargs=3, type=float, metavar=("X", "Y", "YAW_DEG"),
                    help="laser pose in base_link when the bag has no tf for it")
-    p.add_argument("-o", "--output", required=True, metavar="OUT.tum", type=Path)
+    p.add_argument("-o", "--output", required=True, metavar="OUT", type=Path,
+                   help="TUM trajectory (.tum / .txt) or a bag (.bag, .mcap, .db3, folder): "
+                   "nav_msgs/Odometry, PoseWithCovarianceStamped, tf map -> odom (amcl)")
     p.add_argument("--force", action="store_true", help="overwrite an existing output")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from depthnav.apps.localize import LocalizeRequest, localize_bag
+    from depthnav.apps.localize import LocalizeRequest, localize_bag, write_localization_bag
     from depthnav.core.errors import InputError
     from depthnav.io.atomic import check_writable
     from depthnav.io.trajectory import write_tum
 
     out = check_writable(args.output, force=args.force)
-    if out.suffix.lower() not in (".tum", ".txt"):
-        raise InputError(f"output {out} must be a TUM file (.tum or .txt); bag output is not "
-                         "implemented")
+    as_bag = out.suffix.lower() in (".bag", ".mcap", ".db3") or out.suffix == ""
+    if not as_bag and out.suffix.lower() not in (".tum", ".txt"):
+        raise InputError(f"output {out} must be a TUM file (.tum, .txt) or a bag (.bag, "
+                         ".mcap, .db3, a folder name)")
 
     def rad(v):
         return None if v is None else (float(v[0]), float(v[1]), math.radians(float(v[2])))
@@ -81,7 +84,10 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if bar is not None:
             bar.close()
-    write_tum(out, res.trajectory)
+    if as_bag:
+        write_localization_bag(out, res, force=args.force)
+    else:
+        write_tum(out, res.trajectory)
     used = ", ".join(f"{k} {', '.join(v)}" for k, v in res.topics.items() if v)
     print(f"{args.filter}: {len(res.trajectory)} poses from {used} -> {out}")
     for n in res.notes:
