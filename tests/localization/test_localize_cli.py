@@ -157,16 +157,16 @@ def test_amcl_to_bag_with_tf(bags, tmp_path):
         assert {t: i.count for t, i in r.topics.items()} == {
             "/localization/odometry": N // 2, "/localization/pose": N // 2, "/tf": N // 2}
         msgs = {}
-        for conn, _, raw, i in r.messages():
+        for conn, _, raw, _i in r.messages():
             msgs.setdefault(conn.topic, []).append(r.deserialize(raw, conn.msgtype))
     # map -> odom composed with the odometry gives the published pose (REP 105)
     _, truth = _truth()
     odom = _odom(truth)[0]
     tf = msgs["/tf"][-1].transforms[0]
     assert (tf.header.frame_id, tf.child_frame_id) == ("map", "odom")
+    rot = tf.transform.rotation
     t_mo = np.array([tf.transform.translation.x, tf.transform.translation.y,
-                     float(yaw_from_quaternion([tf.transform.rotation.x, tf.transform.rotation.y,
-                                                tf.transform.rotation.z, tf.transform.rotation.w]))])
+                     float(yaw_from_quaternion([rot.x, rot.y, rot.z, rot.w]))])
     pose = msgs["/localization/odometry"][-1].pose.pose
     k = N - 2  # the last scan
     np.testing.assert_allclose(compose(t_mo, odom[k])[:2], [pose.position.x, pose.position.y],
