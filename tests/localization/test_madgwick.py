@@ -78,3 +78,14 @@ def test_config():
     f = MadgwickFilter(MadgwickConfig(stateless=True))
     q = f.run([0.0, 0.1], np.zeros((2, 3)), [_static_acc(0.2, 0.1)] * 2)
     np.testing.assert_allclose(rpy_from_quaternion(q[0]), [0.2, 0.1, 0.0], atol=1e-12)
+
+
+def test_sample_update_matches_batch():
+    rng = np.random.default_rng(4)
+    t = np.cumsum(rng.uniform(0.005, 0.02, 100))
+    g = rng.normal(0, 0.3, (100, 3))
+    a = rng.normal(0, 0.5, (100, 3)) + np.array([0.0, 0.0, G])
+    batch = MadgwickFilter().run(t, g, a)
+    f = MadgwickFilter()
+    one = np.array([f.update(t[k], g[k], a[k]) for k in range(100)])
+    np.testing.assert_allclose(one, batch, atol=1e-12)

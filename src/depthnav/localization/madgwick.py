@@ -196,8 +196,16 @@ class MadgwickFilter:
         elif self.cfg.stateless:
             self.q = orientation_from_accel(np.asarray(acc, dtype=np.float64))[0]
         else:
+            from depthnav.localization._madgwick_kernels import madgwick_one
+
             dt = max(0.0, float(t_s) - self._t)
-            self.q = madgwick_step(self.q, np.asarray(gyro) - self.gyro_bias, acc, dt,
-                                   self.cfg.gain)
+            b = self.gyro_bias
+            gx, gy, gz = gyro
+            ax, ay, az = acc
+            w, x, y, z = madgwick_one(self.q[0], self.q[1], self.q[2], self.q[3],
+                                      gx - b[0], gy - b[1], gz - b[2], float(ax), float(ay),
+                                      float(az), dt, self.cfg.gain)
+            self.q = np.array([w, x, y, z])
             self._t = float(t_s)
+            return np.array([x, y, z, w])
         return self.q[[1, 2, 3, 0]].copy()
