@@ -144,3 +144,58 @@ bt_navigator:
     with pytest.raises(ConfigError, match="max_particles"):
         load_amcl_params(n2)
     assert math.isfinite(lp.config.sigma_hit_m)
+
+
+def test_robot_localization_test_layout(tmp_path):
+    """The layout of robot_localization's own test files: a filter node with filter_type,
+    clear_params, several odom / pose / twist / imu inputs, beside a checker node."""
+    bits = ", ".join(["false"] * 6 + ["true"] * 6 + ["false"] * 3)
+    p = tmp_path / "bag1.yaml"
+    p.write_text(f"""# test configuration
+my_test_ukf:
+    ros__parameters:
+        use_sim_time: true
+        clear_params: true
+        filter_type: "ukf"
+        frequency: 30.0
+        sensor_timeout: 0.1
+        debug_out_file: debug.txt
+        odom0: /odom_input0
+        odom1: /odom_input1
+        pose0: /pose_input0
+        twist0: /twist_input0
+        imu0: /imu_input0
+        odom0_config: [{bits}]
+        odom1_config: [{bits}]
+        pose0_config: [true, true, true, true, true, true, false, false, false,
+                       false, false, false, false, false, false]
+        twist0_config: [{bits}]
+        imu0_config: [{bits}]
+        odom1_differential: true
+        imu0_differential: true
+        odom0_queue_size: 10
+        alpha: 0.001
+        kappa: 0.0
+        beta: 2.0
+my_test_pose_checker:
+    ros__parameters:
+        clear_params: true
+        final_x: -39.7
+        tolerance: "1.29"
+""")
+    lp = load_filter_params(p, "ukf")
+    assert lp.node == "my_test_ukf" and lp.warnings == []
+    names = [s.name for s in lp.config.sensors]
+    assert names == ["odom0", "odom1", "pose0", "twist0", "imu0"]
+    assert lp.config.sensors[1].differential and not lp.config.sensors[0].differential
+    assert load_filter_params(p, "ekf").warnings == ["filter_type 'ukf' in the file; running 'ekf'"]
+
+
+def test_pose_and_twist_rejection_threshold_names(tmp_path):
+    bits = ", ".join(["true"] * 6 + ["false"] * 9)
+    p = tmp_path / "t.yaml"
+    p.write_text(f"frequency: 10\npose0: /p\npose0_config: [{bits}]\n"
+                 "pose0_rejection_threshold: 2.5\ntwist0: /t\n"
+                 f"twist0_config: [{bits}]\ntwist0_rejection_threshold: 1.5\n")
+    pose, twist = load_filter_params(p).config.sensors
+    assert pose.pose_rejection_threshold == 2.5 and twist.twist_rejection_threshold == 1.5

@@ -47,7 +47,7 @@ FILTER_NO_EFFECT = frozenset({
     "control_config", "acceleration_limits", "deceleration_limits", "acceleration_gains",
     "deceleration_gains", "permit_corrected_publication", "reset_on_time_jump",
     "predict_to_current_time", "use_sim_time", "gravitational_acceleration",
-    "disabled_at_startup", "tf_prefix", "qos_overrides",
+    "disabled_at_startup", "tf_prefix", "qos_overrides", "clear_params",
 })
 _SENSOR_RE = re.compile(r"^(odom|imu|pose|twist)(\d+)(?:_(.+))?$")
 _SENSOR_NO_EFFECT = frozenset({"queue_size", "nodelay", "pose_use_child_frame"})
@@ -192,8 +192,11 @@ def filter_config_from_mapping(params: Mapping[str, Any], filter_type: str = "ek
                 s["config"] = tuple(typed_param(key, v, bool, source) for v in value)
             elif sub in ("differential", "relative", "remove_gravitational_acceleration"):
                 s[sub] = typed_param(key, value, bool, source)
-            elif sub == "pose_rejection_threshold":
+            elif sub == "pose_rejection_threshold" or (sub == "rejection_threshold"
+                                                       and m.group(1) == "pose"):
                 s["pose_rejection_threshold"] = typed_param(key, value, float, source)
+            elif sub == "rejection_threshold" and m.group(1) == "twist":
+                s["twist_rejection_threshold"] = typed_param(key, value, float, source)
             elif sub in ("twist_rejection_threshold", "angular_velocity_rejection_threshold",
                          "linear_acceleration_rejection_threshold"):
                 v = typed_param(key, value, float, source)
@@ -218,6 +221,10 @@ def filter_config_from_mapping(params: Mapping[str, Any], filter_type: str = "ek
             kw["initial_state"] = tuple(typed_param(key, v, float, source) for v in value)
         elif key in ("alpha", "kappa", "beta"):
             kw[key] = typed_param(key, value, float, source)
+        elif key == "filter_type":
+            ft = typed_param(key, value, str, source)
+            if ft != filter_type:
+                warnings.append(f"filter_type {ft!r} in the file; running {filter_type!r}")
         elif key in ("map_frame", "odom_frame", "base_link_frame", "world_frame"):
             kw[key] = typed_param(key, value, str, source)
         elif key in FILTER_NO_EFFECT or key.endswith(("_queue_size", "_nodelay")):
