@@ -329,3 +329,36 @@ def test_estimate_across_pi_is_not_split():
     am.set_pose((4.0, 2.5, math.pi), (0.01, 0.01, math.radians(6) ** 2))
     # half the particles at yaw > 170 deg, half < -170 deg: one cluster, mean at pi
     assert abs(math.remainder(am.estimate.pose[2] - math.pi, 2 * math.pi)) < math.radians(1)
+
+
+def test_compiled_estimate_and_kld_match_reference():
+    from depthnav.localization.amcl import _kld_count_numpy
+
+    grid = room_grid()
+    am = Amcl(AmclConfig(max_particles=3000, min_particles=10, seed=1), grid,
+              global_localization=True)
+    rng = np.random.default_rng(8)
+    for trial in range(5):
+        if trial:  # a few blobs, one across +-pi
+            c = rng.choice(4, 3000)
+            centres = np.array([[2, 2, 3.1], [6, 3, 0.0], [3, 4, -3.1], [7, 1, 1.0]])
+            am.particles = centres[c] + rng.normal(0, [0.3, 0.3, 0.1], (3000, 3))
+            am.particles[:, 2] = np.arctan2(np.sin(am.particles[:, 2]),
+                                            np.cos(am.particles[:, 2]))
+        am.weights = rng.random(3000)
+        am.weights /= am.weights.sum()
+        am._estimate()
+        got = am.estimate
+        am._estimate_reference()
+        ref = am.estimate
+        np.testing.assert_allclose(got.pose, ref.pose, atol=1e-9)
+        np.testing.assert_allclose(got.covariance, ref.covariance, atol=1e-9)
+        assert got.weight == pytest.approx(ref.weight)
+        keys = np.floor(am.particles / [0.5, 0.5, math.radians(10)]).astype(np.int64)
+        keys[:, 2] = (keys[:, 2] + 18) % 36 - 18
+        lo = keys[:, :2].min(axis=0)
+        span = keys[:, :2].max(axis=0) - lo + 1
+        for nmin in (10, 500):
+            assert K.kld_stop_kernel(keys, lo[0], lo[1], span[0], span[1], 36, 0.05, 0.99,
+                                     nmin, 3000) == \
+                _kld_count_numpy(am.particles, 0.05, 0.99, nmin, 3000)

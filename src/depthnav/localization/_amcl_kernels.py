@@ -17,8 +17,17 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["beam_kernel", "bin_clusters_dense_kernel", "bin_clusters_kernel",
-           "diff_motion_kernel", "lf_kernel", "lf_prob_beamskip_kernel", "omni_motion_kernel"]
+__all__ = [
+    "beam_kernel",
+    "bin_clusters_dense_kernel",
+    "bin_clusters_kernel",
+    "cluster_estimate_kernel",
+    "diff_motion_kernel",
+    "kld_stop_kernel",
+    "lf_kernel",
+    "lf_prob_beamskip_kernel",
+    "omni_motion_kernel",
+]
 
 
 @njit(cache=True, inline="always")
@@ -241,3 +250,109 @@ def bin_clusters_dense_kernel(keys, lo_x, lo_y, nx, ny, n_yaw, out):
             n += 1
         out[i] = lab[r]
     return n
+
+
+@njit(cache=True)
+def kld_stop_kernel(keys, lo_x, lo_y, nx, ny, n_yaw, pf_err, pf_z, nmin, nmax):
+    """Number of particles KLD sampling keeps: the first count ``n`` with
+    ``n > limit(k(n))``, ``k`` the distinct bins among the first ``n`` keys (else ``nmax``)."""
+    occ = np.zeros((nx, ny, n_yaw), dtype=np.bool_)
+    half = n_yaw // 2
+    k = 0
+    for i in range(keys.shape[0]):
+        a, b, c = keys[i, 0] - lo_x, keys[i, 1] - lo_y, keys[i, 2] + half
+        if not occ[a, b, c]:
+            occ[a, b, c] = True
+            k += 1
+        if k <= 1:
+            lim = nmax
+        else:
+            bb = 2.0 / (9.0 * (k - 1))
+            x = 1.0 - bb + math.sqrt(bb) * pf_z
+            lim = int(math.ceil((k - 1) / (2.0 * pf_err) * x * x * x))
+            lim = min(max(lim, nmin), nmax)
+        if i + 1 > lim:
+            return i + 1
+    return keys.shape[0]
+
+
+@njit(cache=True)
+def cluster_estimate_kernel(poses, weights, keys, lo_x, lo_y, nx, ny, n_yaw, out):
+    """The heaviest 26-connected cluster of occupied bins (yaw periodic): its weighted mean
+    and covariance terms into ``out`` = (x, y, cos, sin, cxx, cxy, cyy, total weight,
+    particle count in it)."""
+    n = poses.shape[0]
+    half = n_yaw // 2
+    grid = np.full((nx, ny, n_yaw), -1, dtype=np.int64)
+    pbin = np.empty(n, dtype=np.int64)
+    nb = 0
+    bx = np.empty(n, dtype=np.int64)
+    by = np.empty(n, dtype=np.int64)
+    bz = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        a, b, c = keys[i, 0] - lo_x, keys[i, 1] - lo_y, keys[i, 2] + half
+        j = grid[a, b, c]
+        if j < 0:
+            j = nb
+            grid[a, b, c] = j
+            bx[j], by[j], bz[j] = a, b, c
+            nb += 1
+        pbin[i] = j
+    parent = np.arange(nb)
+    for j in range(nb):
+        for dx in range(-1, 2):
+            ax = bx[j] + dx
+            if ax < 0 or ax >= nx:
+                continue
+            for dy in range(-1, 2):
+                ay = by[j] + dy
+                if ay < 0 or ay >= ny:
+                    continue
+                for dz in range(-1, 2):
+                    m = grid[ax, ay, (bz[j] + dz) % n_yaw]
+                    if m >= 0 and m != j:
+                        ri, rj = _find(parent, j), _find(parent, m)
+                        if ri != rj:
+                            parent[max(ri, rj)] = min(ri, rj)
+    cw = np.zeros(nb)
+    root = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        r = _find(parent, pbin[i])
+        root[i] = r
+        cw[r] += weights[i]
+    best = 0
+    for j in range(nb):
+        if cw[j] > cw[best]:
+            best = j
+    tw, sx, sy, sc, ss, cnt = 0.0, 0.0, 0.0, 0.0, 0.0, 0
+    for i in range(n):
+        if root[i] == best:
+            w = weights[i]
+            tw += w
+            sx += w * poses[i, 0]
+            sy += w * poses[i, 1]
+            sc += w * math.cos(poses[i, 2])
+            ss += w * math.sin(poses[i, 2])
+            cnt += 1
+    uniform = tw <= 0.0
+    if uniform:
+        tw, sx, sy, sc, ss = 0.0, 0.0, 0.0, 0.0, 0.0
+        for i in range(n):
+            if root[i] == best:
+                tw += 1.0
+                sx += poses[i, 0]
+                sy += poses[i, 1]
+                sc += math.cos(poses[i, 2])
+                ss += math.sin(poses[i, 2])
+    mx, my = sx / tw, sy / tw
+    cxx, cxy, cyy = 0.0, 0.0, 0.0
+    for i in range(n):
+        if root[i] == best:
+            w = 1.0 if uniform else weights[i]
+            dx, dy = poses[i, 0] - mx, poses[i, 1] - my
+            cxx += w * dx * dx
+            cxy += w * dx * dy
+            cyy += w * dy * dy
+    out[0], out[1], out[2], out[3] = mx, my, sc / tw, ss / tw
+    out[4], out[5], out[6] = cxx / tw, cxy / tw, cyy / tw
+    out[7], out[8] = tw, cnt

@@ -213,6 +213,18 @@ def _bin_keys(poses: F64) -> NDArray[np.int64]:
     return keys
 
 
+def _kld_count_numpy(poses: F64, pf_err: float, pf_z: float, nmin: int, nmax: int) -> int:
+    """Particles KLD sampling keeps of ``poses`` drawn in order (NumPy reference)."""
+    _, first = np.unique(_bin_codes(poses), return_index=True)
+    is_new = np.zeros(poses.shape[0], dtype=bool)
+    is_new[first] = True
+    k = np.cumsum(is_new)
+    counts = np.arange(1, poses.shape[0] + 1)
+    lim = _kld_limits(k.astype(np.float64), pf_err, pf_z, nmin, nmax)
+    stop = np.flatnonzero(counts > lim)
+    return int(stop[0]) + 1 if stop.size else poses.shape[0]
+
+
 def _bin_codes(poses: F64) -> NDArray[np.int64]:
     """One int64 per histogram bin (21 bits per axis, offset to stay positive)."""
     k = _bin_keys(poses) + (1 << 20)
@@ -491,20 +503,41 @@ class Amcl:
             if rnd.any():
                 new[rnd] = self._random_poses(int(rnd.sum()))
         # KLD: stop at the first count n with n > limit(k(n)), k = occupied bins so far
-        _, first = np.unique(_bin_codes(new), return_index=True)
-        is_new = np.zeros(nmax, dtype=bool)
-        is_new[first] = True
-        k = np.cumsum(is_new)
-        counts = np.arange(1, nmax + 1)
-        lim = _kld_limits(k.astype(np.float64), cfg.pf_err, cfg.pf_z, cfg.min_particles, nmax)
-        stop = np.flatnonzero(counts > lim)
-        n = int(stop[0]) + 1 if stop.size else nmax
+        keys = _bin_keys(new)
+        lo = keys[:, :2].min(axis=0)
+        span = keys[:, :2].max(axis=0) - lo + 1
+        if int(span[0]) * int(span[1]) * N_YAW_BINS <= 8_000_000:
+            n = int(K.kld_stop_kernel(keys, int(lo[0]), int(lo[1]), int(span[0]),
+                                      int(span[1]), N_YAW_BINS, cfg.pf_err, cfg.pf_z,
+                                      cfg.min_particles, nmax))
+        else:
+            n = _kld_count_numpy(new, cfg.pf_err, cfg.pf_z, cfg.min_particles, nmax)
         self.particles = new[:n].copy()
         self.weights = np.full(n, 1.0 / n)
         if w_diff > 0:
             self.w_slow = self.w_fast = 0.0
 
     def _estimate(self) -> None:
+        """Weighted mean of the heaviest cluster (compiled; see :meth:`_estimate_reference`)."""
+        p, w = self.particles, self.weights
+        keys = _bin_keys(p)
+        lo = keys[:, :2].min(axis=0)
+        span = keys[:, :2].max(axis=0) - lo + 1
+        if int(span[0]) * int(span[1]) * N_YAW_BINS > 8_000_000:
+            self._estimate_reference()
+            return
+        o = np.empty(9)
+        K.cluster_estimate_kernel(np.ascontiguousarray(p), np.ascontiguousarray(w), keys,
+                                  int(lo[0]), int(lo[1]), int(span[0]), int(span[1]),
+                                  N_YAW_BINS, o)
+        cov = np.zeros((3, 3))
+        cov[0, 0], cov[0, 1], cov[1, 0], cov[1, 1] = o[4], o[5], o[5], o[6]
+        r = math.hypot(o[2], o[3])
+        cov[2, 2] = -2.0 * math.log(r) if r > 0 else math.pi ** 2
+        self.estimate = AmclEstimate(np.array([o[0], o[1], math.atan2(o[3], o[2])]), cov,
+                                     float(o[7]), int(p.shape[0]))
+
+    def _estimate_reference(self) -> None:
         """Weighted mean of the heaviest cluster (26-connected occupied histogram bins).
 
         Unlike amcl's kd-tree, the yaw axis wraps: a cloud straddling +-pi stays one cluster
