@@ -22,6 +22,8 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
     "batch": ("depthnav.bench.batch", "batch on 1 vs 2 Dask workers: frames/s, overhead, "
               "cluster projection"),
     "ros": ("depthnav.bench.ros", "live scan node on ROS 1 / ROS 2: latency and CPU per frame"),
+    "localization": ("depthnav.bench.localization",
+                     "AMCL updates, EKF / UKF steps and covariance robustness"),
 }
 
 
