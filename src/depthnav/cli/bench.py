@@ -19,6 +19,8 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
     "planners": ("depthnav.bench.planning", "maps, inflation and global planners vs alternatives"),
     "nav": ("depthnav.bench.navigation", "local costmap, DWA cycle and navigation loop speed"),
     "bags": ("depthnav.bench.bags", "bag-to-bag conversion throughput and memory"),
+    "mapping": ("depthnav.bench.mapping", "SLAM relations error, speed and memory on the "
+                "Freiburg logs"),
 }
 
 

@@ -30,6 +30,8 @@ COMMAND_MODULES: dict[str, str] = {
     "sim": "depthnav.cli.sim",
     "navigate": "depthnav.cli.navigate",
     "experiment": "depthnav.cli.experiment",
+    "map": "depthnav.cli.map",
+    "evaluate": "depthnav.cli.evaluate",
     "bench": "depthnav.cli.bench",
 }
 

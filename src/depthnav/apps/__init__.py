@@ -1,0 +1,1 @@
+"""Compositions of the library over recorded data and experiments (bag -> map, ...)."""
