@@ -18,8 +18,8 @@ def loop_world() -> np.ndarray:
 
     rect(-8, -6, 8, 6)
     rect(-4, -2, 4, 2)
-    for cx, cy in ((-6, -4.2), (0, -4.8), (5.5, -3.9), (6.5, 0.7), (3, 4.6), (-2.5, 4.1),
-                   (-6.6, 1.5), (-1.5, -4.0), (2.2, 3.6)):
+    for cx, cy in ((-7.2, -5.2), (0, -5.2), (5.5, -5.2), (6.5, 0.7), (3, 5.3), (-2.5, 5.2),
+                   (-6.6, 1.5), (-1.5, -2.8), (2.2, 2.8)):  # pillars, all off the path
         rect(cx - 0.2, cy - 0.2, cx + 0.2, cy + 0.2)
     return np.array(segs, np.float64)
 
@@ -43,10 +43,13 @@ def cast(segs: np.ndarray, pose, angles: np.ndarray, range_max: float) -> np.nda
 
 
 def loop_path(n: int, laps: float = 1.0) -> np.ndarray:
-    """``n`` poses on a rounded rectangle around the inner block (counter-clockwise)."""
-    s = np.linspace(0.0, laps, n, endpoint=False)
-    a = 2 * math.pi * s
+    """``n`` poses equally spaced along a rounded rectangle around the inner block
+    (counter-clockwise, heading along the path)."""
+    a = np.linspace(0.0, 2 * math.pi * laps, 20000)
     x = 6.0 * np.sign(np.cos(a)) * np.abs(np.cos(a)) ** 0.4
     y = 4.0 * np.sign(np.sin(a)) * np.abs(np.sin(a)) ** 0.4
-    th = np.unwrap(np.arctan2(np.gradient(y), np.gradient(x)))
-    return np.column_stack([x, y, th])
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
+    q = np.linspace(0.0, s[-1], n, endpoint=False)
+    xq, yq = np.interp(q, s, x), np.interp(q, s, y)
+    th = np.unwrap(np.arctan2(np.gradient(yq), np.gradient(xq)))
+    return np.column_stack([xq, yq, th])

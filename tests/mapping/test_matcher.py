@@ -17,12 +17,13 @@ def test_smear_matches_the_numpy_reference():
     pts = rng.uniform(0.3, 2.7, (25, 2))
     a = np.zeros((30, 30), np.float32)
     b = np.zeros((30, 30), np.float32)
-    smear_points(a, pts, 0.0, 0.0, 0.1, 0.07, 3)
-    smear_points_ref(b, pts, 0.0, 0.0, 0.1, 0.07, 3)
+    smear_points(a, np.zeros((30, 30, 2), np.float32), pts, 0.0, 0.0, 0.1, 0.07, 3)
+    smear_points_ref(b, np.zeros((30, 30, 2), np.float32), pts, 0.0, 0.0, 0.1, 0.07, 3)
     np.testing.assert_allclose(a, b, atol=1e-6)
     # a point at a cell centre gives exactly 1 there and exp(-res^2 / 2 s^2) beside it
     c = np.zeros((5, 5), np.float32)
-    smear_points(c, np.array([[0.25, 0.25]]), 0.0, 0.0, 0.1, 0.1, 1)
+    smear_points(c, np.zeros((5, 5, 2), np.float32), np.array([[0.25, 0.25]]), 0.0, 0.0, 0.1,
+                 0.1, 1)
     assert c[2, 2] == pytest.approx(1.0) and c[2, 3] == pytest.approx(math.exp(-0.5), rel=1e-6)
 
 

@@ -128,10 +128,11 @@ def trace_cells_ref(x0: float, y0: float, x1: float, y1: float) -> list[tuple[in
 
 
 @njit(cache=True, nogil=True, boundscheck=False)
-def smear_points(field, points, origin_x, origin_y, res, sigma_m, radius_cells):
+def smear_points(field, nearest, points, origin_x, origin_y, res, sigma_m, radius_cells):
     """``field[c] = max(field[c], exp(-d^2 / 2 sigma^2))`` for every point within the radius.
 
-    ``d`` is the distance from the cell centre to the point (m).
+    ``d`` is the distance from the cell centre to the point (m); ``nearest[c]`` (H, W, 2)
+    receives the point that set the maximum (the nearest point to the cell centre).
     """
     h, w = field.shape
     inv2s = 0.5 / (sigma_m * sigma_m)
@@ -151,10 +152,13 @@ def smear_points(field, points, origin_x, origin_y, res, sigma_m, radius_cells):
                 v = math.exp(-(dx * dx + dy * dy) * inv2s)
                 if v > field[iy, ix]:
                     field[iy, ix] = v
+                    nearest[iy, ix, 0] = points[k, 0]
+                    nearest[iy, ix, 1] = points[k, 1]
 
 
-def smear_points_ref(field: np.ndarray, points: np.ndarray, origin_x: float, origin_y: float,
-                     res: float, sigma_m: float, radius_cells: int) -> None:
+def smear_points_ref(field: np.ndarray, nearest: np.ndarray, points: np.ndarray,
+                     origin_x: float, origin_y: float, res: float, sigma_m: float,
+                     radius_cells: int) -> None:
     h, w = field.shape
     ys, xs = np.mgrid[0:h, 0:w]
     cx_m = origin_x + (xs + 0.5) * res
@@ -164,8 +168,10 @@ def smear_points_ref(field: np.ndarray, points: np.ndarray, origin_x: float, ori
         iy = math.floor((p[1] - origin_y) / res)
         near = (np.abs(xs - ix) <= radius_cells) & (np.abs(ys - iy) <= radius_cells)
         d2 = (cx_m - p[0]) ** 2 + (cy_m - p[1]) ** 2
-        v = np.where(near, np.exp(-d2 / (2 * sigma_m**2)), 0.0)
-        np.maximum(field, v.astype(field.dtype), out=field)
+        v = np.where(near, np.exp(-d2 / (2 * sigma_m**2)), 0.0).astype(field.dtype)
+        better = v > field
+        field[better] = v[better]
+        nearest[better] = p
 
 
 # ---------------------------------------------------------------------------- correlative search

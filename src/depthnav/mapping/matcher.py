@@ -43,8 +43,11 @@ class LikelihoodField:
     """
 
     def __init__(self, field: NDArray[np.float32], origin_xy: tuple[float, float],
-                 resolution_m: float, coarse_factor: int = 4) -> None:
+                 resolution_m: float, coarse_factor: int = 4,
+                 nearest: NDArray[np.float32] | None = None, sigma_m: float = 0.05) -> None:
         self.field = np.ascontiguousarray(field, np.float32)
+        self.nearest = nearest  #: (H, W, 2): the map point nearest to each cell centre
+        self.sigma_m = float(sigma_m)
         self.origin_xy = (float(origin_xy[0]), float(origin_xy[1]))
         self.resolution_m = require_positive("resolution_m", resolution_m)
         self.coarse_factor = require_int_range("coarse_factor", coarse_factor, 1, 64)
@@ -68,10 +71,12 @@ class LikelihoodField:
         if w * h > max_cells:
             raise InputError(f"likelihood field of {w} x {h} cells exceeds {max_cells}")
         field = np.zeros((h, w), np.float32)
+        nearest = np.zeros((h, w, 2), np.float32)
         radius = max(1, int(math.ceil(3.0 * sigma_m / resolution_m)))
-        smear_points(field, pts, float(lo[0]), float(lo[1]), float(resolution_m),
+        smear_points(field, nearest, pts, float(lo[0]), float(lo[1]), float(resolution_m),
                      float(sigma_m), radius)
-        return cls(field, (float(lo[0]), float(lo[1])), resolution_m, coarse_factor)
+        return cls(field, (float(lo[0]), float(lo[1])), resolution_m, coarse_factor, nearest,
+                   sigma_m)
 
     def sample(self, xy: NDArray[np.float64]) -> tuple[NDArray, NDArray, NDArray]:
         """Bilinear value and gradient (per m) of the field at points ``(N, 2)``."""
@@ -98,16 +103,22 @@ class LikelihoodField:
         return np.where(ok, val, 0.0), np.where(ok, dvx, 0.0), np.where(ok, dvy, 0.0)
 
 
-def densify(points: NDArray[np.float64], max_gap_m: float, step_m: float) -> NDArray[np.float64]:
+def densify(points: NDArray[np.float64], max_gap_m: float, step_m: float,
+            angle_step_rad: float = 0.0, gap_factor: float = 0.0) -> NDArray[np.float64]:
     """Points ``(M, 2)`` in beam order plus points every ``step_m`` on the segments joining
-    neighbours closer than ``max_gap_m`` (the surface between two returns), so that a field
-    built from them has no dips between sparse far returns."""
+    neighbours closer than ``max(max_gap_m, gap_factor * r * angle_step_rad)`` (``r`` the
+    nearer return's range from the sensor origin: the surface between two returns), so that
+    a field built from them has no dips between sparse far returns."""
     p = np.asarray(points, np.float64).reshape(-1, 2)
     if len(p) < 2 or max_gap_m <= 0:
         return p
     d = np.diff(p, axis=0)
     gap = np.hypot(d[:, 0], d[:, 1])
-    k = np.where(gap < max_gap_m, np.floor(gap / step_m).astype(np.int64), 0)
+    limit = np.full(len(gap), max_gap_m)
+    if gap_factor > 0 and angle_step_rad > 0:
+        r = np.hypot(p[:, 0], p[:, 1])
+        limit = np.maximum(limit, gap_factor * angle_step_rad * np.minimum(r[:-1], r[1:]))
+    k = np.where(gap < limit, np.floor(gap / step_m).astype(np.int64), 0)
     if not np.any(k > 0):
         return p
     seg = np.repeat(np.arange(len(gap)), k)
@@ -150,7 +161,7 @@ def response_at(field: LikelihoodField, points: NDArray[np.float64],
 def refine_pose(field: LikelihoodField, points: NDArray[np.float64], pose: ArrayLike,
                 iterations: int = 10, max_step_m: float | None = None,
                 prior: ArrayLike | None = None, prior_weight_m: float = 0.0,
-                prior_weight_rad: float = 0.0) -> NDArray[np.float64]:
+                prior_weight_rad: float = 0.0, min_value: float = 0.2) -> NDArray[np.float64]:
     """Gauss-Newton on ``sum (1 - F(T p))^2 + M (w_t |t - t0|^2 + w_r (th - th0)^2)`` from
     ``pose``; ``prior = (x0, y0, th0)`` with per-point weights ``prior_weight_m`` (1/m^2)
     and ``prior_weight_rad`` (1/rad^2) keeps directions the field leaves free (a
@@ -169,8 +180,11 @@ def refine_pose(field: LikelihoodField, points: NDArray[np.float64], pose: Array
         v, gx, gy = field.sample(w)
         c, s = math.cos(q[2]), math.sin(q[2])
         dth = gx * (-s * px - c * py) + gy * (c * px - s * py)
-        r = 1.0 - v
-        jac = np.column_stack([gx, gy, dth])
+        # points far from every map point (new ground, or clutter) carry no information
+        # but would pull the pose towards the fringes of the field: left out
+        inl = v >= min_value
+        r = np.where(inl, 1.0 - v, 0.0)
+        jac = np.column_stack([gx, gy, dth]) * inl[:, None]
         if use_prior:
             d = q - pr
             d[2] = (d[2] + math.pi) % (2 * math.pi) - math.pi
@@ -187,12 +201,60 @@ def refine_pose(field: LikelihoodField, points: NDArray[np.float64], pose: Array
         n = math.hypot(step[0], step[1])
         if n > max_step_m:
             step *= max_step_m / n
-        q = p + step
-        c2, r2, j2 = cost_and_terms(q)
-        if c2 >= cost:
+        for _halving in range(5):  # backtracking: halve a step that does not improve
+            q = p + step
+            c2, r2, j2 = cost_and_terms(q)
+            if c2 < cost:
+                break
+            step *= 0.5
+        else:
             break
         p, cost, r, jac = q, c2, r2, j2
         if abs(step[0]) + abs(step[1]) < 1e-5 and abs(step[2]) < 1e-5:
+            break
+    return p
+
+
+def refine_icp(field: LikelihoodField, points: NDArray[np.float64], pose: ArrayLike,
+               iterations: int = 8, max_distance_m: float | None = None) -> NDArray[np.float64]:
+    """Point-to-point ICP against the field's nearest-point table, from ``pose``.
+
+    Each scan point is paired with the map point nearest to the centre of the cell it falls
+    in (a densified surface point); pairs farther than ``max_distance_m`` (default two
+    sigma) are dropped; the rigid motion of the pairs is solved in closed form (2D
+    Procrustes). Directions the pairs leave free (along a corridor) do not move.
+    """
+    p = np.asarray(pose, np.float64).copy()
+    if field.nearest is None or len(points) < 3:
+        return p
+    dmax = 2.0 * field.sigma_m if max_distance_m is None else max_distance_m
+    h, w = field.field.shape
+    res = field.resolution_m
+    for _ in range(iterations):
+        q = _transform(p, points)
+        ix = np.floor((q[:, 0] - field.origin_xy[0]) / res).astype(np.int64)
+        iy = np.floor((q[:, 1] - field.origin_xy[1]) / res).astype(np.int64)
+        ok = (ix >= 0) & (ix < w) & (iy >= 0) & (iy < h)
+        ok[ok] &= field.field[iy[ok], ix[ok]] > 0
+        if ok.sum() < 3:
+            break
+        m = field.nearest[iy[ok], ix[ok]].astype(np.float64)
+        qs = q[ok]
+        keep = np.hypot(*(qs - m).T) <= dmax
+        if keep.sum() < 3:
+            break
+        qs, m = qs[keep], m[keep]
+        mq, mm = qs.mean(0), m.mean(0)
+        a, b = qs - mq, m - mm
+        dth = math.atan2(float((a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]).sum()),
+                         float((a * b).sum()))
+        c, s_ = math.cos(dth), math.sin(dth)
+        t = mm - np.array([c * mq[0] - s_ * mq[1], s_ * mq[0] + c * mq[1]])
+        # compose the increment (rotate about the map origin, then translate) onto p
+        nx = c * p[0] - s_ * p[1] + t[0]
+        ny = s_ * p[0] + c * p[1] + t[1]
+        p = np.array([nx, ny, (p[2] + dth + math.pi) % (2 * math.pi) - math.pi])
+        if abs(dth) < 1e-6 and math.hypot(t[0] + (c - 1) * 0, t[1]) < 1e-5:
             break
     return p
 
@@ -229,8 +291,7 @@ def match_scan(field: LikelihoodField, points: NDArray[np.float64], guess: Array
     grid_resp = float(score) / len(pts)
     if not refine:
         return MatchResult(gp, grid_resp, gp, grid_resp)
-    rp = refine_pose(field, pts, gp, prior=g, prior_weight_m=prior_weight_m,
-                     prior_weight_rad=prior_weight_rad)
+    rp = refine_icp(field, pts, gp)
     # the refinement may only move within the grid step it refines (else keep the grid pose)
     if (math.hypot(rp[0] - gp[0], rp[1] - gp[1]) > 1.5 * res
             or abs(rp[2] - gp[2]) > max(1.5 * angle_step_rad, 1e-3)):

@@ -75,6 +75,8 @@ class SlamConfig:
     loop_match_minimum_response_fine: float = 0.6
     link_sigma_m: float = 0.02
     link_sigma_rad: float = 0.005
+    odom_sigma_m: float = 0.1
+    odom_sigma_rad: float = 0.05
     loop_sigma_m: float = 0.03
     loop_sigma_rad: float = 0.01
     robust_kernel: str = "cauchy"
@@ -83,6 +85,7 @@ class SlamConfig:
     loop_outlier_chi2: float = 25.0
     max_beams: int = 360
     densify_maximum_gap: float = 0.3
+    densify_gap_factor: float = 4.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -215,7 +218,9 @@ def run_slam(scans: ScanLog, config: SlamConfig,
     scan_kf = np.zeros(n_scans, np.int64)
     scan_rel = np.zeros((n_scans, 3))
     link_z: list[NDArray[np.float64]] = []
-    link_info = _info(c.link_sigma_m, c.link_sigma_rad)
+    # links from scan matching are tight; without it they are as uncertain as odometry
+    link_info = (_info(c.link_sigma_m, c.link_sigma_rad) if c.use_scan_matching
+                 else _info(c.odom_sigma_m, c.odom_sigma_rad))
     loop_info = _info(c.loop_sigma_m, c.loop_sigma_rad)
 
     running: LikelihoodField | None = None
@@ -224,6 +229,7 @@ def run_slam(scans: ScanLog, config: SlamConfig,
     pose = odom[0].copy() if odom is not None else np.zeros(3)
     path_m = 0.0
     last_kf_pose = pose.copy()
+    last_step = np.zeros(3)
 
     def world_points(k: int) -> NDArray[np.float64]:
         """Keyframe ``k``'s densified returns in the map frame."""
@@ -313,8 +319,8 @@ def run_slam(scans: ScanLog, config: SlamConfig,
             pred = pose
         elif odom is not None:
             pred = compose(pose, between(odom[k - 1], odom[k]))
-        else:
-            pred = pose
+        else:  # no odometry: constant velocity
+            pred = compose(pose, last_step)
         if running is not None and c.use_scan_matching and len(pts) >= 10:
             m = match_scan(running, pts, pred, lin_half, c.coarse_search_angle_offset,
                            c.coarse_angle_resolution,
@@ -327,6 +333,7 @@ def run_slam(scans: ScanLog, config: SlamConfig,
         else:
             new_pose = pred
         path_m += math.hypot(*(new_pose[:2] - pose[:2]))
+        last_step = between(pose, new_pose)
         pose = new_pose
         d = between(last_kf_pose, pose)
         is_kf = (not kf_scan or math.hypot(d[0], d[1]) >= c.minimum_travel_distance
@@ -340,8 +347,9 @@ def run_slam(scans: ScanLog, config: SlamConfig,
             kf_scan.append(k)
             kf_points.append(pts)
             kf_dense.append(densify(pts, c.densify_maximum_gap,
-                                    0.5 * c.correlation_search_space_resolution
-                                    ).astype(np.float32))
+                                    0.5 * c.correlation_search_space_resolution,
+                                    abs(float(ang[1] - ang[0])) if len(ang) > 1 else 0.0,
+                                    c.densify_gap_factor).astype(np.float32))
             kf_path_m.append(path_m)
             if c.do_loop_closing and n > 0 and try_loop(n):
                 loops += 1
