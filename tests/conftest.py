@@ -9,7 +9,9 @@ import pytest
 from hypothesis import settings
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
-SHARED_DATA = (REPO_ROOT / ".." / "shared" / "data").resolve()
+#: ``<repo>/../shared/data``; DEPTHNAV_SHARED_DATA overrides it (a worktree elsewhere)
+SHARED_DATA = Path(os.environ.get("DEPTHNAV_SHARED_DATA")
+                   or (REPO_ROOT / ".." / "shared" / "data")).resolve()
 
 
 @pytest.fixture(scope="session")

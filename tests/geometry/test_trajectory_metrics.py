@@ -65,7 +65,7 @@ def test_umeyama_recovers_a_similarity():
 def test_ape_with_and_without_alignment():
     t = np.arange(5.0)
     ref = np.column_stack([t, np.zeros(5), np.zeros(5)])
-    est = ref + [0.0, 0.3, 0.0]  # a constant 0.3 m offset
+    est = ref + np.array([0.0, 0.3, 0.0])  # a constant 0.3 m offset
     assert ape(t, est, t, ref).rmse == pytest.approx(0.3)
     assert ape(t, est, t, ref, align=True).rmse == pytest.approx(0.0, abs=1e-12)
     assert ape(t, est, t, ref, align_origin=True).max == pytest.approx(0.0, abs=1e-12)

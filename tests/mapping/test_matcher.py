@@ -5,8 +5,12 @@ import math
 import numpy as np
 import pytest
 
-from depthnav.mapping._kernels import correlative_search, correlative_search_ref, smear_points
-from depthnav.mapping._kernels import smear_points_ref
+from depthnav.mapping._kernels import (
+    correlative_search,
+    correlative_search_ref,
+    smear_points,
+    smear_points_ref,
+)
 from depthnav.mapping.matcher import LikelihoodField, _block_max, densify, match_scan
 
 from ._synthetic import cast, loop_world
@@ -65,7 +69,8 @@ def test_matcher_recovers_a_known_offset_on_synthetic_scans(offset):
     true_pose = np.array([-4.6, -3.2, 0.35])
     # the map: scans from the reference pose and two neighbours, in the world frame
     world = []
-    for p in (ref_pose, ref_pose + [0.5, 0.2, 0.1], ref_pose + [0.8, -0.3, -0.2]):
+    for p in (ref_pose, ref_pose + np.array([0.5, 0.2, 0.1]),
+              ref_pose + np.array([0.8, -0.3, -0.2])):
         q = densify(_scan_at(p, angles, segs), 0.3, 0.0125)
         c, s = math.cos(p[2]), math.sin(p[2])
         world.append(np.column_stack([p[0] + c * q[:, 0] - s * q[:, 1],

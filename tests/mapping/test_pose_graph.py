@@ -41,7 +41,7 @@ def test_error_is_zero_for_a_consistent_edge():
     np.testing.assert_allclose(g.errors(), 0.0, atol=1e-12)
 
 
-def _drifted_square(n_side=10, yaw_bias=math.radians(1.0)):
+def _drifted_square(n_side=10, yaw_bias=0.017453292519943295):  # 1 deg
     """True poses on a 10 m square, odometry with a yaw bias per step (drifts ~40 deg)."""
     truth = []
     p = np.zeros(3)
@@ -52,7 +52,8 @@ def _drifted_square(n_side=10, yaw_bias=math.radians(1.0)):
         p = compose(p, [0.0, 0.0, math.pi / 2])
         _ = side
     truth = np.array(truth)
-    odo = [between(truth[k], truth[k + 1]) + [0, 0, yaw_bias] for k in range(len(truth) - 1)]
+    bias = np.array([0.0, 0.0, yaw_bias])
+    odo = [between(truth[k], truth[k + 1]) + bias for k in range(len(truth) - 1)]
     init = [truth[0]]
     for z in odo:
         init.append(compose(init[-1], z))

@@ -7,8 +7,10 @@ scoring candidate poses on a regular grid of angles and cell offsets around a gu
 low-resolution max-pooled copy of the field bounds the scores of whole blocks, so that blocks
 are searched best first and pruned (a two-level branch and bound, exact: it returns the
 exhaustive search's best). The best candidate is then refined below the cell and angle step
-by Gauss-Newton on the bilinearly interpolated field (as Hector SLAM / Cartographer's Ceres
-step). The *response* is the mean field value over the scan's points (0..1).
+by point-to-point ICP against the map point nearest to each cell (kept with the field):
+Gauss-Newton on the interpolated field itself locks onto cell centres (the maximum of a
+bilinear interpolant is always at a node), ICP on the densified surface points does not.
+The *response* is the mean (bilinear) field value over the scan's points (0..1).
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from depthnav.core.errors import InputError
 from depthnav.core.validate import require_int_range, require_positive
 
-__all__ = ["LikelihoodField", "MatchResult", "densify", "match_scan", "refine_pose",
+__all__ = ["LikelihoodField", "MatchResult", "densify", "match_scan", "refine_icp",
            "response_at"]
 
 
@@ -158,63 +160,6 @@ def response_at(field: LikelihoodField, points: NDArray[np.float64],
     return float(v.mean()) if len(v) else 0.0
 
 
-def refine_pose(field: LikelihoodField, points: NDArray[np.float64], pose: ArrayLike,
-                iterations: int = 10, max_step_m: float | None = None,
-                prior: ArrayLike | None = None, prior_weight_m: float = 0.0,
-                prior_weight_rad: float = 0.0, min_value: float = 0.2) -> NDArray[np.float64]:
-    """Gauss-Newton on ``sum (1 - F(T p))^2 + M (w_t |t - t0|^2 + w_r (th - th0)^2)`` from
-    ``pose``; ``prior = (x0, y0, th0)`` with per-point weights ``prior_weight_m`` (1/m^2)
-    and ``prior_weight_rad`` (1/rad^2) keeps directions the field leaves free (a
-    corridor) near the prior. Only improving steps are taken."""
-    p = np.asarray(pose, np.float64).copy()
-    m_pts = len(points)
-    pr = p.copy() if prior is None else np.asarray(prior, np.float64)
-    sw = np.sqrt(m_pts * np.array([prior_weight_m, prior_weight_m, prior_weight_rad]))
-    use_prior = bool(np.any(sw > 0))
-    if max_step_m is None:
-        max_step_m = 2.0 * field.resolution_m
-    px, py = points[:, 0], points[:, 1]
-
-    def cost_and_terms(q: NDArray[np.float64]):
-        w = _transform(q, points)
-        v, gx, gy = field.sample(w)
-        c, s = math.cos(q[2]), math.sin(q[2])
-        dth = gx * (-s * px - c * py) + gy * (c * px - s * py)
-        # points far from every map point (new ground, or clutter) carry no information
-        # but would pull the pose towards the fringes of the field: left out
-        inl = v >= min_value
-        r = np.where(inl, 1.0 - v, 0.0)
-        jac = np.column_stack([gx, gy, dth]) * inl[:, None]
-        if use_prior:
-            d = q - pr
-            d[2] = (d[2] + math.pi) % (2 * math.pi) - math.pi
-            r = np.concatenate([r, -sw * d])
-            jac = np.vstack([jac, np.diag(sw)])
-        return float(r @ r), r, jac
-
-    cost, r, jac = cost_and_terms(p)
-    for _ in range(iterations):
-        hess = jac.T @ jac
-        if not np.all(np.isfinite(hess)) or np.linalg.det(hess) <= 1e-12:
-            break
-        step = np.linalg.solve(hess + 1e-9 * np.eye(3), jac.T @ r)
-        n = math.hypot(step[0], step[1])
-        if n > max_step_m:
-            step *= max_step_m / n
-        for _halving in range(5):  # backtracking: halve a step that does not improve
-            q = p + step
-            c2, r2, j2 = cost_and_terms(q)
-            if c2 < cost:
-                break
-            step *= 0.5
-        else:
-            break
-        p, cost, r, jac = q, c2, r2, j2
-        if abs(step[0]) + abs(step[1]) < 1e-5 and abs(step[2]) < 1e-5:
-            break
-    return p
-
-
 def refine_icp(field: LikelihoodField, points: NDArray[np.float64], pose: ArrayLike,
                iterations: int = 8, max_distance_m: float | None = None) -> NDArray[np.float64]:
     """Point-to-point ICP against the field's nearest-point table, from ``pose``.
@@ -262,15 +207,15 @@ def refine_icp(field: LikelihoodField, points: NDArray[np.float64], pose: ArrayL
 def match_scan(field: LikelihoodField, points: NDArray[np.float64], guess: ArrayLike,
                linear_half_m: float, angle_half_rad: float, angle_step_rad: float,
                refine: bool = True, distance_variance_penalty: float = 0.0,
-               angle_variance_penalty: float = 0.0, minimum_penalty: float = 0.5,
-               prior_weight_m: float = 0.0, prior_weight_rad: float = 0.0) -> MatchResult:
+               angle_variance_penalty: float = 0.0,
+               minimum_penalty: float = 0.5) -> MatchResult:
     """Best pose of ``points (M, 2)`` (sensor frame, m) within the windows around ``guess``.
 
     Candidates: translations on the field's cells within ``+-linear_half_m`` in x and y,
     angles ``+-angle_half_rad`` in steps of ``angle_step_rad``. A positive
     ``distance_variance_penalty`` (m^2) / ``angle_variance_penalty`` (rad^2) scales a
     candidate's score by karto's penalty of its offset from the guess (floored at
-    ``minimum_penalty``); ``prior_weight_*`` pull the refinement towards the guess.
+    ``minimum_penalty``). The best grid candidate is refined by :func:`refine_icp`.
     """
     from depthnav.mapping._kernels import correlative_search
 

@@ -179,7 +179,8 @@ class PoseGraph:
         rows = (3 * bi[:, None, None] + np.arange(3)[None, :, None]).repeat(3, 2)
         cols = (3 * bj[:, None, None] + np.arange(3)[None, None, :]).repeat(3, 1)
         rows, cols = rows.ravel(), cols.ravel()
-        for it in range(1, iterations + 1):
+        for _ in range(iterations):
+            it += 1
             w = np.ones(len(chi2))
             w[robust] = _robust_weight(chi2[robust], kernel, delta)
             om = info * w[:, None, None]

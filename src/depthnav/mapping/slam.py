@@ -59,8 +59,6 @@ class SlamConfig:
     distance_variance_penalty: float = 0.05
     angle_variance_penalty: float = 0.05
     minimum_penalty: float = 0.5
-    refine_translation_weight: float = 0.1
-    refine_rotation_weight: float = 0.1
     minimum_match_response: float = 0.15
     do_loop_closing: bool = True
     loop_search_maximum_distance: float = 4.0
@@ -91,12 +89,13 @@ class SlamConfig:
         for f in fields(self):
             v = getattr(self, f.name)
             if f.type in ("float", float):
-                require_positive(f.name, v, allow_zero=f.name.startswith(("minimum", "refine", "densify")))
+                require_positive(f.name, v,
+                                 allow_zero=f.name.startswith(("minimum", "densify")))
         for name in ("scan_buffer_size", "loop_match_minimum_chain_size",
                      "optimize_every_n_loops", "max_beams"):
             require_int_range(name, getattr(self, name), 1, 100000)
-        for name in ("minimum_penalty", "minimum_match_response", "loop_match_minimum_response_coarse",
-                     "loop_match_minimum_response_fine"):
+        for name in ("minimum_penalty", "minimum_match_response",
+                     "loop_match_minimum_response_coarse", "loop_match_minimum_response_fine"):
             require_range(name, getattr(self, name), 0.0, 1.0)
         for name in ("use_scan_matching", "do_loop_closing"):
             if not isinstance(getattr(self, name), bool):
@@ -326,9 +325,7 @@ def run_slam(scans: ScanLog, config: SlamConfig,
                            c.coarse_angle_resolution,
                            distance_variance_penalty=c.distance_variance_penalty,
                            angle_variance_penalty=c.angle_variance_penalty,
-                           minimum_penalty=c.minimum_penalty,
-                           prior_weight_m=c.refine_translation_weight,
-                           prior_weight_rad=c.refine_rotation_weight)
+                           minimum_penalty=c.minimum_penalty)
             new_pose = m.pose if m.response >= c.minimum_match_response else pred
         else:
             new_pose = pred
