@@ -127,13 +127,17 @@ def test_map_on_a_slice_of_the_aces_log(shared_data):
     e = relations_error(run.slam.stamps_s, run.slam.poses, rel.stamp1_s, rel.stamp2_s,
                         rel.poses_2d(), 0.001)
     assert e.used > 50
-    assert e.trans_mean_m < 0.06 and e.rot_mean_deg < 1.0
-    # raw odometry over the same relations is far worse (independent baseline)
-    from depthnav.apps.mapping import interpolate_poses
-    from depthnav.io.laser_log import read_laser_log
+    # the targets (0.05 m, 1 deg) on the relations inside the slice
+    assert e.trans_mean_m < 0.05 and e.rot_mean_deg < 1.0
+    assert run.slam.loop_closures >= 1
 
-    log_ = read_laser_log(d / "aces.orig.bag")
-    odo = interpolate_poses(log_.odom_stamps_s, log_.odom_poses, log_.stamps_s[:800])
-    e_odo = relations_error(log_.stamps_s[:800], odo, rel.stamp1_s, rel.stamp2_s,
-                            rel.poses_2d(), 0.001)
-    assert e_odo.trans_mean_m > e.trans_mean_m
+
+def test_params_file_errors_are_one_line(tmp_path, capsys, small_bag):
+    bad = tmp_path / "slam.yaml"
+    bad.write_text("slam_toolbox:\n  ros__parameters:\n    scan_buffer_size: 2.5\n")
+    _assert_user_error(capsys, ["map", str(small_bag[0]), "-o", str(tmp_path / "m.yaml"),
+                                "--params", str(bad), "--quiet"], "scan_buffer_size")
+    bad.write_text("slam_toolbox:\n  ros__parameters:\n    resolution: -0.05\n")
+    _assert_user_error(capsys, ["map", str(small_bag[0]), "-o", str(tmp_path / "m.yaml"),
+                                "--params", str(bad), "--quiet"], "resolution")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["slam.yaml"]

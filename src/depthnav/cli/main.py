@@ -46,6 +46,8 @@ EPILOG = """examples:
   depthnav sim render --scene table_room --robot remedi --pose 0 0 0 -o out/
   depthnav navigate --scene table_room --robot remedi --goal 4 0 -o run/
   depthnav experiment table
+  depthnav map intel.bag -o intel.yaml --trajectory intel.tum
+  depthnav evaluate intel.tum --relations intel.relations
   depthnav bench scan
 run 'depthnav COMMAND --help' for a command's options."""
 

@@ -63,7 +63,13 @@ def _pick_topic(reader: BagReader, wanted: str | None, types: tuple[str, ...],
                              f"{reader.topics[wanted].msgtype}, not {types[0]}")
         return wanted
     cands = sorted(t for t, i in reader.topics.items() if i.msgtype in types)
-    return cands[0] if cands else None
+    if len(cands) <= 1:
+        return cands[0] if cands else None
+    for usual in ("/scan", "/odom"):  # the ROS names, when the bag has them
+        if usual in cands:
+            return usual
+    raise InputError(f"{reader.path} has several {what} topics ({', '.join(cands)}); "
+                     f"choose one with --{what.split()[0][:4]}-topic")
 
 
 def _planar(tr) -> tuple[float, float, float]:
@@ -78,7 +84,8 @@ def read_laser_log(path: str | Path, *, scan_topic: str | None = None,
                    progress: Callable[[int, int], None] | None = None) -> LaserLog:
     """Read scans and odometry from the bag at ``path``.
 
-    ``scan_topic`` / ``odom_topic`` default to the only (first, sorted) topic of their type;
+    ``scan_topic`` / ``odom_topic`` default to the only topic of their type (``/scan`` /
+    ``/odom`` when there are several, else InputError);
     ``use_tf`` takes odometry from ``/tf`` instead; ``no_odometry`` reads none.
     ``progress(done, total)`` is called every 500 messages.
     """
@@ -160,6 +167,9 @@ def read_laser_log(path: str | Path, *, scan_topic: str | None = None,
     elif not no_odometry and (ot is not None or use_tf):
         log.warning("no odometry messages found; mapping by scan matching only")
     fid = frame.lstrip("/")
+    if fid not in mount and fid != base_frame:
+        log.warning("%s: no %s -> %s transform in the bag; the scanner is taken to sit at the "
+                    "base origin", path, base_frame, fid or "(empty frame_id)")
     b2s = mount.get(fid, (0.0, 0.0, 0.0))
     return LaserLog(t_s, ranges, a0 + da * np.arange(n_b), rmin, rmax, fid, odom_t, odom_p,
                     b2s, duration_s, st, source)

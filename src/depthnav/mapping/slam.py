@@ -119,8 +119,10 @@ class SlamConfig:
                     if not isinstance(v, bool):
                         raise ConfigError(f"{k} must be true or false, got {v!r}")
                 elif typ in ("int", int):
-                    if isinstance(v, bool) or not isinstance(v, int | float):
+                    if (isinstance(v, bool) or not isinstance(v, int | float)
+                            or not math.isfinite(v) or v != int(v)):
                         raise ConfigError(f"{k} must be an integer, got {v!r}")
+                    v = int(v)
                 elif typ in ("float", float):
                     if isinstance(v, bool) or not isinstance(v, int | float):
                         raise ConfigError(f"{k} must be a number, got {v!r}")
