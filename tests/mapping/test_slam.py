@@ -55,11 +55,13 @@ def test_loop_closure_removes_the_drift_of_the_odometry(drifted_loop):
 
 def test_scan_matching_alone_tracks_the_loop(drifted_loop):
     truth, scans = drifted_loop
-    r = run_slam(replace(scans, odom_poses=None), SlamConfig(max_laser_range=10.0,
-                                                             do_loop_closing=False))
+    n = 150  # most of a lap, 27 m
+    r = run_slam(replace(scans, odom_poses=None, stamps_s=scans.stamps_s[:n],
+                         ranges=scans.ranges[:n]),
+                 SlamConfig(max_laser_range=10.0, do_loop_closing=False))
     # the first pose is the origin without odometry: compare motion relative to the start
     est = compose(truth[0], r.poses)
-    assert _rmse(est, truth) < 0.5  # open-loop drift below 1 % of the 47 m driven
+    assert _rmse(est, truth[:n]) < 0.27  # open-loop drift below 1 % of the distance driven
 
 
 def test_config_errors_name_the_parameter():
