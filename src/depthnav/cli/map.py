@@ -44,9 +44,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "one; /scan2 of a simulator run is the converted depth scan)")
     p.add_argument("--odom-topic", default=None,
                    help="nav_msgs/Odometry topic (default: the only one; its pose is used)")
-    p.add_argument("--odom-tf", action="store_true",
-                   help="take odometry from /tf (odom -> base_link) instead")
-    p.add_argument("--no-odometry", action="store_true", help="scan matching only")
+    odo = p.add_mutually_exclusive_group()
+    odo.add_argument("--odom-tf", action="store_true",
+                     help="take odometry from /tf (odom -> base_link) instead")
+    odo.add_argument("--no-odometry", action="store_true", help="scan matching only")
     p.add_argument("--no-loop-closing", action="store_true",
                    help="same as do_loop_closing: false")
     p.add_argument("--no-picture", action="store_true", help="do not write <stem>.png")
@@ -110,6 +111,8 @@ def run(args: argparse.Namespace) -> int:
     from depthnav.io.ros.reader import is_bag_path
 
     src = Path(args.bag)
+    if args.no_odometry and args.odom_topic:
+        raise InputError("--no-odometry and --odom-topic exclude each other")
     check_input(src)
     outs = _outputs(args)
     cfg = load_config(args.params, args.no_loop_closing)
