@@ -36,6 +36,8 @@ COMMAND_MODULES: dict[str, str] = {
     "batch": "depthnav.cli.batch",
     "localize": "depthnav.cli.localize",
     "calibrate-odometry": "depthnav.cli.calibrate_odometry",
+    "map": "depthnav.cli.map",
+    "evaluate": "depthnav.cli.evaluate",
     "bench": "depthnav.cli.bench",
     "node": "depthnav.cli.node",
     "view": "depthnav.cli.view",
@@ -55,6 +57,8 @@ EPILOG = """examples:
   depthnav batch scan bags/ --out-dir scans/ --height 1.25 --tilt 30
   depthnav localize run.bag --filter amcl --map map.yaml --initial-pose 0 0 0 -o amcl.tum
   depthnav calibrate-odometry odom.tum --reference ref.tum --track-width 0.5
+  depthnav map intel.bag -o intel.yaml --trajectory intel.tum
+  depthnav evaluate intel.tum --relations intel.relations
   depthnav bench scan
   depthnav node scan --ros2 --ros-args -r image:=/camera/depth/image_raw
   depthnav view run.bag --mount mount.yaml        live view in Foxglove (ws://127.0.0.1:8765)

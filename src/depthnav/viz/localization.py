@@ -10,6 +10,8 @@ from typing import Any
 
 import numpy as np
 
+from depthnav.io.atomic import atomic_path
+
 __all__ = ["plot_localization_errors"]
 
 #: one colour per method in every panel
@@ -25,7 +27,6 @@ def plot_localization_errors(runs: Sequence[Any], path: str | Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from depthnav.io.atomic import atomic_path
 
     robots = list(dict.fromkeys(r.robot for r in runs))
     fig, axes = plt.subplots(2, len(robots), figsize=(6.5 * len(robots), 6.5), squeeze=False,
