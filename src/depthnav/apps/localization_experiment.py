@@ -188,7 +188,7 @@ def run_localization(robot: str = "remedi", seed: int = 0, laps: int = 2,
         cc = _scaled_camera_config(camera_scale)
         a2._camera = DepthCamera(scene, cc)
         a2._converter = DepthToScan(cc.camera, ScanConfig(
-            range_min=0.45, range_max=5.0, obstacle_height_max=spec.height_m),
+            range_min_m=0.45, range_max_m=5.0, obstacle_height_max_m=spec.height_m),
             spec.camera.mount)
         locs["amcl2"] = a2
     mad = MadgwickFilter() if "madgwick" in methods else None

@@ -150,7 +150,7 @@ def _odom_tuple(msg: Any) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, np
             np.asarray(msg.twist.covariance, float))
 
 
-def localize_bag(req: LocalizeRequest, progress: Callable[[int], None] | None = None
+def localize_bag(req: LocalizeRequest, progress: Callable[[int], object] | None = None
                  ) -> LocalizeResult:
     """Run ``req`` (see the module docstring); ``progress(n)`` is told of each message."""
     if req.filter not in FILTERS:
@@ -166,6 +166,8 @@ def localize_bag(req: LocalizeRequest, progress: Callable[[int], None] | None = 
                             "LaserScan") if f == "amcl" or req.scan_topics else []
         topics = {"odometry": odom, "imu": imu, "scan": scans}
         frame, cov, odo = "odom", None, None
+        notes: list[str]
+        jumps: list[Any]
         if f == "odom":
             traj, notes, jumps = _run_odom(reader, odom, progress), [], []
         elif f == "madgwick":
@@ -340,9 +342,9 @@ def _run_amcl(reader: BagReader, odom: list[str], scans: list[str], req: Localiz
     base = "base_link"
     for conn, _, raw, i in reader.messages(odom):
         m = reader.deserialize(raw, conn.msgtype, conn.topic, i)
-        o = _odom_tuple(m)
-        ot.append(o[0])
-        op.append((o[1][0], o[1][1], float(yaw_from_quaternion(o[2]))))
+        od = _odom_tuple(m)
+        ot.append(od[0])
+        op.append((od[1][0], od[1][1], float(yaw_from_quaternion(od[2]))))
         base = str(m.child_frame_id).lstrip("/") or base
         if progress:
             progress(1)

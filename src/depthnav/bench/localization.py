@@ -196,10 +196,17 @@ def measure(map_path: Path, repeats: int, pd_steps: int, trials: int = 4
         parts = am.particles.copy()
         wts = np.full(parts.shape[0], 1.0 / parts.shape[0])
         d = np.array([0.05, 0.0, 0.01])
-        med, p10 = _time(lambda parts=parts, wts=wts, scan=scan, cfg=cfg, d=d:
-                         _numpy_filter_update(parts, wts, d, d, scan, amap, cfg, rng), repeats)
+
+        def numpy_update(parts=parts, wts=wts, scan=scan, cfg=cfg, d=d):
+            _numpy_filter_update(parts, wts, d, d, scan, amap, cfg, rng)
+
+        med, p10 = _time(numpy_update, repeats)
         rows.append((f"AMCL update {n} x {beams} (plain NumPy filter)", med, p10, "reference"))
-        med, p10 = _time(lambda am=am, scan=scan: am.likelihoods(scan, (0.0, 0.0, 0.0)), repeats)
+
+        def sensor_model(am=am, scan=scan):
+            am.likelihoods(scan, (0.0, 0.0, 0.0))
+
+        med, p10 = _time(sensor_model, repeats)
         rows.append((f"  sensor model {n} x {beams} (numba kernel)", med, p10, ""))
         r, a = beam_select(scan.ranges, scan.angles(), beams, float(scan.range_max))
 

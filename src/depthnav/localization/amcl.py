@@ -397,7 +397,8 @@ class Amcl:
         self._force = False
         weighted = False
         for scan, laser_pose in scans:
-            weighted |= self._sensor_update(scan, tuple(float(v) for v in laser_pose))
+            lx, ly, lth = laser_pose
+            weighted |= self._sensor_update(scan, (float(lx), float(ly), float(lth)))
         if weighted:
             self._resample_count += 1
             if self._resample_count % cfg.resample_interval == 0:

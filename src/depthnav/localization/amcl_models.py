@@ -117,7 +117,8 @@ class AmclMap:
             dist = np.full(occ.shape, np.inf)
         dist = np.minimum(dist, max_dist_m)
         iy, ix = np.nonzero(occ == -1)
-        org = tuple(float(v) for v in grid.origin)
+        ox, oy, oyaw = (float(v) for v in grid.origin)
+        org = (ox, oy, oyaw)
         c, s = math.cos(org[2]), math.sin(org[2])
         gx, gy = (ix + 0.5) * res, (iy + 0.5) * res
         free_xy = np.column_stack([org[0] + c * gx - s * gy, org[1] + s * gx + c * gy])
@@ -251,7 +252,7 @@ def beam_model_numpy(poses_g: F64, ranges: F64, angles: F64, amap: AmclMap, z_hi
 
 def motion_parameters(odom_pose: F64, delta: F64, model: str,
                       alphas: tuple[float, float, float, float, float]
-                      ) -> tuple[str, tuple[float, ...]]:
+                      ) -> tuple[str, tuple[float, float, float, float, float, float]]:
     """The per-update numbers of a motion model: ``("diff", (rot1, trans, rot2, sd_rot1,
     sd_trans, sd_rot2))`` or ``("omni", (bearing0, trans, rot, sd_trans, sd_rot,
     sd_strafe))`` (bearing0: the odometry's bearing of motion relative to its old heading)."""

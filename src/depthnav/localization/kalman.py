@@ -200,35 +200,35 @@ class _Base:
         ``R``).  Returns False when the Mahalanobis distance exceeds the threshold (then the
         state is unchanged), True otherwise."""
         idx = np.asarray(indices, dtype=np.int64).reshape(-1)
-        z = np.asarray(z, dtype=np.float64).reshape(-1)
-        R = np.asarray(R, dtype=np.float64).reshape(idx.size, idx.size)
+        zv: F64 = np.asarray(z, dtype=np.float64).reshape(-1)
+        Rm: F64 = np.asarray(R, dtype=np.float64).reshape(idx.size, idx.size)
         if self.two_d_mode:
             keep = ~_TWO_D_MASK[idx]
             if not keep.all():
-                idx, z, R = idx[keep], z[keep], R[np.ix_(keep, keep)]
+                idx, zv, Rm = idx[keep], zv[keep], Rm[np.ix_(keep, keep)]
         if idx.size == 0:
             return True
-        if not (np.isfinite(z).all() and np.isfinite(R).all()):
+        if not (np.isfinite(zv).all() and np.isfinite(Rm).all()):
             raise InputError("a measurement holds NaN or infinite values")
-        R = 0.5 * (R + R.T)
+        Rm = 0.5 * (Rm + Rm.T)
         # robot_localization: zero or negative variances become a small epsilon
-        d = R.diagonal()
+        d = Rm.diagonal()
         if (d < 1e-9).any():
-            np.fill_diagonal(R, np.maximum(d, 1e-9))
-        R = ensure_pd(R)
+            np.fill_diagonal(Rm, np.maximum(d, 1e-9))
+        Rm = ensure_pd(Rm)
         if self.compiled:
             from depthnav.localization import _kalman_kernels as KK
 
             xo, Po = np.empty(STATE_SIZE), np.empty((STATE_SIZE, STATE_SIZE))
             thr2 = rejection_threshold ** 2 if math.isfinite(rejection_threshold) else math.inf
-            st = KK.joseph_update(self.x, self.P, idx, z, R, thr2, self.two_d_mode, xo, Po)
+            st = KK.joseph_update(self.x, self.P, idx, zv, Rm, thr2, self.two_d_mode, xo, Po)
             if st == 0:
                 self.x, self.P = xo, _lapack_checked(Po)
                 return True
             if st == 1:
                 self.rejected += 1
                 return False
-        return self._update_reference(idx, z, R, rejection_threshold)
+        return self._update_reference(idx, zv, Rm, rejection_threshold)
 
     def _update_reference(self, idx: np.ndarray, z: F64, R: F64,
                           rejection_threshold: float) -> bool:

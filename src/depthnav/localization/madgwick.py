@@ -200,8 +200,8 @@ class MadgwickFilter:
 
             dt = max(0.0, float(t_s) - self._t)
             b = self.gyro_bias
-            gx, gy, gz = gyro
-            ax, ay, az = acc
+            gx, gy, gz = np.asarray(gyro, dtype=np.float64)
+            ax, ay, az = np.asarray(acc, dtype=np.float64)
             w, x, y, z = madgwick_one(self.q[0], self.q[1], self.q[2], self.q[3],
                                       gx - b[0], gy - b[1], gz - b[2], float(ax), float(ay),
                                       float(az), dt, self.cfg.gain)

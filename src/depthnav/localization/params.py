@@ -137,7 +137,7 @@ def ros_nodes(data: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
         nodes[""] = top
     for k, v in data.items():
         if isinstance(v, Mapping):
-            out = {}
+            out: dict[str, Any] = {}
             flat("", v, out)
             nodes[str(k).strip("/").split("/")[-1]] = out
     return nodes

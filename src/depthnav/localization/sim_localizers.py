@@ -176,7 +176,7 @@ class AmclLocalizer:
             cam_cfg = DepthCameraConfig()
             self._camera = DepthCamera(sim.scene, cam_cfg)
             self._converter = DepthToScan(cam_cfg.camera, ScanConfig(
-                range_min=0.45, range_max=5.0, obstacle_height_max=sim.spec.height_m),
+                range_min_m=0.45, range_max_m=5.0, obstacle_height_max_m=sim.spec.height_m),
                 sim.spec.camera.mount)
 
     def _odom_pose(self) -> np.ndarray:

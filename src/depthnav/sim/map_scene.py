@@ -85,7 +85,8 @@ def scene_from_grid(grid: Any, wall_height_m: float = 2.0, occupied_min: int = 6
             k = int(np.argmin((cy_c - cy_) ** 2 + (cx_c - cx_) ** 2))
             iy, ix = int(cy_c[k]), int(cx_c[k])
         else:
-            iy, ix = np.unravel_index(int(np.argmax(dist)), dist.shape)
+            iy_, ix_ = np.unravel_index(int(np.argmax(dist)), dist.shape)
+            iy, ix = int(iy_), int(ix_)
         gx, gy = (ix + 0.5) * res, (iy + 0.5) * res
         start = (ox + c * gx - s * gy, oy + s * gx + c * gy, 0.0)
     return Scene(name=name, description=f"walls of a {w} x {h} map at {res} m, "
