@@ -28,6 +28,18 @@ from typing import Any
 import numpy as np
 
 from depthnav.core.errors import ConfigError
+from depthnav.core.grid import OccupancyGrid
+from depthnav.geometry.se2 import yaw_from_quaternion
+from depthnav.localization.amcl import AmclConfig
+from depthnav.localization.madgwick import MadgwickFilter
+from depthnav.localization.sim_localizers import (
+    AmclLocalizer,
+    FusionLocalizer,
+    WheelOdometryLocalizer,
+)
+from depthnav.perception.scan import DepthToScan, ScanConfig
+from depthnav.sim import DepthCamera, DepthCameraConfig, RobotSim, robot_preset
+from depthnav.sim.map_scene import scene_from_grid
 
 __all__ = ["LocalizationRun", "corridor_loop_grid", "format_localization_table",
            "loop_waypoints", "run_localization", "summarize_localization"]
@@ -40,7 +52,6 @@ EPISODE_M = 0.5
 def corridor_loop_grid():
     """The experiment's map: a 30 x 22 m block, 2 m corridors around a 26 x 18 m core, door
     niches, pillars and boxes placed irregularly (an OccupancyGrid at 5 cm, origin (0, 0))."""
-    from depthnav.core.grid import OccupancyGrid
 
     w, h = int(30 / RES_M), int(22 / RES_M)
     occ = np.zeros((h, w), dtype=bool)
@@ -129,7 +140,6 @@ def _pursuit(pose: tuple[float, float, float], path: np.ndarray, seg: int,
 
 
 def _scaled_camera_config(scale: int):
-    from depthnav.sim import DepthCameraConfig
 
     base = DepthCameraConfig()
     if scale == 1:
@@ -147,15 +157,6 @@ def run_localization(robot: str = "remedi", seed: int = 0, laps: int = 2,
                      depth_rate_hz: float = 5.0,
                      progress: Callable[[float], None] | None = None) -> LocalizationRun:
     """Drive ``laps`` laps with ``robot`` and localize with every method at once."""
-    from depthnav.localization.amcl import AmclConfig
-    from depthnav.localization.madgwick import MadgwickFilter
-    from depthnav.localization.sim_localizers import (
-        AmclLocalizer,
-        FusionLocalizer,
-        WheelOdometryLocalizer,
-    )
-    from depthnav.sim import RobotSim, robot_preset
-    from depthnav.sim.map_scene import scene_from_grid
 
     bad = [m for m in methods if m not in METHODS]
     if bad:
@@ -182,8 +183,6 @@ def run_localization(robot: str = "remedi", seed: int = 0, laps: int = 2,
                                         seed=seed + 1000)
     if "amcl2" in methods:
         a2 = AmclLocalizer(sim, start, grid, dn_cfg, ("scan2",), depth_rate_hz, seed=seed)
-        from depthnav.perception.scan import DepthToScan, ScanConfig
-        from depthnav.sim import DepthCamera
 
         cc = _scaled_camera_config(camera_scale)
         a2._camera = DepthCamera(scene, cc)
@@ -221,7 +220,6 @@ def run_localization(robot: str = "remedi", seed: int = 0, laps: int = 2,
                 errs[m].append((math.hypot(p[0] - cur[0], p[1] - cur[1]),
                                 abs(math.remainder(p[2] - cur[2], 2 * math.pi))))
             if mad is not None:
-                from depthnav.geometry.se2 import yaw_from_quaternion
 
                 yaw = float(yaw_from_quaternion(q)) + start[2]
                 errs["madgwick"].append((math.nan,

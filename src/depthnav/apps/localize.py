@@ -28,10 +28,35 @@ import numpy as np
 
 from depthnav.core.errors import InputError
 from depthnav.core.laserscan import LaserScan
-from depthnav.geometry.se2 import quaternion_from_yaw, wrap_angle, yaw_from_quaternion
+from depthnav.geometry.se2 import (
+    compose,
+    inverse,
+    quaternion_from_yaw,
+    wrap_angle,
+    yaw_from_quaternion,
+)
+from depthnav.io.bags import BagWriter
+from depthnav.io.map_server import load_map
+from depthnav.io.params import typed_param
 from depthnav.io.ros.messages import IMU, LASER_SCAN, ODOMETRY, TF_MESSAGE, stamp_ns
 from depthnav.io.ros.reader import BagReader
 from depthnav.io.trajectory import Trajectory
+from depthnav.localization.amcl import Amcl, AmclConfig
+from depthnav.localization.fusion import (
+    PLANAR_PROCESS_NOISE,
+    FilterConfig,
+    FusionFilter,
+    Measurement,
+    SensorConfig,
+)
+from depthnav.localization.madgwick import MadgwickConfig, MadgwickFilter
+from depthnav.localization.params import (
+    load_amcl_params,
+    load_filter_params,
+    read_param_file,
+    ros_nodes,
+    select_node,
+)
 
 __all__ = ["FILTERS", "LocalizeRequest", "LocalizeResult", "find_topics", "localize_bag",
            "write_localization_bag"]
@@ -197,7 +222,6 @@ def _run_odom(reader: BagReader, topics: list[str], progress) -> Trajectory:
 
 def _run_madgwick(reader: BagReader, topics: list[str], req: LocalizeRequest,
                   progress) -> Trajectory:
-    from depthnav.localization.madgwick import MadgwickConfig, MadgwickFilter
 
     cfg = MadgwickConfig()
     if req.params is not None:
@@ -218,9 +242,6 @@ def _run_madgwick(reader: BagReader, topics: list[str], req: LocalizeRequest,
 
 
 def _madgwick_params(path: Path, node: str | None):
-    from depthnav.io.params import typed_param
-    from depthnav.localization.madgwick import MadgwickConfig
-    from depthnav.localization.params import read_param_file, ros_nodes, select_node
 
     name, p = select_node(ros_nodes(read_param_file(path)), ("gain", "zeta", "use_mag",
                                                               "world_frame"), node,
@@ -234,7 +255,6 @@ def _madgwick_params(path: Path, node: str | None):
 
 
 def _default_filter_config(kind: str, odom: list[str], imu: list[str]):
-    from depthnav.localization.fusion import PLANAR_PROCESS_NOISE, FilterConfig, SensorConfig
 
     sensors = []
     if odom:
@@ -249,8 +269,6 @@ def _run_fusion(reader: BagReader, odom: list[str], imu: list[str], req: Localiz
                 progress):
     from dataclasses import replace
 
-    from depthnav.localization.fusion import FusionFilter, Measurement
-    from depthnav.localization.params import load_filter_params
 
     notes: list[str] = []
     if req.params is not None:
@@ -317,9 +335,6 @@ def _quat_from_rpy(rpy: np.ndarray) -> np.ndarray:
 
 def _run_amcl(reader: BagReader, odom: list[str], scans: list[str], req: LocalizeRequest,
               progress):
-    from depthnav.io.map_server import load_map
-    from depthnav.localization.amcl import Amcl, AmclConfig
-    from depthnav.localization.params import load_amcl_params
 
     if req.map_yaml is None:
         raise InputError("--filter amcl needs --map MAP.yaml")
@@ -398,8 +413,6 @@ def write_localization_bag(path: Path, res: LocalizeResult, force: bool = False)
     ``/localization/odometry`` (``frame_id`` the filter's world frame, child ``base_link``),
     geometry_msgs/PoseWithCovarianceStamped on ``/localization/pose`` and, for AMCL, the
     ``map -> odom`` transform on ``/tf`` (REP 105).  Returns the message counts."""
-    from depthnav.geometry.se2 import compose, inverse
-    from depthnav.io.bags import BagWriter
 
     tr = res.trajectory
     n = len(tr)

@@ -10,6 +10,7 @@ __all__ = ["register", "run"]
 
 def register(sub: argparse._SubParsersAction) -> None:
     from depthnav.apps.experiment import EXPERIMENTS
+    from depthnav.localization.protocol import POSE_SOURCES
 
     p = sub.add_parser(
         "experiment",
@@ -33,6 +34,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--sensors", nargs="+", choices=("laser", "laser+depth", "depth"),
                    help="sensor sets (default: laser and laser+depth)")
     p.add_argument("--plot", metavar="PNG", help="write the driven paths, one panel per set")
+    p.add_argument("--localizer", default=None, choices=POSE_SOURCES,
+                   help="pose the navigator and its costmaps use (default: the simulator's "
+                        "truth; ekf / ukf / amcl / amcl2: an estimator, as on a robot)")
     p.add_argument("--quiet", action="store_true", help="no progress output")
     p.add_argument("--sweep", action="append", default=[], metavar="PARAM=V1,V2",
                    help="repeat for every value (a run parameter such as camera_rate_hz, or "
@@ -59,7 +63,12 @@ def run(args: argparse.Namespace) -> int:
         return run_cli(args)
     spec = EXPERIMENTS[args.name]
     show = not args.quiet and sys.stderr.isatty()
+    if args.localizer is not None and args.name == "localization":
+        raise ConfigError("--localizer is for the navigation experiments; the localization "
+                          "experiment compares every localizer itself")
     if args.sweep or args.results or args.workers is not None or args.scheduler is not None:
+        if args.localizer is not None:
+            args.sweep = [*args.sweep, f"pose_source={args.localizer}"]
         return _run_grid(args, spec)
 
     def progress(sensors: str, seed: int, r) -> None:  # noqa: ANN001
@@ -67,8 +76,9 @@ def run(args: argparse.Namespace) -> int:
             print(f"  {sensors:12s} seed {seed}: {r.outcome.status} ({r.outcome.reason}), "
                   f"{r.sim_time_s:.1f} s", file=sys.stderr)
 
+    extra = {} if args.localizer is None else {"pose_source": args.localizer}
     results = run_experiment(args.name, range(args.seeds), sensors=args.sensors,
-                             progress=progress)
+                             progress=progress, **extra)
     rows = summarize(results, spec.focus)
     print(f"experiment {args.name}: {spec.description}")
     print(f"scene {spec.scene}, robot {spec.robot}, preset {spec.preset}, "

@@ -13,6 +13,8 @@ BAG_SUFFIXES = (".bag", ".mcap", ".db3")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    from depthnav.localization.protocol import POSE_SOURCES
+
     p = sub.add_parser(
         "navigate",
         help="drive a simulated robot to a goal: sensors -> costmaps -> planner -> DWA",
@@ -40,8 +42,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--sensors", default="laser+depth", choices=("laser", "laser+depth", "depth"),
                    help="what feeds the costmaps (default laser+depth)")
     p.add_argument("--seed", type=int, default=0, help="noise / slip seed (default 0)")
-    p.add_argument("--pose-source", default="ground_truth", choices=("ground_truth", "odometry"),
-                   help="pose the navigator uses (default ground_truth)")
+    p.add_argument("--localizer", "--pose-source", dest="pose_source", default="ground_truth",
+                   choices=POSE_SOURCES,
+                   help="pose the navigator and the costmaps use: the simulator's truth "
+                        "(default), its odometry, or an estimator (ekf / ukf: odometry + IMU; "
+                        "amcl: laser; amcl2: the converted depth scan)")
     p.add_argument("--preset", default=None,
                    help="navigation preset: remedi (thesis appendix C as listed), "
                         "remedi_layers (the same, the Kinect in its own obstacle layer; default "

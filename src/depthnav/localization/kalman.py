@@ -217,7 +217,7 @@ class _Base:
             np.fill_diagonal(Rm, np.maximum(d, 1e-9))
         Rm = ensure_pd(Rm)
         if self.compiled:
-            from depthnav.localization import _kalman_kernels as KK
+            from depthnav.localization import _kalman_kernels as KK  # numba: compiled on first use
 
             xo, Po = np.empty(STATE_SIZE), np.empty((STATE_SIZE, STATE_SIZE))
             thr2 = rejection_threshold ** 2 if math.isfinite(rejection_threshold) else math.inf
@@ -276,7 +276,7 @@ class EKF(_Base):
         if dt <= 0:
             return
         if self.compiled:
-            from depthnav.localization import _kalman_kernels as KK
+            from depthnav.localization import _kalman_kernels as KK  # numba: compiled on first use
 
             xo, Po = np.empty(STATE_SIZE), np.empty((STATE_SIZE, STATE_SIZE))
             if KK.ekf_predict(self.x, self.P, self.process_noise, float(dt),
@@ -317,7 +317,7 @@ class UKF(_Base):
         if dt <= 0:
             return
         if self.compiled:
-            from depthnav.localization import _kalman_kernels as KK
+            from depthnav.localization import _kalman_kernels as KK  # numba: compiled on first use
 
             xo, Po = np.empty(STATE_SIZE), np.empty((STATE_SIZE, STATE_SIZE))
             if KK.ukf_predict(self.x, self.P, self.process_noise, float(dt), self._c,

@@ -101,7 +101,9 @@ def madgwick_step(q: ArrayLike, gyro: ArrayLike, acc: ArrayLike, dt: float,
 def madgwick_batch(q0: ArrayLike, gyro: ArrayLike, acc: ArrayLike, dt: ArrayLike,
                    beta: float) -> F64:
     """Compiled batch of :func:`madgwick_step` over (M, 3) samples; returns (M, 4)."""
-    from depthnav.localization._madgwick_kernels import madgwick_batch as kernel
+    from depthnav.localization._madgwick_kernels import (  # numba: compiled on first use
+        madgwick_batch as kernel,  # numba: compiled on first use
+    )
 
     g = np.ascontiguousarray(gyro, dtype=np.float64).reshape(-1, 3)
     a = np.ascontiguousarray(acc, dtype=np.float64).reshape(-1, 3)
@@ -196,7 +198,9 @@ class MadgwickFilter:
         elif self.cfg.stateless:
             self.q = orientation_from_accel(np.asarray(acc, dtype=np.float64))[0]
         else:
-            from depthnav.localization._madgwick_kernels import madgwick_one
+            from depthnav.localization._madgwick_kernels import (  # numba: compiled on first use
+                madgwick_one,  # numba: compiled on first use
+            )
 
             dt = max(0.0, float(t_s) - self._t)
             b = self.gyro_bias

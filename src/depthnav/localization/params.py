@@ -310,7 +310,7 @@ def amcl_config_from_mapping(params: Mapping[str, Any], source: str = ""
     ROS 1 ``initial_pose_x/_y/_a`` and ``initial_cov_xx/_yy/_aa``, nav2's
     ``initial_pose: {x, y, yaw}`` (flattened to ``initial_pose.x``...) are both read.
     """
-    from depthnav.localization.amcl import AmclConfig
+    from depthnav.localization.amcl import AmclConfig  # numba kernels: only for amcl files
 
     kw: dict[str, Any] = {}
     warnings: list[str] = []

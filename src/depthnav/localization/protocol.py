@@ -6,7 +6,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["Localizer"]
+__all__ = ["POSE_SOURCES", "Localizer"]
 
 
 @runtime_checkable
@@ -14,3 +14,8 @@ class Localizer(Protocol):
     """A pose source: ``pose(t_s) -> (x, y, yaw)`` in the map frame (m, rad)."""
 
     def pose(self, t_s: float) -> np.ndarray: ...
+
+
+#: the navigator's pose sources in the simulator (``NavRunConfig.pose_source``,
+#: ``depthnav navigate --localizer``): the truth, the simulated odometry, or an estimator
+POSE_SOURCES = ("ground_truth", "odometry", "ekf", "ukf", "amcl", "amcl2")

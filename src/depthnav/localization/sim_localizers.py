@@ -35,6 +35,8 @@ from depthnav.localization.fusion import (
     SensorConfig,
 )
 from depthnav.localization.odometry import OdometryConfig, WheelOdometry
+from depthnav.perception.scan import DepthToScan, ScanConfig
+from depthnav.sim import DepthCamera, DepthCameraConfig, Laser, LaserConfig, rasterize_scene
 
 __all__ = ["LOCALIZER_NAMES", "AmclLocalizer", "FusionLocalizer", "WheelOdometryLocalizer",
            "gmapping_like_map", "localizer_factory"]
@@ -166,12 +168,9 @@ class AmclLocalizer:
         self._odom = _OdomTracker()
         self._laser = self._camera = self._converter = None
         if "scan" in sources:
-            from depthnav.sim import Laser, LaserConfig
 
             self._laser = Laser(sim.scene, LaserConfig())
         if "scan2" in sources:
-            from depthnav.perception.scan import DepthToScan, ScanConfig
-            from depthnav.sim import DepthCamera, DepthCameraConfig
 
             cam_cfg = DepthCameraConfig()
             self._camera = DepthCamera(sim.scene, cam_cfg)
@@ -221,7 +220,6 @@ LOCALIZER_NAMES = ("odometry", "ekf", "ukf", "amcl", "amcl2")
 def gmapping_like_map(scene: Any, spec: Any, resolution_m: float = 0.05) -> Any:
     """The map AMCL gets in the simulator: the scene cut at the laser's height (the robot's
     whole height band without a laser), as a gmapping map of the laser would be."""
-    from depthnav.sim import rasterize_scene
 
     if spec.laser is not None:
         return rasterize_scene(scene, resolution_m, spec.laser.z_m, spec.laser.z_m)

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from depthnav.core.errors import SceneError
+from depthnav.io.map_server import load_map
 from depthnav.sim.scene import Box, Scene, SceneObject
 
 __all__ = ["grid_rectangles", "scene_from_grid", "scene_from_map_yaml"]
@@ -100,6 +101,5 @@ def scene_from_map_yaml(yaml_path: str, wall_height_m: float = 2.0, **kw: Any) -
     """:func:`scene_from_grid` of a map_server YAML file."""
     from pathlib import Path
 
-    from depthnav.io.map_server import load_map
 
     return scene_from_grid(load_map(yaml_path), wall_height_m, name=Path(yaml_path).stem, **kw)

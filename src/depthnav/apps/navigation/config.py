@@ -13,6 +13,7 @@ from typing import Any
 
 from depthnav.core.errors import ConfigError
 from depthnav.io.params import read_yaml_mapping
+from depthnav.localization.protocol import POSE_SOURCES
 from depthnav.nav.config import (
     NavConfig,
     _merge,
@@ -46,7 +47,11 @@ class NavRunConfig:
     sensors : "laser", "laser+depth" or "depth"
     seed : sensor noise, odometry slip and the start-pose jitter
     start_jitter_m, start_jitter_rad : sigma of a seeded start perturbation (0: exact start)
-    pose_source : "ground_truth" or "odometry"
+    pose_source : one of :data:`POSE_SOURCES`
+        The navigator's pose (``--localizer``): the simulator's truth, its odometry, or an
+        estimator of :mod:`depthnav.localization` (``ekf`` / ``ukf``: wheel odometry + IMU;
+        ``amcl``: the laser on the laser-plane map; ``amcl2``: the converted depth scan). The
+        costmaps are placed from this pose, as on a robot (map -> odom -> base_link).
     preset / config_files : navigation configuration (ROS files override the preset)
     overrides : move_base parameter tree merged over the configuration (ROS names)
     camera_rate_hz, laser_rate_hz, physics_rate_hz : sensor and simulation rates
@@ -93,9 +98,9 @@ class NavRunConfig:
         if self.sensors not in SENSOR_TOPICS:
             raise ConfigError(f"sensors must be one of {', '.join(SENSOR_TOPICS)}, "
                               f"got {self.sensors!r}")
-        if self.pose_source not in ("ground_truth", "odometry"):
-            raise ConfigError("pose_source must be 'ground_truth' or 'odometry', "
-                              f"got {self.pose_source!r}")
+        if self.pose_source not in POSE_SOURCES:
+            raise ConfigError(f"pose_source (--localizer) must be one of "
+                              f"{', '.join(POSE_SOURCES)}, got {self.pose_source!r}")
         if len(self.goal) not in (2, 3) or not all(math.isfinite(float(v)) for v in self.goal):
             raise ConfigError(f"goal must be (x, y) or (x, y, yaw) finite, got {self.goal!r}")
         for name in ("camera_rate_hz", "laser_rate_hz", "physics_rate_hz", "time_limit_s"):

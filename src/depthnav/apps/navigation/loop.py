@@ -32,6 +32,7 @@ from depthnav.apps.navigation.result import NavRunResult
 from depthnav.core.errors import ConfigError
 from depthnav.geometry.camera import CameraModel
 from depthnav.localization.protocol import Localizer
+from depthnav.localization.sim_localizers import localizer_factory
 from depthnav.localization.sim_pose import GroundTruthLocalizer, OdometryLocalizer
 from depthnav.nav.controllers.base import Twist2D
 from depthnav.nav.controllers.dwa import DWAPlanner
@@ -97,6 +98,7 @@ def run_navigation(cfg: NavRunConfig, *, progress: Callable[[float], None] | Non
         raise ConfigError(f"start pose {tuple(round(v, 3) for v in start)} collides with "
                           f"{', '.join(sim.collisions_at(sim.pose))}")
     odometry = OdometryLocalizer(sim, start)
+    static_map = laser_plane_map(scene, spec, nav_cfg.global_costmap.resolution_m)
     loc: Localizer
     if localizer is not None:
         loc = localizer(sim, start)
@@ -105,11 +107,12 @@ def run_navigation(cfg: NavRunConfig, *, progress: Callable[[float], None] | Non
                               "has no pose(t)")
     elif cfg.pose_source == "ground_truth":
         loc = GroundTruthLocalizer(sim)
-    else:
+    elif cfg.pose_source == "odometry":
         loc = odometry
+    else:  # an estimator; AMCL localizes on the same laser-plane map the planner uses
+        loc = localizer_factory(cfg.pose_source, grid=static_map, seed=cfg.seed)(sim, start)
     velocity_of = loc.velocity if hasattr(loc, "velocity") else odometry.velocity
 
-    static_map = laser_plane_map(scene, spec, nav_cfg.global_costmap.resolution_m)
     global_cm = build_costmap(nav_cfg.global_costmap, static_map, topics)
     local_cm = build_costmap(nav_cfg.local_costmap, None, topics)
     costmaps = _Costmaps(global_cm, local_cm)
