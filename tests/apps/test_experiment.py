@@ -226,3 +226,22 @@ def test_planner_ros_names_reach_the_unit_named_fields():
         warnings.simplefilter("error", DeprecationWarning)
         adapter = _PlannerAdapter(cfg.move_base.base_global_planner, cfg.global_planner)
     assert adapter.planner.config.default_tolerance_m == 0.3
+
+
+@pytest.mark.parametrize("localizer", ["ukf", "amcl"])
+def test_navigate_with_an_estimator_uses_its_pose(localizer):
+    """Issue 11, 5: --localizer puts an estimator in the loop; the navigator's poses are the
+    estimate (not the truth) and stay close to it on a short drive."""
+    r = run_navigation(NavRunConfig(goal=(1.0, 0.0), scene="table_room", sensors="laser",
+                                    seed=1, time_limit_s=40.0, pose_source=localizer))
+    assert r.outcome.status == "reached", r.outcome.reason
+    est = r.estimated
+    truth = r.trajectory
+    # the estimate at the truth's stamps (both start at the start pose)
+    ex = np.interp(truth[:, 0], est[:, 0], est[:, 1])
+    ey = np.interp(truth[:, 0], est[:, 0], est[:, 2])
+    err = np.hypot(ex - truth[:, 1], ey - truth[:, 2])
+    assert err.max() < 0.25
+    assert np.any(err > 1e-4)  # really an estimate, not the simulator's true pose
+    with pytest.raises(ConfigError, match="--localizer"):
+        NavRunConfig(goal=(1.0, 0.0), pose_source="gps")

@@ -697,8 +697,11 @@ def nav_config_from_mapping(tree: Mapping[str, Any], *, source: str = "",
     vs.ignore("frequency", "robot_feedback", "quiet")
     vs.finish()
     r.finish()
+    # a shipped preset lists the thesis' files as they were (keys without effect included):
+    # said once at debug level, not on every run; a user's file is warned about
+    level = logging.DEBUG if source.startswith("preset ") else logging.WARNING
     for w in warnings:
-        log.warning("%s: %s", source or "navigation config", w)
+        log.log(level, "%s: %s", source or "navigation config", w)
     return NavConfig(move_base, dwa, planner, costmaps["global_costmap"],
                      costmaps["local_costmap"], vf, tuple(warnings), source)
 
