@@ -41,7 +41,7 @@ from depthnav.sim.recorder import _write_png16
 from depthnav.sim.robots import RobotSpec, robot_preset
 from depthnav.sim.scene import Box, Scene, load_scene
 
-__all__ = ["DemoResult", "ObjectSighting", "bin_pixels", "depth_view_rgb", "part_group",
+__all__ = ["DemoResult", "ObjectSighting", "bin_pixels", "part_group",
            "run_demo", "save_demo_files"]
 
 @dataclass(frozen=True)
@@ -418,15 +418,6 @@ def _objects_in_view(scene: Scene, part_img: np.ndarray) -> np.ndarray:
 
 
 # ====================================================================== files
-def depth_view_rgb(depth: np.ndarray, zmax_m: float = 6.0) -> np.ndarray:
-    """A uint16 (mm) depth frame as grey RGB, near bright, no reading black, (H, W, 3) uint8."""
-    z = depth.astype(np.float32) / 1000.0
-    g = np.clip(1.0 - z / zmax_m, 0, 1)
-    grey = (40 + 215 * g).astype(np.uint8)
-    grey[depth == 0] = 0
-    return np.repeat(grey[..., None], 3, axis=2)
-
-
 def save_demo_files(result: DemoResult, out_dir: str | Path) -> list[Path]:
     """Write ``depth.png`` (16UC1 mm), ``laser_scan.json``, ``depth_scan.json`` (exact) and
     ``summary.txt`` into ``out_dir`` (created); returns the paths.  The pictures are drawn by

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from depthnav.io.atomic import atomic_path
-from depthnav.sim.demo import depth_view_rgb
+from depthnav.viz.scan_plots import depth_view_rgb
 
 if TYPE_CHECKING:
     from depthnav.sim.demo import DemoResult

@@ -18,7 +18,7 @@ from depthnav.io.atomic import atomic_path
 from depthnav.io.depth_image import depth_to_metres
 from depthnav.perception import scan as _scan
 
-__all__ = ["debug_image", "plot_scan_topdown", "save_rgb_png", "save_scan_plot"]
+__all__ = ["debug_image", "depth_view_rgb", "plot_scan_topdown", "save_rgb_png", "save_scan_plot"]
 
 #: RGB tint of each pixel class of DepthToScan.classify()
 CLASS_TINT = {
@@ -131,3 +131,12 @@ def save_scan_plot(path: str | Path, scans: dict[str, LaserScan], title: str = "
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
     plt.close(fig)
+
+
+def depth_view_rgb(depth: np.ndarray, zmax_m: float = 6.0) -> np.ndarray:
+    """A uint16 (mm) depth frame as grey RGB, near bright, no reading black, (H, W, 3) uint8."""
+    z = depth.astype(np.float32) / 1000.0
+    g = np.clip(1.0 - z / zmax_m, 0, 1)
+    grey = (40 + 215 * g).astype(np.uint8)
+    grey[depth == 0] = 0
+    return np.repeat(grey[..., None], 3, axis=2)
