@@ -24,6 +24,8 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
     "ros": ("depthnav.bench.ros", "live scan node on ROS 1 / ROS 2: latency and CPU per frame"),
     "localization": ("depthnav.bench.localization",
                      "AMCL updates, EKF / UKF steps and covariance robustness"),
+    "scaling": ("depthnav.bench.scaling", "cost vs image size, band, candidate points, map "
+                "size and sensor count, with log-log exponents"),
     "mapping": ("depthnav.bench.mapping", "SLAM relations error, speed and memory on the "
                 "Freiburg logs"),
 }
