@@ -22,7 +22,9 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import replace
+from functools import partial
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -56,6 +58,17 @@ def _median_ms(fn: Callable[[], object], repeats: int, warmup: int = 2) -> float
     return float(np.median(ts) * 1e3)
 
 
+def _cycling(fn: Callable[[Any], object], frames: list[Any]) -> Callable[[], object]:
+    """``fn`` called on the frames in turn (no two calls on the same frame in a row)."""
+    state = [0]
+
+    def call() -> object:
+        state[0] += 1
+        return fn(frames[state[0] % len(frames)])
+
+    return call
+
+
 def _image_study(repeats: int) -> dict:
     from depthnav.bench.scan import synthetic_frames
     from depthnav.geometry.camera import CameraModel
@@ -70,10 +83,8 @@ def _image_study(repeats: int) -> dict:
         cam = CameraModel(w, h, f, f, (w - 1) / 2, (h - 1) / 2)
         frames = synthetic_frames(cam, mount, 8)
         conv = DepthToScan(cam, ScanConfig(obstacle_height_max_m=1.5), mount)
-        it = iter(range(10**9))
-        t = _median_ms(lambda conv=conv, frames=frames, it=it: conv.convert(
-            frames[next(it) % 8]), repeats)
-        read = _median_ms(lambda frames=frames: frames[0].sum(dtype=np.uint64), repeats)
+        t = _median_ms(_cycling(conv.convert, frames), repeats)
+        read = _median_ms(partial(frames[0].sum, dtype=np.uint64), repeats)
         rows.append((w * h, t, read, f"{w}x{h}"))
     return {"name": "exact conversion vs pixels", "unit": "pixels", "rows": rows,
             "limit": "reading the frame once"}
@@ -91,11 +102,9 @@ def _band_study(repeats: int) -> dict:
     rows = []
     for band in (20, 60, 120, 240, 480):
         conv = DepthToScan(cam, ScanConfig(projection="column", scan_height=band), mount)
-        it = iter(range(10**9))
-        t = _median_ms(lambda conv=conv, it=it: conv.convert(frames[next(it) % 8]), repeats)
+        t = _median_ms(_cycling(conv.convert, frames), repeats)
         lo = max(int(cam.cy - band / 2), 0)
-        hi = lo + band
-        read = _median_ms(lambda lo=lo, hi=hi: frames[0][lo:hi].sum(dtype=np.uint64), repeats)
+        read = _median_ms(partial(frames[0][lo:lo + band].sum, dtype=np.uint64), repeats)
         rows.append((band, t, read, f"{band} rows"))
     return {"name": "column conversion vs band rows", "unit": "rows", "rows": rows,
             "limit": "reading the band once"}
@@ -120,8 +129,8 @@ def _calibration_study(repeats: int) -> dict:
         cfg = FloorCalibrationConfig(row_step=rs, col_step=cs, work_points=10**7,
                                      ground_max_points=10**7)
         res = calibrate_floor(frame, cam, prior, cfg)
-        t = _median_ms(lambda cfg=cfg: calibrate_floor(frame, cam, prior, cfg),
-                       max(3, repeats // 3), warmup=1)
+        t = _median_ms(partial(calibrate_floor, frame, cam, prior, cfg), max(3, repeats // 3),
+                       warmup=1)
         rows.append((max(res.candidate_count, 1), t, math.nan, f"steps {rs}x{cs}"))
     return {"name": "floor calibration vs candidate points", "unit": "points", "rows": rows}
 
@@ -157,11 +166,10 @@ def _planner_study(repeats: int, max_map: int) -> list[dict]:
         d = make_planner("dijkstra", GlobalPlannerConfig())
         a = make_planner("astar", GlobalPlannerConfig())
         reps = max(3, repeats // (1 if n <= 1000 else 3))
-        def plan(p, cm=cm, start=start, goal=goal) -> object:
-            return p.plan(cm, start, goal)
-
-        dij.append((n * n, _median_ms(lambda d=d: plan(d), reps, 1), math.nan, f"{n}^2"))
-        ast.append((n * n, _median_ms(lambda a=a: plan(a), reps, 1), math.nan, f"{n}^2"))
+        dij.append((n * n, _median_ms(partial(d.plan, cm, start, goal), reps, 1), math.nan,
+                    f"{n}^2"))
+        ast.append((n * n, _median_ms(partial(a.plan, cm, start, goal), reps, 1), math.nan,
+                    f"{n}^2"))
     return [{"name": "Dijkstra plan vs map cells", "unit": "cells", "rows": dij},
             {"name": "A* (8-connected) vs map cells", "unit": "cells", "rows": ast}]
 

@@ -25,6 +25,7 @@ import yaml
 from depthnav.core.errors import ConfigError, InputError
 from depthnav.geometry.mount import SensorMount
 from depthnav.io.atomic import atomic_write_text
+from depthnav.io.textfile import load_yaml_file
 
 log = logging.getLogger(__name__)
 
@@ -113,16 +114,8 @@ class ScanParams:
 def read_yaml_mapping(path: str | Path) -> dict[str, Any]:
     """Read a YAML file that must hold a mapping; InputError naming the file otherwise."""
     p = Path(path)
-    try:
-        text = p.read_text()
-    except FileNotFoundError:
-        raise InputError(f"parameter file not found: {p}") from None
-    except OSError as err:
-        raise InputError(f"cannot read {p}: {err.strerror}") from err
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        raise InputError(f"{p} is not valid YAML: {err}") from err
+    # regular files only (a FIFO would block), bounded, UTF-8, alias-safe YAML
+    data = load_yaml_file(p, "parameter file")
     if data is None:
         return {}
     if not isinstance(data, dict):

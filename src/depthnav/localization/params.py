@@ -17,8 +17,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from depthnav.core.errors import ConfigError, InputError
-from depthnav.io.params import typed_param
+from depthnav.core.errors import ConfigError
+from depthnav.io.params import read_yaml_mapping, typed_param
 from depthnav.localization.fusion import FilterConfig, SensorConfig
 
 __all__ = [
@@ -68,39 +68,9 @@ MAX_PARAM_BYTES = 16 * 1024 * 1024
 
 
 def read_param_file(path: str | Path) -> dict[str, Any]:
-    """A YAML mapping from a regular, UTF-8 file; InputError naming the file otherwise
-    (FIFOs and devices are refused before opening, binary garbage is named as such)."""
-    import os
-    import stat
-
-    import yaml
-
-    p = Path(path)
-    try:
-        st = os.stat(p)
-    except FileNotFoundError:
-        raise InputError(f"parameter file not found: {p}") from None
-    except OSError as err:
-        raise InputError(f"cannot read {p}: {err.strerror}") from err
-    if not stat.S_ISREG(st.st_mode):
-        raise InputError(f"parameter file {p} is not a regular file")
-    if st.st_size > MAX_PARAM_BYTES:
-        raise InputError(f"parameter file {p} is larger than {MAX_PARAM_BYTES} bytes")
-    try:
-        text = p.read_bytes().decode("utf-8")
-    except UnicodeDecodeError:
-        raise InputError(f"parameter file {p} is not UTF-8 text") from None
-    except OSError as err:
-        raise InputError(f"cannot read {p}: {err.strerror}") from err
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        raise InputError(f"{p} is not valid YAML: {str(err).splitlines()[0]}") from err
-    if data is None:
-        return {}
-    if not isinstance(data, dict):
-        raise InputError(f"{p} must hold a YAML mapping of parameters")
-    return data
+    """A YAML mapping from a parameter file (:func:`depthnav.io.params.read_yaml_mapping`:
+    regular files only, bounded, UTF-8, alias-safe); InputError naming the file otherwise."""
+    return read_yaml_mapping(path)
 
 
 def ros_nodes(data: Mapping[str, Any]) -> dict[str, dict[str, Any]]:

@@ -31,6 +31,7 @@ from depthnav.io.run_folder import (
     write_run_folder,
 )
 from depthnav.io.scan_files import write_scan
+from depthnav.io.textfile import load_yaml_file
 from depthnav.sim.depth_camera import DepthCamera, DepthCameraConfig, DepthNoise
 from depthnav.sim.laser import Laser, LaserConfig
 from depthnav.sim.robots import RobotSim, RobotSpec
@@ -129,12 +130,7 @@ def load_commands(path: str | Path) -> TeleopScript | WaypointPath:
     """Read a command file: ``{commands: [{v, w, duration}, ...]}`` (teleop script) or
     ``{waypoints: [[x, y], ...], speed, tolerance}`` (path)."""
     p = Path(path)
-    try:
-        doc = yaml.safe_load(p.read_text())
-    except FileNotFoundError:
-        raise InputError(f"command file {p} not found") from None
-    except (OSError, yaml.YAMLError) as err:
-        raise InputError(f"cannot read command file {p}: {err}") from err
+    doc = load_yaml_file(p, "command file")  # regular file, UTF-8, alias-safe
     if isinstance(doc, list):
         doc = {"commands": doc} if doc and isinstance(doc[0], Mapping) else {"waypoints": doc}
     if not isinstance(doc, Mapping):
