@@ -130,7 +130,7 @@ def test_command_files(tmp_path):
     p.write_text("commands:\n  - {v: 0.2}\n")
     with pytest.raises(InputError, match="malformed"):
         load_commands(p)
-    with pytest.raises(InputError, match="not found"):
+    with pytest.raises(InputError, match="does not exist"):
         load_commands(tmp_path / "none.yaml")
 
 
