@@ -3,7 +3,10 @@ is installed).
 
 Columns (:data:`COLUMNS`): input, output stem, status (ok / skipped / error / not run), frames,
 the calibrated height (m), tilt and roll (deg, tilt positive down) with their standard errors,
-cliff counts, the task's duration (s, on its worker), the error message.  Empty where a task
+cliff counts, the localization filter, the SLAM's keyframes and loop closures, the first /
+last stamp (ns) and the time the recording spans (s), the task's duration (s, on its
+worker), the error message.  ``frames`` counts depth frames (scan, calibrate, cliff), poses
+(localize) or scans (map).  Empty where a task
 does not know a field.
 """
 
@@ -24,7 +27,8 @@ __all__ = ["COLUMNS", "SUMMARY_STEM", "load_calibration_series", "summary_rows",
 SUMMARY_STEM = "batch-summary"
 COLUMNS = ("input", "name", "status", "frames", "height_m", "height_std_m", "tilt_deg",
            "tilt_std_deg", "roll_deg", "roll_std_deg", "cliff_frames", "cliff_points",
-           "start_ns", "end_ns", "duration_s", "error")
+           "filter", "keyframes", "loop_closures", "start_ns", "end_ns", "recording_s",
+           "duration_s", "error")
 
 
 def summary_rows(outcomes: Sequence[Any]) -> list[dict[str, Any]]:

@@ -15,11 +15,15 @@ calibrate  ``depthnav calibrate IN --out ...``    ``NAME.mount.yaml`` (status ok
                                                   ``NAME.calib.csv`` (the estimate per frame)
 cliff      ``depthnav cliff FRAME -o NAME.json``  ``NAME.cliff.json`` (an image file) or
                                                   ``NAME.cliff.csv`` (per frame of a stream)
+localize   ``depthnav localize BAG -o NAME.tum``  ``NAME.tum`` (one pose per filter output)
+map        ``depthnav map IN -o NAME.yaml         ``NAME.yaml`` + ``NAME.pgm`` (map_server),
+           --trajectory NAME.tum``                ``NAME.tum`` (a pose per scan) and
+                                                  ``NAME.png`` (unless --no-picture)
 ========== ====================================== ==========================================
 
-Adding a task (``localize``, ``map``): write ``run`` and ``output_names`` for one input, put
-one :class:`BatchTask` in :data:`TASKS`, and one entry in ``depthnav.cli.batch.COMMANDS``
-that builds the options object from the single command's parsed arguments.
+Adding a task: write ``run`` and ``output_names`` for one input, put one :class:`BatchTask`
+in :data:`TASKS`, and one entry in ``depthnav.cli.batch.COMMANDS`` that builds the options
+object from the single command's parsed arguments.
 """
 
 from __future__ import annotations
@@ -37,6 +41,8 @@ __all__ = [
     "BatchTask",
     "CalibrateOptions",
     "CliffOptions",
+    "LocalizeOptions",
+    "MapOptions",
     "ScanOptions",
     "TASKS",
     "get_task",
@@ -271,6 +277,101 @@ def _cliff_run(path: Path, work: Path, name: str, o: CliffOptions) -> dict[str, 
             "end_ns": max(stamps) if stamps else None}
 
 
+# ------------------------------------------------------------------------------ localize
+
+
+@dataclass(frozen=True)
+class LocalizeOptions:
+    """``depthnav localize``'s settings: a :class:`~depthnav.apps.localize.LocalizeRequest`
+    without its bag (angles in radians, as the single command converts them)."""
+
+    filter: str
+    params: Path | None = None
+    node: str | None = None
+    map_yaml: Path | None = None
+    initial_pose: tuple[float, float, float] | None = None  # x_m, y_m, yaw_rad
+    global_localization: bool = False
+    odom_topic: str | None = None
+    imu_topic: str | None = None
+    scan_topics: tuple[str, ...] = ()
+    laser_pose: tuple[float, float, float] | None = None  # in base_link, m / rad
+
+
+def _localize_names(name: str, o: LocalizeOptions) -> tuple[str, ...]:
+    return (f"{name}.tum",)
+
+
+def _stamp_range(stamps_s: Any) -> dict[str, Any]:
+    if len(stamps_s) == 0:
+        return {}
+    return {"start_ns": int(round(float(min(stamps_s)) * 1e9)),
+            "end_ns": int(round(float(max(stamps_s)) * 1e9)),
+            "recording_s": float(max(stamps_s)) - float(min(stamps_s))}
+
+
+def _localize_run(path: Path, work: Path, name: str, o: LocalizeOptions) -> dict[str, Any]:
+    from depthnav.apps.localize import LocalizeRequest, localize_bag  # lazy: worker-side
+    from depthnav.io.trajectory import write_tum  # lazy: worker-side, keeps the driver light
+
+    req = LocalizeRequest(
+        bag=path, filter=o.filter, params=o.params, node=o.node, map_yaml=o.map_yaml,
+        initial_pose=o.initial_pose, global_localization=o.global_localization,
+        odom_topic=o.odom_topic, imu_topic=o.imu_topic, scan_topics=o.scan_topics,
+        laser_pose=o.laser_pose)
+    res = localize_bag(req)
+    write_tum(work / _localize_names(name, o)[0], res.trajectory)
+    row: dict[str, Any] = {"frames": len(res.trajectory), "filter": o.filter}
+    row.update(_stamp_range(res.trajectory.stamps_s))
+    return row
+
+
+# ----------------------------------------------------------------------------------- map
+
+
+@dataclass(frozen=True)
+class MapOptions:
+    """``depthnav map``'s settings: the SLAM config, topics, odometry source, picture."""
+
+    config: Any
+    scan_topic: str | None = None
+    odom_topic: str | None = None
+    use_tf: bool = False
+    no_odometry: bool = False
+    picture: bool = True
+
+
+def _map_names(name: str, o: MapOptions) -> tuple[str, ...]:
+    return (f"{name}.yaml", f"{name}.pgm", f"{name}.tum",
+            *((f"{name}.png",) if o.picture else ()))
+
+
+def _map_run(path: Path, work: Path, name: str, o: MapOptions) -> dict[str, Any]:
+    import tempfile  # lazy: worker-side
+
+    from depthnav.apps.mapping import map_log, write_outputs  # lazy: worker-side
+    from depthnav.io.ros.reader import is_bag_path  # lazy: worker-side, keeps the driver light
+
+    kw: dict[str, Any] = dict(scan_topic=o.scan_topic, odom_topic=o.odom_topic,
+                              use_tf=o.use_tf, no_odometry=o.no_odometry)
+    if path.is_dir() and not is_bag_path(path):  # a simulator run folder, as depthnav map
+        from depthnav.apps.sim_bag import run_folder_to_bag  # lazy: worker-side
+
+        with tempfile.TemporaryDirectory(prefix=".depthnav-map.") as td:
+            bag = Path(td) / "run.bag"
+            run_folder_to_bag(path, bag)
+            result = map_log(bag, o.config, **kw)
+    else:
+        result = map_log(path, o.config, **kw)
+    write_outputs(result, work / f"{name}.yaml", trajectory=work / f"{name}.tum",
+                  picture=work / f"{name}.png" if o.picture else None)
+    s = result.slam
+    row: dict[str, Any] = {"frames": result.scans, "keyframes": len(s.keyframes),
+                           "loop_closures": s.loop_closures}
+    row.update(_stamp_range(s.stamps_s))
+    row["recording_s"] = result.duration_s
+    return row
+
+
 TASKS: dict[str, BatchTask] = {
     "scan": BatchTask("scan", _scan_run, _scan_names,
                       "depth stream -> bag of LaserScans (depthnav scan)"),
@@ -278,6 +379,10 @@ TASKS: dict[str, BatchTask] = {
                            "floor calibration over the stream (depthnav calibrate)"),
     "cliff": BatchTask("cliff", _cliff_run, _cliff_names,
                        "negative obstacles per frame (depthnav cliff)"),
+    "localize": BatchTask("localize", _localize_run, _localize_names,
+                          "bag -> TUM trajectory of a filter (depthnav localize)"),
+    "map": BatchTask("map", _map_run, _map_names,
+                     "log -> map, trajectory, picture by 2D SLAM (depthnav map)"),
 }
 
 

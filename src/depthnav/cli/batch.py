@@ -97,6 +97,45 @@ def _cliff_extra(p: argparse.ArgumentParser) -> None:
     p.add_argument("--topic", help="depth image topic of a bag (default: the only one)")
 
 
+def _check_file(path: Any, flag: str) -> None:
+    """ConfigError unless ``path`` is a regular file (an option read by every worker)."""
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"{flag} {p}: not a regular file" if p.exists()
+                          else f"{flag} {p}: not found")
+
+
+def _localize_options(args: argparse.Namespace) -> Any:
+    from depthnav.batch.tasks import LocalizeOptions
+
+    if args.filter == "amcl" and args.map is None:
+        raise ConfigError("--filter amcl needs --map MAP.yaml")
+    for flag, v in (("--params", args.params), ("--map", args.map)):
+        if v is not None:
+            _check_file(v, flag)
+
+    def rad(v: Any) -> tuple[float, float, float] | None:  # as depthnav localize converts
+        return None if v is None else (float(v[0]), float(v[1]), math.radians(float(v[2])))
+
+    return LocalizeOptions(
+        filter=args.filter, params=args.params, node=args.node, map_yaml=args.map,
+        initial_pose=rad(args.initial_pose), global_localization=args.global_localization,
+        odom_topic=args.odom_topic, imu_topic=args.imu_topic,
+        scan_topics=tuple(args.scan_topic), laser_pose=rad(args.laser_pose))
+
+
+def _map_options(args: argparse.Namespace) -> Any:
+    from depthnav.batch.tasks import MapOptions
+    from depthnav.cli.map import load_config
+
+    if args.no_odometry and args.odom_topic:
+        raise ConfigError("--no-odometry and --odom-topic exclude each other")
+    return MapOptions(config=load_config(args.params, args.no_loop_closing),
+                      scan_topic=args.scan_topic, odom_topic=args.odom_topic,
+                      use_tf=args.odom_tf, no_odometry=args.no_odometry,
+                      picture=not args.no_picture)
+
+
 #: task name -> its CLI; the order is the order of ``depthnav batch --help``
 COMMANDS: dict[str, _Command] = {
     "scan": _Command(
@@ -112,6 +151,14 @@ COMMANDS: dict[str, _Command] = {
         "depthnav.cli.cliff", drop=("input", "output", "scan_out", "plot", "force"),
         build=_cliff_options, optional=("camera_info",), extra=_cliff_extra,
         help="cliffs per frame (NAME.cliff.csv; one image: NAME.cliff.json)"),
+    "localize": _Command(
+        "depthnav.cli.localize", drop=("bag", "output", "force", "no_progress"),
+        build=_localize_options,
+        help="a localization filter per bag (NAME.tum)"),
+    "map": _Command(
+        "depthnav.cli.map", drop=("bag", "output", "trajectory", "force", "quiet"),
+        build=_map_options,
+        help="2D SLAM per log (NAME.yaml + NAME.pgm, NAME.tum, NAME.png)"),
 }
 
 
@@ -165,7 +212,8 @@ def engine_from_args(args: argparse.Namespace, n_tasks: int) -> Any:
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "batch",
-        help="run scan / calibrate / cliff over many recordings (Dask), with one summary",
+        help="run scan / calibrate / cliff / localize / map over many recordings (Dask), "
+        "with one summary",
         description="Run one single command over many recordings (bags, folders, glob "
         "patterns), one output per input under --out-dir, on a local Dask cluster (default; "
         "127.0.0.1), a running scheduler (--scheduler) or serially (--workers 0). Resumable: "
@@ -177,7 +225,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "  depthnav batch scan bags/*.bag --out-dir scans/ --height 1.25 --tilt 30\n"
         "  depthnav batch calibrate bags/ --out-dir calib/ --workers 2\n"
         "  depthnav batch cliff bags/ --out-dir cliffs/ --mount mount.yaml "
-        "--scheduler tcp://10.0.0.5:8786",
+        "--scheduler tcp://10.0.0.5:8786\n"
+        "  depthnav batch localize bags/ --out-dir ekf/ --filter ekf --params ekf.yaml\n"
+        "  depthnav batch map runs/ --out-dir maps/ --params slam.yaml",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     tasks = p.add_subparsers(dest="batch_task", metavar="TASK")
@@ -220,7 +270,7 @@ def _options_key(args: argparse.Namespace, cmd: _Command) -> str:
     for k, v in sorted(vars(args).items()):
         if k in skip:
             continue
-        if isinstance(v, str) and os.path.isfile(v):
+        if isinstance(v, str | os.PathLike) and os.path.isfile(v):
             with open(v, "rb") as f:
                 v = f"{v}#sha256={hashlib.sha256(f.read()).hexdigest()[:16]}"
         items[k] = v if isinstance(v, int | float | str | bool | type(None)) else repr(v)
@@ -258,7 +308,7 @@ def run(args: argparse.Namespace) -> int:
                            force=args.force, progress=show)
     rows = summary_rows(result.outcomes)
     written = write_summary(result.out_dir, rows)
-    _print_table(rows)
+    _print_table(rows, args.batch_task)
     if args.batch_task == "calibrate":
         pic = _calibration_picture(result.out_dir, rows)
         if pic is not None:
@@ -270,15 +320,27 @@ def run(args: argparse.Namespace) -> int:
     return 1 if n_err else 0
 
 
-def _print_table(rows: list[dict[str, Any]]) -> None:
-    print(f"{'input':28s} {'status':8s} {'frames':>6s} {'height m':>9s} {'tilt deg':>9s} "
-          f"{'roll deg':>9s} {'cliffs':>7s} {'s':>6s}  error")
+#: the printed table's task-specific columns: (header, summary column, format)
+_TABLE: dict[str, tuple[tuple[str, str, str], ...]] = {
+    "localize": (("poses", "frames", "d"), ("filter", "filter", "s"),
+                 ("span s", "recording_s", ".1f")),
+    "map": (("scans", "frames", "d"), ("keyframes", "keyframes", "d"),
+            ("loops", "loop_closures", "d"), ("span s", "recording_s", ".1f")),
+}
+_DEPTH_TABLE = (("frames", "frames", "d"), ("height m", "height_m", ".4f"),
+                ("tilt deg", "tilt_deg", ".3f"), ("roll deg", "roll_deg", ".3f"),
+                ("cliffs", "cliff_points", "d"))
+
+
+def _print_table(rows: list[dict[str, Any]], task: str = "scan") -> None:
+    cols = _TABLE.get(task, _DEPTH_TABLE)
+    print(f"{'input':28s} {'status':8s} " + " ".join(f"{h:>9s}" for h, _, _ in cols)
+          + f" {'s':>6s}  error")
     for r in rows:
         name = r["name"] if len(r["name"]) <= 28 else "..." + r["name"][-25:]
-        print(f"{name:28s} {r['status']:8s} {_fmt(r['frames'], 'd'):>6s} "
-              f"{_fmt(r['height_m'], '.4f'):>9s} {_fmt(r['tilt_deg'], '.3f'):>9s} "
-              f"{_fmt(r['roll_deg'], '.3f'):>9s} {_fmt(r['cliff_points'], 'd'):>7s} "
-              f"{_fmt(r['duration_s'], '.2f'):>6s}  {r['error'] or ''}")
+        print(f"{name:28s} {r['status']:8s} "
+              + " ".join(f"{_fmt(r.get(c), f):>9s}" for _, c, f in cols)
+              + f" {_fmt(r['duration_s'], '.2f'):>6s}  {r['error'] or ''}")
 
 
 def _calibration_picture(out_dir: Path, rows: list[dict[str, Any]]) -> Path | None:
