@@ -103,6 +103,9 @@ def test_batch_localize_user_errors_exit_2_before_running(runs, tmp_path, capsys
                  "--workers", "0", "--filter", "ekf", "--params",
                  str(tmp_path / "nope.yaml")]) == 2
     assert "nope.yaml" in capsys.readouterr().err
+    assert main(["batch", "map", str(runs["bags"][0]), "--out-dir", str(out), "--workers", "0",
+                 "--odom-tf", "--no-odometry"]) == 2
+    assert "exclude each other" in capsys.readouterr().err
     assert not out.exists()
 
 
@@ -141,4 +144,25 @@ def test_batch_map_equals_serial_map_on_folders_and_bags(runs, cluster, tmp_path
                  "--quiet", "--no-picture"]) == 0
     assert not (out2 / f"{inputs[0].stem}.png").exists()
     assert (out2 / "run0.pgm").read_bytes() == (serial / "run0.pgm").read_bytes()
+    capsys.readouterr()
+
+
+def test_batch_localize_redoes_an_input_when_the_params_file_changes(runs, tmp_path, capsys):
+    params = tmp_path / "madgwick.yaml"
+    params.write_text("imu_filter_madgwick:\n  ros__parameters:\n    gain: 0.1\n")
+    out = tmp_path / "out"
+    args = ["batch", "localize", str(runs["bags"][0]), "--out-dir", str(out), "--workers", "0",
+            "--quiet", "--filter", "madgwick", "--params", str(params)]
+    assert main(args) == 0
+    first = (out / "run0.tum").read_bytes()
+    assert main(args) == 0
+    assert _summary(out)["run0"]["status"] == "skipped"
+    # same path, other content: the option's content hash differs, the input is redone
+    params.write_text("imu_filter_madgwick:\n  ros__parameters:\n    gain: 0.5\n")
+    assert main(args) == 0
+    assert _summary(out)["run0"]["status"] == "ok"
+    serial = tmp_path / "serial.tum"
+    assert main(["localize", str(runs["bags"][0]), "--filter", "madgwick", "--params",
+                 str(params), "-o", str(serial), "--no-progress"]) == 0
+    assert (out / "run0.tum").read_bytes() == serial.read_bytes() != first
     capsys.readouterr()

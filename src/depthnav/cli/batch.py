@@ -130,6 +130,8 @@ def _map_options(args: argparse.Namespace) -> Any:
 
     if args.no_odometry and args.odom_topic:
         raise ConfigError("--no-odometry and --odom-topic exclude each other")
+    if args.no_odometry and args.odom_tf:  # a mutually exclusive pair in depthnav map
+        raise ConfigError("--no-odometry and --odom-tf exclude each other")
     return MapOptions(config=load_config(args.params, args.no_loop_closing),
                       scan_topic=args.scan_topic, odom_topic=args.odom_topic,
                       use_tf=args.odom_tf, no_odometry=args.no_odometry,
