@@ -9,15 +9,18 @@ map_server files, a TUM trajectory (a pose per scan, header stamps) and a pictur
 from __future__ import annotations
 
 import logging
+import tempfile
 import time
 import tracemalloc
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from depthnav.apps.sim_bag import run_folder_to_bag
 from depthnav.core.errors import InputError
 from depthnav.core.grid import OccupancyGrid
 from depthnav.geometry.se2 import compose, wrap_angle
@@ -25,6 +28,7 @@ from depthnav.io.atomic import atomic_write_text
 from depthnav.io.laser_log import LaserLog, read_laser_log
 from depthnav.io.map_server import save_map
 from depthnav.io.params import flatten_ros_params, read_yaml_mapping
+from depthnav.io.ros.reader import is_bag_path
 from depthnav.io.trajectory import Trajectory, format_tum
 from depthnav.mapping.occupancy import OccupancyConfig, ScanSource, map_from_poses
 from depthnav.mapping.slam import ScanLog, SlamConfig, SlamResult, run_slam
@@ -165,3 +169,15 @@ def load_slam_config(path: str | Path | None, no_loop_closing: bool = False) -> 
     if no_loop_closing:
         cfg = replace(cfg, do_loop_closing=False)
     return cfg
+
+
+def map_input(path: str | Path, config: SlamConfig, **kwargs: Any) -> MappingRun:
+    """:func:`map_log` of a bag, or of a simulator run folder (``sim drive`` / ``navigate``
+    output, converted to a temporary bag first); ``kwargs`` as :func:`map_log`'s."""
+    src = Path(path)
+    if src.is_dir() and not is_bag_path(src):
+        with tempfile.TemporaryDirectory(prefix=".depthnav-map.") as td:
+            bag = Path(td) / "run.bag"
+            run_folder_to_bag(src, bag)
+            return map_log(bag, config, **kwargs)
+    return map_log(src, config, **kwargs)

@@ -346,22 +346,11 @@ def _map_names(name: str, o: MapOptions) -> tuple[str, ...]:
 
 
 def _map_run(path: Path, work: Path, name: str, o: MapOptions) -> dict[str, Any]:
-    import tempfile  # lazy: worker-side
-
-    from depthnav.apps.mapping import map_log, write_outputs  # lazy: worker-side
-    from depthnav.io.ros.reader import is_bag_path  # lazy: worker-side, keeps the driver light
+    from depthnav.apps.mapping import map_input, write_outputs  # lazy: worker-side
 
     kw: dict[str, Any] = dict(scan_topic=o.scan_topic, odom_topic=o.odom_topic,
                               use_tf=o.use_tf, no_odometry=o.no_odometry)
-    if path.is_dir() and not is_bag_path(path):  # a simulator run folder, as depthnav map
-        from depthnav.apps.sim_bag import run_folder_to_bag  # lazy: worker-side
-
-        with tempfile.TemporaryDirectory(prefix=".depthnav-map.") as td:
-            bag = Path(td) / "run.bag"
-            run_folder_to_bag(path, bag)
-            result = map_log(bag, o.config, **kw)
-    else:
-        result = map_log(path, o.config, **kw)
+    result = map_input(path, o.config, **kw)  # a bag or a simulator run folder
     write_outputs(result, work / f"{name}.yaml", trajectory=work / f"{name}.tum",
                   picture=work / f"{name}.png" if o.picture else None)
     s = result.slam

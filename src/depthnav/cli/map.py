@@ -12,7 +12,6 @@ import argparse
 import logging
 import stat
 import sys
-import tempfile
 from pathlib import Path
 
 from depthnav.core.errors import InputError
@@ -97,8 +96,7 @@ def load_config(path: str | None, no_loop_closing: bool):
 
 
 def run(args: argparse.Namespace) -> int:
-    from depthnav.apps.mapping import map_log, write_outputs
-    from depthnav.io.ros.reader import is_bag_path
+    from depthnav.apps.mapping import map_input, write_outputs
 
     src = Path(args.bag)
     if args.no_odometry and args.odom_topic:
@@ -124,15 +122,7 @@ def run(args: argparse.Namespace) -> int:
     kw = dict(scan_topic=args.scan_topic, odom_topic=args.odom_topic, use_tf=args.odom_tf,
               no_odometry=args.no_odometry, progress=progress)
     try:
-        if src.is_dir() and not is_bag_path(src):
-            from depthnav.apps.sim_bag import run_folder_to_bag
-
-            with tempfile.TemporaryDirectory(prefix=".depthnav-map.") as td:
-                bag = Path(td) / "run.bag"
-                run_folder_to_bag(src, bag)
-                result = map_log(bag, cfg, **kw)
-        else:
-            result = map_log(src, cfg, **kw)
+        result = map_input(src, cfg, **kw)
     finally:
         if bar is not None:
             bar.close()
