@@ -13,8 +13,6 @@ and names the file and line of anything it cannot parse.
 from __future__ import annotations
 
 import math
-import os
-import stat
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,6 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 from depthnav.core.errors import InputError
 from depthnav.geometry.se2 import quaternion_from_yaw, yaw_from_quaternion
 from depthnav.io.atomic import atomic_write_text
+from depthnav.io.textfile import read_text_file
 
 __all__ = [
     "Relations",
@@ -93,23 +92,7 @@ class Relations:
 
 def _read_lines(path: str | Path, what: str) -> tuple[Path, list[str]]:
     p = Path(path)
-    try:
-        st = os.stat(p)
-    except FileNotFoundError:
-        raise InputError(f"{what} {p} does not exist") from None
-    except OSError as err:
-        raise InputError(f"cannot read {what} {p}: {err.strerror}") from None
-    if not stat.S_ISREG(st.st_mode):
-        raise InputError(f"{what} {p} is not a regular file")
-    if st.st_size > MAX_FILE_BYTES:
-        raise InputError(f"{what} {p} is {st.st_size} bytes; the limit is {MAX_FILE_BYTES}")
-    try:
-        text = p.read_bytes().decode("utf-8")
-    except UnicodeDecodeError:
-        raise InputError(f"{what} {p} is not a text file (not UTF-8)") from None
-    except OSError as err:
-        raise InputError(f"cannot read {what} {p}: {err.strerror}") from None
-    return p, text.splitlines()
+    return p, read_text_file(p, what, MAX_FILE_BYTES).splitlines()
 
 
 def _parse_rows(path: Path, lines: list[str], columns: int, what: str) -> NDArray[np.float64]:
