@@ -52,7 +52,7 @@ def test_tum_garbage_and_fifo(tmp_path):
         read_tum(g)
     fifo = tmp_path / "f.tum"
     os.mkfifo(fifo)
-    with pytest.raises(InputError, match="not a regular file"):
+    with pytest.raises(InputError, match="FIFO"):
         read_tum(fifo)
     with pytest.raises(InputError, match="does not exist"):
         read_tum(tmp_path / "missing.tum")
