@@ -41,7 +41,6 @@ __all__ = [
     "BatchTask",
     "CalibrateOptions",
     "CliffOptions",
-    "LocalizeOptions",
     "MapOptions",
     "ScanOptions",
     "TASKS",
@@ -280,24 +279,7 @@ def _cliff_run(path: Path, work: Path, name: str, o: CliffOptions) -> dict[str, 
 # ------------------------------------------------------------------------------ localize
 
 
-@dataclass(frozen=True)
-class LocalizeOptions:
-    """``depthnav localize``'s settings: a :class:`~depthnav.apps.localize.LocalizeRequest`
-    without its bag (angles in radians, as the single command converts them)."""
-
-    filter: str
-    params: Path | None = None
-    node: str | None = None
-    map_yaml: Path | None = None
-    initial_pose: tuple[float, float, float] | None = None  # x_m, y_m, yaw_rad
-    global_localization: bool = False
-    odom_topic: str | None = None
-    imu_topic: str | None = None
-    scan_topics: tuple[str, ...] = ()
-    laser_pose: tuple[float, float, float] | None = None  # in base_link, m / rad
-
-
-def _localize_names(name: str, o: LocalizeOptions) -> tuple[str, ...]:
+def _localize_names(name: str, o: Any) -> tuple[str, ...]:
     return (f"{name}.tum",)
 
 
@@ -309,16 +291,15 @@ def _stamp_range(stamps_s: Any) -> dict[str, Any]:
             "recording_s": float(max(stamps_s)) - float(min(stamps_s))}
 
 
-def _localize_run(path: Path, work: Path, name: str, o: LocalizeOptions) -> dict[str, Any]:
-    from depthnav.apps.localize import LocalizeRequest, localize_bag  # lazy: worker-side
+def _localize_run(path: Path, work: Path, name: str, o: Any) -> dict[str, Any]:
+    """``o``: the command's LocalizeRequest (:func:`depthnav.cli.localize.request_from_args`)
+    with a placeholder bag; this input's bag goes in here."""
+    from dataclasses import replace
+
+    from depthnav.apps.localize import localize_bag  # lazy: worker-side
     from depthnav.io.trajectory import write_tum  # lazy: worker-side, keeps the driver light
 
-    req = LocalizeRequest(
-        bag=path, filter=o.filter, params=o.params, node=o.node, map_yaml=o.map_yaml,
-        initial_pose=o.initial_pose, global_localization=o.global_localization,
-        odom_topic=o.odom_topic, imu_topic=o.imu_topic, scan_topics=o.scan_topics,
-        laser_pose=o.laser_pose)
-    res = localize_bag(req)
+    res = localize_bag(replace(o, bag=path))
     write_tum(work / _localize_names(name, o)[0], res.trajectory)
     row: dict[str, Any] = {"frames": len(res.trajectory), "filter": o.filter}
     row.update(_stamp_range(res.trajectory.stamps_s))

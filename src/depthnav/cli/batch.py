@@ -106,7 +106,7 @@ def _check_file(path: Any, flag: str) -> None:
 
 
 def _localize_options(args: argparse.Namespace) -> Any:
-    from depthnav.batch.tasks import LocalizeOptions
+    from depthnav.cli.localize import request_from_args
 
     if args.filter == "amcl" and args.map is None:
         raise ConfigError("--filter amcl needs --map MAP.yaml")
@@ -114,14 +114,7 @@ def _localize_options(args: argparse.Namespace) -> Any:
         if v is not None:
             _check_file(v, flag)
 
-    def rad(v: Any) -> tuple[float, float, float] | None:  # as depthnav localize converts
-        return None if v is None else (float(v[0]), float(v[1]), math.radians(float(v[2])))
-
-    return LocalizeOptions(
-        filter=args.filter, params=args.params, node=args.node, map_yaml=args.map,
-        initial_pose=rad(args.initial_pose), global_localization=args.global_localization,
-        odom_topic=args.odom_topic, imu_topic=args.imu_topic,
-        scan_topics=tuple(args.scan_topic), laser_pose=rad(args.laser_pose))
+    return request_from_args(args, Path())  # each input's bag is filled in by the task
 
 
 def _map_options(args: argparse.Namespace) -> Any:

@@ -7,6 +7,7 @@ import argparse
 import math
 import sys
 from pathlib import Path
+from typing import Any
 
 __all__ = ["register", "run"]
 
@@ -53,8 +54,24 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+def request_from_args(args: argparse.Namespace, bag: Path) -> Any:
+    """The :class:`~depthnav.apps.localize.LocalizeRequest` of the command's options (degrees
+    of ``--initial-pose`` / ``--laser-pose`` converted to radians once, here)."""
+    from depthnav.apps.localize import LocalizeRequest
+
+    def rad(v: Any) -> tuple[float, float, float] | None:
+        return None if v is None else (float(v[0]), float(v[1]), math.radians(float(v[2])))
+
+    return LocalizeRequest(
+        bag=bag, filter=args.filter, params=args.params, node=args.node,
+        map_yaml=args.map, initial_pose=rad(args.initial_pose),
+        global_localization=args.global_localization, odom_topic=args.odom_topic,
+        imu_topic=args.imu_topic, scan_topics=tuple(args.scan_topic),
+        laser_pose=rad(args.laser_pose))
+
+
 def run(args: argparse.Namespace) -> int:
-    from depthnav.apps.localize import LocalizeRequest, localize_bag, write_localization_bag
+    from depthnav.apps.localize import localize_bag, write_localization_bag
     from depthnav.core.errors import InputError
     from depthnav.io.atomic import check_writable
     from depthnav.io.trajectory import write_tum
@@ -65,15 +82,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"output {out} must be a TUM file (.tum, .txt) or a bag (.bag, "
                          ".mcap, .db3, a folder name)")
 
-    def rad(v):
-        return None if v is None else (float(v[0]), float(v[1]), math.radians(float(v[2])))
-
-    req = LocalizeRequest(
-        bag=Path(args.bag), filter=args.filter, params=args.params, node=args.node,
-        map_yaml=args.map, initial_pose=rad(args.initial_pose),
-        global_localization=args.global_localization, odom_topic=args.odom_topic,
-        imu_topic=args.imu_topic, scan_topics=tuple(args.scan_topic),
-        laser_pose=rad(args.laser_pose))
+    req = request_from_args(args, Path(args.bag))
     bar = None
     if not args.no_progress and sys.stderr.isatty():
         from tqdm import tqdm
