@@ -216,8 +216,17 @@ def test_orientation_modes():
     np.testing.assert_allclose(fwd, [0, 0, math.atan2(1, 1), math.pi / 2, 1.2])
     back = apply_orientation(xy, 0.5, 1.2, "backward")
     np.testing.assert_allclose(back[:2], [-math.pi, -math.pi])
+    # ROS global_planner orientation_filter.cpp: LEFTWARD = path direction - pi/2 (the robot
+    # travels towards its own left side), RIGHTWARD = + pi/2
     left = apply_orientation(xy, 0.5, 1.2, "leftward")
-    np.testing.assert_allclose(left[0], math.pi / 2)
+    np.testing.assert_allclose(left[:4], [-math.pi / 2, -math.pi / 2, math.atan2(1, 1) - math.pi / 2,
+                                          0.0], atol=1e-12)
+    right = apply_orientation(xy, 0.5, 1.2, "rightward")
+    np.testing.assert_allclose(right[:3], [math.pi / 2, math.pi / 2,
+                                           math.atan2(1, 1) + math.pi / 2], atol=1e-12)
+    assert abs(math.cos(right[3]) + 1.0) < 1e-12  # pi (either wrap)
+    # moving along +x with yaw -pi/2: the body's +y (left) axis points along the motion
+    assert math.cos(left[0] + math.pi / 2) == pytest.approx(1.0)
     interp = apply_orientation(xy, 0.5, 1.3, "interpolate")
     np.testing.assert_allclose(interp, [0.5, 0.7, 0.9, 1.1, 1.3])
     wrap = apply_orientation(xy, 3.0, -3.0, "interpolate")  # the short way through pi

@@ -23,7 +23,9 @@ factor 3, lethal 253) free cells cost 50, inflated cells up to 251 and cells of 
   boundary), or the grid path (GridPath, lowest of 8 neighbours, ``use_grid_path``).
 * **Orientation** (``orientation_mode``): OrientationFilter's none / forward /
   interpolate / forward_then_interpolate / backward / leftward / rightward.  The last
-  pose carries the goal's yaw.
+  pose carries the goal's yaw.  As in ROS (orientation_filter.cpp), ``leftward`` (5) sets
+  each yaw to the path direction minus pi/2, so the robot moves towards its left side;
+  ``rightward`` (6) adds pi/2.
 
 Cells: the start / goal cell is the cell containing the pose; continuous coordinates for
 the path ends keep the exact positions.  The start cell is treated as free
@@ -93,8 +95,10 @@ def apply_orientation(xy: np.ndarray, start_yaw: float, goal_yaw: float, mode: s
     if mode in ("forward", "backward", "leftward", "rightward", "forward_then_interpolate"):
         yaw[:-1] = _derivative_angles(xy, window)[:-1]
         yaw[:-1] = _wrap(yaw[:-1] + {"forward": 0.0, "forward_then_interpolate": 0.0,
-                                     "backward": math.pi, "leftward": math.pi / 2,
-                                     "rightward": -math.pi / 2}[mode])
+                                     # ROS orientation_filter.cpp: LEFTWARD = heading
+                                     # - pi/2 (the robot's left side leads), RIGHTWARD +
+                                     "backward": math.pi, "leftward": -math.pi / 2,
+                                     "rightward": math.pi / 2}[mode])
     yaw[-1] = goal_yaw
     if mode == "interpolate":
         yaw = _interpolate(yaw, 0, n - 1, start_yaw, goal_yaw)
