@@ -117,7 +117,12 @@ def thesis_files(tmp_path):
 
 def test_thesis_ros_files_in_their_layout(thesis_files):
     cfg = load_nav_config(*thesis_files)
-    assert cfg.warnings == ()
+    # the only warnings: the rotate recovery's TrajectoryPlannerROS limits are not set in the
+    # thesis' files, so depthnav falls back to the DWA limits (ROS would use 1.0/3.2/0.4)
+    assert [w.split(" not set")[0] for w in cfg.warnings] == [
+        "parameter TrajectoryPlannerROS/max_vel_theta",
+        "parameter TrajectoryPlannerROS/acc_lim_theta",
+        "parameter TrajectoryPlannerROS/min_in_place_vel_theta"]
     mb = cfg.move_base
     assert (mb.controller_frequency_hz, mb.planner_frequency_hz) == (8.0, 1.0)
     assert (mb.planner_patience_s, mb.controller_patience_s) == (3.0, 4.0)

@@ -186,15 +186,18 @@ CostmapParams = CostmapConfig
 class RecoverySpec:
     """A recovery behaviour: ``kind`` "clear" (reset_distance_m, layer_names) or "rotate".
 
-    ``layer_names`` empty (the default here) means every obstacle-type layer; ROS' default
-    ``["obstacle_layer"]`` silently clears nothing when the obstacle plugin has another name
-    (the thesis calls it ``obstacles``).
+    ``layer_names`` defaults to ``("obstacles",)``, as ROS clear_costmap_recovery
+    (clear_costmap_recovery.cpp: ``layer_names`` default ``["obstacles"]``); a plugin is
+    cleared when its name (the part after the last ``/``) is listed.  An empty tuple (only
+    from Python, not a ROS key) clears every obstacle-type layer.  A name that matches no
+    obstacle plugin of either costmap is warned about at load time (ROS clears nothing,
+    silently).
     """
 
     name: str
     type: str
     reset_distance_m: float = 3.0
-    layer_names: tuple[str, ...] = ()
+    layer_names: tuple[str, ...] = ("obstacles",)
 
     def __post_init__(self) -> None:
         if self.type not in RECOVERY_TYPES:
@@ -227,6 +230,7 @@ class MoveBaseParams:
     recovery_behaviors: tuple[RecoverySpec, ...] = ()
     rotate_max_vel_radps: float = 1.0
     rotate_acc_lim_radps2: float = 3.2
+    rotate_min_vel_radps: float = 0.4
 
     def __post_init__(self) -> None:
         if self.base_global_planner not in GLOBAL_PLANNERS:
@@ -248,6 +252,7 @@ class MoveBaseParams:
             require_positive(name, getattr(self, name), allow_zero=True)
         require_positive("rotate_max_vel_radps", self.rotate_max_vel_radps)
         require_positive("rotate_acc_lim_radps2", self.rotate_acc_lim_radps2)
+        require_positive("rotate_min_vel_radps", self.rotate_min_vel_radps, allow_zero=True)
 
 
 @dataclass(frozen=True)
@@ -603,12 +608,83 @@ def _recoveries(r: _Reader, mb: dict[str, Any], tree: Mapping[str, Any], circums
             default = 3.0
         dist = sr.num("reset_distance", default, lo=0.0)
         layers = sr.raw("layer_names")
-        layers_t = tuple(str(x) for x in layers) if isinstance(layers, list) else ()
+        if layers is None:
+            layers_t: tuple[str, ...] = ("obstacles",)  # clear_costmap_recovery's default
+        elif isinstance(layers, list) and all(isinstance(x, str) for x in layers):
+            layers_t = tuple(x.rsplit("/", 1)[-1] for x in layers)
+        else:
+            raise ConfigError(f"parameter {name}/layer_names must be a list of layer names, "
+                              f"got {layers!r}")
         sr.ignore("force_updating", "affected_maps", "invert_area_to_clear", "sim_granularity",
                   "frequency")
         sr.finish()
         out.append(RecoverySpec(name, typ, dist, layers_t))
     return tuple(out)
+
+
+#: RotateRecovery's limits, read from ``TrajectoryPlannerROS/`` as rotate_recovery.cpp does:
+#: MoveBaseParams field -> (current name, deprecated name, ROS default, DWAConfig field of
+#: depthnav's fallback)
+_ROTATE_KEYS = {
+    "rotate_max_vel_radps": ("max_vel_theta", "max_rotational_vel", 1.0, "max_vel_theta_radps"),
+    "rotate_acc_lim_radps2": ("acc_lim_theta", "acc_lim_th", 3.2, "acc_lim_theta_radps2"),
+    "rotate_min_vel_radps": ("min_in_place_vel_theta", "min_in_place_rotational_vel", 0.4,
+                             "min_vel_theta_radps"),
+}
+
+
+def _rotate_limits(tree: Mapping[str, Any], mb: MoveBaseParams, dwa: DWAConfig,
+                   warnings: list[str]) -> dict[str, float]:
+    """The rotate recovery's limits.  ROS (rotate_recovery.cpp) reads them from the
+    ``TrajectoryPlannerROS`` namespace whatever the local planner is; a key set there is
+    used as is.  A key missing there would be ROS' default (1.0 rad/s, 3.2 rad/s^2,
+    0.4 rad/s), which can exceed what a DWA robot allows: depthnav then falls back to the
+    local planner's limit (min of ROS' default and DWA's max / acc; DWA's ``min_vel_theta``
+    for the slowest turn) and says so (a warning naming the key, when the robot has a
+    rotate recovery)."""
+    raw = tree.get("TrajectoryPlannerROS")
+    if raw is not None and not isinstance(raw, Mapping):
+        raise ConfigError(f"TrajectoryPlannerROS must be a mapping, got {raw!r}")
+    tp = _Reader(raw or {}, "TrajectoryPlannerROS", [])
+    rotates = any(s.kind == "rotate" for s in mb.recovery_behaviors)
+    out: dict[str, float] = {}
+    for fname, (key, old, ros_default, dwa_field) in _ROTATE_KEYS.items():
+        v = tp.num((key, old), None, lo=0.0)
+        if v is not None:
+            out[fname] = v
+            continue
+        local = float(getattr(dwa, dwa_field))
+        out[fname] = local if fname == "rotate_min_vel_radps" else min(ros_default, local)
+        if rotates and out[fname] != ros_default:
+            warnings.append(
+                f"parameter TrajectoryPlannerROS/{key} not set: the rotate recovery uses "
+                f"{out[fname]:g} from the local planner (ROS would use its default "
+                f"{ros_default:g}); set it to choose")
+    return out
+
+
+def _check_layer_names(mb: MoveBaseParams, costmaps: Mapping[str, CostmapConfig],
+                       warnings: list[str]) -> None:
+    """Warn when a clear recovery's ``layer_names`` names no obstacle plugin (ROS then
+    clears nothing, silently) or names a non-obstacle plugin (ROS would clear it; depthnav
+    clears obstacle layers only)."""
+    obstacle = {p.name.rsplit("/", 1)[-1] for cm in costmaps.values() for p in cm.plugins
+                if p.kind == "obstacle"}
+    other = {p.name.rsplit("/", 1)[-1] for cm in costmaps.values() for p in cm.plugins
+             if p.kind != "obstacle"}
+    has_plugins = any(cm.plugins for cm in costmaps.values())
+    for spec in mb.recovery_behaviors:
+        if spec.kind != "clear" or not has_plugins:
+            continue
+        for name in spec.layer_names:
+            if name in other:
+                warnings.append(f"parameter {spec.name}/layer_names: {name!r} is not an "
+                                "obstacle layer; depthnav clears obstacle layers only (ROS "
+                                "would reset it)")
+            elif name not in obstacle:
+                warnings.append(f"parameter {spec.name}/layer_names: no obstacle plugin named "
+                                f"{name!r} (plugins: {', '.join(sorted(obstacle)) or 'none'});"
+                                " this recovery clears nothing")
 
 
 def _merge(dst: dict[str, Any], src: Mapping[str, Any]) -> dict[str, Any]:
@@ -666,22 +742,14 @@ def nav_config_from_mapping(tree: Mapping[str, Any], *, source: str = "",
     mb["recovery_behaviors"] = _recoveries(r, mb, tree, circ, warnings)
     rot = _Reader(tree.get("rotate_recovery") or {}, "rotate_recovery", warnings)
     r.ignore("rotate_recovery")
-    tp = tree.get("TrajectoryPlannerROS")
-    rot_src: Mapping[str, Any] = tp if isinstance(tp, Mapping) else {}
-    mb["rotate_max_vel_radps"] = float(rot_src.get("max_rotational_vel", 1.0))
-    mb["rotate_acc_lim_radps2"] = float(rot_src.get("acc_lim_th", 3.2))
     rot.ignore("sim_granularity", "frequency")
     rot.finish()
     move_base = MoveBaseParams(**mb)
     local_ns = LOCAL_PLANNERS[move_base.base_local_planner]
     dwa = _dwa_from(_Reader(r.raw(local_ns) or {}, local_ns, warnings), fp,
                     move_base.controller_frequency_hz, holonomic)
-    # the rotate recovery turns at most as fast as the local planner allows
-    move_base = replace(move_base,
-                        rotate_max_vel_radps=min(move_base.rotate_max_vel_radps,
-                                                 dwa.max_vel_theta_radps),
-                        rotate_acc_lim_radps2=min(move_base.rotate_acc_lim_radps2,
-                                                  dwa.acc_lim_theta_radps2))
+    move_base = replace(move_base, **_rotate_limits(tree, move_base, dwa, warnings))
+    _check_layer_names(move_base, costmaps, warnings)
     planner_ns = GLOBAL_PLANNERS[move_base.base_global_planner]
     planner = _planner_from(r.raw(planner_ns), planner_ns, warnings)
     other = "NavfnROS" if planner_ns == "GlobalPlanner" else "GlobalPlanner"

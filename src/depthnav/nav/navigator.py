@@ -80,7 +80,8 @@ class NavCostmaps(Protocol):
 
     def clear_outside(self, pose: np.ndarray, reset_distance_m: float,
                       layer_names: Sequence[str]) -> None:
-        """Reset the named obstacle layers (all obstacle layers when empty) of both costmaps
+        """Reset the named obstacle layers (ROS default ("obstacles",); all obstacle layers when
+        empty) of both costmaps
         outside the square of side ``reset_distance_m`` centred on the robot."""
         ...
 

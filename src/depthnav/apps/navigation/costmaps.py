@@ -88,7 +88,7 @@ class _Costmaps:
                 continue
             hit = False
             for ly in lc.obstacle_layers:
-                if ly.name in layer_names:
+                if ly.name.rsplit("/", 1)[-1] in layer_names:  # as ROS: the last segment
                     ly.clear_outside(float(pose[0]), float(pose[1]), reset_distance_m)
                     hit = True
             if hit:

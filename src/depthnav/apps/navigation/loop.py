@@ -120,7 +120,7 @@ def run_navigation(cfg: NavRunConfig, *, progress: Callable[[float], None] | Non
     dwa = DWAPlanner(nav_cfg.local_planner)
     planner = _PlannerAdapter(mb.base_global_planner, nav_cfg.global_planner)
     nav = Navigator(mb, planner, dwa, costmaps, nav_cfg.footprint,
-                    min_rot_vel_radps=nav_cfg.local_planner.min_vel_theta_radps,
+                    min_rot_vel_radps=mb.rotate_min_vel_radps,
                     time_limit_s=cfg.time_limit_s)
     mux = VelocityMux([CommandSource("navigation", 1, 0.5), CommandSource("teleop", 10, 0.5)])
     vfilter = VelocityFilter(nav_cfg.velocity_filter)
