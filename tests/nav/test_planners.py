@@ -219,8 +219,8 @@ def test_orientation_modes():
     # ROS global_planner orientation_filter.cpp: LEFTWARD = path direction - pi/2 (the robot
     # travels towards its own left side), RIGHTWARD = + pi/2
     left = apply_orientation(xy, 0.5, 1.2, "leftward")
-    np.testing.assert_allclose(left[:4], [-math.pi / 2, -math.pi / 2, math.atan2(1, 1) - math.pi / 2,
-                                          0.0], atol=1e-12)
+    np.testing.assert_allclose(left[:4], [-math.pi / 2, -math.pi / 2,
+                                          math.atan2(1, 1) - math.pi / 2, 0.0], atol=1e-12)
     right = apply_orientation(xy, 0.5, 1.2, "rightward")
     np.testing.assert_allclose(right[:3], [math.pi / 2, math.pi / 2,
                                            math.atan2(1, 1) + math.pi / 2], atol=1e-12)
