@@ -18,6 +18,16 @@ mirrors one ``MoveBase::executeCycle``:
   obstacle layers outside a square of ``conservative_reset_dist`` around the robot; rotate in
   place; aggressive reset - the same with ``4 x circumscribed radius``; rotate again), then
   back to PLANNING.  With no behaviour left the goal is aborted with move_base's reason.
+* **Stale sensors** (move_base.cpp ``executeCycle``: ``if (!controller_costmap_ros_->
+  isCurrent()) { publishZeroVelocity(); return false; }``): while an observation source of
+  the controller costmap is past its ``expected_update_rate`` the command is zero and the
+  state machine waits (the planner still runs, as move_base's planner thread does), with an
+  event naming the sensors when the data goes stale and when it returns.  As in move_base
+  an outage by itself never aborts: the robot waits.  The patience clocks keep running
+  meanwhile (``last_valid_control``, the oscillation timer), so when the data returns and the
+  controller fails at once, or ``oscillation_timeout`` has passed, recovery starts right
+  away, exactly as move_base does after a long outage.  Only depthnav's ``time_limit_s``
+  ends a goal during an outage (its reason names the sensors).
 
 The pose comes from a :class:`Localizer` (ground truth or odometry now, AMCL later); the
 costmaps and the global planner are reached through the small protocols below.  Frames: one
@@ -84,6 +94,10 @@ class NavCostmaps(Protocol):
         empty) of both costmaps
         outside the square of side ``reset_distance_m`` centred on the robot."""
         ...
+
+    # optional: ``stale_sources(t_s) -> list`` (the controller costmap's observation sources
+    # past their expected_update_rate, each with a ``name``); the navigator commands zero
+    # velocity while it is not empty, as move_base does when the costmap is not current
 
 
 class NavState(StrEnum):
@@ -227,6 +241,8 @@ class Navigator:
         self.recovery_trigger: str | None = None
         self.recoveries_run: list[str] = []
         self._recovery: _Recovery | None = None
+        self._stale_names: tuple[str, ...] = ()
+        self.stale_since = float(t_s)
         self._last_t = float(t_s)
         self._event(f"new goal ({self.goal[0]:.2f}, {self.goal[1]:.2f}, {self.goal[2]:.2f})",
                     t_s)
@@ -290,8 +306,10 @@ class Navigator:
         self._last_t = t_s
         mb = self.params
         if self.time_limit_s is not None and t_s - self.t_goal > self.time_limit_s:
-            return self._finish("aborted", f"time limit of {self.time_limit_s:g} s exceeded",
-                                t_s)
+            why = (f" while sensor data was out of date ({', '.join(self._stale_names)})"
+                   if self._stale_names else "")
+            return self._finish("aborted",
+                                f"time limit of {self.time_limit_s:g} s exceeded{why}", t_s)
 
         # oscillation bookkeeping
         if self.oscillation_pose is None or math.hypot(
@@ -301,7 +319,11 @@ class Navigator:
             if self.recovery_trigger == "oscillation":
                 self.recovery_index = 0
 
-        # the planner "thread"
+        # move_base executeCycle: "Sensor data is out of date, we're not going to allow
+        # commanding of the base for safety" -- the controller costmap is not current
+        stale = self._stale(t_s)
+
+        # the planner "thread" (in move_base it runs on while the data is stale)
         if self.state == NavState.PLANNING or (
             self.state == NavState.CONTROLLING and mb.planner_frequency_hz > 0
             and t_s >= self.next_plan_t
@@ -322,6 +344,9 @@ class Navigator:
                     self.recovery_trigger = "planning"
                 return NavStep(Twist2D(), self.state, None, self.plan, None, self._take_events())
 
+        if stale:  # zero velocity; the state machine (control, recoveries) waits
+            return NavStep(Twist2D(), self.state, None, self.plan, None, self._take_events())
+
         if self.state == NavState.CONTROLLING:
             if (mb.oscillation_timeout_s > 0
                     and t_s > self.last_oscillation_reset + mb.oscillation_timeout_s):
@@ -334,6 +359,27 @@ class Navigator:
         if self.state == NavState.CLEARING:
             return self._clear(t_s, pose, vel, dt)
         return NavStep(Twist2D(), self.state, None, self.plan, None, self._take_events())
+
+    def _stale(self, t_s: float) -> bool:
+        """True while the costmaps' ``stale_sources(t_s)`` (the controller costmap's
+        observation sources past their ``expected_update_rate``) is not empty; an event
+        naming the sensors when the data goes stale and when it is current again."""
+        fn = getattr(self.costmaps, "stale_sources", None)
+        stale = list(fn(t_s)) if fn is not None else []
+        names = tuple(sorted(str(getattr(s, "name", s)) for s in stale))
+        if names != self._stale_names:
+            if names:
+                self.stale_since = t_s if not self._stale_names else self.stale_since
+                self._event("sensor data out of date ("
+                            + "; ".join(str(s) for s in stale)
+                            + "): commanding zero velocity")
+                log.warning("t=%.2f s: sensor data out of date (%s): not commanding the base",
+                            t_s, ", ".join(names))
+            else:
+                self._event(f"sensor data current again after {t_s - self.stale_since:.2f} s "
+                            f"({', '.join(self._stale_names)}): resuming")
+            self._stale_names = names
+        return bool(names)
 
     def _control(self, t_s: float, pose: np.ndarray, vel: np.ndarray) -> NavStep:
         mb = self.params

@@ -68,6 +68,9 @@ class NavRunConfig:
         saw the floor only near the robot, erasing table tops it marked a moment before.
     teleop : ((t_start_s, v_mps, w_radps, duration_s), ...) joystick segments; the mux gives
         them priority over navigation while they last (a human taking over)
+    sensor_dropouts : ((topic, t_start_s, duration_s), ...) windows in which a sensor
+        publishes nothing (topic ``scan`` = the laser, ``scan2`` = the converted depth scan):
+        a driver that stops, to exercise ``expected_update_rate``
     """
 
     goal: tuple[float, ...]
@@ -93,6 +96,7 @@ class NavRunConfig:
     footprint: str = "config"
     depth_inf_as_nan: bool = True
     teleop: tuple[tuple[float, float, float, float], ...] = ()
+    sensor_dropouts: tuple[tuple[str, float, float], ...] = ()
 
     def __post_init__(self) -> None:
         if self.sensors not in SENSOR_TOPICS:
@@ -109,6 +113,13 @@ class NavRunConfig:
                 raise ConfigError(f"{name} must be > 0, got {v!r}")
         if self.footprint not in ("robot", "config"):
             raise ConfigError(f"footprint must be 'robot' or 'config', got {self.footprint!r}")
+        for i, d in enumerate(self.sensor_dropouts):
+            ok = (isinstance(d, tuple | list) and len(d) == 3 and d[0] in ("scan", "scan2")
+                  and all(isinstance(v, int | float) and math.isfinite(v) and v >= 0
+                          for v in d[1:]))
+            if not ok:
+                raise ConfigError(f"sensor_dropouts[{i}] must be (topic scan|scan2, "
+                                  f"t_start_s >= 0, duration_s >= 0), got {d!r}")
         if self.camera_scale not in (1, 2, 4):
             raise ConfigError(f"camera_scale must be 1, 2 or 4, got {self.camera_scale!r}")
 

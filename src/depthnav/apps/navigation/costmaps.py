@@ -94,6 +94,11 @@ class _Costmaps:
             if hit:
                 lc.request_full_update()  # next update rebuilds the whole master
 
+    def stale_sources(self, t_s: float) -> list[Any]:
+        """The controller (local) costmap's out-of-date sources: move_base checks only
+        ``controller_costmap_ros_->isCurrent()``."""
+        return list(self.local_layered.stale_sources(t_s))
+
     def add_scan(self, topic: str, scan: Any, sensor_pose: tuple[float, ...], t_s: float
                  ) -> None:
         for lc in (self.global_layered, self.local_layered):

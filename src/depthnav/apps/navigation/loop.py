@@ -174,11 +174,14 @@ def run_navigation(cfg: NavRunConfig, *, progress: Callable[[float], None] | Non
     loop0 = time.perf_counter()
     t = 0.0
     nav_started = False
+    def silent(topic: str, t: float) -> bool:  # a sensor_dropouts window: nothing published
+        return any(d[0] == topic and d[1] <= t < d[1] + d[2] for d in cfg.sensor_dropouts)
+
     for k in range(n_max):
         t = k * dt
         pose_est = loc.pose(t)
         # ---- sensors (placed with the estimated pose)
-        if laser is not None and k % k_laser == 0:
+        if laser is not None and k % k_laser == 0 and not silent("scan", t):
             lx, ly, lz, lyaw = sim.laser_pose()
             scan = timed("laser", lambda lx=lx, ly=ly, lz=lz, lyaw=lyaw: laser.scan(
                 lx, ly, lz, lyaw, noise=cfg.noise, rng=rng))
@@ -187,7 +190,7 @@ def run_navigation(cfg: NavRunConfig, *, progress: Callable[[float], None] | Non
             costmaps.add_scan("scan", scan, (ex, ey, spec.laser.z_m, eyaw), t)
             laser_scans.append((t, scan))
             scan_poses["scan"].append((ex, ey, spec.laser.z_m, eyaw))
-        if camera is not None and k % k_cam == 0:
+        if camera is not None and k % k_cam == 0 and not silent("scan2", t):
             cx, cy, cyaw = sim.camera_pose()
             depth = timed("camera", lambda cx=cx, cy=cy, cyaw=cyaw: camera.render(
                 spec.camera.mount, cx, cy, cyaw, noise=cfg.noise, rng=rng))

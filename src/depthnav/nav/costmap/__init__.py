@@ -25,6 +25,7 @@ from depthnav.nav.costmap.obstacle_layer import (
     ObservationSource,
     ObstacleLayer,
     ObstacleLayerConfig,
+    StaleSource,
     scan_to_points,
 )
 from depthnav.nav.costmap.static_layer import StaticLayer, StaticLayerConfig
@@ -49,6 +50,7 @@ __all__ = [
     "ObservationSource",
     "ObstacleLayer",
     "ObstacleLayerConfig",
+    "StaleSource",
     "StaticLayer",
     "StaticLayerConfig",
     "inflate",

@@ -27,6 +27,7 @@ from depthnav.nav.costmap.obstacle_layer import (
     ObservationSource,
     ObstacleLayer,
     ObstacleLayerConfig,
+    StaleSource,
 )
 from depthnav.nav.costmap.static_layer import StaticLayer, StaticLayerConfig
 from depthnav.nav.footprint import Footprint, parse_footprint
@@ -287,6 +288,16 @@ class LayeredCostmap:
         for ly in self.obstacle_layers:
             ly.clear_outside(x_m, y_m, reset_distance)
         self._initialised = False
+
+    def stale_sources(self, now_s: float) -> list[StaleSource]:
+        """The observation sources of every obstacle layer that are out of date at ``now_s``
+        (``expected_update_rate``; see :mod:`depthnav.nav.costmap.obstacle_layer`)."""
+        return [s for ly in self.obstacle_layers for s in ly.stale_sources(now_s)]
+
+    def is_current(self, now_s: float) -> bool:
+        """costmap_2d ``LayeredCostmap::isCurrent``: every layer is current.  (ROS evaluates
+        it at each map update with that moment's clock; depthnav when asked, at ``now_s``.)"""
+        return not self.stale_sources(now_s)
 
     def cost_at(self, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
         return self.costmap.cost_at(x_m, y_m)

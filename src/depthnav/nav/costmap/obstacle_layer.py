@@ -25,6 +25,15 @@ The layer keeps its own grid (NO_INFORMATION where never seen when
 With ``observation_persistence`` 0 only the latest scan of each source is used (and
 reused every update until a newer one arrives); > 0 keeps scans younger than that many
 seconds (their stamps, or the ``time_s`` passed to :meth:`ObstacleLayer.add_scan`).
+
+Currentness (costmap_2d ``ObservationBuffer::isCurrent``, observation_buffer.cpp): a source
+with ``expected_update_rate_s`` > 0 is current while its last observation arrived at most
+that many seconds ago (``now - last_updated <= expected_update_rate``; 0 = never checked).
+The arrival time is the ``time_s`` given to :meth:`ObstacleLayer.add_scan` (ROS: the
+receipt time).  ROS starts a buffer's clock when the layer is created or reset; depthnav has
+no clock, so the first :meth:`ObstacleLayer.is_current` call (or :meth:`reset`) starts it.
+A disabled layer, like a source that neither marks nor clears, is always current.
+:meth:`ObstacleLayer.stale_sources` names the sources that are not.
 """
 
 from __future__ import annotations
@@ -55,6 +64,7 @@ __all__ = [
     "ObstacleLayer",
     "ObstacleLayerConfig",
     "SensorPose",
+    "StaleSource",
     "scan_to_points",
 ]
 
@@ -186,6 +196,24 @@ def scan_to_points(scan: LaserScan, sensor_pose: SensorPose, inf_is_valid: bool 
     return sensor_pose[0] + rr * np.cos(a), sensor_pose[1] + rr * np.sin(a)
 
 
+@dataclass(frozen=True)
+class StaleSource:
+    """An observation source whose data is out of date: its name and topic, the seconds
+    since its last observation (``inf`` when none arrived since the clock started) and the
+    ``expected_update_rate_s`` it breaks."""
+
+    name: str
+    topic: str
+    age_s: float
+    expected_update_rate_s: float
+
+    def __str__(self) -> str:
+        topic = f" ({self.topic})" if self.topic else ""
+        age = "none" if math.isinf(self.age_s) else f"{self.age_s:.2f} s"
+        return (f"{self.name}{topic}: last observation {age} ago, expected every "
+                f"{self.expected_update_rate_s:g} s")
+
+
 @dataclass
 class _Observation:
     x: np.ndarray
@@ -214,6 +242,9 @@ class ObstacleLayer:
         self._footprint_world: np.ndarray | None = None
         self.footprint_polygon: np.ndarray | None = None
         self.last_time_s = 0.0
+        # arrival time of each source's last observation (None: clock not started)
+        self._last_updated: dict[str, float | None] = {
+            s.name: None for s in self.config.observation_sources}
 
     @property
     def default_value(self) -> int:
@@ -234,6 +265,7 @@ class ObstacleLayer:
         if time_s is None:
             time_s = scan.stamp * 1e-9 if scan.stamp is not None else self.last_time_s
         self.last_time_s = max(self.last_time_s, float(time_s))
+        self._last_updated[source] = float(time_s)
         x, y = scan_to_points(scan, pose, src.inf_is_valid)
         ob = _Observation(x, y, pose, float(time_s))
         buf = self._obs[source]
@@ -251,8 +283,30 @@ class ObstacleLayer:
         self.config.source(source)
         pose = (float(sensor_pose[0]), float(sensor_pose[1]), float(sensor_pose[2]),
                 float(sensor_pose[3]))
+        self._last_updated[source] = float(time_s)
         self._obs[source] = [_Observation(np.asarray(x_m, np.float64),
                                           np.asarray(y_m, np.float64), pose, float(time_s))]
+
+    def stale_sources(self, now_s: float) -> list[StaleSource]:
+        """The sources that are not current at ``now_s`` (see the module docstring)."""
+        now = float(now_s)
+        if not self.enabled:
+            return []
+        out = []
+        for src in self.config.observation_sources:
+            if src.expected_update_rate_s <= 0.0 or not (src.marking or src.clearing):
+                continue
+            last = self._last_updated[src.name]
+            if last is None:  # the clock starts now (ROS: when the buffer is created)
+                self._last_updated[src.name] = last = now
+            age = now - last
+            if age > src.expected_update_rate_s:
+                out.append(StaleSource(src.name, src.topic, age, src.expected_update_rate_s))
+        return out
+
+    def is_current(self, now_s: float) -> bool:
+        """costmap_2d ``ObstacleLayer::isCurrent``: every checked source is current."""
+        return not self.stale_sources(now_s)
 
     def clear_observations(self) -> None:
         for k in self._obs:
@@ -330,6 +384,9 @@ class ObstacleLayer:
         if self.grid is not None:
             self.grid.reset()
         self.clear_observations()
+        # ROS' reset() re-activates the layer: the buffers' clocks restart
+        for k in self._last_updated:
+            self._last_updated[k] = None
 
     def clear_outside(self, x_m: float, y_m: float, reset_distance: float) -> None:
         """ClearCostmapRecovery: reset the cells outside the axis-aligned square of side
