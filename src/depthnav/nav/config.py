@@ -748,7 +748,10 @@ def nav_config_from_mapping(tree: Mapping[str, Any], *, source: str = "",
     local_ns = LOCAL_PLANNERS[move_base.base_local_planner]
     dwa = _dwa_from(_Reader(r.raw(local_ns) or {}, local_ns, warnings), fp,
                     move_base.controller_frequency_hz, holonomic)
-    move_base = replace(move_base, **_rotate_limits(tree, move_base, dwa, warnings))
+    rot_lim = _rotate_limits(tree, move_base, dwa, warnings)
+    move_base = replace(move_base, rotate_max_vel_radps=rot_lim["rotate_max_vel_radps"],
+                        rotate_acc_lim_radps2=rot_lim["rotate_acc_lim_radps2"],
+                        rotate_min_vel_radps=rot_lim["rotate_min_vel_radps"])
     _check_layer_names(move_base, costmaps, warnings)
     planner_ns = GLOBAL_PLANNERS[move_base.base_global_planner]
     planner = _planner_from(r.raw(planner_ns), planner_ns, warnings)
