@@ -76,3 +76,11 @@ def test_remedi_preset_keeps_its_rotate_limits():
     mb = load_preset("remedi").move_base
     assert (mb.rotate_max_vel_radps, mb.rotate_acc_lim_radps2, mb.rotate_min_vel_radps) == (
         0.5, 0.4, 0.2)
+
+
+def test_remedi_layers_preset_clears_both_obstacle_layers():
+    # the preset has the Kinect in its own layer: its recoveries name both (ROS' default
+    # ["obstacles"] alone would leave the Kinect's marks)
+    mb = load_preset("remedi_layers").move_base
+    assert {r.layer_names for r in mb.recovery_behaviors if r.kind == "clear"} == {
+        ("obstacles", "kinect_obstacles")}

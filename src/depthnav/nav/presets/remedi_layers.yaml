@@ -17,6 +17,10 @@ conservative_reset_dist: 2.5
 recovery_behavior_enabled: true
 clearing_rotation_allowed: true
 planner_frequency: 1.0
+# clear_costmap_recovery resets only the layers named here (ROS' default: [obstacles]); the
+# Kinect has its own layer in this preset, so both are named
+conservative_reset: {layer_names: [obstacles, kinect_obstacles]}
+aggressive_reset: {layer_names: [obstacles, kinect_obstacles]}
 
 # Listing C.3 - local planner (Dynamic Window Approach)
 DWAPlannerROS:
