@@ -84,3 +84,12 @@ def test_remedi_layers_preset_clears_both_obstacle_layers():
     mb = load_preset("remedi_layers").move_base
     assert {r.layer_names for r in mb.recovery_behaviors if r.kind == "clear"} == {
         ("obstacles", "kinect_obstacles")}
+
+
+def test_unimplemented_clear_keys_with_a_meaning_warn():
+    cfg = nav_config_from_mapping(_tree(conservative_reset={"invert_area_to_clear": True,
+                                                            "affected_maps": "local",
+                                                            "force_updating": False}))
+    w = [x for x in cfg.warnings if "not implemented" in x]
+    assert [x.split(" = ")[0] for x in w] == ["parameter conservative_reset/affected_maps",
+                                              "parameter conservative_reset/invert_area_to_clear"]

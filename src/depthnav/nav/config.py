@@ -615,8 +615,15 @@ def _recoveries(r: _Reader, mb: dict[str, Any], tree: Mapping[str, Any], circums
         else:
             raise ConfigError(f"parameter {name}/layer_names must be a list of layer names, "
                               f"got {layers!r}")
-        sr.ignore("force_updating", "affected_maps", "invert_area_to_clear", "sim_granularity",
-                  "frequency")
+        # keys depthnav does not implement: a value that would change what ROS does is warned
+        for key, ros_default in (("affected_maps", "both"), ("invert_area_to_clear", False),
+                                 ("force_updating", False)):
+            v = sr.raw(key)
+            if v is not None and v != ros_default:
+                warnings.append(f"parameter {name}/{key} = {v!r} is not implemented in depthnav"
+                                f" (it behaves as {ros_default!r}: both costmaps, outside the "
+                                "square, updated at their next cycle)")
+        sr.ignore("sim_granularity", "frequency")
         sr.finish()
         out.append(RecoverySpec(name, typ, dist, layers_t))
     return tuple(out)
