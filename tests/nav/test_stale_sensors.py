@@ -136,3 +136,48 @@ def test_long_outage_waits_and_time_limit_names_the_sensor():
     assert out.reason == ("time limit of 30 s exceeded while sensor data was out of date "
                           "(laser_scan_sensor)")
     assert robot.p[0] == x_at_1
+
+
+class BlockedDuringOutage(StaleCostmaps):
+    """Stale in [1, 10) s; from 5 s the local costmap is lethal everywhere (something moved
+    in front of the blind robot) until a clear recovery runs."""
+
+    def __init__(self):
+        super().__init__(1.0, 10.0)
+        self.now = 0.0
+        self.cleared = False
+
+    def stale_sources(self, t_s):
+        self.now = t_s
+        return super().stale_sources(t_s)
+
+    @property
+    def local_costmap(self):
+        from depthnav.nav.controllers import GridView
+
+        if self.now >= 5.0 and not self.cleared:
+            return GridView(np.full((200, 200), 254, np.uint8), -5.0, -5.0, 0.05)
+        return self.global_costmap
+
+    def clear_outside(self, pose, reset_distance_m, layer_names):
+        self.cleared = True
+
+
+def test_after_a_long_outage_the_patience_has_run_out():
+    # move_base: last_valid_control is not refreshed while the costmap is not current, so a
+    # controller failure on the first cycle after the outage starts recovery at once
+    robot = UnicycleRobot()
+    cm = BlockedDuringOutage()
+    nav = make(cm, StraightPlanner())
+    dt = 1.0 / nav.params.controller_frequency_hz
+    nav.set_goal((2.0, 0.0, 0.0), 0.0)
+    t, out = 0.0, None
+    while out is None and t < 60.0:
+        step = nav.step(t, robot.pose(t), robot.v)
+        out = step.outcome
+        robot.drive(step.command, dt)
+        t += dt
+    ev = [(ts, e) for ts, e in nav.events if "valid control" in e or "recovery 1/" in e]
+    assert ev[0][0] == 10.0 and ev[0][1].startswith("no valid control for 9.1 s")
+    assert ev[1] == (10.125, "recovery 1/4: conservative_reset")
+    assert out is not None and out.reached and out.recoveries == ("conservative_reset",)
