@@ -88,11 +88,16 @@ class _Costmaps:
                 continue
             hit = False
             for ly in lc.obstacle_layers:
-                if ly.name in layer_names:
+                if ly.name.rsplit("/", 1)[-1] in layer_names:  # as ROS: the last segment
                     ly.clear_outside(float(pose[0]), float(pose[1]), reset_distance_m)
                     hit = True
             if hit:
                 lc.request_full_update()  # next update rebuilds the whole master
+
+    def stale_sources(self, t_s: float) -> list[Any]:
+        """The controller (local) costmap's out-of-date sources: move_base checks only
+        ``controller_costmap_ros_->isCurrent()``."""
+        return list(self.local_layered.stale_sources(t_s))
 
     def add_scan(self, topic: str, scan: Any, sensor_pose: tuple[float, ...], t_s: float
                  ) -> None:
