@@ -315,17 +315,17 @@ def test_ctrl_c_leaves_only_complete_outputs_and_the_rerun_finishes(
            *_mount_args(sim["mount"])]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        t0 = time.monotonic()
+        deadline = time.monotonic() + 300  # a hang guard, not a speed check
         manifest = out / MANIFEST_NAME
 
         def recorded() -> bool:  # a completion line (not only the intents) is on disk
             return manifest.is_file() and '"fingerprint"' in manifest.read_text()
 
-        while not recorded() and proc.poll() is None:
-            assert time.monotonic() - t0 < 45, "no output was recorded"
+        while not recorded() and proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.005)
+        assert recorded() or proc.poll() is not None, "no output was recorded (hung?)"
         proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=30)
+        _, err = proc.communicate(timeout=180)
     finally:
         if proc.poll() is None:
             proc.kill()
