@@ -21,14 +21,16 @@ def register(sub: argparse._SubParsersAction) -> None:
         "time.  " + "  ".join(f"{k}: {v.description}." for k, v in EXPERIMENTS.items()),
         epilog="examples:\n  depthnav experiment table\n"
         "  depthnav experiment table --seeds 3 --plot table.png\n"
+        "  depthnav experiment mapping --seeds 3 --plot mapping.png\n"
         "  depthnav experiment door --sensors laser+depth\n"
         "  depthnav experiment table --seeds 100 --workers 2\n"
         "  depthnav experiment door --seeds 20 --sweep costmap_common.inflation_radius=0.5,0.6 "
         "--results door.csv --scheduler tcp://10.0.0.5:8786",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("name", choices=sorted([*EXPERIMENTS, "localization"]),
-                   help="which experiment (localization: depthnav.apps.localization_experiment)")
+    p.add_argument("name", choices=sorted([*EXPERIMENTS, "localization", "mapping"]),
+                   help="which experiment (localization: depthnav.apps.localization_experiment,"
+                        " mapping: depthnav.apps.mapping_experiment)")
     p.add_argument("--seeds", type=int, default=10, metavar="N",
                    help="number of seeds, 0..N-1 (default 10)")
     p.add_argument("--sensors", nargs="+", choices=("laser", "laser+depth", "depth"),
@@ -61,6 +63,10 @@ def run(args: argparse.Namespace) -> int:
         from depthnav.apps.localization_experiment import run_cli
 
         return run_cli(args)
+    if args.name == "mapping":
+        from depthnav.apps.mapping_experiment import run_cli as run_mapping_cli
+
+        return run_mapping_cli(args)
     spec = EXPERIMENTS[args.name]
     show = not args.quiet and sys.stderr.isatty()
     if args.localizer is not None and args.name == "localization":
