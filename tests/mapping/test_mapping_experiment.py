@@ -100,3 +100,15 @@ def test_short_drive_maps_the_building() -> None:
     assert slam.ape_rmse_m < 0.1
     odo = run.ways["odometry"]
     assert odo.ape_rmse_m > 0.0 and odo.recall < truth.recall
+
+
+def test_cli_accepts_mapping_and_refuses_bad_seeds(capsys, tmp_path) -> None:
+    from depthnav.cli.main import main
+
+    assert main(["experiment", "mapping", "--seeds", "0"]) == 2
+    assert "--seeds" in capsys.readouterr().err
+    out = tmp_path / "m.png"
+    out.write_bytes(b"keep")
+    # an existing --plot is refused before any drive, and left alone
+    assert main(["experiment", "mapping", "--seeds", "1", "--plot", str(out)]) == 2
+    assert out.read_bytes() == b"keep"

@@ -36,17 +36,19 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from depthnav.apps.localization_experiment import _pursuit, _scaled_camera_config
 from depthnav.core.errors import ConfigError, InputError
 from depthnav.core.grid import OccupancyGrid
 from depthnav.geometry.se2 import compose, wrap_angle
 from depthnav.geometry.trajectory_metrics import ape, umeyama
+from depthnav.io.atomic import check_writable
 from depthnav.mapping.occupancy import OccupancyConfig, ScanSource, map_from_poses
 from depthnav.mapping.slam import ScanLog, SlamConfig, run_slam
 from depthnav.perception.scan import DepthToScan, ScanConfig
 from depthnav.sim import DepthCamera, Laser, LaserConfig, RobotSim, rasterize_scene, robot_preset
 from depthnav.sim.map_scene import scene_from_grid
 
-__all__ = ["WAYS", "MappingExperimentRun", "WayResult", "building_grid", "plot_mapping_experiment",
+__all__ = ["WAYS", "MappingExperimentRun", "WayResult", "building_grid",
            "building_waypoints", "experiment_slam_config", "format_mapping_table",
            "map_agreement", "run_mapping_experiment", "summarize_mapping"]
 
@@ -239,8 +241,6 @@ def drive_building(seed: int = 0, *, laps: float = 1.15, speed_mps: float = 0.45
                    ) -> tuple[dict[str, SensorLog], Any, NDArray[np.bool_], float, NDArray]:
     """Drive ``laps`` of the building; the sensor logs, the scene, the observable true cells
     (a mask over the scene's rasterised map), the distance driven and the true path."""
-    from depthnav.apps.localization_experiment import _pursuit, _scaled_camera_config
-
     if not (0.1 <= laps <= 10):
         raise ConfigError(f"laps must be in [0.1, 10], got {laps}")
     grid = building_grid(width_m, height_m)
@@ -324,6 +324,11 @@ def drive_building(seed: int = 0, *, laps: float = 1.15, speed_mps: float = 0.45
             keep = np.isfinite(ranges).mean(axis=0) >= 0.05
             lo_i, hi_i = int(np.argmax(keep)), len(keep) - int(np.argmax(keep[::-1]))
             ranges, ang = ranges[:, lo_i:hi_i], ang[lo_i:hi_i]
+            # +inf claims "free up to range_max", but the tilted camera sees the floor of an
+            # edge bin only to ~1.5-3 m (measured: walls at 1.3-2.8 m reported +inf in the
+            # outer ~0.07 rad): such bins would clear through walls, so +inf is taken as no
+            # reading (NaN) and only returns clear the cells before them
+            ranges = np.where(np.isposinf(ranges), np.float32(np.nan), ranges)
         logs[name] = SensorLog(np.asarray(d["t"]), ranges, ang,
                                lo, hi, mount, np.vstack(d["p"]), np.vstack(d["o"]))
     return logs, true_map, observable, dist, np.vstack(trail)
@@ -421,53 +426,9 @@ def format_mapping_table(rows: Sequence[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def plot_mapping_experiment(run: MappingExperimentRun, path: str) -> None:
-    """One panel per way: the estimated map, the true walls seen (red where missed) and the
-    estimated vs true path."""
-    import matplotlib  # optional extra (viz): imported only for the picture
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from depthnav.io.atomic import atomic_write_bytes
-
-    ways = list(run.ways.values())
-    fig, axes = plt.subplots(1, len(ways), figsize=(4.2 * len(ways), 3.6), squeeze=False)
-    t = run.true_grid
-    h, w = np.asarray(t.data).shape
-    ext_t = (t.origin[0], t.origin[0] + w * t.resolution_m,
-             t.origin[1], t.origin[1] + h * t.resolution_m)
-    for ax, wr in zip(axes[0], ways, strict=True):
-        g = wr.grid
-        d = np.asarray(g.data)
-        img = np.where(d < 0, 0.75, np.where(d >= 65, 0.0, 1.0))
-        gh, gw = d.shape
-        ax.imshow(img, origin="lower", cmap="gray", vmin=0, vmax=1,
-                  extent=(g.origin[0], g.origin[0] + gw * g.resolution_m,
-                          g.origin[1], g.origin[1] + gh * g.resolution_m))
-        truth = (np.asarray(t.data) >= 65) & run.observable
-        ax.contour(truth.astype(float), levels=[0.5], colors="tab:red", linewidths=0.4,
-                   extent=ext_t, origin="lower")
-        ax.plot(run.true_path[:, 0], run.true_path[:, 1], color="tab:green", lw=0.8)
-        ax.plot(wr.poses[:, 0], wr.poses[:, 1], color="tab:blue", lw=0.8)
-        ax.set_title(f"{wr.way}: {100 * wr.recall:.0f} % matched, APE {wr.ape_rmse_m:.3f} m",
-                     fontsize=8)
-        ax.set_aspect("equal")
-        ax.tick_params(labelsize=6)
-    fig.tight_layout()
-    import io
-
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    atomic_write_bytes(path, buf.getvalue())
-
-
 def run_cli(args: Any) -> int:
     """``depthnav experiment mapping`` (called from the experiment command)."""
     import sys
-
-    from depthnav.io.atomic import check_writable
 
     if args.plot:
         check_writable(args.plot, force=getattr(args, "force", False))
@@ -485,6 +446,8 @@ def run_cli(args: Any) -> int:
           " depth scan 5 m; maps at 5 cm against the scene, APE after rigid alignment")
     print(format_mapping_table(summarize_mapping(runs)))
     if args.plot:
+        from depthnav.viz.mapping import plot_mapping_experiment
+
         plot_mapping_experiment(runs[0], args.plot)
         print(f"wrote {args.plot}")
     return 0

@@ -10,7 +10,7 @@ import numpy as np
 
 from depthnav.viz.maps import plot_map, save_figure
 
-__all__ = ["plot_slam_map", "plot_trajectory_errors"]
+__all__ = ["plot_mapping_experiment", "plot_slam_map", "plot_trajectory_errors"]
 
 
 def plot_slam_map(grid: Any, poses: np.ndarray, path: str | Path, *,
@@ -57,6 +57,45 @@ def plot_trajectory_errors(stamps_s: np.ndarray, ape_m: np.ndarray, rpe_m: np.nd
         b.set_xlabel("RPE translation (m)")
         b.set_ylabel("pose pairs")
         b.grid(alpha=0.3)
+        fig.tight_layout()
+        return save_figure(fig, path, dpi=dpi)
+    finally:
+        plt.close(fig)
+
+
+def plot_mapping_experiment(run: Any, path: str | Path, dpi: int = 110) -> Path:
+    """One panel per way of a :class:`~depthnav.apps.mapping_experiment.MappingExperimentRun`:
+    the estimated map, the true walls the laser can see (red), the true path (green) and the
+    estimated one (blue); world frame, m."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ways = list(run.ways.values())
+    fig, axes = plt.subplots(1, len(ways), figsize=(4.2 * len(ways), 3.6), squeeze=False)
+    t = run.true_grid
+    h, w = np.asarray(t.data).shape
+    ext_t = (t.origin[0], t.origin[0] + w * t.resolution_m,
+             t.origin[1], t.origin[1] + h * t.resolution_m)
+    try:
+        for ax, wr in zip(axes[0], ways, strict=True):
+            g = wr.grid
+            d = np.asarray(g.data)
+            img = np.where(d < 0, 0.75, np.where(d >= 65, 0.0, 1.0))
+            gh, gw = d.shape
+            ax.imshow(img, origin="lower", cmap="gray", vmin=0, vmax=1,
+                      extent=(g.origin[0], g.origin[0] + gw * g.resolution_m,
+                              g.origin[1], g.origin[1] + gh * g.resolution_m))
+            truth = (np.asarray(t.data) >= 65) & run.observable
+            ax.contour(truth.astype(float), levels=[0.5], colors="tab:red", linewidths=0.4,
+                       extent=ext_t, origin="lower")
+            ax.plot(run.true_path[:, 0], run.true_path[:, 1], color="tab:green", lw=0.8)
+            ax.plot(wr.poses[:, 0], wr.poses[:, 1], color="tab:blue", lw=0.8)
+            ax.set_title(f"{wr.way}: {100 * wr.recall:.0f} % matched, "
+                         f"APE {wr.ape_rmse_m:.3f} m", fontsize=8)
+            ax.set_aspect("equal")
+            ax.tick_params(labelsize=6)
         fig.tight_layout()
         return save_figure(fig, path, dpi=dpi)
     finally:
