@@ -5,9 +5,10 @@ The ReMeDi robot drives a little more than one lap (so the loop closes) of a cor
 around the core of a small building (18 x 13 m, 1.8 m corridors, door niches, pillars and
 boxes so that the walls are not featureless), steered by pure pursuit on its true pose.  It
 records the laser (URG-04LX: 4 m, 240 deg), the converted depth scan (the thesis' /scan2:
-tilted camera, 5 m, ~58 deg) and the wheel odometry.  The SLAM (:func:`run_slam`) then runs
+tilted camera, 5 m, 81 deg) and the wheel odometry.  The SLAM (:func:`run_slam`) then runs
 four ways - laser / depth scan x loop closure on / off - plus the odometry alone as a baseline,
-and each map is built from its scans at the estimated poses.
+and each map is built from its scans at the estimated poses.  The depth scan's ``+inf`` is
+taken as no reading (its edge bins report ``+inf`` in front of walls; see docs/mapping.md).
 
 Measures (per way, mean over seeds):
 
