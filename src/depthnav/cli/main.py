@@ -9,6 +9,7 @@ become one line on stderr and exit code 2; Ctrl-C exits with 130.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import logging
 import os
@@ -17,6 +18,7 @@ import sqlite3
 import sys
 import threading
 from collections.abc import Sequence
+from typing import Any
 
 from depthnav.core.errors import DepthnavError
 
@@ -101,6 +103,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         # past `ulimit -f` a write then fails with EFBIG (an error below) instead of the
         # signal killing the process with a half-written temporary file
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    from depthnav.io.atomic import cleanup_pending, release_outputs
+
+    terminated: list[int] = []
+    main_thread = threading.current_thread() is threading.main_thread()
+    old_handlers = ((signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM))
+                    if main_thread else None)
+    if main_thread:
+        def _on_sigterm(signum: int, frame: Any) -> None:
+            # SIGTERM unwinds like Ctrl-C, so every atomic writer removes its temporary
+            terminated.append(signum)
+            raise KeyboardInterrupt
+
+        signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         return int(args.func(args) or 0)
     except DepthnavError as err:
@@ -129,8 +144,24 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"depthnav: error: bag database: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("depthnav: interrupted; no partial output was left behind", file=sys.stderr)
-        return 130
+        # a second Ctrl-C (or SIGTERM) during the clean-up must not stop it half-way
+        with contextlib.suppress(ValueError):  # ValueError: not the main thread
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+            signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        left = cleanup_pending()
+        what = "terminated" if terminated else "interrupted"
+        if left:
+            names = ", ".join(str(p) for p in left)
+            print(f"depthnav: {what}; could not remove the partial output {names}; "
+                  "delete it", file=sys.stderr)
+        else:
+            print(f"depthnav: {what}; no partial output was left behind", file=sys.stderr)
+        return 143 if terminated else 130
+    finally:
+        release_outputs()
+        if old_handlers is not None:
+            signal.signal(signal.SIGINT, old_handlers[0])
+            signal.signal(signal.SIGTERM, old_handlers[1])
 
 
 if __name__ == "__main__":  # pragma: no cover

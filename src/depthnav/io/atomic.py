@@ -9,41 +9,187 @@ One helper for every output depthnav writes (scans, maps, mounts, pictures, run 
   where Linux offers it (else: the old output is renamed aside, the new one renamed in, the
   old one deleted - never deleted first);
 * outputs get the permissions of a normally created file or folder under the user's umask
-  (``0o666 & ~umask`` / ``0o777 & ~umask``), not the ``0600`` / ``0700`` of ``mkstemp``.
+  (``0o666 & ~umask`` / ``0o777 & ~umask``), not the ``0600`` / ``0700`` of ``mkstemp``;
+* an output is *claimed* for the whole run (:func:`claim_output`, done by
+  :func:`check_outputs`, :func:`atomic_dir` and the bag writer): an exclusive ``flock`` on
+  ``.NAME.lock`` beside it, so a second run on the same output fails at once, and a crashed
+  run's lock is free again (the kernel drops it with the process);
+* without ``--force`` the final rename never replaces an output that appeared during the run
+  (``renameat2(RENAME_NOREPLACE)``, else ``link``), checked in the same step as the rename;
+* every temporary path is registered until it is renamed in or removed, so an interrupted
+  command can remove what is left and name what it could not (:func:`cleanup_pending`).
 """
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import ctypes
 import ctypes.util
+import errno
+import fcntl
 import os
 import shutil
 import tempfile
 from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 from depthnav.core.errors import InputError
 
 __all__ = [
+    "OutputClaim",
     "atomic_dir",
     "atomic_path",
     "atomic_write_bytes",
     "atomic_write_text",
     "check_outputs",
     "check_writable",
+    "claim_output",
+    "claimed",
+    "cleanup_pending",
     "current_umask",
+    "lock_path",
+    "move_new",
+    "register_pending",
+    "release_outputs",
+    "release_outputs_of",
     "replace_path",
+    "unregister_pending",
 ]
 
 
+@dataclass
+class OutputClaim:
+    """This process's exclusive claim on one output (an flock held on ``lock``)."""
+
+    path: Path
+    lock: Path
+    fd: int
+    force: bool
+
+
+# Process state by nature: the locks this process holds and the temporary paths it is
+# building.  A lock belongs to the process (flock), so the registry cannot be per call.
+_CLAIMS: dict[str, OutputClaim] = {}
+_PENDING: dict[str, Path] = {}
+
+
+def _key(path: Path) -> str:
+    return os.path.abspath(path)
+
+
+def lock_path(path: str | Path) -> Path:
+    """The lock file claiming ``path``: ``.NAME.lock`` in the same folder."""
+    p = Path(path)
+    return p.parent / f".{p.name}.lock"
+
+
+def claim_output(path: str | Path, force: bool = False) -> OutputClaim:
+    """Claim ``path`` as this process's output until :func:`release_outputs` (or exit).
+
+    Raises InputError when another live process holds the claim (a second run on the same
+    output) or when the lock cannot be made (read-only folder ...).  Claiming again in the
+    same process returns the held claim (``force`` is or-ed in).
+    """
+    p = Path(path)
+    held = _CLAIMS.get(_key(p))
+    if held is not None:
+        held.force = held.force or force
+        return held
+    lock = lock_path(p)
+    while True:
+        try:
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+        except OSError as err:
+            raise InputError(f"cannot write {p}: {err.strerror} (folder {p.parent})") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as err:
+            try:
+                other = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
+            except OSError:
+                other = "?"
+            os.close(fd)
+            if err.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                raise InputError(f"output {p} is being written by another depthnav run "
+                                 f"(pid {other}, lock {lock}); wait for it or choose "
+                                 "another output") from None
+            raise InputError(f"cannot lock {lock}: {err.strerror}") from None
+        try:  # the previous holder may have removed the file between our open and lock
+            same = os.fstat(fd).st_ino == os.stat(lock).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)
+    os.ftruncate(fd, 0)
+    os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+    claim = OutputClaim(p, lock, fd, force)
+    _CLAIMS[_key(p)] = claim
+    return claim
+
+
+def _release(claim: OutputClaim) -> None:
+    _CLAIMS.pop(_key(claim.path), None)
+    with contextlib.suppress(OSError):
+        os.unlink(claim.lock)  # while still locked: a waiting run then locks a fresh file
+    with contextlib.suppress(OSError):
+        os.close(claim.fd)
+
+
+def release_outputs() -> None:
+    """Release every output this process claimed (the CLI does it when a command ends)."""
+    for claim in list(_CLAIMS.values()):
+        _release(claim)
+
+
+def release_outputs_of(path: str | Path) -> None:
+    """Release this process's claim on ``path`` (no-op when it holds none)."""
+    claim = claimed(path)
+    if claim is not None:
+        _release(claim)
+
+
+atexit.register(release_outputs)
+
+
+def claimed(path: str | Path) -> OutputClaim | None:
+    """This process's claim on ``path``, if any."""
+    return _CLAIMS.get(_key(Path(path)))
+
+
+def register_pending(path: str | Path) -> None:
+    """Note a temporary path being built (removed by :func:`cleanup_pending` if left)."""
+    _PENDING[_key(Path(path))] = Path(path)
+
+
+def unregister_pending(path: str | Path) -> None:
+    _PENDING.pop(_key(Path(path)), None)
+
+
+def cleanup_pending() -> list[Path]:
+    """Remove every temporary path still registered; return those that could not be
+    removed (the CLI names them after an interrupt)."""
+    left = []
+    for key, p in list(_PENDING.items()):
+        _remove(p)
+        if p.exists() or p.is_symlink():
+            left.append(p)
+        else:
+            _PENDING.pop(key, None)
+    return left
+
+
 def check_writable(path: str | Path, force: bool = True) -> Path:
-    """Raise InputError when ``path`` exists (and not ``force``) or its folder is missing."""
+    """Raise InputError when ``path`` exists (and not ``force``) or its folder is missing;
+    then claim it (:func:`claim_output`)."""
     p = Path(path)
     if p.exists() and not force:
         raise InputError(f"output {p} exists; use --force to overwrite it")
     if not p.parent.exists():
         raise InputError(f"output folder {p.parent} does not exist")
+    claim_output(p, force)
     return p
 
 
@@ -71,20 +217,67 @@ def _remove(path: Path) -> None:
             path.unlink()
 
 
+_RENAME_NOREPLACE = 1
 _RENAME_EXCHANGE = 2
 _AT_FDCWD = -100
 
 
-def _exchange(a: Path, b: Path) -> bool:
-    """Swap ``a`` and ``b`` in one step (Linux renameat2); False where it is not offered."""
+def _renameat2(a: Path, b: Path, flags: int) -> int | None:
+    """Linux renameat2: 0 on success, the errno on failure, None where it is not offered."""
     try:
         libc = ctypes.CDLL(ctypes.util.find_library("c") or None, use_errno=True)
         fn = libc.renameat2
     except (OSError, AttributeError):
-        return False
+        return None
     fn.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
-    rc = fn(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), _RENAME_EXCHANGE)
-    return rc == 0
+    rc = fn(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), flags)
+    if rc == 0:
+        return 0
+    err = ctypes.get_errno()
+    return None if err in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP) else err
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap ``a`` and ``b`` in one step (Linux renameat2); False where it is not offered."""
+    return _renameat2(a, b, _RENAME_EXCHANGE) == 0
+
+
+def move_new(src: str | Path, dst: str | Path) -> None:
+    """Rename ``src`` onto ``dst`` only if ``dst`` does not exist, checked in the same step
+    (renameat2 NOREPLACE; else ``link`` for a file).  Raises InputError when it exists."""
+    src, dst = Path(src), Path(dst)
+    appeared = InputError(f"output {dst} appeared while this run was writing it (another "
+                          "program?); it was not overwritten; use --force to overwrite it")
+    rc = _renameat2(src, dst, _RENAME_NOREPLACE)
+    if rc == 0:
+        return
+    if rc == errno.EEXIST:
+        raise appeared
+    if rc is not None:
+        raise OSError(rc, os.strerror(rc), str(dst))
+    if not src.is_dir():
+        try:
+            os.link(src, dst)
+        except FileExistsError:
+            raise appeared from None
+        except OSError:
+            pass  # no hard links here (some FUSE/network file systems): check, then rename
+        else:
+            os.unlink(src)
+            return
+    if dst.exists() or dst.is_symlink():
+        raise appeared
+    os.rename(src, dst)
+
+
+def _finish(tmp: Path, out: Path, force: bool, allow_empty_dir: bool = False) -> None:
+    """Move the finished temporary ``tmp`` onto ``out``: replace with ``force`` (or when
+    ``out`` is an empty folder and ``allow_empty_dir``), else only if ``out`` is absent."""
+    if force or (allow_empty_dir and out.is_dir() and not out.is_symlink()
+                 and not any(out.iterdir())):
+        replace_path(tmp, out)
+    else:
+        move_new(tmp, out)
 
 
 def replace_path(src: str | Path, dst: str | Path) -> None:
@@ -99,9 +292,12 @@ def replace_path(src: str | Path, dst: str | Path) -> None:
         os.replace(src, dst)  # file onto file: one atomic rename
         return
     if _exchange(src, dst):
+        register_pending(src)
         _remove(src)  # src now holds the old output
+        unregister_pending(src)
         return
     trash = Path(tempfile.mkdtemp(prefix=f".{dst.name}.", suffix=".old", dir=dst.parent))
+    register_pending(trash)
     try:
         os.replace(dst, trash / dst.name)
         os.replace(src, dst)
@@ -111,16 +307,24 @@ def replace_path(src: str | Path, dst: str | Path) -> None:
         raise
     finally:
         shutil.rmtree(trash, ignore_errors=True)
+        if not trash.exists():
+            unregister_pending(trash)
 
 
 @contextlib.contextmanager
-def atomic_path(path: str | Path) -> Iterator[Path]:
+def atomic_path(path: str | Path, *, force: bool | None = None) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; on success move it onto ``path``.
 
     On any exception (KeyboardInterrupt included) the temporary file is removed and
     ``path`` is left as it was.  The writer may also make a folder at the yielded path.
+    ``force=False`` (or a claim made without ``force``, see :func:`check_outputs`) never
+    replaces an existing ``path``, even one that appeared during the run; ``None`` (the
+    default, unclaimed) replaces as before.
     """
     p = Path(path)
+    claim = claimed(p)
+    if force is None:
+        force = True if claim is None else claim.force
     if not p.parent.exists():
         raise InputError(f"output folder {p.parent} does not exist")
     try:
@@ -130,13 +334,19 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
         raise InputError(f"cannot write {p}: {err.strerror} (folder {p.parent})") from None
     os.close(fd)
     tmp_path = Path(tmp)
+    register_pending(tmp_path)
     try:
         yield tmp_path
         _chmod_like_new(tmp_path, tmp_path.is_dir())
-        replace_path(tmp_path, p)
+        _finish(tmp_path, p, force)
+        if claim is not None:
+            claim.force = True  # written by this run: this run may write it again
     except BaseException:
         _remove(tmp_path)
         raise
+    finally:
+        if not (tmp_path.exists() or tmp_path.is_symlink()):
+            unregister_pending(tmp_path)
 
 
 @contextlib.contextmanager
@@ -144,7 +354,9 @@ def atomic_dir(path: str | Path, *, force: bool = False, make_parents: bool = Tr
                ) -> Iterator[Path]:
     """Yield an empty temporary folder beside ``path``; on success it replaces ``path``.
 
-    Raises InputError when ``path`` exists and is not an empty folder, unless ``force``.
+    Raises InputError when ``path`` exists and is not an empty folder, unless ``force``,
+    or when another run has claimed it; ``path`` is claimed (:func:`claim_output`) and,
+    without ``force``, never replaced by the final rename if it appeared meanwhile.
     On any exception the temporary folder is removed and ``path`` is left as it was.
     """
     out = Path(path)
@@ -154,14 +366,25 @@ def atomic_dir(path: str | Path, *, force: bool = False, make_parents: bool = Tr
         out.parent.mkdir(parents=True, exist_ok=True)
     elif not out.parent.is_dir():
         raise InputError(f"output folder {out.parent} does not exist")
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".part", dir=out.parent))
+    held = claimed(out) is not None
+    claim = claim_output(out, force)
+    force = claim.force
     try:
-        yield tmp
-        _chmod_like_new(tmp, True)
-        replace_path(tmp, out)
-    except BaseException:
-        _remove(tmp)
-        raise
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".part", dir=out.parent))
+        register_pending(tmp)
+        try:
+            yield tmp
+            _chmod_like_new(tmp, True)
+            _finish(tmp, out, force, allow_empty_dir=True)
+        except BaseException:
+            _remove(tmp)
+            raise
+        finally:
+            if not tmp.exists():
+                unregister_pending(tmp)
+    finally:
+        if not held:
+            _release(claim)
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> None:
@@ -182,7 +405,8 @@ def check_outputs(outputs: Sequence[str | Path], inputs: Sequence[str | Path | N
     Raises InputError when an output is one of the inputs (even with ``force``: an input is
     never replaced), when two outputs are the same file, when an output exists and ``force``
     is not given, when an existing output is not a regular file or folder (a device, a
-    FIFO), or when its folder is missing.
+    FIFO), when its folder is missing, or when another run has claimed it.  Every output is
+    then claimed for the rest of the run (:func:`claim_output`).
     """
     import stat
 
@@ -211,4 +435,6 @@ def check_outputs(outputs: Sequence[str | Path], inputs: Sequence[str | Path | N
                 raise InputError(f"output {o} exists; use --force to overwrite it")
         if not o.parent.exists():
             raise InputError(f"output folder {o.parent} does not exist")
+    for o in outs:
+        claim_output(o, force)
     return outs

@@ -469,7 +469,7 @@ def write_snapshot(scene: Scene, robot: RobotSpec, pose: tuple[float, float, flo
     cx, cy, cyaw = sim.camera_pose()
     depth = cam.render(robot.camera.mount, cx, cy, cyaw, noise=noise, rng=rng)
     files = ["depth.png", "camera_info.yaml", "mount.yaml", "pose.yaml"]
-    with atomic_dir(out, force=True) as tmp:
+    with atomic_dir(out, force=force) as tmp:
         _write_png16(tmp / "depth.png", depth)
         save_camera_info_yaml(cam_cfg.camera, tmp / "camera_info.yaml")
         save_mount_yaml(tmp / "mount.yaml", robot.camera.mount)

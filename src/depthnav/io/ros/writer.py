@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from depthnav.core.errors import BagError, InputError
+from depthnav.io import atomic
 from depthnav.io.atomic import replace_path
 from depthnav.io.ros._lib import require_rosbags
 from depthnav.io.ros.mcap_crc import add_chunk_crcs
@@ -108,6 +109,8 @@ class BagWriter:
         self._tmpdir: Path | None = None
         self._inner: Path | None = None
         self.stale_parts: list[str] = []
+        self._claim: atomic.OutputClaim | None = None
+        self._held = False
 
     @property
     def ros_version(self) -> int:
@@ -131,11 +134,21 @@ class BagWriter:
         parent = p.parent if str(p.parent) else Path(".")
         if not parent.is_dir():
             raise InputError(f"output folder {parent} does not exist")
-        self.stale_parts = sorted(str(x) for x in parent.glob(f".{p.name}.*.part"))
-        for x in self.stale_parts:
-            log.warning("%s looks like the leftover of an interrupted run (killed?); "
-                        "it is not used and can be deleted", x)
-        self._tmpdir = Path(tempfile.mkdtemp(prefix=f".{p.name}.", suffix=".part", dir=parent))
+        # claim the output first: a live run on it holds the claim (and we stop here), so a
+        # ``.NAME.*.part`` seen once claimed belongs to no running depthnav
+        self._held = atomic.claimed(p) is not None
+        self._claim = atomic.claim_output(p, self.force)
+        try:
+            self.stale_parts = sorted(str(x) for x in parent.glob(f".{p.name}.*.part"))
+            for x in self.stale_parts:
+                log.warning("%s looks like the leftover of an interrupted run (killed?); "
+                            "it is not used and can be deleted", x)
+            self._tmpdir = Path(tempfile.mkdtemp(prefix=f".{p.name}.", suffix=".part",
+                                                 dir=parent))
+            atomic.register_pending(self._tmpdir)
+        except BaseException:
+            self._unclaim()
+            raise
         try:
             if self.format.ros_version == 1:
                 rb1 = require_rosbags("rosbags.rosbag1")
@@ -222,11 +235,14 @@ class BagWriter:
             if self.format.ros_version == 2 and self.format.single_file:
                 ext = ".mcap" if self.format.storage == "mcap" else ".db3"
                 src = src / f"{src.name}{ext}"
-            replace_path(src, self.path)
+            if self._claim is not None and self._claim.force:
+                replace_path(src, self.path)
+            else:
+                atomic.move_new(src, self.path)  # never over an output that appeared meanwhile
         except BaseException as err:
             self._writer = None
             self._cleanup()
-            if isinstance(err, KeyboardInterrupt | BagError):
+            if isinstance(err, KeyboardInterrupt | BagError | InputError):
                 raise
             raise BagError(f"cannot finish {self.path}: {err}") from err
         self._cleanup()
@@ -242,7 +258,15 @@ class BagWriter:
     def _cleanup(self) -> None:
         if self._tmpdir is not None:
             shutil.rmtree(self._tmpdir, ignore_errors=True)
+            if not self._tmpdir.exists():
+                atomic.unregister_pending(self._tmpdir)
             self._tmpdir = None
+        self._unclaim()
+
+    def _unclaim(self) -> None:
+        claim, self._claim = self._claim, None
+        if claim is not None and not self._held:
+            atomic.release_outputs_of(claim.path)
 
 
 def _roslz4_compress(data: bytes) -> bytes:
