@@ -29,6 +29,7 @@ import math
 import resource
 import sys
 import time
+from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -151,14 +152,81 @@ class ConvertReport:
         return "\n".join(lines)
 
 
+#: camera models kept at once (converters, cliff detectors, calibration trackers): a bag
+#: with more distinct cameras than this rebuilds the least recently used one when it returns
+MAX_CAMERA_MODELS = 4
+#: intrinsics closer than this (relative) are one model: some drivers publish K and D that
+#: drift in the last digits every frame, which must not build a converter per frame
+SAME_CAMERA_RTOL = 1e-6
+
+
+def _near(a: float, b: float) -> bool:
+    return abs(a - b) <= SAME_CAMERA_RTOL * max(abs(a), abs(b)) + 1e-12
+
+
+def same_camera(a: CameraModel, b: CameraModel) -> bool:
+    """``a`` and ``b`` are one model: same size and distortion model, and every intrinsic
+    (K and D) equal within :data:`SAME_CAMERA_RTOL` relative."""
+    if a == b:
+        return True
+    if (a.width, a.height, a.distortion_model) != (b.width, b.height, b.distortion_model):
+        return False
+    n = max(len(a.distortion or ()), len(b.distortion or ()))
+    da = (*(a.distortion or ()), *(0.0,) * n)[:n]  # missing trailing D are zero
+    db = (*(b.distortion or ()), *(0.0,) * n)[:n]
+    return (all(_near(x, y) for x, y in ((a.fx, b.fx), (a.fy, b.fy), (a.cx, b.cx),
+                                         (a.cy, b.cy)))
+            and all(_near(x, y) for x, y in zip(da, db, strict=True)))
+
+
+class _Lru:
+    """A small least-recently-used map from camera model to what is built for it."""
+
+    def __init__(self, size: int = MAX_CAMERA_MODELS) -> None:
+        self.size = size
+        self._d: OrderedDict[CameraModel, Any] = OrderedDict()
+
+    def get(self, key: CameraModel) -> Any:
+        v = self._d.get(key)
+        if v is not None:
+            self._d.move_to_end(key)
+        return v
+
+    def put(self, key: CameraModel, value: Any) -> None:
+        self._d[key] = value
+        self._d.move_to_end(key)
+        while len(self._d) > self.size:
+            self._d.popitem(last=False)
+
+    def __len__(self) -> int:
+        return len(self._d)
+
+    def keys(self) -> list[CameraModel]:
+        return list(self._d)
+
+
 class _Converters:
-    """DepthToScan per camera, rebuilt for a new mount only past small changes."""
+    """DepthToScan per camera model (a bounded LRU, near-identical intrinsics are one
+    model), rebuilt for a new mount only past small changes."""
 
     def __init__(self, config: ScanConfig) -> None:
         self.config = config
-        self._conv: dict[CameraModel, DepthToScan] = {}
+        self._conv = _Lru()
+        self._models = _Lru(2 * MAX_CAMERA_MODELS)
+
+    def canonical(self, camera: CameraModel) -> CameraModel:
+        """The model already seen that ``camera`` is near-identical to, else ``camera``."""
+        if self._models.get(camera) is not None:
+            return camera
+        for known in reversed(self._models.keys()):
+            if same_camera(known, camera):
+                self._models.get(known)
+                return known
+        self._models.put(camera, True)
+        return camera
 
     def get(self, camera: CameraModel, mount: SensorMount) -> DepthToScan:
+        camera = self.canonical(camera)
         conv = self._conv.get(camera)
         if conv is not None:
             m = conv.mount
@@ -167,7 +235,7 @@ class _Converters:
                     and abs(m.roll_rad - mount.roll_rad) <= REBUILD_ANGLE_RAD):
                 return conv
         conv = DepthToScan(camera, self.config, mount)
-        self._conv[camera] = conv
+        self._conv.put(camera, conv)
         return conv
 
 
@@ -203,7 +271,7 @@ class _Calibrators:
 
     def __init__(self, calibrator: Any) -> None:
         self.calibrator = calibrator
-        self._per_camera: dict[CameraModel, Any] = {}
+        self._per_camera = _Lru()
 
     def estimate(self, frame: DepthFrame, camera: CameraModel
                  ) -> tuple[SensorMount | None, bool, str]:
@@ -217,7 +285,8 @@ class _Calibrators:
         if not hasattr(c, "update") and callable(c):
             tracker = self._per_camera.get(camera)
             if tracker is None:
-                tracker = self._per_camera[camera] = c(camera)
+                tracker = c(camera)
+                self._per_camera.put(camera, tracker)
         else:
             tracker = c
         res = tracker.update(frame.depth, depth_scale=frame.depth_scale)
@@ -241,7 +310,7 @@ class _Cliffs:
 
     def __init__(self, cliff: Any) -> None:
         self.cliff = cliff
-        self._det: dict[CameraModel, Any] = {}
+        self._det = _Lru()
 
     def _detector(self, camera: CameraModel, mount: SensorMount) -> Any:
         d = self._det.get(camera)
@@ -256,7 +325,7 @@ class _Cliffs:
             d = c(camera, mount)
         else:
             d = CliffDetector(camera, mount, c)
-        self._det[camera] = d
+        self._det.put(camera, d)
         return d
 
     def detect(self, frame: DepthFrame, camera: CameraModel, mount: SensorMount) -> Any:
@@ -428,6 +497,8 @@ def _loop(src: Any, out: Path, report: ConvertReport, *, writer_cls: Any, force:
                     no_stamp_noted = True
             t_log = frame.log_time_ns if frame.log_time_ns is not None else frame.stamp_ns
             camera = frame.camera
+            if camera is not None:  # drifting intrinsics: one model, not one per frame
+                camera = converters.canonical(camera)
             if camera is None:
                 raise InputError(
                     f"{frame.source_name}: no camera intrinsics; give --camera-info CAM.yaml")
