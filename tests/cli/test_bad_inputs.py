@@ -60,6 +60,11 @@ def files(tmp_path):
     (d / "scene_bomb.yaml").write_text(ALIAS_BOMB)
     (d / "map_garbage.yaml").write_bytes(b"\x89PNG garbage \xff" * 10)
     (d / "out").mkdir()
+    (d / "side").mkdir()  # side outputs already there: trip.png beside trip.mcap, m.pgm ...
+    for name in ("trip.png", "trip.report.yaml", "rep.report.yaml", "m.pgm", "plot.png"):
+        (d / "side" / name).write_text("keep me\n")
+    (d / "way.yaml").write_text("waypoints: [[1.0, 0.0]]\nspeed: 0.3\n")
+    (d / "taken.mcap").write_bytes(b"an existing bag")
     return d
 
 
@@ -105,6 +110,49 @@ CASES = {
     "output folder missing": ([*SCAN, "-o", "{d}/nowhere/s.json"], "does not exist"),
     "output in an unwritable folder": ([*SCAN, "-o", "/proc/depthnav-test.json"],
                                        "cannot write|permission|not permitted|No such"),
+    # class 8: every output of every command checked before the work starts
+    "navigate bag beside an existing picture": (["navigate", "--goal", "4", "0.3", "-o",
+                                                 "{d}/side/trip.mcap"], "trip.png exists"),
+    "navigate bag beside an existing report": (["navigate", "--goal", "4", "0.3", "-o",
+                                                "{d}/side/rep.mcap"], "rep.report.yaml exists"),
+    "navigate goal outside the map": (["navigate", "--goal", "40", "0.3", "-o", "{d}/out/t"],
+                                      "outside the map"),
+    "navigate start outside the map": (["navigate", "--goal", "4", "0.3", "--start", "-9",
+                                        "0", "0", "-o", "{d}/out/t"], "outside the map"),
+    "navigate bag into a missing folder": (["navigate", "--goal", "4", "0.3", "-o",
+                                            "{d}/nowhere/t.mcap"], "does not exist"),
+    "navigate onto an existing file": (["navigate", "--goal", "4", "0.3", "-o",
+                                        "{d}/taken.json"], "exists"),
+    "navigate onto its own nav config": (["navigate", "--goal", "4", "0.3", "--nav-config",
+                                          "{d}/way.yaml", "-o", "{d}/way.yaml", "--force"],
+                                         "also an input"),
+    "sim drive onto an existing bag": (["sim", "drive", "--path", "{d}/way.yaml", "-o",
+                                        "{d}/taken.mcap"], "exists"),
+    "sim drive onto its waypoints": (["sim", "drive", "--path", "{d}/way.yaml", "-o",
+                                      "{d}/way.yaml", "--force"], "also an input"),
+    "sim drive bag into a missing folder": (["sim", "drive", "--path", "{d}/way.yaml", "-o",
+                                             "{d}/nowhere/r.mcap"], "does not exist"),
+    "sim render onto an existing file": (["sim", "render", "--pose", "0", "0", "0", "-o",
+                                          "{d}/taken.json"], "exists"),
+    "calibrate result onto its input frame": (["calibrate", "{d}/f.png", "--camera-info",
+                                               "{d}/cam.yaml", "--out", "{d}/f.png",
+                                               "--force"], "also an input"),
+    "calibrate plot over an existing file": (["calibrate", "{d}/f.png", "--camera-info",
+                                              "{d}/cam.yaml", "--out", "{d}/out/m.yaml",
+                                              "--plot", "{d}/side/plot.png"], "exists"),
+    "map beside an existing PGM": (["map", "{d}/taken.mcap", "-o", "{d}/side/m.yaml"],
+                                   "m.pgm exists"),
+    "map trajectory onto the input bag": (["map", "{d}/taken.mcap", "-o", "{d}/out/m.yaml",
+                                           "--trajectory", "{d}/taken.mcap", "--force"],
+                                          "also an input"),
+    "localize onto the input bag": (["localize", "{d}/taken.mcap", "--filter", "odom", "-o",
+                                     "{d}/taken.mcap", "--force"], "also an input"),
+    "evaluate plot over an existing file": (["evaluate", "{d}/taken.json", "--reference",
+                                             "{d}/taken.json", "--plot", "{d}/side/plot.png"],
+                                            "exists"),
+    "evaluate plot onto the reference": (["evaluate", "{d}/taken.json", "--reference",
+                                          "{d}/way.yaml", "--plot", "{d}/way.yaml", "--force"],
+                                         "also an input"),
 }
 
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 from depthnav.core.errors import ConfigError
@@ -11,7 +13,7 @@ from depthnav.core.errors import ConfigError
 if TYPE_CHECKING:
     from depthnav.geometry.mount import SensorMount
 
-__all__ = ["add_mount_arguments", "mount_from_args", "positive_float"]
+__all__ = ["add_mount_arguments", "check_command_outputs", "mount_from_args", "positive_float"]
 
 
 def positive_float(text: str) -> float:
@@ -75,3 +77,32 @@ def warn_if_mount_disagrees(depth, camera, mount, *, depth_scale: float | None,
     for m in messages:
         logging.getLogger("depthnav").warning("%s: %s", source, m)
     return messages
+
+
+def check_command_outputs(files: Sequence[str | Path | None],
+                          inputs: Sequence[str | Path | None], force: bool, *,
+                          folders: Sequence[str | Path | None] = ()) -> None:
+    """Check and claim every output of one command before any work starts.
+
+    ``files`` go through :func:`depthnav.io.atomic.check_outputs` (not an input, not given
+    twice, absent unless ``force``, folder exists, claimed for the run).  A ``folders``
+    output may also be an existing empty folder, and its parents may be missing (they are
+    made when it is written; it is claimed then).
+    """
+    from depthnav.io.atomic import check_outputs, claim_output
+
+    plain = [Path(f) for f in files if f]
+    empty_dirs = []
+    for f in folders:
+        if not f:
+            continue
+        p = Path(f)
+        if p.is_dir() and not p.is_symlink() and not any(p.iterdir()):
+            empty_dirs.append(p)
+        elif p.exists() or p.is_symlink() or p.parent.exists():
+            plain.append(p)
+    # inputs, twice, FIFOs, folders (claimed below with the real force)
+    check_outputs([*plain, *empty_dirs], inputs, force=True, claim=False)
+    check_outputs(plain, inputs, force=force)  # and existing outputs (not empty folders)
+    for p in empty_dirs:
+        claim_output(p, force)

@@ -120,11 +120,11 @@ def _fmt(res) -> list[str]:
 
 
 def _check_outputs(args: argparse.Namespace) -> None:
-    from depthnav.io.atomic import check_writable
+    from depthnav.cli._common import check_command_outputs
 
-    for p in (args.out, args.debug_image, args.plot):
-        if p:
-            check_writable(p, force=args.force)
+    check_command_outputs([args.out, args.debug_image, args.plot],
+                          [*args.inputs, getattr(args, "camera_info", None),
+                           getattr(args, "params", None)], args.force)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -54,11 +54,10 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         if args.relations:
             raise InputError("--plot needs --reference (APE / RPE)")
-        pp = Path(args.plot)
-        if pp.exists() and not args.force:
-            raise InputError(f"output {pp} exists; use --force to overwrite it")
-        if not pp.parent.exists():
-            raise InputError(f"output folder {pp.parent} does not exist")
+        from depthnav.cli._common import check_command_outputs
+
+        check_command_outputs([args.plot], [args.estimate, args.reference, args.relations],
+                              args.force)
     check_input(Path(args.estimate))
     est = read_tum(args.estimate)
     if args.relations:

@@ -55,11 +55,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from depthnav.apps.localize import LocalizeRequest, localize_bag, write_localization_bag
+    from depthnav.cli._common import check_command_outputs
     from depthnav.core.errors import InputError
-    from depthnav.io.atomic import check_writable
     from depthnav.io.trajectory import write_tum
 
-    out = check_writable(args.output, force=args.force)
+    out = Path(args.output)
+    check_command_outputs([out], [args.bag, args.params, args.map], args.force)
     as_bag = out.suffix.lower() in (".bag", ".mcap", ".db3") or out.suffix == ""
     if not as_bag and out.suffix.lower() not in (".tum", ".txt"):
         raise InputError(f"output {out} must be a TUM file (.tum, .txt) or a bag (.bag, "

@@ -79,11 +79,9 @@ def _outputs(args: argparse.Namespace) -> list[Path]:
         outs.append(Path(args.trajectory))
     if len({o.resolve() for o in outs}) != len(outs):
         raise InputError("the outputs (map YAML, PGM, picture, trajectory) must differ")
-    for o in outs:
-        if o.exists() and not args.force:
-            raise InputError(f"output {o} exists; use --force to overwrite it")
-        if not o.parent.exists():
-            raise InputError(f"output folder {o.parent} does not exist")
+    from depthnav.cli._common import check_command_outputs
+
+    check_command_outputs(outs, [args.bag, getattr(args, "params", None)], args.force)
     return outs
 
 

@@ -90,10 +90,31 @@ def run(args: argparse.Namespace) -> int:
         start = (args.start[0], args.start[1], math.radians(args.start[2]))
     from pathlib import Path
 
+    from depthnav.cli._common import check_command_outputs
+    from depthnav.core.errors import InputError
+    from depthnav.sim.scene import load_scene
+
     out = Path(args.output)
-    if out.exists() and (out.suffix in BAG_SUFFIXES or not out.is_dir() or any(out.iterdir())) \
-            and not args.force:
-        raise ConfigError(f"output {out} exists and is not empty; use --force to overwrite it")
+    inputs = [*(args.nav_config or ()), *([args.scene] if Path(args.scene).exists() else [])]
+    if out.suffix in BAG_SUFFIXES:  # the bag and its two side files, all before simulating
+        from depthnav.io.ros._lib import require_rosbags
+
+        require_rosbags("rosbags.rosbag1" if out.suffix == ".bag" else "rosbags.rosbag2")
+        try:
+            import depthnav.apps.sim_bag  # noqa: F401 - fail before the work, not after
+        except ImportError:
+            raise InputError("bag output needs depthnav.apps.sim_bag; write a run folder "
+                             "instead (-o run/)") from None
+        check_command_outputs([out, out.with_suffix(".png"), out.with_suffix(".report.yaml")],
+                              inputs, args.force)
+    else:
+        check_command_outputs([], inputs, args.force, folders=[out])
+    scene = load_scene(args.scene)
+    x0, y0, x1, y1 = scene.bounds
+    for what, (x, y) in (("goal", goal[:2]), ("start", (start or scene.start)[:2])):
+        if not (x0 <= x <= x1 and y0 <= y <= y1):
+            raise ConfigError(f"--{what} ({x:g}, {y:g}) is outside the map of scene "
+                              f"{scene.name!r}: x {x0:g} .. {x1:g}, y {y0:g} .. {y1:g} m")
     cfg = NavRunConfig(
         goal=goal, scene=args.scene, robot=args.robot, start=start, sensors=args.sensors,
         seed=args.seed, pose_source=args.pose_source, preset=args.preset,
@@ -122,17 +143,25 @@ def run(args: argparse.Namespace) -> int:
         import tempfile
 
         from depthnav.apps.sim_bag import run_folder_to_bag
+        from depthnav.io.atomic import (
+            atomic_path,
+            register_pending,
+            unregister_pending,
+        )
 
-        out.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".run", dir=out.parent))
+        register_pending(tmp)  # an interrupt removes it (or names it)
         try:
             write_run(result, tmp / "run", force=True)
             run_folder_to_bag(tmp / "run", out, force=args.force)
-            png = out.with_suffix(".png")
-            shutil.copyfile(tmp / "run" / "navigation.png", png)
-            shutil.copyfile(tmp / "run" / "report.yaml", out.with_suffix(".report.yaml"))
+            for name, side in (("navigation.png", out.with_suffix(".png")),
+                               ("report.yaml", out.with_suffix(".report.yaml"))):
+                with atomic_path(side) as t:  # claimed above: never over a new file
+                    shutil.copyfile(tmp / "run" / name, t)
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
+            if not tmp.exists():
+                unregister_pending(tmp)
     else:
         write_run(result, out, force=args.force)
     rep = result.report()

@@ -160,9 +160,12 @@ def run_list(args: argparse.Namespace) -> int:
 
 
 def run_render(args: argparse.Namespace) -> int:
+    from depthnav.cli._common import check_command_outputs
     from depthnav.sim.recorder import write_snapshot
     from depthnav.sim.scene import load_scene
 
+    check_command_outputs([], [args.scene] if Path(args.scene).exists() else [], args.force,
+                          folders=[args.output])
     scene = load_scene(args.scene)
     spec = _robot(args)
     snap = write_snapshot(scene, spec, _pose(args, scene), args.output,
@@ -184,18 +187,25 @@ def run_drive(args: argparse.Namespace) -> int:
                       max_duration_s=args.duration, noise=not args.no_noise, seed=args.seed,
                       record_depth=not args.no_depth,
                       stop_on_collision=args.stop_on_collision)
+    from depthnav.cli._common import check_command_outputs
+
     out = Path(args.output)
     to_bag = out.suffix.lower() in BAG_SUFFIXES
+    inputs = [args.path or args.teleop_script,
+              *([args.scene] if Path(args.scene).exists() else [])]
     if to_bag:
+        from depthnav.io.ros._lib import require_rosbags
+
+        require_rosbags("rosbags.rosbag1" if out.suffix.lower() == ".bag"
+                        else "rosbags.rosbag2")
         try:
             from depthnav.apps.sim_bag import run_folder_to_bag
         except ImportError:
             raise InputError("bag output needs depthnav.apps.sim_bag; write a run folder "
                              "instead (-o run/)") from None
-        if out.exists() and not args.force:
-            raise InputError(f"output {out} exists; use --force to overwrite it")
-        if not out.parent.exists():
-            raise InputError(f"output folder {out.parent} does not exist")
+        check_command_outputs([out], inputs, args.force)
+    else:
+        check_command_outputs([], inputs, args.force, folders=[out])
     total = getattr(commands, "duration_s", None) or args.duration
     bar = None
     if not args.quiet and sys.stderr.isatty():
@@ -210,11 +220,22 @@ def run_drive(args: argparse.Namespace) -> int:
             bar.update(min(t_s, float(bar.total or 0.0)) - bar.n)
     try:
         if to_bag:
-            with tempfile.TemporaryDirectory(prefix=".depthnav-run.", dir=out.parent) as td:
-                run_dir = Path(td) / "run"
+            import shutil
+
+            from depthnav.io.atomic import register_pending, unregister_pending
+
+            # named after the output, and removed (or named) by an interrupt
+            td = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".run", dir=out.parent))
+            register_pending(td)
+            try:
+                run_dir = td / "run"
                 summary = record_run(scene, spec, commands, run_dir, cfg,
                                      start_pose=_pose(args, scene), progress=progress)
                 counts = run_folder_to_bag(run_dir, out, force=args.force)
+            finally:
+                shutil.rmtree(td, ignore_errors=True)
+                if not td.exists():
+                    unregister_pending(td)
         else:
             summary = record_run(scene, spec, commands, out, cfg, start_pose=_pose(args, scene),
                                  force=args.force, progress=progress)

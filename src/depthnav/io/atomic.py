@@ -399,14 +399,14 @@ def atomic_write_text(path: str | Path, text: str) -> None:
 
 
 def check_outputs(outputs: Sequence[str | Path], inputs: Sequence[str | Path | None],
-                  force: bool = False) -> list[Path]:
+                  force: bool = False, *, claim: bool = True) -> list[Path]:
     """Check every output path of one command before any work starts.
 
     Raises InputError when an output is one of the inputs (even with ``force``: an input is
     never replaced), when two outputs are the same file, when an output exists and ``force``
     is not given, when an existing output is not a regular file or folder (a device, a
     FIFO), when its folder is missing, or when another run has claimed it.  Every output is
-    then claimed for the rest of the run (:func:`claim_output`).
+    then claimed for the rest of the run (:func:`claim_output`) unless ``claim`` is false.
     """
     import stat
 
@@ -435,6 +435,6 @@ def check_outputs(outputs: Sequence[str | Path], inputs: Sequence[str | Path | N
                 raise InputError(f"output {o} exists; use --force to overwrite it")
         if not o.parent.exists():
             raise InputError(f"output folder {o.parent} does not exist")
-    for o in outs:
+    for o in outs if claim else ():
         claim_output(o, force)
     return outs
