@@ -226,3 +226,55 @@ def test_interrupt_message_is_true(tmp_path, sig, mode):
     else:  # what is left is named, and it is really there
         assert f"could not remove the partial output {tmp}" in err
         assert tmp.is_dir()
+
+
+def test_force_on_a_folder_interrupted_between_the_renames_puts_the_old_back(
+        tmp_path, monkeypatch):
+    """No renameat2: Ctrl-C between "old aside" and "new in" of ``--force`` onto a folder
+    leaves the old output in place, nothing hidden in a ``.NAME.*.old``."""
+    out = tmp_path / "bag"
+    out.mkdir()
+    (out / "old.db3").write_text("old")
+    monkeypatch.setattr(atomic, "_renameat2", lambda a, b, flags: None)
+    real_replace, calls = os.replace, []
+
+    def interrupted(a, b):
+        calls.append((a, b))
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        real_replace(a, b)
+
+    monkeypatch.setattr(atomic.os, "replace", interrupted)
+    with pytest.raises(KeyboardInterrupt), atomic.atomic_dir(out, force=True) as tmp:
+        (tmp / "new.db3").write_text("new")
+    monkeypatch.setattr(atomic.os, "replace", real_replace)
+    assert len(calls) == 3 and calls[2][1] == out  # aside, new in (cut), old put back
+    assert [p.name for p in out.iterdir()] == ["old.db3"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bag"]
+    assert atomic.cleanup_pending() == []
+
+
+def test_force_on_a_folder_interrupted_after_the_swap_leaves_nothing_hidden(
+        tmp_path, monkeypatch):
+    """renameat2 swap, then Ctrl-C while the swapped-out old output is deleted: the new
+    output is in, and the half-deleted old one is still registered, so the CLI's clean-up
+    removes it (or names it)."""
+    if atomic._renameat2(tmp_path / "nx1", tmp_path / "nx2", 2) is None:
+        pytest.skip("no renameat2 RENAME_EXCHANGE here")
+    out = tmp_path / "bag"
+    out.mkdir()
+    (out / "old.db3").write_text("old")
+    real_remove = atomic._remove
+
+    def interrupted(p):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(atomic, "_remove", interrupted)
+    with pytest.raises(KeyboardInterrupt), atomic.atomic_dir(out, force=True) as tmp:
+        (tmp / "new.db3").write_text("new")
+    monkeypatch.setattr(atomic, "_remove", real_remove)
+    assert [p.name for p in out.iterdir()] == ["new.db3"]
+    hidden = [p for p in tmp_path.iterdir() if p.name != "bag"]
+    assert len(hidden) == 1 and (hidden[0] / "old.db3").exists()  # the old one, swapped out
+    assert atomic.cleanup_pending() == []  # ... which the clean-up removes
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bag"]

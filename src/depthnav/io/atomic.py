@@ -296,8 +296,9 @@ def replace_path(src: str | Path, dst: str | Path) -> None:
         _remove(src)  # src now holds the old output
         unregister_pending(src)
         return
+    # not registered as pending: while it holds the old output, an interrupt's clean-up
+    # must not delete it (the except below puts it back)
     trash = Path(tempfile.mkdtemp(prefix=f".{dst.name}.", suffix=".old", dir=dst.parent))
-    register_pending(trash)
     try:
         os.replace(dst, trash / dst.name)
         os.replace(src, dst)
@@ -307,8 +308,6 @@ def replace_path(src: str | Path, dst: str | Path) -> None:
         raise
     finally:
         shutil.rmtree(trash, ignore_errors=True)
-        if not trash.exists():
-            unregister_pending(trash)
 
 
 @contextlib.contextmanager
