@@ -278,3 +278,32 @@ def test_force_on_a_folder_interrupted_after_the_swap_leaves_nothing_hidden(
     assert len(hidden) == 1 and (hidden[0] / "old.db3").exists()  # the old one, swapped out
     assert atomic.cleanup_pending() == []  # ... which the clean-up removes
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bag"]
+
+
+def test_sigterm_to_sim_drive_into_a_bag_leaves_no_hidden_temp(tmp_path):
+    """The audit's case: SIGTERM to ``sim drive -o X.mcap`` left a hidden run folder."""
+    pytest.importorskip("rosbags")
+    import time
+
+    (tmp_path / "cmds.yaml").write_text("commands: [{v: 0.0, w: 0.3, duration: 3000}]\n")
+    out = tmp_path / "r.mcap"
+    p = subprocess.Popen([sys.executable, "-m", "depthnav.cli.main", "sim", "drive",
+                          "--teleop-script", str(tmp_path / "cmds.yaml"), "--duration", "3000",
+                          "--quiet", "-o", str(out)], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, env=ENV)
+    try:
+        for _ in range(1200):  # bounded wait for the temporary run folder to appear
+            if any(q.name.endswith(".run") for q in tmp_path.iterdir()) or p.poll() is not None:
+                break
+            time.sleep(0.05)
+        assert p.poll() is None, p.communicate(timeout=60)
+        assert any(q.name.startswith(".r.mcap.") for q in tmp_path.iterdir())  # named after it
+        p.send_signal(signal.SIGTERM)
+        _, err = p.communicate(timeout=120)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.communicate(timeout=60)
+    assert p.returncode == 143, err
+    assert "terminated; no partial output was left behind" in err
+    assert sorted(q.name for q in tmp_path.iterdir()) == ["cmds.yaml"]
