@@ -448,9 +448,12 @@ def build_tables(camera: CameraModel, config: ScanConfig, mount: SensorMount) ->
         raise ConfigError("no column of the camera has a valid ray (lens model not invertible)")
     amax_c, amin_c = float(np.nanmax(bearing)), float(np.nanmin(bearing))
     _warn_rayless(int((~np.isfinite(bearing)).sum()) * rows.size, rows.size * w)
-    if config.angle_increment_rad is None:
+    if config.angle_increment_rad is None and amax_c > amin_c:
         inc = (amax_c - amin_c) / max(w - 1, 1)
         n = w
+    elif config.angle_increment_rad is None:  # a single column with a ray: one pixel's bin
+        inc = 2.0 * math.atan(0.5 / camera.fx)
+        n = 1
     else:
         inc = config.angle_increment_rad
         n = _check_bins(int(round((amax_c - amin_c) / inc)) + 1, inc)
