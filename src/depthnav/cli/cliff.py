@@ -91,7 +91,7 @@ def build_cliff_settings(args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace) -> int:
-    from depthnav.io.atomic import check_outputs
+    from depthnav.io.atomic import atomic_group, check_outputs
     from depthnav.io.depth_image import read_depth_file
     from depthnav.perception.cliff import CliffDetector
 
@@ -113,17 +113,22 @@ def run(args: argparse.Namespace) -> int:
     if len(res):
         msg += f"; nearest cliff edge {res.nearest_m:.3f} m; {n_fin} of {len(sc)} bearings"
     print(msg)
-    if args.output:
-        write_cliff_points(args.output, res)
-        print(f"wrote {args.output}")
-    if args.scan_out:
-        from depthnav.io.scan_files import write_scan
+    outputs = [o for o in (args.output, args.scan_out, args.plot) if o]
+    # the points, the scan and the picture appear together or not at all
+    with atomic_group(outputs) as tmp:
+        k = 0
+        if args.output:
+            write_cliff_points(tmp[k], res)
+            k += 1
+        if args.scan_out:
+            from depthnav.io.scan_files import write_scan
 
-        write_scan(args.scan_out, sc)
-        print(f"wrote {args.scan_out}")
-    if args.plot:
-        from depthnav.viz.calibration import save_cliff_plot
+            write_scan(tmp[k], sc)
+            k += 1
+        if args.plot:
+            from depthnav.viz.calibration import save_cliff_plot
 
-        save_cliff_plot(args.plot, depth, res, args.depth_scale)
-        print(f"wrote {args.plot}")
+            save_cliff_plot(tmp[k], depth, res, args.depth_scale)
+    for o in outputs:
+        print(f"wrote {o}")
     return 0

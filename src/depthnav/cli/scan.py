@@ -132,7 +132,7 @@ def run(args: argparse.Namespace) -> int:
 def _run_single(args: argparse.Namespace, config, mount) -> int:
     import numpy as np
 
-    from depthnav.io.atomic import check_outputs
+    from depthnav.io.atomic import atomic_group, check_outputs
     from depthnav.io.camera_info import load_camera_info_yaml
     from depthnav.io.depth_image import infer_encoding, read_depth_file
     from depthnav.io.scan_files import SCAN_FORMATS, write_scan
@@ -176,7 +176,6 @@ def _run_single(args: argparse.Namespace, config, mount) -> int:
                                 encoding=encoding, source=str(args.inputs[0]))
     conv = DepthToScan(camera, config, mount)
     scan = conv.convert(depth, encoding=encoding, depth_scale=args.depth_scale)
-    write_scan(out, scan)
     fin = scan.finite_mask()
     msg = (f"{args.inputs[0]} -> {out}: {len(scan)} bins, {int(fin.sum())} with an obstacle, "
            f"{int(np.isposinf(scan.ranges).sum())} clear (+inf), "
@@ -185,18 +184,23 @@ def _run_single(args: argparse.Namespace, config, mount) -> int:
         i = int(scan.ranges[fin].argmin())
         ang = scan.angles()[fin][i]
         msg += f"; nearest {float(scan.ranges[fin][i]):.3f} m at {math.degrees(ang):+.1f} deg"
+    # the scan, the debug image and the plot appear together or not at all
+    with atomic_group(outputs) as tmp:
+        write_scan(tmp[0], scan)
+        k = 1
+        if args.debug_image:
+            from depthnav.viz.scan_plots import debug_image, save_rgb_png
+
+            save_rgb_png(tmp[k], debug_image(depth, conv, encoding, args.depth_scale))
+            k += 1
+        if args.plot:
+            from depthnav.viz.scan_plots import save_scan_plot
+
+            save_scan_plot(tmp[k], {"depth scan": scan},
+                           title=f"{Path(args.inputs[0]).name}: {config.projection} projection")
     print(msg)
-    if args.debug_image:
-        from depthnav.viz.scan_plots import debug_image, save_rgb_png
-
-        save_rgb_png(args.debug_image, debug_image(depth, conv, encoding, args.depth_scale))
-        print(f"wrote {args.debug_image}")
-    if args.plot:
-        from depthnav.viz.scan_plots import save_scan_plot
-
-        save_scan_plot(args.plot, {"depth scan": scan},
-                       title=f"{Path(args.inputs[0]).name}: {config.projection} projection")
-        print(f"wrote {args.plot}")
+    for p in outputs[1:]:
+        print(f"wrote {p}")
     return 0
 
 

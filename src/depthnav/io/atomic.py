@@ -40,6 +40,7 @@ from depthnav.core.errors import InputError
 __all__ = [
     "OutputClaim",
     "atomic_dir",
+    "atomic_group",
     "atomic_path",
     "atomic_write_bytes",
     "atomic_write_text",
@@ -346,6 +347,31 @@ def atomic_path(path: str | Path, *, force: bool | None = None) -> Iterator[Path
     finally:
         if not (tmp_path.exists() or tmp_path.is_symlink()):
             unregister_pending(tmp_path)
+
+
+@contextlib.contextmanager
+def atomic_group(paths: Sequence[str | Path]) -> Iterator[list[Path]]:
+    """Temporary paths for several outputs of one command: all appear together or none.
+
+    Yields one temporary path per output (beside it, with its suffix, see
+    :func:`atomic_path`). On success they are moved onto their outputs; when a move fails
+    (a full disk, a vanished folder), the outputs this group had already created are
+    removed again. An exception in the body touches no output.
+    """
+    outs = [Path(p) for p in paths]
+    existed = {p: p.exists() or p.is_symlink() for p in outs}
+    moving = False
+    try:
+        with contextlib.ExitStack() as stack:
+            tmps = [stack.enter_context(atomic_path(p)) for p in outs]
+            yield tmps
+            moving = True
+    except BaseException:
+        if moving:
+            for p in outs:
+                if not existed[p] and (p.exists() or p.is_symlink()):
+                    _remove(p)
+        raise
 
 
 @contextlib.contextmanager
