@@ -185,6 +185,28 @@ def test_cli_navigate_records_a_bag(tmp_path, capsys):
     assert counts["/cmd_vel"] >= 40 * rep["time_s"] - 1
 
 
+def test_cli_navigate_bag_and_side_files_appear_together_or_not(tmp_path, capsys,
+                                                                 monkeypatch):
+    """Issue 10, item 8: when the report cannot be moved into place, neither the bag nor the
+    picture is left behind."""
+    pytest.importorskip("rosbags", reason="bag output needs the optional rosbags package")
+    from depthnav.io import atomic
+
+    real = atomic._finish
+
+    def finish(tmp, out, *args, **kw):
+        if out.name.endswith(".report.yaml"):
+            raise OSError(28, "No space left on device", str(out))
+        return real(tmp, out, *args, **kw)
+
+    monkeypatch.setattr(atomic, "_finish", finish)
+    out = tmp_path / "trip.mcap"
+    rc = main(["navigate", "--goal", "1.0", "0.0", "--sensors", "laser", "--no-depth-frames",
+               "--quiet", "-o", str(out)])
+    assert rc == 2 and "No space left" in capsys.readouterr().err
+    assert [p.name for p in tmp_path.iterdir()] == []  # no hidden temp or lock either
+
+
 def test_a_pluggable_localizer_drives_the_navigator():
     calls = []
 

@@ -144,20 +144,29 @@ def run(args: argparse.Namespace) -> int:
 
         from depthnav.apps.sim_bag import run_folder_to_bag
         from depthnav.io.atomic import (
-            atomic_path,
+            atomic_group,
             register_pending,
             unregister_pending,
         )
 
         tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".run", dir=out.parent))
         register_pending(tmp)  # an interrupt removes it (or names it)
+        bag_existed = out.exists() or out.is_symlink()
         try:
             write_run(result, tmp / "run", force=True)
-            run_folder_to_bag(tmp / "run", out, force=args.force)
-            for name, side in (("navigation.png", out.with_suffix(".png")),
-                               ("report.yaml", out.with_suffix(".report.yaml"))):
-                with atomic_path(side) as t:  # claimed above: never over a new file
-                    shutil.copyfile(tmp / "run" / name, t)
+            # the bag, its picture and its report appear together or not at all
+            sides = [out.with_suffix(".png"), out.with_suffix(".report.yaml")]
+            with atomic_group(sides) as (t_png, t_report):  # claimed above
+                shutil.copyfile(tmp / "run" / "navigation.png", t_png)
+                shutil.copyfile(tmp / "run" / "report.yaml", t_report)
+                run_folder_to_bag(tmp / "run", out, force=args.force)
+        except BaseException:
+            if not bag_existed and (out.exists() or out.is_symlink()):
+                if out.is_dir() and not out.is_symlink():
+                    shutil.rmtree(out, ignore_errors=True)
+                else:
+                    out.unlink(missing_ok=True)
+            raise
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
             if not tmp.exists():
