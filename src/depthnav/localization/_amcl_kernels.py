@@ -173,6 +173,20 @@ def _find(parent, i):
 
 
 @njit(cache=True)
+def _compact_labels(parent, k, out):
+    """Cluster labels 0..n-1 of the union-find forest ``parent`` into ``out``; returns n."""
+    n = 0
+    lab = np.full(k, -1)
+    for i in range(k):
+        r = _find(parent, i)
+        if lab[r] < 0:
+            lab[r] = n
+            n += 1
+        out[i] = lab[r]
+    return n
+
+
+@njit(cache=True)
 def bin_clusters_kernel(keys, n_yaw, out):
     """Connected components (26-neighbourhood, the yaw axis periodic with ``n_yaw`` bins
     numbered ``-n_yaw / 2 .. n_yaw / 2 - 1``) of the distinct bins ``keys`` (K, 3) int64,
@@ -203,15 +217,7 @@ def bin_clusters_kernel(keys, n_yaw, out):
                         ri, rj = _find(parent, i), _find(parent, lo)
                         if ri != rj:
                             parent[max(ri, rj)] = min(ri, rj)
-    n = 0
-    lab = np.full(k, -1)
-    for i in range(k):
-        r = _find(parent, i)
-        if lab[r] < 0:
-            lab[r] = n
-            n += 1
-        out[i] = lab[r]
-    return n
+    return _compact_labels(parent, k, out)
 
 
 @njit(cache=True)
@@ -241,15 +247,7 @@ def bin_clusters_dense_kernel(keys, lo_x, lo_y, nx, ny, n_yaw, out):
                         ri, rj = _find(parent, i), _find(parent, j)
                         if ri != rj:
                             parent[max(ri, rj)] = min(ri, rj)
-    n = 0
-    lab = np.full(k, -1)
-    for i in range(k):
-        r = _find(parent, i)
-        if lab[r] < 0:
-            lab[r] = n
-            n += 1
-        out[i] = lab[r]
-    return n
+    return _compact_labels(parent, k, out)
 
 
 @njit(cache=True)
