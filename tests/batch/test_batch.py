@@ -377,3 +377,36 @@ def test_cliff_on_one_frame_equals_the_single_command(sim, tmp_path, capsys):
     assert int(r["frames"]) == 1
     assert int(r["cliff_points"]) == json.loads(ref.read_text())["count"]
     capsys.readouterr()
+
+
+def test_interrupt_stops_the_workers_before_the_attempt_folder_is_removed(tmp_path):
+    """A task still running on a worker when the driver is interrupted writes into the attempt
+    folder until the worker is stopped; the clean-up must come after that (a CI run once kept a
+    re-created ``.depthnav-batch-tmp`` after Ctrl-C)."""
+    from depthnav.batch.engine import run_batch
+    from depthnav.batch.inputs import BatchItem
+    from depthnav.batch.tasks import ScanOptions
+
+    bag = tmp_path / "in.bag"
+    bag.write_bytes(b"#ROSBAG V2.0\n")
+    out = tmp_path / "out"
+    calls = []
+
+    class InterruptedEngine:
+        description = "fake"
+
+        def map_unordered(self, fn, calls_, label=""):
+            calls.append("map")
+            raise KeyboardInterrupt
+            yield  # a generator, like the real engine
+
+        def close(self):  # the running task's last write, just before its worker stops
+            calls.append("close")
+            (out / TMP_DIR / "in.123.abcd").mkdir(parents=True, exist_ok=True)
+            (out / TMP_DIR / "in.123.abcd" / "in.mcap.part").write_bytes(b"half")
+
+    with pytest.raises(KeyboardInterrupt):
+        run_batch("scan", [BatchItem(bag, "in")], out, ScanOptions(scan_config=None),
+                  options_key="k", engine=InterruptedEngine(), progress=False)
+    assert calls == ["map", "close"]
+    assert not (out / TMP_DIR).exists()

@@ -276,6 +276,8 @@ def execute_item(task_name: str, input_path: str, out_dir: str, name: str,
         outcome.error = _one_line(err)
     finally:
         shutil.rmtree(work, ignore_errors=True)
+        with contextlib.suppress(OSError):  # the last task out removes the shared parent
+            work.parent.rmdir()
         outcome.duration_s = time.perf_counter() - t0
     return outcome
 
@@ -366,6 +368,11 @@ def run_batch(task_name: str, items: Sequence[BatchItem], out_dir: str | Path, o
                 on_outcome(res)
             if bar is not None:
                 bar.update(1)
+    except BaseException:
+        # Interrupted (Ctrl-C, a driver error): tasks may still run on the workers and would
+        # re-create the attempt folder after the clean-up below; stop them first.
+        engine.close()
+        raise
     finally:
         if bar is not None:
             bar.close()
