@@ -19,6 +19,7 @@ plane; |error| <= 3 sigma in >= 99% of all cases; <= 10 ms per frame.  Open3D's
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import platform
 import sys
@@ -28,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from depthnav.core.threads import usable_cpus
 from depthnav.geometry.camera import CameraModel
 from depthnav.geometry.mount import SensorMount
 from depthnav.perception.floor_calibration import (
@@ -284,6 +286,87 @@ def _open3d_case(o3d, camera: CameraModel, depth: np.ndarray, mask: np.ndarray,
     return m.height_m - true.height_m, m.tilt_deg - math.degrees(true.tilt_rad), ms
 
 
+def numpy_segment_plane_ms(camera: CameraModel, depth: np.ndarray, mask: np.ndarray,
+                           rng: np.random.Generator, iterations: int = 200,
+                           threshold_m: float = 0.02) -> float:
+    """Time of a plain-NumPy 3-point RANSAC on the candidate pixels (Open3D segment_plane's
+    settings: 2 cm, 200 hypotheses, all scored at once): the same-run peer of the bench."""
+    t0 = time.perf_counter()
+    z = depth[mask].astype(np.float64) / 1000.0
+    pts = camera.pixel_rays[mask] * z[:, None]
+    idx = rng.integers(0, len(pts), size=(iterations, 3))
+    p0, p1, p2 = pts[idx[:, 0]], pts[idx[:, 1]], pts[idx[:, 2]]
+    n = np.cross(p1 - p0, p2 - p0)
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+    d = -np.einsum("ij,ij->i", n, p0)
+    inliers = (np.abs(pts @ n.T + d) < threshold_m).sum(axis=0)
+    best = int(np.argmax(inliers))
+    sel = np.abs(pts @ n[best] + d[best]) < threshold_m
+    q = pts[sel] - pts[sel].mean(axis=0)
+    np.linalg.svd(q, full_matrices=False)  # the final least-squares plane
+    return (time.perf_counter() - t0) * 1000.0
+
+
+class _BusyProcess:
+    """A second process spinning on one core while the block runs (the "loaded" case)."""
+
+    def __enter__(self) -> _BusyProcess:
+        import subprocess
+
+        self.proc = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+        time.sleep(0.3)  # let it start spinning
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.proc.kill()
+        self.proc.wait()
+
+
+def speed_pair(calls: int = 30, seed: int = 0) -> list[tuple[str, dict[str, float]]]:
+    """Median / p90 ms per calibration of three frames, alone and beside a busy process, with
+    the BLAS pool as numpy leaves it (a thread per core: the old behaviour), with depthnav's
+    default (``threads=None``: the free CPUs) and with one thread; plus the NumPy RANSAC peer.
+    """
+    camera = CameraModel.kinect_v1()
+    rng = np.random.default_rng(seed)
+    frames = [render_case(camera, SensorMount.from_degrees(h, t, 0.0), s, rng)[0]
+              for h, t, s in ((0.4, 10.0, SCENES[0]), (1.0, 30.0, SCENES[1]),
+                              (1.5, 30.0, SCENES[2]))]
+    prior = bench_prior()
+    unlimited = FloorCalibrator(camera, prior, FloorCalibrationConfig(threads=usable_cpus()))
+    default = FloorCalibrator(camera, prior, FloorCalibrationConfig())
+    single = FloorCalibrator(camera, prior, FloorCalibrationConfig(threads=1))
+    masks = [default.calibrate(f, seed=seed).candidate_mask for f in frames]
+
+    def timed(fn) -> dict[str, float]:
+        for f in frames:
+            fn(f)  # warm
+        ms = []
+        for _ in range(calls):
+            for f in frames:
+                t0 = time.perf_counter()
+                fn(f)
+                ms.append((time.perf_counter() - t0) * 1000.0)
+        return {"median_ms": float(np.median(ms)), "p90_ms": float(np.percentile(ms, 90))}
+
+    def peer() -> dict[str, float]:
+        ms = [numpy_segment_plane_ms(camera, f, m, rng) for _ in range(calls // 3 + 1)
+              for f, m in zip(frames, masks, strict=True) if m is not None]
+        return {"median_ms": float(np.median(ms)), "p90_ms": float(np.percentile(ms, 90))}
+
+    rows: list[tuple[str, dict[str, float]]] = []
+    for load in ("alone", "beside a busy process"):
+        with _BusyProcess() if load != "alone" else contextlib.nullcontext():
+            rows.append((f"{load}: BLAS a thread per core ({usable_cpus()})",
+                         timed(lambda f: unlimited.calibrate(f, seed=seed))))
+            rows.append((f"{load}: depthnav default (free CPUs)",
+                         timed(lambda f: default.calibrate(f, seed=seed))))
+            rows.append((f"{load}: threads=1", timed(lambda f: single.calibrate(f, seed=seed))))
+            rows.append((f"{load}: peer, NumPy RANSAC 200 it. (no candidate selection)",
+                         peer()))
+    return rows
+
+
 def summarize(cases: list[SweepCase]) -> dict[str, float]:
     """Headline figures of a sweep: errors over the target cases that answered ``ok``,
     3-sigma coverage over all cases (a case without an answer counts as covered)."""
@@ -369,6 +452,17 @@ def run(args: argparse.Namespace) -> int:
           f"(target >= 99%; cases without an answer count as covered: {s['no_answer']})")
     print(f"time per frame (best of {args.repeat} calls): median {s['ms_median']:.2f} ms, "
           f"p90 {s['ms_p90']:.2f} ms (target <= 10 ms)")
+    print()
+    print("speed alone and loaded (3 frames x 30 calls each, ms per frame; the issue's target: "
+          "<= 5 ms median with other work running):")
+    pair = speed_pair(seed=args.seed)
+    for name, r in pair:
+        print(f"  {name:62s} median {r['median_ms']:6.2f}  p90 {r['p90_ms']:6.2f}")
+    base = dict(pair)
+    for load in ("alone", "beside a busy process"):
+        ours = base[f"{load}: depthnav default (free CPUs)"]["median_ms"]
+        peer = base[f"{load}: peer, NumPy RANSAC 200 it. (no candidate selection)"]["median_ms"]
+        print(f"  {load}: depthnav / NumPy RANSAC peer = {ours / peer:.2f}")
     statuses: dict[str, int] = {}
     for c in cases:
         statuses[c.status] = statuses.get(c.status, 0) + 1

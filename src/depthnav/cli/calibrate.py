@@ -69,6 +69,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     o.add_argument("--plot", metavar="PLOT.png",
                    help="estimate over the frames (stream) or the debug image (one frame)")
     p.add_argument("--seed", type=int, default=0, help="RANSAC seed (0)")
+    p.add_argument("--threads", type=int, metavar="N",
+                   help="threads numpy's BLAS may use per frame (default: the free CPUs)")
     p.set_defaults(func=run)
 
 
@@ -86,6 +88,8 @@ def build_prior(args: argparse.Namespace):
         prior, w1 = FloorPrior.from_ros_params(data)
         config, _ = FloorCalibrationConfig.from_ros_params(data)
         warnings += [f"{args.params}: {w}" for w in w1]
+    if getattr(args, "threads", None) is not None:
+        config = replace(config, threads=args.threads)
     if args.rough is not None:
         if args.height_range or args.tilt_range:
             raise ConfigError("give either --rough or --height-range/--tilt-range, not both")

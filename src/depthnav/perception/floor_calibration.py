@@ -64,6 +64,7 @@ from typing import Any
 import numpy as np
 
 from depthnav.core.errors import CalibrationError, ConfigError
+from depthnav.core.threads import ThreadLimiter
 from depthnav.core.validate import (
     require_finite,
     require_int_range,
@@ -353,6 +354,11 @@ class FloorCalibrationConfig:
         Larger standard errors give the status ``"ill_conditioned"``.
     noise_sigma0_m, noise_quad_per_m, noise_z0_m : float
         Depth noise model ``sigma(z) = sigma0 + quad (z - z0)^2`` (see :func:`depth_sigma_m`).
+    threads : int or None
+        Threads numpy's BLAS may use during one calibration; ``None`` (default): the CPUs
+        that are free (:func:`depthnav.core.threads.free_cpus`), so that the calibration does
+        not fight other work for the cores (the per-frame products are small: one thread is
+        as fast on an idle machine).
     """
 
     min_depth_m: float = 0.4
@@ -396,8 +402,11 @@ class FloorCalibrationConfig:
     noise_sigma0_m: float = 0.0012
     noise_quad_per_m: float = 0.0019
     noise_z0_m: float = 0.4
+    threads: int | None = None
 
     def __post_init__(self) -> None:
+        if self.threads is not None:
+            object.__setattr__(self, "threads", require_int_range("threads", self.threads, 1))
         lo = require_positive("min_depth_m", self.min_depth_m, allow_zero=True)
         hi = require_positive("max_depth_m", self.max_depth_m)
         if lo >= hi:
@@ -673,6 +682,7 @@ class FloorCalibrator:
         self.camera = camera
         self.prior = prior if prior is not None else FloorPrior.none()
         self.config = config if config is not None else FloorCalibrationConfig()
+        self._threads = ThreadLimiter(self.config.threads)
         self._build_tables()
 
     def with_prior(self, prior: FloorPrior) -> FloorCalibrator:
@@ -752,6 +762,11 @@ class FloorCalibrator:
         self.camera.check_frame(depth.shape)
         if rng is None:
             rng = np.random.default_rng(seed)
+        with self._threads.limit():  # no BLAS threads beyond what is free (config.threads)
+            return self._calibrate(depth, depth_scale, encoding, rng)
+
+    def _calibrate(self, depth: np.ndarray, depth_scale: float | None, encoding: str | None,
+                   rng: np.random.Generator) -> FloorCalibration:
         c = self._candidates(depth, depth_scale, encoding)
         base: dict[str, Any] = {"candidate_count": c.count, "candidate_mask": c.mask}
         empty = np.zeros(self.camera.shape, dtype=bool)
