@@ -75,3 +75,33 @@ def test_column_kernel_matches_reference_and_limits(h, tilt, config, depth):
     fin = scan.ranges[np.isfinite(scan.ranges)]
     assert np.all(fin >= np.float32(config.range_min_m) * (1 - 1e-6))
     assert np.all(fin <= np.float32(config.range_max_m) * (1 + 1e-6))
+
+
+@st.composite
+def floor_scene(draw):
+    """A mount and a frame of what it sees: the floor (rows of nothing but floor), a wall at a
+    drawn distance, random holes; uint16 mm or float32 m.  Floor-only rows and bins that only
+    a late row reaches exercise the kernels' floor-row shortcut."""
+    from depthnav.geometry.rays import floor_rays
+
+    mount = SensorMount(draw(st.floats(0.3, 1.6)), draw(st.floats(0.2, 1.1)),
+                        draw(st.floats(-0.1, 0.1)))
+    rays = floor_rays(CAM, mount)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_floor = np.where(rays[..., 2] < 0, mount.height_m / -rays[..., 2], np.inf)
+        t_wall = np.where(rays[..., 0] > 0, draw(st.floats(0.8, 6.0)) / rays[..., 0], np.inf)
+    t = np.minimum(t_floor, t_wall)
+    t = np.where(np.isfinite(t) & (t < 9.0), t, 0.0)
+    t[draw(hnp.arrays(np.bool_, t.shape)) & draw(hnp.arrays(np.bool_, t.shape))] = 0.0
+    if draw(st.booleans()):
+        return mount, np.rint(t * 1000).astype(np.uint16)
+    return mount, np.where(t > 0, t, np.nan).astype(np.float32)
+
+
+@settings(max_examples=80, deadline=None)
+@given(floor_scene(), configs)
+def test_exact_kernel_matches_reference_on_floor_scenes(scene, config):
+    mount, depth = scene
+    conv = DepthToScan(CAM, config, mount)
+    ref, _ = conv.convert_reference(depth)
+    np.testing.assert_allclose(conv.convert(depth).ranges, ref.ranges, rtol=2e-6, atol=1e-6)

@@ -24,19 +24,25 @@ _FM = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
 
 @njit(fastmath=_FM, inline="always", nogil=True)
-def _pixel_key_sq(z, rx, ry, rz, height_m, lo_h, hi_h, rmin2, rmax2):
-    """Key of one pixel with depth z (m) on a floor-frame ray (rx, ry, rz) per metre.
+def _pixel_key_sq(z, rx, ry, rz, lo_rel, hi_rel, rmin2, rmax2, float_input):
+    """Key of one pixel with depth reading z on a floor-frame ray (rx, ry, rz) per unit.
 
-    The finite key is the squared horizontal range (the square root is taken once per bin).
-    Written with selects only, so that the row loop vectorises.
+    ``z`` is the raw reading (any unit; the thresholds are in the same unit): the height
+    above the camera is ``z * rz`` and the band is ``(lo_rel, hi_rel)``; the finite key is
+    the squared horizontal range ``z^2 (rx^2 + ry^2)`` in [rmin2, rmax2] (the square root
+    and the unit are applied once per bin).  Written with selects only, so that the row loop
+    vectorises; ``float_input`` (loop-invariant: compiled as two loops) adds the -Inf ("too
+    close") test that integer frames cannot need.
     """
-    hz = height_m + z * rz
+    hz = z * rz
     r2 = (z * z) * (rx * rx + ry * ry)
     key = r2 if r2 <= rmax2 else KEY_FAR
     key = KEY_CLOSE if r2 < rmin2 else key
-    key = key if (hz > lo_h) & (hz < hi_h) else KEY_FAR
+    key = key if (hz > lo_rel) & (hz < hi_rel) else KEY_FAR
     key = key if z > 0.0 else KEY_NONE
-    return KEY_CLOSE if z == -np.inf else key
+    if float_input:
+        key = KEY_CLOSE if z == -np.inf else key
+    return key
 
 
 @njit(fastmath=_FM, inline="always", nogil=True)
@@ -49,8 +55,9 @@ def _gather_row(i, buf, first_bin, n_row_bins, gather, extra_ptr, extra_bin, ext
     """
     b0 = first_bin[i]
     g = gather[i]
-    for k in range(n_row_bins[i]):
-        keys[b0 + k] = min(keys[b0 + k], buf[g[k]])
+    kk = keys[b0:b0 + n_row_bins[i]]  # a slice: the compiler then sees one contiguous run
+    for k in range(kk.shape[0]):
+        kk[k] = min(kk[k], buf[g[k]])
     for e in range(extra_ptr[i], extra_ptr[i + 1]):
         b = extra_bin[e]
         keys[b] = min(keys[b], buf[extra_px[e]])
@@ -97,15 +104,19 @@ def _drop_unsupported(depth, v, buf, inv_scale, tol, min_n):
 @njit(fastmath=_FM, inline="always", nogil=True)
 def _gather_row_win(i, buf, first_bin, n_row_bins, gather, extra_ptr, extra_bin, extra_px,
                     keys, win, stride):
-    """:func:`_gather_row` that also records each bin's winning pixel as ``i * stride + u``."""
+    """:func:`_gather_row` that also records each bin's winning pixel as ``i * stride + u``
+    (selects, no branch: the loop vectorises)."""
     b0 = first_bin[i]
     g = gather[i]
     base = i * stride
-    for k in range(n_row_bins[i]):
+    kk = keys[b0:b0 + n_row_bins[i]]
+    ww = win[b0:b0 + n_row_bins[i]]
+    for k in range(kk.shape[0]):
         v = buf[g[k]]
-        if v < keys[b0 + k]:
-            keys[b0 + k] = v
-            win[b0 + k] = base + g[k]
+        cur = kk[k]
+        lt = v < cur
+        kk[k] = v if lt else cur
+        ww[k] = base + g[k] if lt else ww[k]
     for e in range(extra_ptr[i], extra_ptr[i + 1]):
         b = extra_bin[e]
         v = buf[extra_px[e]]
@@ -114,11 +125,96 @@ def _gather_row_win(i, buf, first_bin, n_row_bins, gather, extra_ptr, extra_bin,
             win[b] = base + extra_px[e]
 
 
+@njit(fastmath=_FM, inline="always", nogil=True)
+def _gather_far_row(i, buf, first_bin, n_row_bins, gather, extra_ptr, extra_bin, extra_px,
+                    keys, pending, n_pending):
+    """:func:`_gather_row` for a row without obstacle or too-close pixel (every key FAR or
+    NONE): only bins still at KEY_NONE can change (to FAR).  ``pending[:n_pending]`` lists
+    the bins that were NONE when last looked at; the list is compacted here and its new
+    length returned.  A floor-only row then costs the few bins nothing has reached yet
+    instead of a gather over all of them.
+    """
+    b0 = first_bin[i]
+    n = n_row_bins[i]
+    g = gather[i]
+    m = 0
+    for j in range(n_pending):
+        b = pending[j]
+        if keys[b] != KEY_NONE:
+            continue
+        k = b - b0
+        if 0 <= k < n and buf[g[k]] == KEY_FAR:
+            keys[b] = KEY_FAR
+            continue
+        pending[m] = b
+        m += 1
+    for e in range(extra_ptr[i], extra_ptr[i + 1]):
+        b = extra_bin[e]
+        if buf[extra_px[e]] == KEY_FAR and keys[b] == KEY_NONE:
+            keys[b] = KEY_FAR  # left in ``pending``: dropped on the next pass
+    return m
+
+
+@njit(fastmath=_FM, inline="always", nogil=True)
+def _row_hits(buf, width):
+    """How many of the row buffer's ``width`` keys are obstacles or too close (< FAR); an
+    integer count, so that the loop vectorises (a float minimum would not, without nnan)."""
+    n = 0
+    for u in range(width):
+        n += buf[u] < KEY_FAR
+    return n
+
+
+@njit(inline="always", nogil=True)
+def _reset_pending(keys, pending):
+    """Fill ``pending`` with the bins whose key is KEY_NONE; returns their count."""
+    m = 0
+    for b in range(keys.shape[0]):
+        if keys[b] == KEY_NONE:
+            pending[m] = b
+            m += 1
+    return m
+
+
+@njit(inline="always", nogil=True)
+def _reduce_row(depth, rows, i, buf, width, inv_scale, tol, min_n, track, first_bin,
+                n_row_bins, gather, extra_ptr, extra_bin, extra_px, keys, win, pending,
+                n_pending):
+    """Fold band row ``i``'s keys (``buf``) into the bins; returns the new pending count.
+
+    A row whose keys are all FAR or NONE (floor, far, no data) can only turn NONE bins
+    into FAR (:func:`_gather_far_row`); any other row takes the full gather.
+    """
+    if _row_hits(buf, width) == 0:
+        if n_pending > 0:
+            n_pending = _gather_far_row(i, buf, first_bin, n_row_bins, gather, extra_ptr,
+                                        extra_bin, extra_px, keys, pending, n_pending)
+        return n_pending
+    if min_n > 0:
+        _drop_unsupported(depth, rows[i], buf, inv_scale, tol, min_n)
+    # Keys are non-negative floats or the positive sentinels: their order is that of their
+    # bits as unsigned integers, whose minimum vectorises (a float minimum, without nnan,
+    # does not).  A stray -0.0 would sort after every key (never win), which is harmless.
+    bufu = buf.view(np.uint32)
+    keysu = keys.view(np.uint32)
+    if track:
+        _gather_row_win(i, bufu, first_bin, n_row_bins, gather, extra_ptr, extra_bin,
+                        extra_px, keysu, win, width + 1)
+    else:
+        _gather_row(i, bufu, first_bin, n_row_bins, gather, extra_ptr, extra_bin, extra_px,
+                    keysu)
+    return n_pending
+
+
 @njit(cache=True, fastmath=_FM, nogil=True, boundscheck=False)
-def exact_separable(depth, rows, inv_scale, height_m, lo_h, hi_h, ax, ay, az, bx, by, bz,
+def exact_separable(depth, rows, inv_scale, lo_rel, hi_rel, ax, ay, az, bx, by, bz,
                     first_bin, n_row_bins, gather, extra_ptr, extra_bin, extra_px,
-                    rmin2, rmax2, keys, buf, win, min_n, tol):
-    """Exact projection, undistorted camera; finite keys are squared ranges.
+                    rmin2, rmax2, keys, buf, win, min_n, tol, float_input):
+    """Exact projection, undistorted camera; finite keys are squared ranges in raw units.
+
+    Thresholds are in raw depth units (see :func:`_pixel_key_sq`): ``lo_rel = (band low -
+    camera height) / inv_scale``, ``rmin2 = (range_min / inv_scale)^2`` and so on; a finite
+    key times ``inv_scale^2`` is the squared range in metres.
 
     The floor-frame ray of pixel (i, u) is ``a[u] + b[i]``.  Pass 1 computes the row's keys
     with selects only (vectorised); pass 2 reduces them per bin (:func:`_gather_row`).
@@ -129,45 +225,38 @@ def exact_separable(depth, rows, inv_scale, height_m, lo_h, hi_h, ax, ay, az, bx
     width = depth.shape[1]
     buf[width] = KEY_NONE
     track = win.shape[0] > 0
+    pending = np.arange(keys.shape[0])  # bins at KEY_NONE (all of them at the start)
+    n_pending = _reset_pending(keys, pending)
     for i in range(rows.shape[0]):
         row = depth[rows[i]]
         cx, cy, cz = bx[i], by[i], bz[i]
         for u in range(width):
-            z = np.float32(row[u]) * inv_scale
-            buf[u] = _pixel_key_sq(z, ax[u] + cx, ay[u] + cy, az[u] + cz,
-                                   height_m, lo_h, hi_h, rmin2, rmax2)
-        if min_n > 0:
-            _drop_unsupported(depth, rows[i], buf, inv_scale, tol, min_n)
-        if track:
-            _gather_row_win(i, buf, first_bin, n_row_bins, gather, extra_ptr, extra_bin,
-                            extra_px, keys, win, width + 1)
-        else:
-            _gather_row(i, buf, first_bin, n_row_bins, gather, extra_ptr, extra_bin, extra_px,
-                        keys)
+            buf[u] = _pixel_key_sq(np.float32(row[u]), ax[u] + cx, ay[u] + cy, az[u] + cz,
+                                   lo_rel, hi_rel, rmin2, rmax2, float_input)
+        n_pending = _reduce_row(depth, rows, i, buf, width, inv_scale, tol, min_n, track,
+                                first_bin, n_row_bins, gather, extra_ptr, extra_bin, extra_px,
+                                keys, win, pending, n_pending)
 
 
 @njit(cache=True, fastmath=_FM, nogil=True, boundscheck=False)
-def exact_rays(depth, rows, inv_scale, height_m, lo_h, hi_h, rays,
+def exact_rays(depth, rows, inv_scale, lo_rel, hi_rel, rays,
                first_bin, n_row_bins, gather, extra_ptr, extra_bin, extra_px,
-               rmin2, rmax2, keys, buf, win, min_n, tol):
-    """Exact projection with a per-pixel ray table ``rays[i, u, :]`` (distorted cameras)."""
+               rmin2, rmax2, keys, buf, win, min_n, tol, float_input):
+    """Exact projection with a per-pixel ray table ``rays[i, u, :]`` (distorted cameras);
+    arguments as :func:`exact_separable`."""
     width = depth.shape[1]
     buf[width] = KEY_NONE
     track = win.shape[0] > 0
+    pending = np.arange(keys.shape[0])
+    n_pending = _reset_pending(keys, pending)
     for i in range(rows.shape[0]):
         row = depth[rows[i]]
         for u in range(width):
-            z = np.float32(row[u]) * inv_scale
-            buf[u] = _pixel_key_sq(z, rays[i, u, 0], rays[i, u, 1], rays[i, u, 2],
-                                   height_m, lo_h, hi_h, rmin2, rmax2)
-        if min_n > 0:
-            _drop_unsupported(depth, rows[i], buf, inv_scale, tol, min_n)
-        if track:
-            _gather_row_win(i, buf, first_bin, n_row_bins, gather, extra_ptr, extra_bin,
-                            extra_px, keys, win, width + 1)
-        else:
-            _gather_row(i, buf, first_bin, n_row_bins, gather, extra_ptr, extra_bin, extra_px,
-                        keys)
+            buf[u] = _pixel_key_sq(np.float32(row[u]), rays[i, u, 0], rays[i, u, 1],
+                                   rays[i, u, 2], lo_rel, hi_rel, rmin2, rmax2, float_input)
+        n_pending = _reduce_row(depth, rows, i, buf, width, inv_scale, tol, min_n, track,
+                                first_bin, n_row_bins, gather, extra_ptr, extra_bin, extra_px,
+                                keys, win, pending, n_pending)
 
 
 @njit(fastmath=_FM, inline="always", nogil=True)

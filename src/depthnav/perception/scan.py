@@ -582,25 +582,29 @@ class DepthToScan:
         min_n = np.int64(self.config.min_neighbors if filter_support else 0)
         tol = np.float32(self.config.neighbor_tolerance)
         keys = np.full(t.n_bins, K.KEY_NONE, dtype=np.float32)
-        rmin = np.float32(self.config.range_min_m)
-        rmax = np.float32(self.config.range_max_m)
         if self.config.projection == "exact":
             buf = np.empty(self.camera.width + 1, np.float32)
-            h = np.float32(self.mount.height_m)
-            lo, hi = np.float32(t.height_lo_m), np.float32(t.height_hi_m)
+            # thresholds in raw depth units: the kernel never scales a pixel
+            s = np.float64(inv_scale)
+            h = self.mount.height_m
+            lo = np.float32((t.height_lo_m - h) / s)
+            hi = np.float32((t.height_hi_m - h) / s)
+            rmin2 = np.float32((self.config.range_min_m / s) ** 2)
+            rmax2 = np.float32((self.config.range_max_m / s) ** 2)
+            float_input = depth.dtype.kind == "f"
             g = (t.first_bin, t.n_row_bins, t.gather, t.extra_ptr, t.extra_bin, t.extra_px)
             if t.rays is None:
                 a, b = t.ray_a, t.ray_b
                 assert a is not None and b is not None
-                K.exact_separable(depth, t.rows, inv_scale, h, lo, hi, a[0], a[1], a[2],
-                                  b[0], b[1], b[2], *g, rmin * rmin, rmax * rmax, keys, buf,
-                                  track, min_n, tol)
+                K.exact_separable(depth, t.rows, inv_scale, lo, hi, a[0], a[1], a[2],
+                                  b[0], b[1], b[2], *g, rmin2, rmax2, keys, buf,
+                                  track, min_n, tol, float_input)
             else:
-                K.exact_rays(depth, t.rows, inv_scale, h, lo, hi, t.rays, *g,
-                             rmin * rmin, rmax * rmax, keys, buf, track, min_n, tol)
+                K.exact_rays(depth, t.rows, inv_scale, lo, hi, t.rays, *g,
+                             rmin2, rmax2, keys, buf, track, min_n, tol, float_input)
             wkeys = keys.copy() if win is not None else keys
             fin = keys < K.KEY_CLOSE
-            keys[fin] = np.sqrt(keys[fin])
+            keys[fin] = np.sqrt(keys[fin]) * np.float32(inv_scale)
         else:
             colkeys = np.full(self.camera.width, K.KEY_NONE, dtype=np.float32)
             if filter_support:
