@@ -92,14 +92,16 @@ def _with_speckle(frames, seed: int, n_stray: int = 200):
 
 
 def _time(fn, frames) -> np.ndarray:
+    """ms per call: this thread's CPU time (what the code costs; other processes on the
+    cores, or a preemption, do not count), after five warm-up calls."""
     for f in frames[:5]:
         fn(f)  # warm caches (and JIT) outside the timed loop
     out = np.empty(len(frames))
     for i, f in enumerate(frames):
-        t0 = time.perf_counter()
+        t0 = time.thread_time_ns()
         fn(f)
-        out[i] = time.perf_counter() - t0
-    return out * 1e3
+        out[i] = time.thread_time_ns() - t0
+    return out * 1e-6
 
 
 def run(args: argparse.Namespace) -> int:
@@ -125,11 +127,13 @@ def run(args: argparse.Namespace) -> int:
     speckled = _with_speckle(frames, args.seed)
     ref = NumpyColumnReference(camera, cfg_a, mount)
     read = _time(lambda f: f[39:439].sum(dtype=np.uint64), frames)
+    read_full = _time(lambda f: f.sum(dtype=np.uint64), frames)
     cases = [
         ("(a) column, floor removal + tilt comp., 400 rows", _time(conv_a.convert, frames)),
         ("(a) plain NumPy reference, per-row tables", _time(ref.convert, frames)),
         ("(b) exact, floor removal + height band, 480 rows", _time(conv_b.convert, frames)),
         ("reading the 400-row band once (sum)", read),
+        ("reading the full 640x480 frame once (sum)", read_full),
         ("(a) without minimum support (min_neighbors 0)", _time(conv_a0.convert, frames)),
         ("(b) without minimum support (min_neighbors 0)", _time(conv_b0.convert, frames)),
         ("(b) frames with 200 stray pixels each", _time(conv_b.convert, speckled)),
@@ -137,13 +141,22 @@ def run(args: argparse.Namespace) -> int:
     print(f"depthnav bench scan: {args.frames} frames 640x480 16UC1, Kinect at 1.25 m, "
           f"30 deg down; {platform.processor() or platform.machine()}, "
           f"Python {platform.python_version()}, numpy {np.__version__}")
+    print("times: thread CPU time per frame, one core")
     print(f"{'case':52s} {'median ms':>9s} {'p10 ms':>8s} {'p90 ms':>8s} {'frames/s':>9s}")
     for name, t in cases:
         med = float(np.median(t))
         print(f"{name:52s} {med:9.3f} {np.percentile(t, 10):8.3f} {np.percentile(t, 90):8.3f} "
               f"{1e3 / med:9.0f}")
-    ratio = float(np.median(cases[1][1]) / np.median(cases[0][1]))
+    med = {name: float(np.median(t)) for name, t in cases}
+    ratio = med[cases[1][0]] / med[cases[0][0]]
     print(f"speed-up of (a) over the NumPy reference: {ratio:.1f}x")
+    full = med["reading the full 640x480 frame once (sum)"]
+    band = med["reading the 400-row band once (sum)"]
+    print("cost as multiples of reading the frame once (the limit; same run):")
+    print(f"  (a) column / band read: {med[cases[0][0]] / band:.2f}x "
+          f"(without minimum support {med[cases[5][0]] / band:.2f}x)")
+    print(f"  (b) exact / full-frame read: {med[cases[2][0]] / full:.2f}x "
+          f"(without minimum support {med[cases[6][0]] / full:.2f}x; issue 15's target <= 2x)")
     print(f"set-up incl. tables and first call (JIT or cache load): (a) {first_a * 1e3:.0f} ms, "
           f"(b) {first_b * 1e3:.0f} ms")
     return 0
