@@ -104,6 +104,39 @@ def _time(fn, frames) -> np.ndarray:
     return out * 1e-6
 
 
+_FIRST_SCAN = """
+import time
+t0 = time.perf_counter()
+import numpy as np
+from depthnav import CameraModel, DepthToScan, ScanConfig, SensorMount
+t1 = time.perf_counter()
+conv = DepthToScan(CameraModel.kinect_v1(), ScanConfig(projection="{projection}"),
+                   SensorMount.from_degrees(1.25, 30.0))
+conv.convert(np.full((480, 640), 2000, np.uint16))
+t2 = time.perf_counter()
+print(t1 - t0, t2 - t1)
+"""
+
+
+def first_scan_in_new_process(projection: str, cache_dir: str | None = None
+                              ) -> tuple[float, float, float]:
+    """``(wall s from process start to the first scan, import s, first convert s)`` of a new
+    Python process; ``cache_dir`` set: numba's cache there (empty: the cold, compiling run)."""
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ)
+    if cache_dir is not None:
+        env["NUMBA_CACHE_DIR"] = cache_dir
+    t0 = time.perf_counter()
+    out = subprocess.run([sys.executable, "-c", _FIRST_SCAN.format(projection=projection)],
+                         capture_output=True, text=True, env=env, check=True, timeout=600)
+    wall = time.perf_counter() - t0
+    imp, conv = (float(x) for x in out.stdout.split())
+    return wall, imp, conv
+
+
 def run(args: argparse.Namespace) -> int:
     if args.frames < 10:
         print("depthnav bench scan: --frames must be >= 10")
@@ -159,4 +192,16 @@ def run(args: argparse.Namespace) -> int:
           f"(without minimum support {med[cases[6][0]] / full:.2f}x; issue 15's target <= 2x)")
     print(f"set-up incl. tables and first call (JIT or cache load): (a) {first_a * 1e3:.0f} ms, "
           f"(b) {first_b * 1e3:.0f} ms")
+    import tempfile
+
+    print("first scan in a new Python process (wall s: total / import / first convert):")
+    for proj in ("column", "exact"):
+        warm = [first_scan_in_new_process(proj) for _ in range(3)]
+        best = min(warm)
+        print(f"  {proj:6s} warm numba cache (best of 3): {best[0]:.2f} / {best[1]:.2f} / "
+              f"{best[2]:.2f}   (issue 15's target: <= 0.3 s total)")
+        with tempfile.TemporaryDirectory(prefix="depthnav-cold-") as cold_dir:
+            cold = first_scan_in_new_process(proj, cold_dir)
+        print(f"  {proj:6s} cold (empty numba cache, compiles): {cold[0]:.2f} / {cold[1]:.2f} / "
+              f"{cold[2]:.2f}")
     return 0
