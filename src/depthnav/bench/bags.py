@@ -112,6 +112,29 @@ print(json.dumps({"frames": r.frames_converted, "seconds": r.seconds, "fps": r.f
 """
 
 
+_READ_CHILD = """
+import json, sys, time
+from pathlib import Path
+from rosbags.highlevel import AnyReader
+t = time.perf_counter()
+n = 0
+with AnyReader([Path(sys.argv[1])]) as reader:
+    for conn, _, raw in reader.messages():
+        reader.deserialize(raw, conn.msgtype)
+        n += 1
+print(json.dumps({"messages": n, "wall_s": time.perf_counter() - t}))
+"""
+
+
+def _read_child(src: Path) -> dict:
+    """The limit: a fresh process reading and deserialising every message with rosbags."""
+    out = subprocess.run([sys.executable, "-c", _READ_CHILD, str(src)], capture_output=True,
+                         text=True, check=False)
+    if out.returncode != 0:
+        raise RuntimeError(f"reading failed: {out.stderr.strip()[-500:]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
 def _convert_child(src: Path, dst: Path, copy_topics: bool) -> dict:
     out = subprocess.run([sys.executable, "-c", _CHILD, str(src), str(dst),
                           "1" if copy_topics else "0"], capture_output=True, text=True,
@@ -135,18 +158,25 @@ def run(args: argparse.Namespace) -> int:
                                 seed=args.seed)
             gen_s = time.perf_counter() - t0
             size_mb = src.stat().st_size / 2**20
+            read = _read_child(src)
             for copy in (False, True):
                 dst = Path(tmp) / f"out{int(copy)}.{fmt}"
                 r = _convert_child(src, dst, copy)
+                r["read_s"] = read["wall_s"]
                 rows.append((fmt, size_mb, gen_s, copy, r))
                 dst.unlink()
             src.unlink()
     print(f"{'format':<7} {'bag MB':>7} {'write s':>8} {'copy':>5} {'frames':>7} "
-          f"{'conv s':>7} {'frames/s':>9} {'x realtime':>10} {'peak RSS MB':>12}")
+          f"{'conv s':>7} {'frames/s':>9} {'x realtime':>10} {'peak RSS MB':>12} "
+          f"{'read s':>7} {'conv/read':>9}")
     for fmt, size_mb, gen_s, copy, r in rows:
         print(f"{fmt:<7} {size_mb:7.0f} {gen_s:8.2f} {'yes' if copy else 'no':>5} "
               f"{r['frames']:7d} {r['seconds']:7.2f} {r['fps']:9.1f} "
-              f"{r['fps'] / args.rate:10.1f} {r['rss_mb']:12.0f}")
+              f"{r['fps'] / args.rate:10.1f} {r['rss_mb']:12.0f} {r['read_s']:7.2f} "
+              f"{r['seconds'] / r['read_s']:9.2f}")
     print("frames/s: converted frames / conversion wall time (bag open to bag renamed); "
           "peak RSS of the converting process")
+    print("read s: the limit, measured in the same run: a fresh process reading and "
+          "deserialising every message of the input with rosbags (no conversion, no writing); "
+          "conv/read: the conversion as a multiple of it")
     return 0
