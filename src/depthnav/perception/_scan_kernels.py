@@ -19,6 +19,7 @@ from numba import njit
 KEY_CLOSE = np.float32(1.0e36)
 KEY_FAR = np.float32(2.0e36)
 KEY_NONE = np.float32(3.0e36)
+KEY_NONE_BITS = np.uint32(KEY_NONE.view(np.uint32))  # the same key as an unsigned integer
 
 _FM = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
@@ -43,24 +44,6 @@ def _pixel_key_sq(z, rx, ry, rz, lo_rel, hi_rel, rmin2, rmax2, float_input):
     if float_input:
         key = KEY_CLOSE if z == -np.inf else key
     return key
-
-
-@njit(fastmath=_FM, inline="always", nogil=True)
-def _gather_row(i, buf, first_bin, n_row_bins, gather, extra_ptr, extra_bin, extra_px, keys):
-    """Bin-centric reduction of one row: ``keys[b] = min(keys[b], buf[pixels of b])``.
-
-    ``gather[i, k]`` is the pixel whose footprint holds bin ``first_bin[i] + k``'s centre
-    (``W`` -> the row buffer's no-data slot); the few further pixels of a bin (narrow
-    pixels assigned to the bin of their centre) form the CSR list ``extra_*``.
-    """
-    b0 = first_bin[i]
-    g = gather[i]
-    kk = keys[b0:b0 + n_row_bins[i]]  # a slice: the compiler then sees one contiguous run
-    for k in range(kk.shape[0]):
-        kk[k] = min(kk[k], buf[g[k]])
-    for e in range(extra_ptr[i], extra_ptr[i + 1]):
-        b = extra_bin[e]
-        keys[b] = min(keys[b], buf[extra_px[e]])
 
 
 @njit(fastmath=_FM, inline="always", nogil=True)
@@ -102,161 +85,117 @@ def _drop_unsupported(depth, v, buf, inv_scale, tol, min_n):
 
 
 @njit(fastmath=_FM, inline="always", nogil=True)
-def _gather_row_win(i, buf, first_bin, n_row_bins, gather, extra_ptr, extra_bin, extra_px,
-                    keys, win, stride):
-    """:func:`_gather_row` that also records each bin's winning pixel as ``i * stride + u``
-    (selects, no branch: the loop vectorises)."""
-    b0 = first_bin[i]
-    g = gather[i]
-    base = i * stride
-    kk = keys[b0:b0 + n_row_bins[i]]
-    ww = win[b0:b0 + n_row_bins[i]]
-    for k in range(kk.shape[0]):
-        v = buf[g[k]]
-        cur = kk[k]
-        lt = v < cur
-        kk[k] = v if lt else cur
-        ww[k] = base + g[k] if lt else ww[k]
-    for e in range(extra_ptr[i], extra_ptr[i + 1]):
-        b = extra_bin[e]
-        v = buf[extra_px[e]]
-        if v < keys[b]:
-            keys[b] = v
-            win[b] = base + extra_px[e]
+def _flush(i, flush_ptr, flush_col, flush_bin, reset_ptr, reset_col, acc, accrow, keys, win,
+           stride, track):
+    """Fold the column minima whose bin set ends before band row ``i`` into their bins.
 
-
-@njit(fastmath=_FM, inline="always", nogil=True)
-def _gather_far_row(i, buf, first_bin, n_row_bins, gather, extra_ptr, extra_bin, extra_px,
-                    keys, pending, n_pending):
-    """:func:`_gather_row` for a row without obstacle or too-close pixel (every key FAR or
-    NONE): only bins still at KEY_NONE can change (to FAR).  ``pending[:n_pending]`` lists
-    the bins that were NONE when last looked at; the list is compacted here and its new
-    length returned.  A floor-only row then costs the few bins nothing has reached yet
-    instead of a gather over all of them.
+    ``acc[u]`` holds the smallest key of column ``u`` since the column's bins last changed
+    (``accrow[u]``: the band row of that key, when ``track``).  Row ``i``'s pairs
+    ``flush_ptr[i] .. flush_ptr[i + 1]`` hand ``acc[flush_col[f]]`` to bin ``flush_bin[f]``
+    (one pair per bin of the finished span); then the columns ``reset_col[reset_ptr[i] ..
+    reset_ptr[i + 1]]`` start afresh.  Branch-free (selects): the comparisons are data
+    dependent and would mispredict.  Keys are compared as unsigned integers.
     """
-    b0 = first_bin[i]
-    n = n_row_bins[i]
-    g = gather[i]
-    m = 0
-    for j in range(n_pending):
-        b = pending[j]
-        if keys[b] != KEY_NONE:
-            continue
-        k = b - b0
-        if 0 <= k < n and buf[g[k]] == KEY_FAR:
-            keys[b] = KEY_FAR
-            continue
-        pending[m] = b
-        m += 1
-    for e in range(extra_ptr[i], extra_ptr[i + 1]):
-        b = extra_bin[e]
-        if buf[extra_px[e]] == KEY_FAR and keys[b] == KEY_NONE:
-            keys[b] = KEY_FAR  # left in ``pending``: dropped on the next pass
-    return m
-
-
-@njit(fastmath=_FM, inline="always", nogil=True)
-def _row_hits(buf, width):
-    """How many of the row buffer's ``width`` keys are obstacles or too close (< FAR); an
-    integer count, so that the loop vectorises (a float minimum would not, without nnan)."""
-    n = 0
-    for u in range(width):
-        n += buf[u] < KEY_FAR
-    return n
-
-
-@njit(inline="always", nogil=True)
-def _reset_pending(keys, pending):
-    """Fill ``pending`` with the bins whose key is KEY_NONE; returns their count."""
-    m = 0
-    for b in range(keys.shape[0]):
-        if keys[b] == KEY_NONE:
-            pending[m] = b
-            m += 1
-    return m
-
-
-@njit(inline="always", nogil=True)
-def _reduce_row(depth, rows, i, buf, width, inv_scale, tol, min_n, track, first_bin,
-                n_row_bins, gather, extra_ptr, extra_bin, extra_px, keys, win, pending,
-                n_pending):
-    """Fold band row ``i``'s keys (``buf``) into the bins; returns the new pending count.
-
-    A row whose keys are all FAR or NONE (floor, far, no data) can only turn NONE bins
-    into FAR (:func:`_gather_far_row`); any other row takes the full gather.
-    """
-    if _row_hits(buf, width) == 0:
-        if n_pending > 0:
-            n_pending = _gather_far_row(i, buf, first_bin, n_row_bins, gather, extra_ptr,
-                                        extra_bin, extra_px, keys, pending, n_pending)
-        return n_pending
-    if min_n > 0:
-        _drop_unsupported(depth, rows[i], buf, inv_scale, tol, min_n)
-    # Keys are non-negative floats or the positive sentinels: their order is that of their
-    # bits as unsigned integers, whose minimum vectorises (a float minimum, without nnan,
-    # does not).  A stray -0.0 would sort after every key (never win), which is harmless.
-    bufu = buf.view(np.uint32)
-    keysu = keys.view(np.uint32)
     if track:
-        _gather_row_win(i, bufu, first_bin, n_row_bins, gather, extra_ptr, extra_bin,
-                        extra_px, keysu, win, width + 1)
+        for f in range(flush_ptr[i], flush_ptr[i + 1]):
+            u = flush_col[f]
+            b = flush_bin[f]
+            v = acc[u]
+            cur = keys[b]
+            lt = v < cur
+            keys[b] = v if lt else cur
+            win[b] = accrow[u] * stride + u if lt else win[b]
     else:
-        _gather_row(i, bufu, first_bin, n_row_bins, gather, extra_ptr, extra_bin, extra_px,
-                    keysu)
-    return n_pending
+        for f in range(flush_ptr[i], flush_ptr[i + 1]):
+            b = flush_bin[f]
+            keys[b] = min(keys[b], acc[flush_col[f]])
+    for r in range(reset_ptr[i], reset_ptr[i + 1]):
+        acc[reset_col[r]] = KEY_NONE_BITS
+
+
+@njit(fastmath=_FM, inline="always", nogil=True)
+def _accumulate(i, buf, acc, accrow, width, track):
+    """``acc[u] = min(acc[u], buf[u])`` over the row (unsigned integers: vectorises), with
+    the row of each new minimum in ``accrow`` when ``track``."""
+    if track:
+        for u in range(width):
+            v = buf[u]
+            lt = v < acc[u]
+            acc[u] = v if lt else acc[u]
+            accrow[u] = i if lt else accrow[u]
+    else:
+        for u in range(width):
+            acc[u] = min(acc[u], buf[u])
 
 
 @njit(cache=True, fastmath=_FM, nogil=True, boundscheck=False)
 def exact_separable(depth, rows, inv_scale, lo_rel, hi_rel, ax, ay, az, bx, by, bz,
-                    first_bin, n_row_bins, gather, extra_ptr, extra_bin, extra_px,
-                    rmin2, rmax2, keys, buf, win, min_n, tol, float_input):
+                    flush_ptr, flush_col, flush_bin, reset_ptr, reset_col,
+                    rmin2, rmax2, keys, buf, acc, accrow, win, min_n, tol, float_input):
     """Exact projection, undistorted camera; finite keys are squared ranges in raw units.
 
-    Thresholds are in raw depth units (see :func:`_pixel_key_sq`): ``lo_rel = (band low -
-    camera height) / inv_scale``, ``rmin2 = (range_min / inv_scale)^2`` and so on; a finite
-    key times ``inv_scale^2`` is the squared range in metres.
-
-    The floor-frame ray of pixel (i, u) is ``a[u] + b[i]``.  Pass 1 computes the row's keys
-    with selects only (vectorised); pass 2 reduces them per bin (:func:`_gather_row`).
-    ``buf`` has ``W + 1`` slots, the last one holding KEY_NONE.  A non-empty ``win`` (int32,
-    one per bin) receives each bin's winning pixel as ``i * (W + 1) + u``.  ``min_n > 0``
-    drops every obstacle / too-close pixel without minimum support (:func:`_supported`).
+    The floor-frame ray of pixel (i, u) is ``a[u] + b[i]``.  Thresholds are in raw depth
+    units (see :func:`_pixel_key_sq`): ``lo_rel = (band low - camera height) / inv_scale``,
+    ``rmin2 = (range_min / inv_scale)^2`` and so on; a finite key times ``inv_scale^2`` is
+    the squared range in metres.  Per row: the keys (vectorised selects), then each column's
+    running minimum (:func:`_accumulate`); a column's minimum reaches its bins only where
+    its bin span changes (:func:`_flush`, ~15 % of the columns per row), instead of a gather
+    per bin and row.  ``acc`` (W, float32) and ``accrow`` (W, int32) are scratch.  Keys are
+    non-negative floats or the positive sentinels, whose order is that of their bits as
+    unsigned integers: the minima run on ``uint32`` views (a float minimum without nnan
+    does not vectorise; a stray -0.0 would sort after every key: harmless).  A non-empty
+    ``win`` (int32, one per bin) receives each bin's winning pixel as ``i * (W + 1) + u``.
+    ``min_n > 0`` drops every obstacle / too-close pixel without minimum support.
     """
     width = depth.shape[1]
-    buf[width] = KEY_NONE
     track = win.shape[0] > 0
-    pending = np.arange(keys.shape[0])  # bins at KEY_NONE (all of them at the start)
-    n_pending = _reset_pending(keys, pending)
-    for i in range(rows.shape[0]):
+    stride = width + 1
+    bufu = buf.view(np.uint32)
+    accu = acc.view(np.uint32)
+    keysu = keys.view(np.uint32)
+    accu[:] = KEY_NONE_BITS
+    n_rows = rows.shape[0]
+    for i in range(n_rows):
+        _flush(i, flush_ptr, flush_col, flush_bin, reset_ptr, reset_col, accu, accrow, keysu,
+               win, stride, track)
         row = depth[rows[i]]
         cx, cy, cz = bx[i], by[i], bz[i]
         for u in range(width):
             buf[u] = _pixel_key_sq(np.float32(row[u]), ax[u] + cx, ay[u] + cy, az[u] + cz,
                                    lo_rel, hi_rel, rmin2, rmax2, float_input)
-        n_pending = _reduce_row(depth, rows, i, buf, width, inv_scale, tol, min_n, track,
-                                first_bin, n_row_bins, gather, extra_ptr, extra_bin, extra_px,
-                                keys, win, pending, n_pending)
+        if min_n > 0:
+            _drop_unsupported(depth, rows[i], buf, inv_scale, tol, min_n)
+        _accumulate(i, bufu, accu, accrow, width, track)
+    _flush(n_rows, flush_ptr, flush_col, flush_bin, reset_ptr, reset_col, accu, accrow, keysu,
+           win, stride, track)
 
 
 @njit(cache=True, fastmath=_FM, nogil=True, boundscheck=False)
 def exact_rays(depth, rows, inv_scale, lo_rel, hi_rel, rays,
-               first_bin, n_row_bins, gather, extra_ptr, extra_bin, extra_px,
-               rmin2, rmax2, keys, buf, win, min_n, tol, float_input):
+               flush_ptr, flush_col, flush_bin, reset_ptr, reset_col,
+               rmin2, rmax2, keys, buf, acc, accrow, win, min_n, tol, float_input):
     """Exact projection with a per-pixel ray table ``rays[i, u, :]`` (distorted cameras);
     arguments as :func:`exact_separable`."""
     width = depth.shape[1]
-    buf[width] = KEY_NONE
     track = win.shape[0] > 0
-    pending = np.arange(keys.shape[0])
-    n_pending = _reset_pending(keys, pending)
-    for i in range(rows.shape[0]):
+    stride = width + 1
+    bufu = buf.view(np.uint32)
+    accu = acc.view(np.uint32)
+    keysu = keys.view(np.uint32)
+    accu[:] = KEY_NONE_BITS
+    n_rows = rows.shape[0]
+    for i in range(n_rows):
+        _flush(i, flush_ptr, flush_col, flush_bin, reset_ptr, reset_col, accu, accrow, keysu,
+               win, stride, track)
         row = depth[rows[i]]
         for u in range(width):
             buf[u] = _pixel_key_sq(np.float32(row[u]), rays[i, u, 0], rays[i, u, 1],
                                    rays[i, u, 2], lo_rel, hi_rel, rmin2, rmax2, float_input)
-        n_pending = _reduce_row(depth, rows, i, buf, width, inv_scale, tol, min_n, track,
-                                first_bin, n_row_bins, gather, extra_ptr, extra_bin, extra_px,
-                                keys, win, pending, n_pending)
+        if min_n > 0:
+            _drop_unsupported(depth, rows[i], buf, inv_scale, tol, min_n)
+        _accumulate(i, bufu, accu, accrow, width, track)
+    _flush(n_rows, flush_ptr, flush_col, flush_bin, reset_ptr, reset_col, accu, accrow, keysu,
+           win, stride, track)
 
 
 @njit(fastmath=_FM, inline="always", nogil=True)

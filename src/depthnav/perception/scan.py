@@ -193,11 +193,10 @@ class ScanTables:
         ``ray_a[:, u] + ray_b[:, i]``, shapes (3, W) and (3, R), float32 (C-contiguous rows).
     rays : ndarray or None
         Exact, distorted camera: per-pixel rays, shape (R, W, 3), float32.
-    first_bin, n_row_bins, gather, extra_ptr, extra_bin, extra_px : ndarray or None
-        Exact: the pixel -> bin incidence of ``b0``/``b1`` turned bin-centric for the kernel:
-        row ``i`` covers bins ``first_bin[i] .. + n_row_bins[i] - 1``; ``gather[i, k]`` is a
-        pixel of bin ``first_bin[i] + k`` (``W``: none); further pixels of a bin are the CSR
-        list ``extra_ptr`` (per row) / ``extra_bin`` / ``extra_px``.
+    flush_ptr, flush_col, flush_bin, reset_ptr, reset_col : ndarray or None
+        Exact: where each column's bin span changes from one band row to the next (CSR per
+        row, see :func:`_flush_tables`): the kernel's running per-column minima are handed
+        to the bins there.
     height_lo_m, height_hi_m : float
         Exact: a pixel is an obstacle when its height lies in (lo, hi).
     zlo, zhi, rowf : ndarray or None
@@ -217,12 +216,11 @@ class ScanTables:
     ray_a: np.ndarray | None = None
     ray_b: np.ndarray | None = None
     rays: np.ndarray | None = None
-    first_bin: np.ndarray | None = None
-    n_row_bins: np.ndarray | None = None
-    gather: np.ndarray | None = None
-    extra_ptr: np.ndarray | None = None
-    extra_bin: np.ndarray | None = None
-    extra_px: np.ndarray | None = None
+    flush_ptr: np.ndarray | None = None
+    flush_col: np.ndarray | None = None
+    flush_bin: np.ndarray | None = None
+    reset_ptr: np.ndarray | None = None
+    reset_col: np.ndarray | None = None
     height_lo_m: float = 0.0
     height_hi_m: float = np.inf
     zlo: np.ndarray | None = None
@@ -245,20 +243,24 @@ class ScanTables:
         used = self.b0 <= self.b1
         if n < 1 or (used & ((self.b0 < 0) | (self.b1 >= n))).any():
             raise ConfigError(f"scan tables: a pixel's bin span leaves [0, {n}) (internal error)")
-        if self.gather is not None:
+        if self.flush_ptr is not None:
             width = self.b0.shape[-1]
-            assert self.first_bin is not None and self.n_row_bins is not None
-            assert self.extra_ptr is not None and self.extra_bin is not None
-            assert self.extra_px is not None
-            last = self.first_bin + self.n_row_bins
-            if ((self.n_row_bins > 0) & ((self.first_bin < 0) | (last > n))).any() \
-                    or (self.n_row_bins > self.gather.shape[1]).any() \
-                    or (self.gather.size and int(self.gather.max()) > width) \
-                    or (self.extra_bin.size and not (0 <= int(self.extra_bin.min())
-                                                      and int(self.extra_bin.max()) < n)) \
-                    or (self.extra_px.size and int(self.extra_px.max()) >= width) \
-                    or int(self.extra_ptr[-1]) != self.extra_bin.size:
-                raise ConfigError("scan tables: a gather index is out of bounds (internal error)")
+            assert self.flush_col is not None and self.flush_bin is not None
+            assert self.reset_ptr is not None and self.reset_col is not None
+
+            def csr_ok(ptr: np.ndarray, size: int) -> bool:
+                return (ptr.shape[0] == self.b0.shape[0] + 2 and int(ptr[0]) == 0
+                        and not (np.diff(ptr) < 0).any() and int(ptr[-1]) == size)
+
+            def within(a: np.ndarray, hi: int) -> bool:
+                return not a.size or (0 <= int(a.min()) and int(a.max()) < hi)
+
+            if not (csr_ok(self.flush_ptr, self.flush_col.size)
+                    and self.flush_bin.size == self.flush_col.size
+                    and csr_ok(self.reset_ptr, self.reset_col.size)
+                    and within(self.flush_col, width) and within(self.reset_col, width)
+                    and within(self.flush_bin, n)):
+                raise ConfigError("scan tables: a flush index is out of bounds (internal error)")
 
     def band_rays(self) -> np.ndarray:
         """Exact projection: floor-frame ray per metre of every band pixel, (R, W, 3) float32."""
@@ -339,40 +341,38 @@ def _footprint_bins(th_lo, th_hi, th_c, angle_min, inc, n):
     return b0.astype(np.int32), b1.astype(np.int32)
 
 
-def _gather_tables(b0: np.ndarray, b1: np.ndarray, width: int) -> dict[str, np.ndarray]:
-    """Turn the per-pixel bin spans (R, W) into the kernel's bin-centric gather lists."""
-    n_rows = b0.shape[0]
-    span = np.maximum(b1 - b0 + 1, 0).astype(np.int64)  # 0 for unused pixels
-    flat_span = span.ravel()
-    total = int(flat_span.sum())
-    pix = np.repeat(np.arange(b0.size, dtype=np.int64), flat_span)
-    start = np.repeat(np.cumsum(flat_span) - flat_span, flat_span)
-    bins = b0.ravel().astype(np.int64)[pix] + (np.arange(total, dtype=np.int64) - start)
-    row, col = pix // width, pix % width
-    order = np.lexsort((col, bins, row))
-    row, col, bins = row[order], col[order], bins[order]
-    first = np.ones(total, bool)
-    first[1:] = (row[1:] != row[:-1]) | (bins[1:] != bins[:-1])
-    first_bin = np.full(n_rows, np.iinfo(np.int32).max, np.int64)
-    last_bin = np.full(n_rows, -1, np.int64)
-    np.minimum.at(first_bin, row, bins)
-    np.maximum.at(last_bin, row, bins)
-    has = last_bin >= 0
-    first_bin = np.where(has, first_bin, 0).astype(np.int32)
-    n_row_bins = np.where(has, last_bin - first_bin + 1, 0).astype(np.int32)
-    px_dtype = np.int16 if width < 32767 else np.int32
-    gather = np.full((n_rows, max(int(n_row_bins.max(initial=0)), 1)), width, px_dtype)
-    gather[row[first], bins[first] - first_bin[row[first]]] = col[first]
-    extra = ~first
-    extra_ptr = np.zeros(n_rows + 1, np.int64)
-    np.add.at(extra_ptr, row[extra] + 1, 1)
+def _flush_tables(b0: np.ndarray, b1: np.ndarray) -> dict[str, np.ndarray]:
+    """The kernel's flush lists from the per-pixel bin spans (R, W).
+
+    A column's pixels keep the same bin span over runs of rows (the bearing of a column
+    drifts slowly with the row); the kernel keeps a running minimum per column and hands it
+    to the bins only where the span changes.  Before band row ``i`` (0..R; row ``R`` is the
+    end): the pairs ``flush_ptr[i] <= f < flush_ptr[i + 1]`` hand column ``flush_col[f]``'s
+    minimum to bin ``flush_bin[f]`` (one pair per bin of the finished span), then the
+    columns ``reset_col[reset_ptr[i] .. reset_ptr[i + 1]]`` restart.
+    """
+    n_rows, width = b0.shape
+    change = np.zeros((n_rows + 1, width), bool)
+    change[1:n_rows] = (b0[1:] != b0[:-1]) | (b1[1:] != b1[:-1])
+    change[n_rows] = True
+    row, col = np.nonzero(change)
+    keep = row > 0
+    row, col = row[keep], col[keep]
+    prev_b0 = b0[row - 1, col].astype(np.int64)
+    span = np.maximum(b1[row - 1, col].astype(np.int64) - prev_b0 + 1, 0)
+    pair_row = np.repeat(row, span)
+    pair_col = np.repeat(col, span)
+    starts = np.cumsum(span) - span
+    pair_bin = np.repeat(prev_b0, span) + (np.arange(int(span.sum())) - np.repeat(starts, span))
+    resets = row < n_rows  # the end needs no restart
     return {
-        "first_bin": first_bin,
-        "n_row_bins": n_row_bins,
-        "gather": gather,
-        "extra_ptr": np.cumsum(extra_ptr),
-        "extra_bin": bins[extra].astype(np.int32),
-        "extra_px": col[extra].astype(px_dtype),
+        "flush_ptr": np.concatenate(([0], np.cumsum(np.bincount(pair_row,
+                                                                minlength=n_rows + 1)))),
+        "flush_col": pair_col.astype(np.int32),
+        "flush_bin": pair_bin.astype(np.int32),
+        "reset_ptr": np.concatenate(([0], np.cumsum(np.bincount(row[resets],
+                                                                minlength=n_rows + 1)))),
+        "reset_col": col[resets].astype(np.int32),
     }
 
 
@@ -408,7 +408,7 @@ def build_tables(camera: CameraModel, config: ScanConfig, mount: SensorMount) ->
         b1 = np.where(forward, b1, 0).astype(np.int32)
         common = dict(rows=rows, b0=b0, b1=b1, bearing=bearing, angle_min=amin,
                       angle_increment=inc, n_bins=n, height_lo_m=float(lo_h),
-                      height_hi_m=float(hi_h), **_gather_tables(b0, b1, w))
+                      height_hi_m=float(hi_h), **_flush_tables(b0, b1))
         if camera.distortion is None:
             xn = (np.arange(w, dtype=np.float64) - camera.cx) / camera.fx
             yn = (rv - camera.cy) / camera.fy
@@ -592,16 +592,19 @@ class DepthToScan:
             rmin2 = np.float32((self.config.range_min_m / s) ** 2)
             rmax2 = np.float32((self.config.range_max_m / s) ** 2)
             float_input = depth.dtype.kind == "f"
-            g = (t.first_bin, t.n_row_bins, t.gather, t.extra_ptr, t.extra_bin, t.extra_px)
+            g = (t.flush_ptr, t.flush_col, t.flush_bin, t.reset_ptr, t.reset_col)
+            acc = np.empty(self.camera.width, np.float32)
+            accrow = np.zeros(self.camera.width, np.int32)
             if t.rays is None:
                 a, b = t.ray_a, t.ray_b
                 assert a is not None and b is not None
                 K.exact_separable(depth, t.rows, inv_scale, lo, hi, a[0], a[1], a[2],
-                                  b[0], b[1], b[2], *g, rmin2, rmax2, keys, buf,
+                                  b[0], b[1], b[2], *g, rmin2, rmax2, keys, buf, acc, accrow,
                                   track, min_n, tol, float_input)
             else:
                 K.exact_rays(depth, t.rows, inv_scale, lo, hi, t.rays, *g,
-                             rmin2, rmax2, keys, buf, track, min_n, tol, float_input)
+                             rmin2, rmax2, keys, buf, acc, accrow, track, min_n, tol,
+                             float_input)
             wkeys = keys.copy() if win is not None else keys
             fin = keys < K.KEY_CLOSE
             keys[fin] = np.sqrt(keys[fin]) * np.float32(inv_scale)
