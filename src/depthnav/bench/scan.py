@@ -177,9 +177,9 @@ def run(args: argparse.Namespace) -> int:
     print("times: thread CPU time per frame, one core")
     print(f"{'case':52s} {'median ms':>9s} {'p10 ms':>8s} {'p90 ms':>8s} {'frames/s':>9s}")
     for name, t in cases:
-        med = float(np.median(t))
-        print(f"{name:52s} {med:9.3f} {np.percentile(t, 10):8.3f} {np.percentile(t, 90):8.3f} "
-              f"{1e3 / med:9.0f}")
+        m = float(np.median(t))
+        print(f"{name:52s} {m:9.3f} {np.percentile(t, 10):8.3f} {np.percentile(t, 90):8.3f} "
+              f"{1e3 / m:9.0f}")
     med = {name: float(np.median(t)) for name, t in cases}
     ratio = med[cases[1][0]] / med[cases[0][0]]
     print(f"speed-up of (a) over the NumPy reference: {ratio:.1f}x")
