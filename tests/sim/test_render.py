@@ -12,6 +12,7 @@ from depthnav.geometry.mount import SensorMount
 from depthnav.geometry.rays import floor_depth_m, ray_angle_rad
 from depthnav.perception.scan import DepthToScan, ScanConfig
 from depthnav.sim import DepthCamera, DepthCameraConfig, DepthNoise, Laser, cast_rays, parse_scene
+from depthnav.sim._reference import cast_rays_reference
 from depthnav.sim.raycast import FLOOR, HOLE
 
 KINECT = CameraModel.kinect_v1()
@@ -208,56 +209,6 @@ def test_float32_and_uint16_frames_agree():
     assert np.abs(f32[ok] * 1000 - u16[ok]).max() <= 0.5 + 1e-3
 
 
-def _reference_render(scene, origin, dirs):
-    """Plain NumPy ray cast (slab test for boxes, quadratic for cylinders, floor + holes)."""
-    from depthnav.sim import Box
-
-    o = np.asarray(origin, dtype=np.float64)
-    d = dirs.reshape(-1, 3)
-    n = d.shape[0]
-    best = np.full(n, np.inf)
-    part = np.full(n, -1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        tf = np.where(d[:, 2] < 0, -o[2] / d[:, 2], np.inf)
-    px, py = o[0] + tf * d[:, 0], o[1] + tf * d[:, 1]
-    in_hole = np.zeros(n, bool)
-    for h in scene.holes:
-        in_hole |= h.contains(px, py) & np.isfinite(tf)
-    floor = np.isfinite(tf) & ~in_hole
-    best[floor], part[floor] = tf[floor], FLOOR
-    for i, p in enumerate(scene.primitives):
-        if isinstance(p, Box):
-            c, s = math.cos(p.yaw_rad), math.sin(p.yaw_rad)
-            lo = np.array([c * (o[0] - p.cx) + s * (o[1] - p.cy),
-                           -s * (o[0] - p.cx) + c * (o[1] - p.cy), o[2]])
-            ld = np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], d[:, 2]], 1)
-            lo_b = np.array([-p.sx / 2, -p.sy / 2, p.z_min])
-            hi_b = np.array([p.sx / 2, p.sy / 2, p.z_max])
-            with np.errstate(divide="ignore", invalid="ignore"):
-                t1 = (lo_b - lo) / ld
-                t2 = (hi_b - lo) / ld
-            tmin = np.nanmax(np.minimum(t1, t2), axis=1)
-            tmax = np.nanmin(np.maximum(t1, t2), axis=1)
-            t = np.where((tmax >= tmin) & (tmin > 0), tmin, np.inf)
-        else:
-            qx, qy = o[0] - p.cx, o[1] - p.cy
-            a = d[:, 0] ** 2 + d[:, 1] ** 2
-            b = qx * d[:, 0] + qy * d[:, 1]
-            cc = qx * qx + qy * qy - p.radius**2
-            disc = b * b - a * cc
-            with np.errstate(invalid="ignore", divide="ignore"):
-                ts = (-b - np.sqrt(disc)) / a
-            z = o[2] + ts * d[:, 2]
-            t = np.where((disc >= 0) & (ts > 0) & (z >= p.z_min) & (z <= p.z_max), ts, np.inf)
-            with np.errstate(invalid="ignore", divide="ignore"):
-                tc = np.where(d[:, 2] < 0, (p.z_max - o[2]) / d[:, 2], np.inf)
-            inside = (qx + tc * d[:, 0]) ** 2 + (qy + tc * d[:, 1]) ** 2 <= p.radius**2
-            t = np.where(inside & (tc > 0) & (tc < t), tc, t)
-        closer = t < best
-        best[closer], part[closer] = t[closer], i
-    return best.reshape(dirs.shape[:-1]), part.reshape(dirs.shape[:-1])
-
-
 @pytest.mark.parametrize("scene_name, pose", [
     ("table_room", (0.1, 0.0, 0.0)), ("table_room", (3.0, 1.0, -2.5)),
     ("hospital", (8.0, 1.1, 1.4)), ("two_rooms_door", (1.0, 2.0, 0.1))])
@@ -271,7 +222,7 @@ def test_kernel_matches_a_numpy_reference(scene_name, pose):
     r = _independent_floor_rays(SMALL, 1.25, math.radians(30.0), math.radians(2.0))
     world = np.stack([c * r[..., 0] - s * r[..., 1], s * r[..., 0] + c * r[..., 1], r[..., 2]],
                      axis=-1)
-    t_ref, part_ref = _reference_render(scene, (pose[0], pose[1], 1.25), world)
+    t_ref, part_ref = cast_rays_reference(scene, (pose[0], pose[1], 1.25), world)
     assert np.allclose(hits.t, t_ref, rtol=1e-9, atol=1e-9)
     same = hits.part == part_ref
     # parts may differ only where two surfaces meet at the same depth (shared faces, edges)

@@ -64,6 +64,27 @@ def measure(scene_name: str = "table_room", n: int = 100, seed: int = 0) -> dict
         laser.scan(x0 + 0.25, y0, 0.25, float(yaw), rng=rng)
         ts.append(time.perf_counter() - t)
     res["laser scan (667 beams)"] = _stats(ts)
+    # the same camera rays cast by the compiled kernel and by the plain-NumPy peer
+    from depthnav.geometry.rays import floor_rays
+    from depthnav.sim._reference import cast_rays_reference
+    from depthnav.sim.raycast import render_hits
+
+    model = cam.config.camera
+    rays = floor_rays(model, mount)
+    poses = yaws[:: max(1, n // 3)][:3]  # the peer takes ~1-2 s a frame
+    ts, tp = [], []
+    for yaw in poses:
+        c, s = math.cos(float(yaw)), math.sin(float(yaw))
+        world = np.stack([c * rays[..., 0] - s * rays[..., 1],
+                          s * rays[..., 0] + c * rays[..., 1], rays[..., 2]], axis=-1)
+        t = time.perf_counter()
+        render_hits(scene, model, mount, x0, y0, float(yaw))
+        ts.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        cast_rays_reference(scene, (x0, y0, mount.height_m), world)
+        tp.append(time.perf_counter() - t)
+    res["ray cast of the frame (depthnav kernel)"] = _stats(ts)
+    res["peer: plain-NumPy ray cast, same rays"] = _stats(tp)
     sim = RobotSim(spec, scene, seed=seed)
     ts = []
     for i in range(max(n, 100) * 10):
@@ -87,5 +108,10 @@ def run(args: argparse.Namespace) -> int:
     for k, v in res.items():
         if isinstance(v, tuple):
             print(f"{k:45s} {v[0]:10.3f} {v[1]:8.3f}")
+    ours = res["ray cast of the frame (depthnav kernel)"]
+    peer = res["peer: plain-NumPy ray cast, same rays"]
+    assert isinstance(ours, tuple) and isinstance(peer, tuple)
+    print(f"ray cast: depthnav / NumPy peer = {ours[0] / peer[0]:.3f} "
+          f"({peer[0] / ours[0]:.0f}x faster; same run)")
     print("targets: depth frame <= 30 ms median, laser scan <= 2 ms median (one core)")
     return 0
