@@ -149,15 +149,27 @@ def run(args: argparse.Namespace) -> int:
           f"{os.cpu_count()} CPUs; python {platform.python_version()}, numpy "
           f"{np.__version__}, numba {numba.__version__}")
     print(f"{'case':58s} {'median ms':>10s} {'p10 ms':>8s}")
+    from depthnav.nav.config import load_preset
+
+    preset = load_preset("remedi")
+    period_ms = 1e3 / preset.move_base.controller_frequency_hz
+    update_ms = 1e3 / preset.local_costmap.update_frequency_hz
+    dwa_med = []
     for by_time in (False, True):
         ts, k = time_dwa(args.cycles, by_time)
         med, p10 = _stats(ts)
+        dwa_med.append(med)
         label = ("DWA cycle, thesis 3 x 20, 1.7 s, 0.025 " + ("s (68 steps)" if by_time
                                                             else "m (ROS)") + f", {k} rollouts")
         print(f"{label:58s} {med:10.3f} {p10:8.3f}")
     ts = _time_local_costmap(args.updates, args.seed)
     med, p10 = _stats(ts)
     print(f"{'local costmap update, 6 x 6 m, laser + depth scan':58s} {med:10.3f} {p10:8.3f}")
+    print(f"share of the limit (the period the robot allows, ReMeDi preset): DWA cycle "
+          f"{dwa_med[0] / period_ms:.3f} / {dwa_med[1] / period_ms:.3f} of the "
+          f"{period_ms:.0f} ms controller period "
+          f"({preset.move_base.controller_frequency_hz:g} Hz); "
+          f"costmap update {med / update_ms:.3f} of its {update_ms:.0f} ms period")
     spec = EXPERIMENTS["table"]
     rtf, walls, sims, loop_rtf = [], [], [], []
     for i in range(args.runs):
