@@ -84,22 +84,29 @@ def _drop_unsupported(depth, v, buf, inv_scale, tol, min_n):
             buf[u] = KEY_NONE
 
 
+#: a flush pair packs (column << PAIR_SHIFT) | bin into one uint32 (one load, not two)
+PAIR_SHIFT = 17
+PAIR_BIN_MASK = (1 << PAIR_SHIFT) - 1
+
+
 @njit(fastmath=_FM, inline="always", nogil=True)
-def _flush(i, flush_ptr, flush_col, flush_bin, reset_ptr, reset_col, acc, accrow, keys, win,
-           stride, track):
+def _flush(i, flush_ptr, flush_pair, reset_ptr, reset_col, acc, accrow, keys, win, stride,
+           track):
     """Fold the column minima whose bin set ends before band row ``i`` into their bins.
 
     ``acc[u]`` holds the smallest key of column ``u`` since the column's bins last changed
     (``accrow[u]``: the band row of that key, when ``track``).  Row ``i``'s pairs
-    ``flush_ptr[i] .. flush_ptr[i + 1]`` hand ``acc[flush_col[f]]`` to bin ``flush_bin[f]``
-    (one pair per bin of the finished span); then the columns ``reset_col[reset_ptr[i] ..
-    reset_ptr[i + 1]]`` start afresh.  Branch-free (selects): the comparisons are data
-    dependent and would mispredict.  Keys are compared as unsigned integers.
+    ``flush_ptr[i] .. flush_ptr[i + 1]`` hand ``acc[u]`` to bin ``b`` (``flush_pair =
+    u << PAIR_SHIFT | b``; one pair per bin of the finished span); then the columns
+    ``reset_col[reset_ptr[i] .. reset_ptr[i + 1]]`` start afresh.  Branch-free (selects):
+    the comparisons are data dependent and would mispredict.  Keys are compared as unsigned
+    integers.
     """
     if track:
         for f in range(flush_ptr[i], flush_ptr[i + 1]):
-            u = flush_col[f]
-            b = flush_bin[f]
+            pk = flush_pair[f]
+            u = pk >> PAIR_SHIFT
+            b = pk & PAIR_BIN_MASK
             v = acc[u]
             cur = keys[b]
             lt = v < cur
@@ -107,8 +114,9 @@ def _flush(i, flush_ptr, flush_col, flush_bin, reset_ptr, reset_col, acc, accrow
             win[b] = accrow[u] * stride + u if lt else win[b]
     else:
         for f in range(flush_ptr[i], flush_ptr[i + 1]):
-            b = flush_bin[f]
-            keys[b] = min(keys[b], acc[flush_col[f]])
+            pk = flush_pair[f]
+            b = pk & PAIR_BIN_MASK
+            keys[b] = min(keys[b], acc[pk >> PAIR_SHIFT])
     for r in range(reset_ptr[i], reset_ptr[i + 1]):
         acc[reset_col[r]] = KEY_NONE_BITS
 
@@ -130,7 +138,7 @@ def _accumulate(i, buf, acc, accrow, width, track):
 
 @njit(cache=True, fastmath=_FM, nogil=True, boundscheck=False)
 def exact_separable(depth, rows, inv_scale, lo_rel, hi_rel, ax, ay, az, bx, by, bz,
-                    flush_ptr, flush_col, flush_bin, reset_ptr, reset_col,
+                    flush_ptr, flush_pair, reset_ptr, reset_col,
                     rmin2, rmax2, keys, buf, acc, accrow, win, min_n, tol, float_input):
     """Exact projection, undistorted camera; finite keys are squared ranges in raw units.
 
@@ -156,8 +164,8 @@ def exact_separable(depth, rows, inv_scale, lo_rel, hi_rel, ax, ay, az, bx, by, 
     accu[:] = KEY_NONE_BITS
     n_rows = rows.shape[0]
     for i in range(n_rows):
-        _flush(i, flush_ptr, flush_col, flush_bin, reset_ptr, reset_col, accu, accrow, keysu,
-               win, stride, track)
+        _flush(i, flush_ptr, flush_pair, reset_ptr, reset_col, accu, accrow, keysu, win,
+               stride, track)
         row = depth[rows[i]]
         cx, cy, cz = bx[i], by[i], bz[i]
         for u in range(width):
@@ -166,13 +174,13 @@ def exact_separable(depth, rows, inv_scale, lo_rel, hi_rel, ax, ay, az, bx, by, 
         if min_n > 0:
             _drop_unsupported(depth, rows[i], buf, inv_scale, tol, min_n)
         _accumulate(i, bufu, accu, accrow, width, track)
-    _flush(n_rows, flush_ptr, flush_col, flush_bin, reset_ptr, reset_col, accu, accrow, keysu,
-           win, stride, track)
+    _flush(n_rows, flush_ptr, flush_pair, reset_ptr, reset_col, accu, accrow, keysu, win,
+           stride, track)
 
 
 @njit(cache=True, fastmath=_FM, nogil=True, boundscheck=False)
 def exact_rays(depth, rows, inv_scale, lo_rel, hi_rel, rays,
-               flush_ptr, flush_col, flush_bin, reset_ptr, reset_col,
+               flush_ptr, flush_pair, reset_ptr, reset_col,
                rmin2, rmax2, keys, buf, acc, accrow, win, min_n, tol, float_input):
     """Exact projection with a per-pixel ray table ``rays[i, u, :]`` (distorted cameras);
     arguments as :func:`exact_separable`."""
@@ -185,8 +193,8 @@ def exact_rays(depth, rows, inv_scale, lo_rel, hi_rel, rays,
     accu[:] = KEY_NONE_BITS
     n_rows = rows.shape[0]
     for i in range(n_rows):
-        _flush(i, flush_ptr, flush_col, flush_bin, reset_ptr, reset_col, accu, accrow, keysu,
-               win, stride, track)
+        _flush(i, flush_ptr, flush_pair, reset_ptr, reset_col, accu, accrow, keysu, win,
+               stride, track)
         row = depth[rows[i]]
         for u in range(width):
             buf[u] = _pixel_key_sq(np.float32(row[u]), rays[i, u, 0], rays[i, u, 1],
@@ -194,8 +202,8 @@ def exact_rays(depth, rows, inv_scale, lo_rel, hi_rel, rays,
         if min_n > 0:
             _drop_unsupported(depth, rows[i], buf, inv_scale, tol, min_n)
         _accumulate(i, bufu, accu, accrow, width, track)
-    _flush(n_rows, flush_ptr, flush_col, flush_bin, reset_ptr, reset_col, accu, accrow, keysu,
-           win, stride, track)
+    _flush(n_rows, flush_ptr, flush_pair, reset_ptr, reset_col, accu, accrow, keysu, win,
+           stride, track)
 
 
 @njit(fastmath=_FM, inline="always", nogil=True)

@@ -193,7 +193,7 @@ class ScanTables:
         ``ray_a[:, u] + ray_b[:, i]``, shapes (3, W) and (3, R), float32 (C-contiguous rows).
     rays : ndarray or None
         Exact, distorted camera: per-pixel rays, shape (R, W, 3), float32.
-    flush_ptr, flush_col, flush_bin, reset_ptr, reset_col : ndarray or None
+    flush_ptr, flush_pair, reset_ptr, reset_col : ndarray or None
         Exact: where each column's bin span changes from one band row to the next (CSR per
         row, see :func:`_flush_tables`): the kernel's running per-column minima are handed
         to the bins there.
@@ -217,8 +217,7 @@ class ScanTables:
     ray_b: np.ndarray | None = None
     rays: np.ndarray | None = None
     flush_ptr: np.ndarray | None = None
-    flush_col: np.ndarray | None = None
-    flush_bin: np.ndarray | None = None
+    flush_pair: np.ndarray | None = None
     reset_ptr: np.ndarray | None = None
     reset_col: np.ndarray | None = None
     height_lo_m: float = 0.0
@@ -245,8 +244,12 @@ class ScanTables:
             raise ConfigError(f"scan tables: a pixel's bin span leaves [0, {n}) (internal error)")
         if self.flush_ptr is not None:
             width = self.b0.shape[-1]
-            assert self.flush_col is not None and self.flush_bin is not None
+            assert self.flush_pair is not None
             assert self.reset_ptr is not None and self.reset_col is not None
+            from depthnav.perception._scan_kernels import PAIR_SHIFT  # numba: kernel layout
+
+            pair_col = self.flush_pair >> np.uint32(PAIR_SHIFT)
+            pair_bin = self.flush_pair & np.uint32((1 << PAIR_SHIFT) - 1)
 
             def csr_ok(ptr: np.ndarray, size: int) -> bool:
                 return (ptr.shape[0] == self.b0.shape[0] + 2 and int(ptr[0]) == 0
@@ -255,11 +258,10 @@ class ScanTables:
             def within(a: np.ndarray, hi: int) -> bool:
                 return not a.size or (0 <= int(a.min()) and int(a.max()) < hi)
 
-            if not (csr_ok(self.flush_ptr, self.flush_col.size)
-                    and self.flush_bin.size == self.flush_col.size
+            if not (csr_ok(self.flush_ptr, self.flush_pair.size)
                     and csr_ok(self.reset_ptr, self.reset_col.size)
-                    and within(self.flush_col, width) and within(self.reset_col, width)
-                    and within(self.flush_bin, n)):
+                    and within(pair_col, width) and within(self.reset_col, width)
+                    and within(pair_bin, n)):
                 raise ConfigError("scan tables: a flush index is out of bounds (internal error)")
 
     def band_rays(self) -> np.ndarray:
@@ -347,11 +349,16 @@ def _flush_tables(b0: np.ndarray, b1: np.ndarray) -> dict[str, np.ndarray]:
     A column's pixels keep the same bin span over runs of rows (the bearing of a column
     drifts slowly with the row); the kernel keeps a running minimum per column and hands it
     to the bins only where the span changes.  Before band row ``i`` (0..R; row ``R`` is the
-    end): the pairs ``flush_ptr[i] <= f < flush_ptr[i + 1]`` hand column ``flush_col[f]``'s
-    minimum to bin ``flush_bin[f]`` (one pair per bin of the finished span), then the
-    columns ``reset_col[reset_ptr[i] .. reset_ptr[i + 1]]`` restart.
+    end): the pairs ``flush_ptr[i] <= f < flush_ptr[i + 1]`` hand column ``u``'s minimum to
+    bin ``b``, packed as ``flush_pair[f] = u << PAIR_SHIFT | b`` (one pair per bin of the
+    finished span), then the columns ``reset_col[reset_ptr[i] .. reset_ptr[i + 1]]`` restart.
     """
+    from depthnav.perception._scan_kernels import PAIR_SHIFT  # numba: the kernels' layout
+
     n_rows, width = b0.shape
+    if width >= 1 << (32 - PAIR_SHIFT) or MAX_BINS > 1 << PAIR_SHIFT:
+        raise ConfigError(f"exact projection: images up to {(1 << (32 - PAIR_SHIFT)) - 1} "
+                          f"pixels wide, got {width}")
     change = np.zeros((n_rows + 1, width), bool)
     change[1:n_rows] = (b0[1:] != b0[:-1]) | (b1[1:] != b1[:-1])
     change[n_rows] = True
@@ -368,8 +375,8 @@ def _flush_tables(b0: np.ndarray, b1: np.ndarray) -> dict[str, np.ndarray]:
     return {
         "flush_ptr": np.concatenate(([0], np.cumsum(np.bincount(pair_row,
                                                                 minlength=n_rows + 1)))),
-        "flush_col": pair_col.astype(np.int32),
-        "flush_bin": pair_bin.astype(np.int32),
+        "flush_pair": (pair_col.astype(np.uint32) << np.uint32(PAIR_SHIFT))
+        | pair_bin.astype(np.uint32),
         "reset_ptr": np.concatenate(([0], np.cumsum(np.bincount(row[resets],
                                                                 minlength=n_rows + 1)))),
         "reset_col": col[resets].astype(np.int32),
@@ -592,7 +599,7 @@ class DepthToScan:
             rmin2 = np.float32((self.config.range_min_m / s) ** 2)
             rmax2 = np.float32((self.config.range_max_m / s) ** 2)
             float_input = depth.dtype.kind == "f"
-            g = (t.flush_ptr, t.flush_col, t.flush_bin, t.reset_ptr, t.reset_col)
+            g = (t.flush_ptr, t.flush_pair, t.reset_ptr, t.reset_col)
             acc = np.empty(self.camera.width, np.float32)
             accrow = np.zeros(self.camera.width, np.int32)
             if t.rays is None:
