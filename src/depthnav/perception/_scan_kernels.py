@@ -47,16 +47,36 @@ def _pixel_key_sq(z, rx, ry, rz, lo_rel, hi_rel, rmin2, rmax2, float_input):
 
 
 @njit(fastmath=_FM, inline="always", nogil=True)
+def _supports(zn, z, dz):
+    """1 when neighbour depth ``zn`` supports depth ``z`` (finite, positive, within dz)."""
+    return (zn > 0.0) & (zn < np.inf) & (abs(zn - z) <= dz)
+
+
+@njit(fastmath=_FM, inline="always", nogil=True)
 def _supported(depth, v, u, inv_scale, tol, min_n):
     """Whether pixel (v, u) has >= ``min_n`` of its 8 neighbours at its depth (+- tol * z).
 
     A "too close" pixel (-Inf) is supported by -Inf neighbours; NaN, 0 and +Inf never
-    support anything.
+    support anything.  An interior pixel with a finite depth takes a straight-line,
+    branch-free count (the common case); the image border and -Inf take the loop.
     """
     h, w = depth.shape
     z = np.float32(depth[v, u]) * inv_scale
     close = z == -np.inf
     dz = tol * z
+    if not close and 0 < v < h - 1 and 0 < u < w - 1:
+        up = depth[v - 1]
+        mid = depth[v]
+        dn = depth[v + 1]
+        n = (np.int64(_supports(np.float32(up[u - 1]) * inv_scale, z, dz))
+             + np.int64(_supports(np.float32(up[u]) * inv_scale, z, dz))
+             + np.int64(_supports(np.float32(up[u + 1]) * inv_scale, z, dz))
+             + np.int64(_supports(np.float32(mid[u - 1]) * inv_scale, z, dz))
+             + np.int64(_supports(np.float32(mid[u + 1]) * inv_scale, z, dz))
+             + np.int64(_supports(np.float32(dn[u - 1]) * inv_scale, z, dz))
+             + np.int64(_supports(np.float32(dn[u]) * inv_scale, z, dz))
+             + np.int64(_supports(np.float32(dn[u + 1]) * inv_scale, z, dz)))
+        return n >= min_n
     n = 0
     for dv in range(-1, 2):
         vv = v + dv
