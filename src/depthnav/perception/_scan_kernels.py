@@ -110,15 +110,14 @@ PAIR_BIN_MASK = (1 << PAIR_SHIFT) - 1
 
 
 @njit(fastmath=_FM, inline="always", nogil=True)
-def _flush(i, flush_ptr, flush_pair, reset_ptr, reset_col, acc, accrow, keys, win, stride,
-           track):
+def _flush(i, flush_ptr, flush_pair, acc, accrow, keys, win, stride, track):
     """Fold the column minima whose bin set ends before band row ``i`` into their bins.
 
     ``acc[u]`` holds the smallest key of column ``u`` since the column's bins last changed
     (``accrow[u]``: the band row of that key, when ``track``).  Row ``i``'s pairs
     ``flush_ptr[i] .. flush_ptr[i + 1]`` hand ``acc[u]`` to bin ``b`` (``flush_pair =
-    u << PAIR_SHIFT | b``; one pair per bin of the finished span); then the columns
-    ``reset_col[reset_ptr[i] .. reset_ptr[i + 1]]`` start afresh.  Branch-free (selects):
+    u << PAIR_SHIFT | b``; one pair per bin of the finished span); those columns then start
+    again from row ``i`` (:func:`_restart`).  Branch-free (selects):
     the comparisons are data dependent and would mispredict.  Keys are compared as unsigned
     integers.
     """
@@ -137,8 +136,18 @@ def _flush(i, flush_ptr, flush_pair, reset_ptr, reset_col, acc, accrow, keys, wi
             pk = flush_pair[f]
             b = pk & PAIR_BIN_MASK
             keys[b] = min(keys[b], acc[pk >> PAIR_SHIFT])
+
+
+@njit(fastmath=_FM, inline="always", nogil=True)
+def _restart(i, reset_ptr, reset_col, buf, acc, accrow, track):
+    """The columns whose bin span changes at band row ``i`` start again from this row's key
+    (after :func:`_accumulate`: scalar stores long before the next row's vector loads of
+    ``acc``, so that no store has to be forwarded into a vector load)."""
     for r in range(reset_ptr[i], reset_ptr[i + 1]):
-        acc[reset_col[r]] = KEY_NONE_BITS
+        u = reset_col[r]
+        acc[u] = buf[u]
+        if track:
+            accrow[u] = i
 
 
 @njit(fastmath=_FM, inline="always", nogil=True)
@@ -184,8 +193,7 @@ def exact_separable(depth, rows, inv_scale, lo_rel, hi_rel, ax, ay, az, bx, by, 
     accu[:] = KEY_NONE_BITS
     n_rows = rows.shape[0]
     for i in range(n_rows):
-        _flush(i, flush_ptr, flush_pair, reset_ptr, reset_col, accu, accrow, keysu, win,
-               stride, track)
+        _flush(i, flush_ptr, flush_pair, accu, accrow, keysu, win, stride, track)
         row = depth[rows[i]]
         cx, cy, cz = bx[i], by[i], bz[i]
         for u in range(width):
@@ -194,8 +202,8 @@ def exact_separable(depth, rows, inv_scale, lo_rel, hi_rel, ax, ay, az, bx, by, 
         if min_n > 0:
             _drop_unsupported(depth, rows[i], buf, inv_scale, tol, min_n)
         _accumulate(i, bufu, accu, accrow, width, track)
-    _flush(n_rows, flush_ptr, flush_pair, reset_ptr, reset_col, accu, accrow, keysu, win,
-           stride, track)
+        _restart(i, reset_ptr, reset_col, bufu, accu, accrow, track)
+    _flush(n_rows, flush_ptr, flush_pair, accu, accrow, keysu, win, stride, track)
 
 
 @njit(cache=True, fastmath=_FM, nogil=True, boundscheck=False)
@@ -213,8 +221,7 @@ def exact_rays(depth, rows, inv_scale, lo_rel, hi_rel, rays,
     accu[:] = KEY_NONE_BITS
     n_rows = rows.shape[0]
     for i in range(n_rows):
-        _flush(i, flush_ptr, flush_pair, reset_ptr, reset_col, accu, accrow, keysu, win,
-               stride, track)
+        _flush(i, flush_ptr, flush_pair, accu, accrow, keysu, win, stride, track)
         row = depth[rows[i]]
         for u in range(width):
             buf[u] = _pixel_key_sq(np.float32(row[u]), rays[i, u, 0], rays[i, u, 1],
@@ -222,8 +229,8 @@ def exact_rays(depth, rows, inv_scale, lo_rel, hi_rel, rays,
         if min_n > 0:
             _drop_unsupported(depth, rows[i], buf, inv_scale, tol, min_n)
         _accumulate(i, bufu, accu, accrow, width, track)
-    _flush(n_rows, flush_ptr, flush_pair, reset_ptr, reset_col, accu, accrow, keysu, win,
-           stride, track)
+        _restart(i, reset_ptr, reset_col, bufu, accu, accrow, track)
+    _flush(n_rows, flush_ptr, flush_pair, accu, accrow, keysu, win, stride, track)
 
 
 @njit(fastmath=_FM, inline="always", nogil=True)
