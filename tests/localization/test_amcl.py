@@ -362,3 +362,114 @@ def test_compiled_estimate_and_kld_match_reference():
             assert K.kld_stop_kernel(keys, lo[0], lo[1], span[0], span[1], 36, 0.05, 0.99,
                                      nmin, 3000) == \
                 _kld_count_numpy(am.particles, 0.05, 0.99, nmin, 3000)
+
+
+@pytest.mark.parametrize("model", ["likelihood_field", "likelihood_field_prob"])
+def test_fused_likelihood_kernel_with_rotated_origin_and_laser_yaw(model):
+    """The fused kernel applies laser pose and grid origin itself: equal to the NumPy
+    reference on poses made by ``sensor_poses_in_grid`` (rotated origin, yawed laser)."""
+    rng = np.random.default_rng(12)
+    occ = rng.random((40, 50)) < 0.08
+    grid = OccupancyGrid.from_occupied_mask(occ, 0.1, (1.0, -2.0, 0.4))
+    amap = AmclMap.from_grid(grid, 1.5)
+    parts = np.column_stack([rng.uniform(-1, 6, 400), rng.uniform(-2, 4, 400),
+                             rng.uniform(-math.pi, math.pi, 400)])
+    laser = (0.2, -0.05, 0.7)
+    r = rng.uniform(0.1, 4.0, 45)
+    a = np.linspace(-2.0, 2.0, 45)
+    out = np.empty(400)
+    grid_pz = 0.5 * np.exp(-(amap.dist_m ** 2) / (2 * 0.2 ** 2)) + 0.5 / 5.0
+    pz_out = 0.5 * math.exp(-(1.5 ** 2) / (2 * 0.2 ** 2)) + 0.5 / 5.0
+    K.lf_particles_kernel(parts, *laser, *amap.origin, r * np.cos(a), r * np.sin(a),
+                          grid_pz, 10.0, pz_out, model == "likelihood_field_prob", out)
+    pg = sensor_poses_in_grid(parts, laser, amap)
+    f = likelihood_field_numpy if model == "likelihood_field" else likelihood_field_prob_numpy
+    np.testing.assert_allclose(out, f(pg, r, a, amap, 0.5, 0.5, 0.2, 5.0), rtol=1e-10)
+
+
+def test_fast_diff_motion_kernel_matches_numpy():
+    rng = np.random.default_rng(10)
+    parts = np.column_stack([rng.normal(0, 1, 500), rng.normal(0, 1, 500),
+                             rng.uniform(-math.pi, math.pi, 500)])
+    g = rng.standard_normal((3, 500)) * 3.0  # large draws: angles leave [-pi, pi]
+    for model in ("diff", "diff-corrected"):
+        odom, delta = np.array([1.0, 2.0, 3.0]), np.array([0.3, -0.2, 2.9])
+        ref = sample_motion(parts, odom, delta, model, (0.5, 0.1, 0.3, 0.1, 0.2), rng, g)
+        kind, prm = motion_parameters(odom, delta, model, (0.5, 0.1, 0.3, 0.1, 0.2))
+        got = parts.copy()
+        K.diff_motion_fast_kernel(got, *prm, g)
+        np.testing.assert_allclose(got[:, :2], ref[:, :2], atol=1e-12)
+        dth = np.abs(np.remainder(got[:, 2] - ref[:, 2] + math.pi, 2 * math.pi) - math.pi)
+        assert dth.max() < 1e-12 and np.all(np.abs(got[:, 2]) <= math.pi)
+
+
+@pytest.mark.parametrize("systematic", [False, True])
+@pytest.mark.parametrize("w_diff", [0.0, 0.3])
+def test_kld_resample_kernel_matches_numpy(systematic, w_diff):
+    from depthnav.localization.amcl import (
+        BIN_TH_RAD,
+        BIN_XY_M,
+        _kld_count_numpy,
+        kld_resample_numpy,
+    )
+
+    grid = room_grid()
+    am = Amcl(AmclConfig(max_particles=3000, min_particles=50), grid, global_localization=True)
+    rng = np.random.default_rng(3)
+    m = 1200
+    parts = np.column_stack([rng.normal(3, 0.4, m), rng.normal(2, 0.3, m),
+                             rng.normal(3.0, 0.2, m)])
+    parts[:, 2] = np.arctan2(np.sin(parts[:, 2]), np.cos(parts[:, 2]))
+    w = rng.random(m) ** 4
+    cum = np.cumsum(w)
+    cum /= cum[-1]
+    nmax = 3000
+    u_pick, u_inj, u_rand = rng.random(nmax), rng.random(nmax), rng.random((nmax, 4))
+    u_sys = 0.37
+    fb = am._free_bins
+    out = np.empty((nmax, 3))
+    n = K.kld_resample_kernel(parts, cum, u_pick, w_diff, u_inj, am.map.free_xy, 0.1, u_rand,
+                              *fb, BIN_XY_M, BIN_TH_RAD, 36, 0.05, 0.99, 50, nmax,
+                              systematic, u_sys, 8_000_000, out)
+    ref = kld_resample_numpy(parts, cum, u_pick, w_diff, u_inj, am.map.free_xy, 0.1, u_rand,
+                             0.05, 0.99, 50, nmax, systematic, u_sys)
+    assert n == ref.shape[0] and 50 <= n <= nmax
+    assert w_diff > 0 or n < nmax  # a compact cloud stops early
+    np.testing.assert_array_equal(out[:n], ref)
+    if not systematic:  # the stop rule, checked on the kept draws by the reference counter
+        assert _kld_count_numpy(out[:n], 0.05, 0.99, 50, nmax) == n
+    if w_diff > 0:  # recovery particles: uniform over the free cells
+        fresh = ~np.isin(out[:n, 0], parts[:, 0])
+        assert abs(fresh.mean() - w_diff) < 0.1
+    if systematic and w_diff == 0:  # low variance: every count within 1 of n w
+        counts = np.bincount(np.searchsorted(parts[:, 0], out[:n, 0], sorter=np.argsort(
+            parts[:, 0])), minlength=m)
+        expect = np.sort(w / w.sum() * n)[::-1]
+        assert np.all(np.abs(np.sort(counts)[::-1] - expect) < 1.0 + 1e-9)
+
+
+def test_kld_resample_kernel_refuses_a_too_large_box():
+    parts = np.array([[0.0, 0.0, 0.0], [1e6, 1e6, 0.0]])
+    out = np.empty((10, 3))
+    n = K.kld_resample_kernel(parts, np.array([0.5, 1.0]), np.full(10, 0.2), 0.0, np.empty(0),
+                              np.zeros((1, 2)), 0.1, np.empty((0, 4)), 1 << 40, 1 << 40,
+                              -(1 << 40), -(1 << 40), 0.5, math.radians(10), 36, 0.05, 0.99,
+                              1, 10, False, 0.0, 8_000_000, out)
+    assert n == -1
+
+
+def test_selective_resampling_keeps_weights_until_neff_halves():
+    grid = room_grid()
+    cfg = AmclConfig(max_particles=500, min_particles=500, selective_resampling=True,
+                     update_min_d_m=0.0, update_min_a_rad=0.0, seed=2)
+    am = Amcl(cfg, grid, initial_pose=(2.0, 2.5, 0.3))
+    am.set_pose((2.0, 2.5, 0.3), (1e-6, 1e-6, 1e-8))  # nearly identical particles
+    before = am.particles.copy()
+    am.update(np.zeros(3), [(room_scan((2.0, 2.5, 0.3), 61, range_max=10.0), (0, 0, 0))])
+    # equal likelihoods -> N_eff stays ~N -> no resampling: same particles, weights kept
+    assert am.effective_sample_size() > 0.5 * 500
+    np.testing.assert_array_equal(am.particles, before)
+    w = np.zeros(500)
+    w[:10] = 0.1
+    am.weights = w
+    assert am.effective_sample_size() == pytest.approx(10.0)

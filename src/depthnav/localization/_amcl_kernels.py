@@ -23,7 +23,11 @@ __all__ = [
     "bin_clusters_kernel",
     "cluster_estimate_kernel",
     "diff_motion_kernel",
+    "cluster_estimate_poses_kernel",
+    "diff_motion_fast_kernel",
+    "kld_resample_kernel",
     "kld_stop_kernel",
+    "lf_particles_kernel",
     "lf_kernel",
     "lf_prob_beamskip_kernel",
     "omni_motion_kernel",
@@ -354,3 +358,188 @@ def cluster_estimate_kernel(poses, weights, keys, lo_x, lo_y, nx, ny, n_yaw, out
     out[0], out[1], out[2], out[3] = mx, my, sc / tw, ss / tw
     out[4], out[5], out[6] = cxx / tw, cxy / tw, cyy / tw
     out[7], out[8] = tw, cnt
+
+
+@njit(cache=True, inline="always")
+def _wrap(a):
+    """``a`` wrapped to ``[-pi, pi]`` without trigonometry (as ``atan2(sin a, cos a)``)."""
+    while a > math.pi:
+        a -= 2.0 * math.pi
+    while a < -math.pi:
+        a += 2.0 * math.pi
+    return a
+
+
+@njit(cache=True)
+def diff_motion_fast_kernel(p, rot1, trans, rot2, sd1, sdt, sd2, g):
+    """:func:`diff_motion_kernel` with two transcendental calls per particle: the sampled
+    angles are wrapped once, at the end (equal up to rounding, held by the tests)."""
+    for i in range(p.shape[0]):
+        a = p[i, 2] + (rot1 - sd1 * g[0, i])
+        tr = trans - sdt * g[1, i]
+        p[i, 0] += tr * math.cos(a)
+        p[i, 1] += tr * math.sin(a)
+        p[i, 2] = _wrap(a + (rot2 - sd2 * g[2, i]))
+
+
+@njit(cache=True)
+def lf_particles_kernel(particles, lx, ly, lth, ox, oy, oth, bx, by, pz_grid, inv_res,
+                        pz_out, log_mode, out):
+    """:func:`lf_kernel` on base_link particles ``(N, 3)`` in the map frame: the laser pose
+    ``(lx, ly, lth)`` in base_link and the grid origin ``(ox, oy, oth)`` are applied per
+    particle (no ``(N, 3)`` temporary; one sine / cosine pair per particle)."""
+    n = particles.shape[0]
+    b = bx.shape[0]
+    co, so = math.cos(oth), math.sin(oth)
+    cd, sd = math.cos(lth - oth), math.sin(lth - oth)
+    h, w = pz_grid.shape
+    for i in range(n):
+        x, y, th = particles[i, 0], particles[i, 1], particles[i, 2]
+        c0, s0 = math.cos(th), math.sin(th)
+        dx = x + c0 * lx - s0 * ly - ox
+        dy = y + s0 * lx + c0 * ly - oy
+        gx = co * dx + so * dy
+        gy = -so * dx + co * dy
+        c = c0 * cd - s0 * sd  # cos(th + lth - oth)
+        s = s0 * cd + c0 * sd
+        acc = 0.0
+        for j in range(b):
+            fx = math.floor((gx + c * bx[j] - s * by[j]) * inv_res)
+            fy = math.floor((gy + s * bx[j] + c * by[j]) * inv_res)
+            if fx < 0 or fy < 0 or fx >= w or fy >= h:
+                pz = pz_out
+            else:
+                pz = pz_grid[int(fy), int(fx)]
+            if log_mode:
+                acc += math.log(pz)
+            else:
+                acc += pz * pz * pz
+        out[i] = math.exp(acc) if log_mode else 1.0 + acc
+
+
+@njit(cache=True, inline="always")
+def _yaw_bin(th, bin_th, n_yaw):
+    half = n_yaw // 2
+    return (int(math.floor(th / bin_th)) + half) % n_yaw  # 0 .. n_yaw - 1
+
+
+@njit(cache=True)
+def kld_resample_kernel(particles, cum, u_pick, w_diff, u_inj, free_xy, res, u_rand,
+                        free_lo_x, free_lo_y, free_hi_x, free_hi_y, bin_xy, bin_th, n_yaw,
+                        pf_err, pf_z, nmin, nmax, systematic, u_sys, max_cells, out):
+    """KLD-sampling resampling (amcl's ``pf_update_resample``) in one pass.
+
+    Draw ``i`` (i = 0 .. nmax-1) is a uniform free-space pose (free cell ``u_rand[i, 0]``,
+    jitter ``u_rand[i, 1:3]`` within the cell, yaw ``u_rand[i, 3]``) when
+    ``u_inj[i] < w_diff``, else particle ``searchsorted(cum, u_pick[i], 'right')`` (``cum``
+    the normalised cumulative weights; the NumPy reference's rule).  Sampling stops at the
+    first count ``n`` with ``n > limit(k(n))``, ``k`` the occupied histogram bins
+    (``bin_xy`` m x ``bin_xy`` m x ``bin_th`` rad, yaw periodic).  With ``systematic`` the
+    ``n`` outputs keep the drawn free-space poses in their slots and fill the other slots by
+    systematic (low-variance) resampling of ``cum`` with offset ``u_sys`` in [0, 1)
+    instead of the independent draws (same ``n``, less resampling noise).  Writes
+    ``out[:n]`` and returns ``n``; returns -1 (nothing drawn) when the bins' bounding box
+    (the particles' and, with ``w_diff > 0``, the free space's, given by ``free_lo/hi``)
+    exceeds ``max_cells``."""
+    m = particles.shape[0]
+    lo_x = free_lo_x
+    lo_y = free_lo_y
+    hi_x = free_hi_x
+    hi_y = free_hi_y
+    for i in range(m):
+        ax = int(math.floor(particles[i, 0] / bin_xy))
+        ay = int(math.floor(particles[i, 1] / bin_xy))
+        if ax < lo_x:
+            lo_x = ax
+        if ax > hi_x:
+            hi_x = ax
+        if ay < lo_y:
+            lo_y = ay
+        if ay > hi_y:
+            hi_y = ay
+    nx, ny = hi_x - lo_x + 1, hi_y - lo_y + 1
+    if nx * ny * n_yaw > max_cells:
+        return -1
+    occ = np.zeros((nx, ny, n_yaw), dtype=np.bool_)
+    is_rand = np.zeros(nmax, dtype=np.bool_)
+    nf = free_xy.shape[0]
+    k = 0
+    n = nmax
+    for i in range(nmax):
+        if w_diff > 0.0 and u_inj[i] < w_diff:
+            f = min(int(u_rand[i, 0] * nf), nf - 1)
+            x = free_xy[f, 0] + (u_rand[i, 1] - 0.5) * res
+            y = free_xy[f, 1] + (u_rand[i, 2] - 0.5) * res
+            th = -math.pi + 2.0 * math.pi * u_rand[i, 3]
+            is_rand[i] = True
+        else:
+            lo, hi = 0, m
+            u = u_pick[i]
+            while lo < hi:  # searchsorted(cum, u, side="right")
+                mid = (lo + hi) // 2
+                if cum[mid] <= u:
+                    lo = mid + 1
+                else:
+                    hi = mid
+            j = min(lo, m - 1)
+            x, y, th = particles[j, 0], particles[j, 1], particles[j, 2]
+        out[i, 0], out[i, 1], out[i, 2] = x, y, th
+        a = int(math.floor(x / bin_xy)) - lo_x
+        b = int(math.floor(y / bin_xy)) - lo_y
+        a = min(max(a, 0), nx - 1)
+        b = min(max(b, 0), ny - 1)
+        c = _yaw_bin(th, bin_th, n_yaw)
+        if not occ[a, b, c]:
+            occ[a, b, c] = True
+            k += 1
+        if k <= 1:
+            lim = nmax
+        else:
+            bb = 2.0 / (9.0 * (k - 1))
+            xx = 1.0 - bb + math.sqrt(bb) * pf_z
+            lim = int(math.ceil((k - 1) / (2.0 * pf_err) * xx * xx * xx))
+            lim = min(max(lim, nmin), nmax)
+        if i + 1 > lim:
+            n = i + 1
+            break
+    if systematic:
+        slots = 0
+        for i in range(n):
+            if not is_rand[i]:
+                slots += 1
+        if slots > 0:
+            step = 1.0 / slots
+            u = u_sys * step
+            j = 0
+            for i in range(n):
+                if is_rand[i]:
+                    continue
+                while j < m - 1 and cum[j] <= u:
+                    j += 1
+                out[i, 0], out[i, 1], out[i, 2] = particles[j, 0], particles[j, 1], \
+                    particles[j, 2]
+                u += step
+    return n
+
+
+@njit(cache=True)
+def cluster_estimate_poses_kernel(poses, weights, bin_xy, bin_th, n_yaw, out):
+    """:func:`cluster_estimate_kernel` computing the histogram bins itself (no key array);
+    returns False (nothing written) when the bins' bounding box exceeds 8e6 cells."""
+    n = poses.shape[0]
+    keys = np.empty((n, 3), dtype=np.int64)
+    lo_x, lo_y = 1 << 60, 1 << 60
+    hi_x, hi_y = -(1 << 60), -(1 << 60)
+    half = n_yaw // 2
+    for i in range(n):
+        a = int(math.floor(poses[i, 0] / bin_xy))
+        b = int(math.floor(poses[i, 1] / bin_xy))
+        keys[i, 0], keys[i, 1] = a, b
+        keys[i, 2] = _yaw_bin(poses[i, 2], bin_th, n_yaw) - half
+        lo_x, hi_x = min(lo_x, a), max(hi_x, a)
+        lo_y, hi_y = min(lo_y, b), max(hi_y, b)
+    nx, ny = hi_x - lo_x + 1, hi_y - lo_y + 1
+    if nx * ny * n_yaw > 8_000_000:
+        return False
+    cluster_estimate_kernel(poses, weights, keys, lo_x, lo_y, nx, ny, n_yaw, out)
+    return True

@@ -33,7 +33,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from depthnav.core.errors import ConfigError, InputError
-from depthnav.geometry.se2 import between, compose, inverse, wrap_angle
+from depthnav.geometry.se2 import compose, inverse, wrap_angle
 from depthnav.localization import _amcl_kernels as K
 from depthnav.localization.amcl_models import (
     MOTION_MODELS,
@@ -50,11 +50,14 @@ __all__ = [
     "JumpDetector",
     "JumpEvent",
     "kld_limit",
+    "kld_resample_numpy",
 ]
 
 log = logging.getLogger(__name__)
 F64 = NDArray[np.float64]
 LASER_MODELS = ("likelihood_field", "likelihood_field_prob", "beam")
+RESAMPLE_METHODS = ("multinomial", "systematic")
+MAX_BIN_CELLS = 8_000_000
 BIN_XY_M = 0.5
 BIN_TH_RAD = math.radians(10.0)
 N_YAW_BINS = 36
@@ -66,7 +69,11 @@ class AmclConfig:
 
     ``laser_max_range_m`` / ``laser_min_range_m`` <= 0 use each scan's own
     ``range_max`` / ``range_min``.  ``jump_distance_m`` / ``jump_angle_rad`` configure the
-    jump detector (depthnav's own).
+    jump detector (depthnav's own).  ``selective_resampling`` (Beluga AMCL's parameter):
+    resample only when the effective sample size ``1 / sum w^2`` falls below half the
+    particles.  ``resample_method``: ``multinomial`` (amcl's independent draws) or
+    ``systematic`` (low-variance: the same KLD particle count, drawn with one random
+    offset; depthnav's own).
     """
 
     min_particles: int = 500
@@ -97,6 +104,8 @@ class AmclConfig:
     update_min_d_m: float = 0.25
     update_min_a_rad: float = 0.2
     resample_interval: int = 1
+    selective_resampling: bool = False
+    resample_method: str = "multinomial"
     recovery_alpha_slow: float = 0.0
     recovery_alpha_fast: float = 0.0
     initial_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -137,6 +146,12 @@ class AmclConfig:
         if self.robot_model_type not in MOTION_MODELS:
             raise ConfigError(f"robot_model_type {self.robot_model_type!r} unknown; one of "
                               f"{', '.join(MOTION_MODELS)}")
+        if self.resample_method not in RESAMPLE_METHODS:
+            raise ConfigError(f"resample_method {self.resample_method!r} unknown; one of "
+                              f"{', '.join(RESAMPLE_METHODS)}")
+        if not isinstance(self.selective_resampling, bool):
+            raise ConfigError("selective_resampling must be true or false, got "
+                              f"{self.selective_resampling!r}")
         if self.laser_model_type not in LASER_MODELS:
             raise ConfigError(f"laser_model_type {self.laser_model_type!r} unknown; one of "
                               f"{', '.join(LASER_MODELS)}")
@@ -170,11 +185,15 @@ class AmclConfig:
 
     @classmethod
     def depthnav(cls, **overrides: Any) -> AmclConfig:
-        """The thesis' AMCL with depthnav's motion noise: nav2's ``differential`` model
-        (ROS 1 ``diff-corrected``) with alphas 0.05 and 60 beams.  In the simulated loop it
-        halves the thesis preset's error (docs/localization.md)."""
-        base = cls.thesis(robot_model_type="diff-corrected", alpha1=0.05, alpha2=0.05,
-                          alpha3=0.05, alpha4=0.05, alpha5=0.05, max_beams=60)
+        """The thesis' AMCL with depthnav's motion and laser models: nav2's ``differential``
+        model (ROS 1 ``diff-corrected``) with alphas 0.01, ``likelihood_field_prob`` with
+        60 beams.  The thesis' alphas (2.5 on the legacy model, or even 0.05 here) spread the
+        cloud far beyond the odometry's real error, and amcl's ``1 + sum pz^3`` weighs the
+        few along-corridor features too weakly to pull it back; in the simulated loop this
+        preset keeps the error below 0.1 m (docs/localization.md)."""
+        base = cls.thesis(robot_model_type="diff-corrected", alpha1=0.01, alpha2=0.01,
+                          alpha3=0.01, alpha4=0.01, alpha5=0.01, max_beams=60,
+                          laser_model_type="likelihood_field_prob")
         return replace(base, **overrides)
 
     @classmethod
@@ -225,6 +244,39 @@ def _kld_count_numpy(poses: F64, pf_err: float, pf_z: float, nmin: int, nmax: in
     return int(stop[0]) + 1 if stop.size else poses.shape[0]
 
 
+def kld_resample_numpy(particles: F64, cum: F64, u_pick: F64, w_diff: float, u_inj: F64,
+                       free_xy: F64, res_m: float, u_rand: F64, pf_err: float, pf_z: float,
+                       nmin: int, nmax: int, systematic: bool = False,
+                       u_sys: float = 0.0) -> F64:
+    """KLD-sampling resampling in NumPy (the reference of the compiled kernel).
+
+    ``nmax`` draws: draw ``i`` is a uniform free-space pose (cell ``u_rand[i, 0]``, jitter
+    ``u_rand[i, 1:3]``, yaw ``u_rand[i, 3]``) when ``u_inj[i] < w_diff``, else the
+    particle ``searchsorted(cum, u_pick[i], 'right')``; kept are the first ``n`` draws,
+    ``n`` the first count above the KLD limit of the bins occupied so far (amcl).  With
+    ``systematic`` the non-random slots are refilled by systematic resampling at
+    ``(u_sys + j) / slots``."""
+    m = particles.shape[0]
+    picks = np.minimum(np.searchsorted(cum, u_pick[:nmax], side="right"), m - 1)
+    new = particles[picks].copy()
+    rnd = np.zeros(nmax, dtype=bool)
+    if w_diff > 0:
+        rnd = u_inj[:nmax] < w_diff
+        nf = free_xy.shape[0]
+        f = np.minimum((u_rand[:nmax, 0] * nf).astype(np.int64), nf - 1)
+        rp = np.column_stack([free_xy[f, 0] + (u_rand[:nmax, 1] - 0.5) * res_m,
+                              free_xy[f, 1] + (u_rand[:nmax, 2] - 0.5) * res_m,
+                              -math.pi + 2.0 * math.pi * u_rand[:nmax, 3]])
+        new[rnd] = rp[rnd]
+    n = _kld_count_numpy(new, pf_err, pf_z, nmin, nmax)
+    new, rnd = new[:n], rnd[:n]
+    slots = int(np.count_nonzero(~rnd))
+    if systematic and slots:
+        pos = (u_sys + np.arange(slots)) / slots
+        new[~rnd] = particles[np.minimum(np.searchsorted(cum, pos, side="right"), m - 1)]
+    return new
+
+
 def _bin_codes(poses: F64) -> NDArray[np.int64]:
     """One int64 per histogram bin (21 bits per axis, offset to stay positive)."""
     k = _bin_keys(poses) + (1 << 20)
@@ -271,9 +323,17 @@ class JumpDetector:
         self._prev = (est.copy(), odo.copy())
         if prev is None:
             return None
-        predicted = compose(prev[0], between(prev[1], odo))
-        d = between(predicted, est)
-        dist, ang = float(math.hypot(d[0], d[1])), float(abs(d[2]))
+        # predicted = prev_est (+) (prev_odom^-1 (+) odo), in scalar arithmetic
+        c0, s0 = math.cos(prev[1][2]), math.sin(prev[1][2])
+        ddx, ddy = odo[0] - prev[1][0], odo[1] - prev[1][1]
+        rx, ry = c0 * ddx + s0 * ddy, -s0 * ddx + c0 * ddy
+        c1, s1 = math.cos(prev[0][2]), math.sin(prev[0][2])
+        px, py = prev[0][0] + c1 * rx - s1 * ry, prev[0][1] + s1 * rx + c1 * ry
+        pth = prev[0][2] + (odo[2] - prev[1][2])
+        cp, sp = math.cos(pth), math.sin(pth)
+        ex, ey = est[0] - px, est[1] - py
+        dist = float(math.hypot(cp * ex + sp * ey, -sp * ex + cp * ey))
+        ang = float(abs(math.remainder(est[2] - pth, 2.0 * math.pi)))
         if dist > self.distance_m or ang > self.angle_rad:
             ev = JumpEvent(float(t_s), tuple(float(v) for v in prev[0]),  # type: ignore[arg-type]
                            tuple(float(v) for v in est), dist, ang)  # type: ignore[arg-type]
@@ -302,6 +362,13 @@ class Amcl:
             raise InputError("the map has no free cell: AMCL cannot place particles")
         self.rng = np.random.default_rng(cfg.seed)
         self._pz_cache: dict[float, tuple[F64, float]] = {}
+        self._normals = np.empty((3, 0))
+        free = self.map.free_xy
+        half = 0.5 * self.map.resolution_m
+        self._free_bins = (int(math.floor((free[:, 0].min() - half) / BIN_XY_M)),
+                           int(math.floor((free[:, 1].min() - half) / BIN_XY_M)),
+                           int(math.floor((free[:, 0].max() + half) / BIN_XY_M)),
+                           int(math.floor((free[:, 1].max() + half) / BIN_XY_M)))
         self.w_slow = 0.0
         self.w_fast = 0.0
         self.updates = 0
@@ -401,7 +468,9 @@ class Amcl:
             weighted |= self._sensor_update(scan, (float(lx), float(ly), float(lth)))
         if weighted:
             self._resample_count += 1
-            if self._resample_count % cfg.resample_interval == 0:
+            if self._resample_count % cfg.resample_interval == 0 and not (
+                    cfg.selective_resampling and self.effective_sample_size()
+                    >= 0.5 * self.weights.size):
                 self._resample()
         self.updates += 1
         self._estimate()
@@ -410,17 +479,27 @@ class Amcl:
             self.jumps.check(t_s, self.estimate.pose, odo)
         return True
 
+    def effective_sample_size(self) -> float:
+        """``1 / sum w^2`` of the normalised weights (N for equal weights, 1 for one)."""
+        w = self.weights
+        return float(1.0 / np.dot(w, w))
+
     def _move(self, odo: F64, delta: F64) -> None:
-        """The motion model, compiled (same draws and numbers as ``sample_motion``)."""
+        """The motion model, compiled (same numbers as ``sample_motion`` for the same
+        draws); the normals go into a buffer kept between updates."""
         cfg = self.cfg
         kind, prm = motion_parameters(odo, delta, cfg.robot_model_type, cfg.alphas)
-        p = np.ascontiguousarray(self.particles, dtype=np.float64)
-        g = self.rng.standard_normal((3, p.shape[0]))
+        p = self.particles
+        if not (p.flags.c_contiguous and p.dtype == np.float64):
+            p = self.particles = np.ascontiguousarray(p, dtype=np.float64)
+        g = self._normals
+        if g.shape[1] != p.shape[0]:
+            g = self._normals = np.empty((3, p.shape[0]))
+        self.rng.standard_normal(out=g)
         if kind == "diff":
-            K.diff_motion_kernel(p, *prm, g)
+            K.diff_motion_fast_kernel(p, *prm, g)
         else:
             K.omni_motion_kernel(p, *prm, g)
-        self.particles = p
 
     def likelihoods(self, scan: Any, laser_pose: Sequence[float],
                     particles: ArrayLike | None = None) -> F64:
@@ -433,9 +512,21 @@ class Amcl:
         ranges, angles = beam_select(np.asarray(scan.ranges, np.float64),
                                      np.asarray(scan.angles(), np.float64), cfg.max_beams,
                                      r_max, skip_max=not beam, range_min=r_min)
-        poses_g = sensor_poses_in_grid(parts, tuple(laser_pose), self.map)  # type: ignore[arg-type]
-        out = np.empty(poses_g.shape[0])
         amap = self.map
+        if not beam and not (cfg.laser_model_type == "likelihood_field_prob"
+                             and cfg.do_beamskip):
+            pz_grid, pz_out = self._pz_grid(r_max)
+            parts = np.ascontiguousarray(parts, dtype=np.float64).reshape(-1, 3)
+            out = np.empty(parts.shape[0])
+            lx, ly, lth = (float(v) for v in laser_pose)
+            ox, oy, oth = amap.origin
+            K.lf_particles_kernel(parts, lx, ly, lth, ox, oy, oth, ranges * np.cos(angles),
+                                  ranges * np.sin(angles), pz_grid, 1.0 / amap.resolution_m,
+                                  pz_out, cfg.laser_model_type == "likelihood_field_prob",
+                                  out)
+            return out
+        poses_g = sensor_poses_in_grid(parts, tuple(laser_pose), amap)  # type: ignore[arg-type]
+        out = np.empty(poses_g.shape[0])
         if beam:
             K.beam_kernel(poses_g, ranges, angles, amap.occ, amap.resolution_m, r_max,
                           cfg.z_hit, cfg.z_short, cfg.z_max, cfg.z_rand, cfg.sigma_hit_m,
@@ -449,7 +540,7 @@ class Amcl:
                                       amap.max_dist_m, cfg.beam_skip_distance_m,
                                       cfg.beam_skip_threshold,
                                       cfg.beam_skip_error_threshold, out)
-        else:
+        else:  # pragma: no cover - the fused kernel above takes these models
             K.lf_kernel(poses_g, bx, by, pz_grid, inv_res, pz_out,
                         cfg.laser_model_type == "likelihood_field_prob", out)
         return out
@@ -489,48 +580,49 @@ class Amcl:
         return True
 
     def _resample(self) -> None:
+        """KLD-sampling resampling with recovery particles (compiled, one pass; the NumPy
+        reference :func:`kld_resample_numpy` gives the same particles for the same draws)."""
         cfg = self.cfg
         nmax = cfg.max_particles
         w_diff = 0.0
         if self.w_slow > 0:
             w_diff = max(0.0, 1.0 - self.w_fast / self.w_slow)
-        c = np.cumsum(self.weights)
-        c /= c[-1]
-        picks = np.searchsorted(c, self.rng.random(nmax), side="right")
-        picks = np.minimum(picks, self.weights.size - 1)
-        new = self.particles[picks]
+        cum = np.cumsum(self.weights)
+        cum /= cum[-1]
+        u_pick = self.rng.random(nmax)
         if w_diff > 0:
-            rnd = self.rng.random(nmax) < w_diff
-            if rnd.any():
-                new[rnd] = self._random_poses(int(rnd.sum()))
-        # KLD: stop at the first count n with n > limit(k(n)), k = occupied bins so far
-        keys = _bin_keys(new)
-        lo = keys[:, :2].min(axis=0)
-        span = keys[:, :2].max(axis=0) - lo + 1
-        if int(span[0]) * int(span[1]) * N_YAW_BINS <= 8_000_000:
-            n = int(K.kld_stop_kernel(keys, int(lo[0]), int(lo[1]), int(span[0]),
-                                      int(span[1]), N_YAW_BINS, cfg.pf_err, cfg.pf_z,
-                                      cfg.min_particles, nmax))
+            u_inj, u_rand = self.rng.random(nmax), self.rng.random((nmax, 4))
         else:
-            n = _kld_count_numpy(new, cfg.pf_err, cfg.pf_z, cfg.min_particles, nmax)
-        self.particles = new[:n].copy()
-        self.weights = np.full(n, 1.0 / n)
+            u_inj, u_rand = np.empty(0), np.empty((0, 4))
+        u_sys = float(self.rng.random())
+        systematic = cfg.resample_method == "systematic"
+        p = np.ascontiguousarray(self.particles, dtype=np.float64)
+        fb = self._free_bins if w_diff > 0 else (1 << 40, 1 << 40, -(1 << 40), -(1 << 40))
+        out = np.empty((nmax, 3))
+        n = int(K.kld_resample_kernel(p, cum, u_pick, w_diff, u_inj, self.map.free_xy,
+                                      self.map.resolution_m, u_rand, fb[0], fb[1], fb[2],
+                                      fb[3], BIN_XY_M, BIN_TH_RAD, N_YAW_BINS, cfg.pf_err,
+                                      cfg.pf_z, cfg.min_particles, nmax, systematic, u_sys,
+                                      MAX_BIN_CELLS, out))
+        if n < 0:  # the bins' bounding box is too large for the dense grid
+            new = kld_resample_numpy(p, cum, u_pick, w_diff, u_inj, self.map.free_xy,
+                                     self.map.resolution_m, u_rand, cfg.pf_err, cfg.pf_z,
+                                     cfg.min_particles, nmax, systematic, u_sys)
+        else:
+            new = out[:n].copy()
+        self.particles = new
+        self.weights = np.full(new.shape[0], 1.0 / new.shape[0])
         if w_diff > 0:
             self.w_slow = self.w_fast = 0.0
 
     def _estimate(self) -> None:
         """Weighted mean of the heaviest cluster (compiled; see :meth:`_estimate_reference`)."""
-        p, w = self.particles, self.weights
-        keys = _bin_keys(p)
-        lo = keys[:, :2].min(axis=0)
-        span = keys[:, :2].max(axis=0) - lo + 1
-        if int(span[0]) * int(span[1]) * N_YAW_BINS > 8_000_000:
+        p = np.ascontiguousarray(self.particles, dtype=np.float64)
+        w = np.ascontiguousarray(self.weights, dtype=np.float64)
+        o = np.empty(9)
+        if not K.cluster_estimate_poses_kernel(p, w, BIN_XY_M, BIN_TH_RAD, N_YAW_BINS, o):
             self._estimate_reference()
             return
-        o = np.empty(9)
-        K.cluster_estimate_kernel(np.ascontiguousarray(p), np.ascontiguousarray(w), keys,
-                                  int(lo[0]), int(lo[1]), int(span[0]), int(span[1]),
-                                  N_YAW_BINS, o)
         cov = np.zeros((3, 3))
         cov[0, 0], cov[0, 1], cov[1, 0], cov[1, 1] = o[4], o[5], o[5], o[6]
         r = math.hypot(o[2], o[3])

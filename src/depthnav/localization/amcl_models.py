@@ -74,6 +74,12 @@ def _angle_diff(a: F64 | float, b: F64 | float) -> F64:
     return np.arctan2(np.sin(d), np.cos(d))
 
 
+def _angle_diff_scalar(a: float, b: float) -> float:
+    """:func:`_angle_diff` on two floats."""
+    d = a - b
+    return math.atan2(math.sin(d), math.cos(d))
+
+
 @dataclass(frozen=True, eq=False)
 class AmclMap:
     """An occupancy grid prepared for AMCL.
@@ -264,10 +270,10 @@ def motion_parameters(odom_pose: F64, delta: F64, model: str,
     dx, dy, dth = float(delta[0]), float(delta[1]), float(delta[2])
     trans = math.hypot(dx, dy)
     if kind in ("diff", "diff-corrected"):
-        rot1 = 0.0 if trans < 0.01 else float(_angle_diff(math.atan2(dy, dx), old_yaw))
-        rot2 = float(_angle_diff(dth, rot1))
-        n1 = min(abs(float(_angle_diff(rot1, 0.0))), abs(float(_angle_diff(rot1, math.pi))))
-        n2 = min(abs(float(_angle_diff(rot2, 0.0))), abs(float(_angle_diff(rot2, math.pi))))
+        rot1 = 0.0 if trans < 0.01 else _angle_diff_scalar(math.atan2(dy, dx), old_yaw)
+        rot2 = _angle_diff_scalar(dth, rot1)
+        n1 = min(abs(_angle_diff_scalar(rot1, 0.0)), abs(_angle_diff_scalar(rot1, math.pi)))
+        n2 = min(abs(_angle_diff_scalar(rot2, 0.0)), abs(_angle_diff_scalar(rot2, math.pi)))
         v1 = a1 * n1 * n1 + a2 * trans * trans
         vt = a3 * trans * trans + a4 * n1 * n1 + a4 * n2 * n2
         v2 = a1 * n2 * n2 + a2 * trans * trans
@@ -282,7 +288,7 @@ def motion_parameters(odom_pose: F64, delta: F64, model: str,
         sd_t = a3 * trans * trans + a1 * dth * dth
         sd_r = a4 * dth * dth + a2 * trans * trans
         sd_s = a1 * dth * dth + a5 * trans * trans
-    bearing0 = float(_angle_diff(math.atan2(dy, dx), old_yaw))
+    bearing0 = _angle_diff_scalar(math.atan2(dy, dx), old_yaw)
     return "omni", (bearing0, trans, dth, sd_t, sd_r, sd_s)
 
 
