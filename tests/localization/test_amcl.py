@@ -473,3 +473,35 @@ def test_selective_resampling_keeps_weights_until_neff_halves():
     w[:10] = 0.1
     am.weights = w
     assert am.effective_sample_size() == pytest.approx(10.0)
+
+
+def test_tempered_global_localization_weights_and_schedule():
+    """After global localization the weights are p^(1/T) (T = global_temperature, times
+    temperature_decay per update, down to 1); the recovery averages restart at T = 1."""
+    grid = room_grid()
+    cfg = AmclConfig(max_particles=800, min_particles=800, global_temperature=8.0,
+                     temperature_decay=0.5, resample_interval=1000,
+                     laser_model_type="likelihood_field_prob", recovery_alpha_slow=0.001,
+                     recovery_alpha_fast=0.1, seed=5)
+    am = Amcl(cfg, grid, global_localization=True)
+    assert am.temperature == 8.0
+    scan = room_scan((2.0, 2.5, 0.3), 61, range_max=10.0)
+    p = am.likelihoods(scan, (0.0, 0.0, 0.0))
+    am.update(np.zeros(3), [(scan, (0.0, 0.0, 0.0))])
+    expect = p ** (1 / 8.0)
+    np.testing.assert_allclose(am.weights, expect / expect.sum(), rtol=1e-9)
+    temps = [am.temperature]
+    for _ in range(3):
+        am.request_nomotion_update()
+        am.update(np.zeros(3), [(scan, (0.0, 0.0, 0.0))])
+        temps.append(am.temperature)
+    assert temps == [4.0, 2.0, 1.0, 1.0]
+    # the averages restarted when T reached 1 and were seeded by the next update only
+    am2 = Amcl(cfg, grid, global_localization=True)
+    for _ in range(3):
+        am2.request_nomotion_update()
+        am2.update(np.zeros(3), [(scan, (0.0, 0.0, 0.0))])
+    assert am2.temperature == 1.0 and am2.w_slow == 0.0 and am2.w_fast == 0.0
+    am.set_pose((1.0, 1.0, 0.0))
+    assert am.temperature == 1.0
+

@@ -12,7 +12,8 @@ Cases (Willow Garage map, ``../shared/data/maps/willow/willow-full.yaml``, 0.1 m
 * Madgwick: one sample through the Python update, and per sample in a compiled batch;
 * global localization from 5000 uniform particles and recovery from a kidnapping
   (``recovery_alpha_slow`` 0.001 / ``_fast`` 0.1) on the experiment's corridor loop, the robot
-  driving along it; the time column is the wall time per trial;
+  driving along it, with nav2's defaults and with depthnav's tempered global localization
+  (:data:`TEMPERED`); the time column is the wall time per trial;
 * covariance robustness: random predict / update steps with robot_localization's default
   alpha 1e-3, counting non-finite or non-positive-definite covariances.
 
@@ -115,11 +116,19 @@ def _loop_pose(path: np.ndarray, s_m: float) -> np.ndarray:
     return np.array([xy[0], xy[1], math.atan2(d[1], d[0])])
 
 
-def _trials(n: int, seed: int = 0) -> tuple[int, int, list[int], list[int]]:
+#: the trials' filter beyond nav2's defaults: depthnav's tempered global localization
+TEMPERED = {"laser_model_type": "likelihood_field_prob", "resample_method": "systematic",
+            "selective_resampling": True, "global_temperature": 100.0,
+            "temperature_decay": 0.95}
+
+
+def _trials(n: int, seed: int = 0, tempered: bool = False
+            ) -> tuple[int, int, list[int], list[int]]:
     """Global localization from uniform particles (5000) and recovery from a kidnapping on
     the corridor loop of ``depthnav experiment localization``: the robot drives along the
     loop, 0.25 m per update, exact odometry, scans ray cast on the map; converged = estimate
-    within 0.5 m and 0.3 rad within 100 updates."""
+    within 0.5 m and 0.3 rad within 100 updates.  ``tempered``: with :data:`TEMPERED`
+    (else nav2's defaults with recovery 0.001 / 0.1)."""
     from depthnav.apps.localization_experiment import corridor_loop_grid, loop_waypoints
     from depthnav.geometry.se2 import between, compose
     from depthnav.localization.amcl import Amcl, AmclConfig
@@ -147,7 +156,8 @@ def _trials(n: int, seed: int = 0) -> tuple[int, int, list[int], list[int]]:
     for i in range(n):
         cfg = AmclConfig(min_particles=500, max_particles=5000, max_beams=60,
                          laser_max_range_m=-1.0, update_min_d_m=0.2, update_min_a_rad=0.2,
-                         recovery_alpha_slow=0.001, recovery_alpha_fast=0.1, seed=seed + i)
+                         recovery_alpha_slow=0.001, recovery_alpha_fast=0.1, seed=seed + i,
+                         **(TEMPERED if tempered else {}))
         am = Amcl(cfg, amap, global_localization=True)
         r, odom = run(am, float(rng.uniform(0, 96)), np.zeros(3))
         if r is not None:
@@ -228,14 +238,15 @@ def measure(map_path: Path, repeats: int, pd_steps: int, trials: int = 4
         ts.append(time.perf_counter() - t0)
     rows.append(("AMCL first global update, 20000 particles", float(np.median(ts)),
                  float(np.percentile(ts, 10)), "target <= 50 ms"))
-    if trials > 0:
+    for tempered in (False, True) if trials > 0 else ():
         t0 = time.perf_counter()
-        g_ok, k_ok, g_n, k_n = _trials(trials)
+        g_ok, k_ok, g_n, k_n = _trials(trials, tempered=tempered)
         el = (time.perf_counter() - t0) / trials
-        rows.append((f"global localization, 5000 particles: {g_ok} of {trials} converged "
-                     f"(updates {g_n})", el, el, "target 4 of 4"))
-        rows.append((f"kidnapped robot: {k_ok} of {g_ok} recovered within 100 updates "
-                     f"(updates {k_n})", el, el, "target 4 of 4"))
+        how = "tempered, likelihood_field_prob" if tempered else "nav2 defaults"
+        rows.append((f"global localization ({how}), 5000 particles: {g_ok} of {trials} "
+                     f"converged (updates {g_n})", el, el, "target 4 of 4"))
+        rows.append((f"kidnapped robot ({how}): {k_ok} of {g_ok} recovered within 100 "
+                     f"updates (updates {k_n})", el, el, "target 4 of 4"))
     # Kalman filters
     R = np.eye(3) * 0.01
     idx = np.array([6, 7, 11])

@@ -73,7 +73,13 @@ class AmclConfig:
     resample only when the effective sample size ``1 / sum w^2`` falls below half the
     particles.  ``resample_method``: ``multinomial`` (amcl's independent draws) or
     ``systematic`` (low-variance: the same KLD particle count, drawn with one random
-    offset; depthnav's own).
+    offset; depthnav's own).  ``global_temperature`` (depthnav's own; 1 = amcl): after
+    global localization the laser likelihoods are tempered, ``p^(1 / T)``, starting at
+    ``T = global_temperature`` and multiplied by ``temperature_decay`` per update down to
+    1, so that the sparse uniform cloud is not collapsed onto a look-alike place before
+    the evidence has accumulated; the recovery averages ``w_slow`` / ``w_fast`` restart when
+    ``T`` reaches 1 (they would otherwise remember the uniform phase's low likelihoods
+    and never see a kidnapping).
     """
 
     min_particles: int = 500
@@ -108,6 +114,8 @@ class AmclConfig:
     resample_method: str = "multinomial"
     recovery_alpha_slow: float = 0.0
     recovery_alpha_fast: float = 0.0
+    global_temperature: float = 1.0
+    temperature_decay: float = 0.95
     initial_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
     initial_cov: tuple[float, float, float] = (0.5 * 0.5, 0.5 * 0.5, (math.pi / 12) ** 2)
     set_initial_pose: bool = False
@@ -140,6 +148,8 @@ class AmclConfig:
                   "beam_skip_error_threshold"):
             num(n, 0.0, 1.0)
         num("sigma_hit_m", 0.0, lo_open=True)
+        num("global_temperature", 1.0)
+        num("temperature_decay", 0.0, 1.0, lo_open=True)
         num("laser_likelihood_max_dist_m", 0.0, lo_open=True)
         num("jump_distance_m", 0.0, lo_open=True)
         num("jump_angle_rad", 0.0, lo_open=True)
@@ -371,6 +381,7 @@ class Amcl:
                            int(math.floor((free[:, 1].max() + half) / BIN_XY_M)))
         self.w_slow = 0.0
         self.w_fast = 0.0
+        self.temperature = 1.0
         self.updates = 0
         self._resample_count = 0
         self._last_odom: F64 | None = None
@@ -404,9 +415,11 @@ class Amcl:
         self.particles = self._random_poses(n)
         self.weights = np.full(n, 1.0 / n)
         self._reset_filter()
+        self.temperature = self.cfg.global_temperature
 
     def _reset_filter(self) -> None:
         self.w_slow = self.w_fast = 0.0
+        self.temperature = 1.0
         self._force = True
         self._estimate()
 
@@ -466,6 +479,10 @@ class Amcl:
         for scan, laser_pose in scans:
             lx, ly, lth = laser_pose
             weighted |= self._sensor_update(scan, (float(lx), float(ly), float(lth)))
+        if weighted and self.temperature > 1.0:
+            self.temperature = max(1.0, self.temperature * cfg.temperature_decay)
+            if self.temperature == 1.0:  # the recovery averages start now
+                self.w_slow = self.w_fast = 0.0
         if weighted:
             self._resample_count += 1
             if self._resample_count % cfg.resample_interval == 0 and not (
@@ -560,6 +577,8 @@ class Amcl:
 
     def _sensor_update(self, scan: Any, laser_pose: tuple[float, float, float]) -> bool:
         p = self.likelihoods(scan, laser_pose)
+        if self.temperature > 1.0:
+            p = p ** (1.0 / self.temperature)
         w = self.weights * p
         total = float(w.sum())
         n = w.size

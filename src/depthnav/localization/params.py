@@ -254,6 +254,10 @@ AMCL_PARAM_MAP: dict[str, tuple[str, type]] = {
     "resample_interval": ("resample_interval", int),
     "recovery_alpha_slow": ("recovery_alpha_slow", float),
     "recovery_alpha_fast": ("recovery_alpha_fast", float),
+    "selective_resampling": ("selective_resampling", bool),  # Beluga AMCL's name
+    "resample_method": ("resample_method", str),  # depthnav's own from here
+    "global_temperature": ("global_temperature", float),
+    "temperature_decay": ("temperature_decay", float),
     "set_initial_pose": ("set_initial_pose", bool),
 }
 for _i in range(1, 6):
