@@ -138,16 +138,17 @@ def _trials(n: int, seed: int = 0, tempered: bool = False
     path = loop_waypoints()
     rng = np.random.default_rng(seed)
 
-    def run(am, s0: float, odom0: np.ndarray) -> tuple[int | None, np.ndarray]:
+    def run(am, s0: float, odom0: np.ndarray, steps: int = 100, stop: bool = True
+            ) -> tuple[int | None, np.ndarray]:
         prev_truth = _loop_pose(path, s0)
         odom = odom0.copy()
-        for k in range(100):
+        for k in range(steps):
             truth = _loop_pose(path, s0 + 0.25 * (k + 1))
             odom = compose(odom, between(prev_truth, truth))
             prev_truth = truth
             am.update(odom, [(_scan_at(amap, truth, 240), (0.0, 0.0, 0.0))])
             e = am.pose_at(odom)
-            if math.hypot(e[0] - truth[0], e[1] - truth[1]) < 0.5 and \
+            if stop and math.hypot(e[0] - truth[0], e[1] - truth[1]) < 0.5 and \
                     abs(math.remainder(e[2] - truth[2], 2 * math.pi)) < 0.3:
                 return k + 1, odom
         return None, odom
@@ -163,10 +164,15 @@ def _trials(n: int, seed: int = 0, tempered: bool = False
         if r is not None:
             g_ok += 1
             g_n.append(r)
-            r2, _ = run(am, float(rng.uniform(0, 96)), odom)  # teleported, odometry unaware
-            if r2 is not None:
-                k_ok += 1
-                k_n.append(r2)
+        # kidnapping: a filter that tracks the robot (started on its pose, 20 updates), then
+        # the robot is teleported to a random place of the loop, the odometry unaware
+        s0 = float(rng.uniform(0, 96))
+        am = Amcl(cfg, amap, initial_pose=_loop_pose(path, s0))
+        _, odom = run(am, s0, np.zeros(3), 20, stop=False)
+        r2, _ = run(am, float(rng.uniform(0, 96)), odom)
+        if r2 is not None:
+            k_ok += 1
+            k_n.append(r2)
     return g_ok, k_ok, g_n, k_n
 
 
@@ -245,7 +251,7 @@ def measure(map_path: Path, repeats: int, pd_steps: int, trials: int = 4
         how = "tempered, likelihood_field_prob" if tempered else "nav2 defaults"
         rows.append((f"global localization ({how}), 5000 particles: {g_ok} of {trials} "
                      f"converged (updates {g_n})", el, el, "target 4 of 4"))
-        rows.append((f"kidnapped robot ({how}): {k_ok} of {g_ok} recovered within 100 "
+        rows.append((f"kidnapped robot ({how}): {k_ok} of {trials} recovered within 100 "
                      f"updates (updates {k_n})", el, el, "target 4 of 4"))
     # Kalman filters
     R = np.eye(3) * 0.01

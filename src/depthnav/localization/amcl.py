@@ -521,6 +521,11 @@ class Amcl:
     def likelihoods(self, scan: Any, laser_pose: Sequence[float],
                     particles: ArrayLike | None = None) -> F64:
         """The laser model's per-particle ``p`` for ``scan`` (no state change)."""
+        return self._likelihoods(scan, laser_pose, particles)[0]
+
+    def _likelihoods(self, scan: Any, laser_pose: Sequence[float],
+                     particles: ArrayLike | None = None) -> tuple[F64, int]:
+        """``p`` per particle and the number of beams used."""
         parts = self.particles if particles is None else np.asarray(particles, np.float64)
         cfg = self.cfg
         r_max = cfg.laser_max_range_m if cfg.laser_max_range_m > 0 else float(scan.range_max)
@@ -541,14 +546,14 @@ class Amcl:
                                   ranges * np.sin(angles), pz_grid, 1.0 / amap.resolution_m,
                                   pz_out, cfg.laser_model_type == "likelihood_field_prob",
                                   out)
-            return out
+            return out, int(ranges.size)
         poses_g = sensor_poses_in_grid(parts, tuple(laser_pose), amap)  # type: ignore[arg-type]
         out = np.empty(poses_g.shape[0])
         if beam:
             K.beam_kernel(poses_g, ranges, angles, amap.occ, amap.resolution_m, r_max,
                           cfg.z_hit, cfg.z_short, cfg.z_max, cfg.z_rand, cfg.sigma_hit_m,
                           cfg.lambda_short, out)
-            return out
+            return out, int(ranges.size)
         pz_grid, pz_out = self._pz_grid(r_max)
         bx, by = ranges * np.cos(angles), ranges * np.sin(angles)
         inv_res = 1.0 / amap.resolution_m
@@ -560,7 +565,7 @@ class Amcl:
         else:  # pragma: no cover - the fused kernel above takes these models
             K.lf_kernel(poses_g, bx, by, pz_grid, inv_res, pz_out,
                         cfg.laser_model_type == "likelihood_field_prob", out)
-        return out
+        return out, int(ranges.size)
 
     def _pz_grid(self, range_max: float) -> tuple[F64, float]:
         hit = self._pz_cache.get(range_max)
@@ -576,7 +581,8 @@ class Amcl:
         return hit
 
     def _sensor_update(self, scan: Any, laser_pose: tuple[float, float, float]) -> bool:
-        p = self.likelihoods(scan, laser_pose)
+        p = self._likelihoods(scan, laser_pose)[0]
+        cfg = self.cfg
         if self.temperature > 1.0:
             p = p ** (1.0 / self.temperature)
         w = self.weights * p
@@ -585,7 +591,6 @@ class Amcl:
         if total > 0 and math.isfinite(total):
             self.weights = w / total
             w_avg = total / n
-            cfg = self.cfg
             if self.w_slow == 0.0:
                 self.w_slow = w_avg
             else:
