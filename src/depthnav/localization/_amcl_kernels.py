@@ -382,7 +382,7 @@ def diff_motion_fast_kernel(p, rot1, trans, rot2, sd1, sdt, sd2, g):
         p[i, 2] = _wrap(a + (rot2 - sd2 * g[2, i]))
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def lf_particles_kernel(particles, lx, ly, lth, ox, oy, oth, bx, by, pz_grid, inv_res,
                         pz_out, log_mode, out):
     """:func:`lf_kernel` on base_link particles ``(N, 3)`` in the map frame: the laser pose
@@ -524,22 +524,107 @@ def kld_resample_kernel(particles, cum, u_pick, w_diff, u_inj, free_xy, res, u_r
 
 @njit(cache=True)
 def cluster_estimate_poses_kernel(poses, weights, bin_xy, bin_th, n_yaw, out):
-    """:func:`cluster_estimate_kernel` computing the histogram bins itself (no key array);
-    returns False (nothing written) when the bins' bounding box exceeds 8e6 cells."""
+    """:func:`cluster_estimate_kernel` computing the histogram bins itself and summing per
+    bin (three passes over the particles); returns False (nothing written) when the bins'
+    bounding box exceeds 8e6 cells."""
     n = poses.shape[0]
-    keys = np.empty((n, 3), dtype=np.int64)
+    kx = np.empty(n, dtype=np.int64)
+    ky = np.empty(n, dtype=np.int64)
+    kz = np.empty(n, dtype=np.int64)
     lo_x, lo_y = 1 << 60, 1 << 60
     hi_x, hi_y = -(1 << 60), -(1 << 60)
-    half = n_yaw // 2
     for i in range(n):
         a = int(math.floor(poses[i, 0] / bin_xy))
         b = int(math.floor(poses[i, 1] / bin_xy))
-        keys[i, 0], keys[i, 1] = a, b
-        keys[i, 2] = _yaw_bin(poses[i, 2], bin_th, n_yaw) - half
+        kx[i], ky[i], kz[i] = a, b, _yaw_bin(poses[i, 2], bin_th, n_yaw)
         lo_x, hi_x = min(lo_x, a), max(hi_x, a)
         lo_y, hi_y = min(lo_y, b), max(hi_y, b)
     nx, ny = hi_x - lo_x + 1, hi_y - lo_y + 1
     if nx * ny * n_yaw > 8_000_000:
         return False
-    cluster_estimate_kernel(poses, weights, keys, lo_x, lo_y, nx, ny, n_yaw, out)
+    grid = np.full((nx, ny, n_yaw), -1, dtype=np.int32)
+    pbin = np.empty(n, dtype=np.int32)
+    bx = np.empty(n, dtype=np.int64)
+    by = np.empty(n, dtype=np.int64)
+    bz = np.empty(n, dtype=np.int64)
+    acc = np.zeros((n, 5))  # per bin: w, w x, w y, w cos, w sin
+    cos_t = np.empty(n)
+    sin_t = np.empty(n)
+    nb = 0
+    for i in range(n):
+        a, b, c = kx[i] - lo_x, ky[i] - lo_y, kz[i]
+        j = grid[a, b, c]
+        if j < 0:
+            j = nb
+            grid[a, b, c] = j
+            bx[j], by[j], bz[j] = a, b, c
+            nb += 1
+        pbin[i] = j
+        w = weights[i]
+        ct, st = math.cos(poses[i, 2]), math.sin(poses[i, 2])
+        cos_t[i], sin_t[i] = ct, st
+        acc[j, 0] += w
+        acc[j, 1] += w * poses[i, 0]
+        acc[j, 2] += w * poses[i, 1]
+        acc[j, 3] += w * ct
+        acc[j, 4] += w * st
+    parent = np.arange(nb)
+    for j in range(nb):
+        for dx in range(-1, 2):
+            ax = bx[j] + dx
+            if ax < 0 or ax >= nx:
+                continue
+            for dy in range(-1, 2):
+                ay = by[j] + dy
+                if ay < 0 or ay >= ny:
+                    continue
+                for dz in range(-1, 2):
+                    m = grid[ax, ay, (bz[j] + dz) % n_yaw]
+                    if m >= 0 and m != j:
+                        ri, rj = _find(parent, j), _find(parent, m)
+                        if ri != rj:
+                            parent[max(ri, rj)] = min(ri, rj)
+    root = np.empty(nb, dtype=np.int64)
+    cw = np.zeros(nb)
+    for j in range(nb):
+        r = _find(parent, j)
+        root[j] = r
+        cw[r] += acc[j, 0]
+    best = 0
+    for j in range(nb):
+        if cw[j] > cw[best]:
+            best = j
+    tw, sx, sy, sc, ss = 0.0, 0.0, 0.0, 0.0, 0.0
+    for j in range(nb):
+        if root[j] == best:
+            tw += acc[j, 0]
+            sx += acc[j, 1]
+            sy += acc[j, 2]
+            sc += acc[j, 3]
+            ss += acc[j, 4]
+    uniform = tw <= 0.0
+    cnt = 0
+    if uniform:
+        tw, sx, sy, sc, ss = 0.0, 0.0, 0.0, 0.0, 0.0
+    for i in range(n):
+        if root[pbin[i]] == best:
+            cnt += 1
+            if uniform:
+                tw += 1.0
+                sx += poses[i, 0]
+                sy += poses[i, 1]
+                sc += cos_t[i]
+                ss += sin_t[i]
+    mx, my = sx / tw, sy / tw
+    cxx, cxy, cyy = 0.0, 0.0, 0.0
+    for i in range(n):
+        if root[pbin[i]] == best:
+            w = 1.0 if uniform else weights[i]
+            dx, dy = poses[i, 0] - mx, poses[i, 1] - my
+            cxx += w * dx * dx
+            cxy += w * dx * dy
+            cyy += w * dy * dy
+    out[0], out[1], out[2], out[3] = mx, my, sc / tw, ss / tw
+    out[4], out[5], out[6] = cxx / tw, cxy / tw, cyy / tw
+    out[7], out[8] = tw, cnt
     return True

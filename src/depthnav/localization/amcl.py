@@ -633,7 +633,7 @@ class Amcl:
                                      self.map.resolution_m, u_rand, cfg.pf_err, cfg.pf_z,
                                      cfg.min_particles, nmax, systematic, u_sys)
         else:
-            new = out[:n].copy()
+            new = out[:n]  # a C-contiguous view of the draw buffer
         self.particles = new
         self.weights = np.full(new.shape[0], 1.0 / new.shape[0])
         if w_diff > 0:
