@@ -199,3 +199,21 @@ def test_pose_and_twist_rejection_threshold_names(tmp_path):
                  f"twist0_config: [{bits}]\ntwist0_rejection_threshold: 1.5\n")
     pose, twist = load_filter_params(p).config.sensors
     assert pose.pose_rejection_threshold == 2.5 and twist.twist_rejection_threshold == 1.5
+
+
+def test_amcl_resampling_and_tempering_keys(tmp_path):
+    f = tmp_path / "amcl.yaml"
+    f.write_text("""amcl:
+  ros__parameters:
+    max_particles: 2000
+    selective_resampling: true
+    resample_method: systematic
+    global_temperature: 50.0
+    temperature_decay: 0.9
+""")
+    c = load_amcl_params(f).config
+    assert (c.selective_resampling, c.resample_method, c.global_temperature,
+            c.temperature_decay) == (True, "systematic", 50.0, 0.9)
+    f.write_text("amcl:\n  max_particles: 2000\n  resample_method: stratified\n")
+    with pytest.raises(ConfigError, match="resample_method"):
+        load_amcl_params(f)

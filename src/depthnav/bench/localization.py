@@ -30,6 +30,7 @@ import platform
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -117,9 +118,9 @@ def _loop_pose(path: np.ndarray, s_m: float) -> np.ndarray:
 
 
 #: the trials' filter beyond nav2's defaults: depthnav's tempered global localization
-TEMPERED = {"laser_model_type": "likelihood_field_prob", "resample_method": "systematic",
-            "selective_resampling": True, "global_temperature": 100.0,
-            "temperature_decay": 0.95}
+TEMPERED: dict[str, Any] = {
+    "laser_model_type": "likelihood_field_prob", "resample_method": "systematic",
+    "selective_resampling": True, "global_temperature": 100.0, "temperature_decay": 0.95}
 
 
 def _trials(n: int, seed: int = 0, tempered: bool = False
