@@ -10,11 +10,14 @@ converted depth scan ``/scan2`` at once, or one of them); as amcl it
    when :meth:`request_nomotion_update` was called);
 2. moves the particles with the motion model (``differential`` / ``omnidirectional`` and
    ROS 1's ``diff`` / ``omni`` / ``*-corrected``, see :mod:`amcl_models`);
-3. weights them with the laser model of every scan and tracks ``w_slow`` / ``w_fast``
+3. weights them with the laser model of every scan (tempered after global localization
+   when ``global_temperature`` > 1) and tracks ``w_slow`` / ``w_fast``
    (``recovery_alpha_slow`` / ``_fast``);
-4. every ``resample_interval`` updates, resamples with KLD sampling (``pf_err``, ``pf_z``,
-   ``min_particles`` .. ``max_particles``, histogram bins 0.5 m x 0.5 m x 10 deg), drawing a
-   uniform free-space particle with probability ``max(0, 1 - w_fast / w_slow)``;
+4. every ``resample_interval`` updates (with ``selective_resampling`` only when the
+   effective sample size is below N / 2), resamples with KLD sampling (``pf_err``,
+   ``pf_z``, ``min_particles`` .. ``max_particles``, histogram bins 0.5 m x 0.5 m x 10 deg),
+   drawing a uniform free-space particle with probability ``max(0, 1 - w_fast / w_slow)``
+   (multinomial as amcl, or ``systematic``);
 5. estimates the pose as the weighted mean of the heaviest cluster of occupied bins.
 
 A :class:`JumpDetector` flags estimates that leap further than the odometry moved (the
@@ -200,7 +203,7 @@ class AmclConfig:
         60 beams.  The thesis' alphas (2.5 on the legacy model, or even 0.05 here) spread the
         cloud far beyond the odometry's real error, and amcl's ``1 + sum pz^3`` weighs the
         few along-corridor features too weakly to pull it back; in the simulated loop this
-        preset keeps the error below 0.1 m (docs/localization.md)."""
+        preset reaches 0.03 m mean / 0.11 m max error (docs/localization.md)."""
         base = cls.thesis(robot_model_type="diff-corrected", alpha1=0.01, alpha2=0.01,
                           alpha3=0.01, alpha4=0.01, alpha5=0.01, max_beams=60,
                           laser_model_type="likelihood_field_prob")
