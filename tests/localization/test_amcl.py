@@ -505,3 +505,40 @@ def test_tempered_global_localization_weights_and_schedule():
     am.set_pose((1.0, 1.0, 0.0))
     assert am.temperature == 1.0
 
+
+
+def test_divergence_ratio_is_the_bias_corrected_average_ratio():
+    am = Amcl(AmclConfig(recovery_alpha_slow=0.5, recovery_alpha_fast=0.25,
+                         divergence_reset=0.3, max_particles=100, min_particles=100),
+              room_grid(), initial_pose=(2.0, 2.5, 0.0))
+    assert am.divergence_ratio() == 1.0  # nothing averaged yet
+    am._div = [0.3, 0.2, 2]
+    # slow: 0.3 / (1 - 0.5^2) = 0.4; fast: 0.2 / (1 - 0.75^2) = 0.457142...
+    assert am.divergence_ratio() == pytest.approx((0.2 / 0.4375) / (0.3 / 0.75), rel=1e-12)
+    assert not am._diverged()  # fewer than 10 averaged updates
+    am._div = [0.3, 0.05, 10]
+    slow, fast = 0.3 / (1 - 0.5 ** 10), 0.05 / (1 - 0.75 ** 10)
+    assert am.divergence_ratio() == pytest.approx(fast / slow, rel=1e-12)
+    assert am._diverged() == (1 - fast / slow > 0.3)
+
+
+def test_divergence_reset_restarts_global_localization_after_a_kidnapping():
+    grid = room_grid()
+    truth = np.array([1.5, 1.2, 0.3])
+    cfg = AmclConfig(max_particles=2000, min_particles=300, max_beams=40,
+                     laser_model_type="likelihood_field_prob", recovery_alpha_slow=0.01,
+                     recovery_alpha_fast=0.3, divergence_reset=0.1, global_temperature=20.0,
+                     update_min_d_m=0.0, update_min_a_rad=0.0, seed=6)
+    am = Amcl(cfg, grid, initial_pose=truth)
+    for _ in range(25):  # tracking: the per-beam likelihood stays at its average
+        am.request_nomotion_update()
+        am.update(np.zeros(3), [(room_scan(truth, 121, range_max=10.0), (0, 0, 0))])
+    assert am.resets == 0 and am.divergence_ratio() > 0.9
+    kid = np.array([6.8, 3.8, -2.0])
+    for _ in range(15):
+        am.request_nomotion_update()
+        am.update(np.zeros(3), [(room_scan(kid, 121, range_max=10.0), (0, 0, 0))])
+        if am.resets:
+            break
+    assert am.resets == 1
+    assert am.temperature == 20.0 and am.particles.shape[0] == 2000  # uniform, tempered

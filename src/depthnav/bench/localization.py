@@ -120,7 +120,8 @@ def _loop_pose(path: np.ndarray, s_m: float) -> np.ndarray:
 #: the trials' filter beyond nav2's defaults: depthnav's tempered global localization
 TEMPERED: dict[str, Any] = {
     "laser_model_type": "likelihood_field_prob", "resample_method": "systematic",
-    "selective_resampling": True, "global_temperature": 100.0, "temperature_decay": 0.95}
+    "selective_resampling": True, "global_temperature": 100.0, "temperature_decay": 0.95,
+    "divergence_reset": 0.1}
 
 
 def _trials(n: int, seed: int = 0, tempered: bool = False

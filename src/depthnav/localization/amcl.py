@@ -82,7 +82,14 @@ class AmclConfig:
     1, so that the sparse uniform cloud is not collapsed onto a look-alike place before
     the evidence has accumulated; the recovery averages ``w_slow`` / ``w_fast`` restart when
     ``T`` reaches 1 (they would otherwise remember the uniform phase's low likelihoods
-    and never see a kidnapping).
+    and never see a kidnapping).  ``divergence_reset`` (depthnav's own; 0 = off): a
+    divergence detector — the filter keeps bias-corrected exponential averages of the
+    untempered per-beam (geometric-mean) likelihood ``sum_i w_i p_i^(1/beams)`` with
+    ``recovery_alpha_slow`` / ``_fast`` (amcl's ``w_slow`` seeds itself with the first,
+    often unrepresentative update, and ``p`` itself swings by orders of magnitude from place
+    to place; both make ``w_fast / w_slow`` useless as a detector), and when
+    ``1 - fast / slow`` exceeds ``divergence_reset`` (after 10 updates at T = 1) it restarts
+    global localization, tempered again (:attr:`Amcl.resets` counts it).
     """
 
     min_particles: int = 500
@@ -119,6 +126,7 @@ class AmclConfig:
     recovery_alpha_fast: float = 0.0
     global_temperature: float = 1.0
     temperature_decay: float = 0.95
+    divergence_reset: float = 0.0
     initial_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
     initial_cov: tuple[float, float, float] = (0.5 * 0.5, 0.5 * 0.5, (math.pi / 12) ** 2)
     set_initial_pose: bool = False
@@ -153,6 +161,7 @@ class AmclConfig:
         num("sigma_hit_m", 0.0, lo_open=True)
         num("global_temperature", 1.0)
         num("temperature_decay", 0.0, 1.0, lo_open=True)
+        num("divergence_reset", 0.0, 1.0)
         num("laser_likelihood_max_dist_m", 0.0, lo_open=True)
         num("jump_distance_m", 0.0, lo_open=True)
         num("jump_angle_rad", 0.0, lo_open=True)
@@ -385,6 +394,8 @@ class Amcl:
         self.w_slow = 0.0
         self.w_fast = 0.0
         self.temperature = 1.0
+        self.resets = 0
+        self._div = [0.0, 0.0, 0]  # divergence averages: slow, fast (uncorrected), count
         self.updates = 0
         self._resample_count = 0
         self._last_odom: F64 | None = None
@@ -422,6 +433,7 @@ class Amcl:
 
     def _reset_filter(self) -> None:
         self.w_slow = self.w_fast = 0.0
+        self._div = [0.0, 0.0, 0]
         self.temperature = 1.0
         self._force = True
         self._estimate()
@@ -486,6 +498,13 @@ class Amcl:
             self.temperature = max(1.0, self.temperature * cfg.temperature_decay)
             if self.temperature == 1.0:  # the recovery averages start now
                 self.w_slow = self.w_fast = 0.0
+                self._div = [0.0, 0.0, 0]
+        elif weighted and self._diverged():
+            log.info("AMCL: likelihood fell below %.2f of its average; restarting global "
+                     "localization", 1.0 - cfg.divergence_reset)
+            self.resets += 1
+            self.global_localization()
+            weighted = False
         if weighted:
             self._resample_count += 1
             if self._resample_count % cfg.resample_interval == 0 and not (
@@ -498,6 +517,21 @@ class Amcl:
         if self.estimate is not None:
             self.jumps.check(t_s, self.estimate.pose, odo)
         return True
+
+    def divergence_ratio(self) -> float:
+        """``fast / slow`` of the bias-corrected likelihood averages (1 before any update at
+        T = 1; see ``divergence_reset``)."""
+        slow, fast, k = self._div
+        a_s, a_f = self.cfg.recovery_alpha_slow, self.cfg.recovery_alpha_fast
+        if k == 0 or a_s <= 0 or a_f <= 0:
+            return 1.0
+        slow /= 1.0 - (1.0 - a_s) ** k
+        fast /= 1.0 - (1.0 - a_f) ** k
+        return fast / slow if slow > 0 else 1.0
+
+    def _diverged(self) -> bool:
+        r = self.cfg.divergence_reset
+        return r > 0 and self._div[2] >= 10 and 1.0 - self.divergence_ratio() > r
 
     def effective_sample_size(self) -> float:
         """``1 / sum w^2`` of the normalised weights (N for equal weights, 1 for one)."""
@@ -584,8 +618,15 @@ class Amcl:
         return hit
 
     def _sensor_update(self, scan: Any, laser_pose: tuple[float, float, float]) -> bool:
-        p = self._likelihoods(scan, laser_pose)[0]
+        p, beams = self._likelihoods(scan, laser_pose)
         cfg = self.cfg
+        if cfg.divergence_reset > 0 and self.temperature == 1.0 and beams > 0:
+            x = float(np.dot(self.weights, p ** (1.0 / beams)))
+            if math.isfinite(x):
+                d = self._div
+                d[0] += cfg.recovery_alpha_slow * (x - d[0])
+                d[1] += cfg.recovery_alpha_fast * (x - d[1])
+                d[2] += 1
         if self.temperature > 1.0:
             p = p ** (1.0 / self.temperature)
         w = self.weights * p

@@ -258,6 +258,7 @@ AMCL_PARAM_MAP: dict[str, tuple[str, type]] = {
     "resample_method": ("resample_method", str),  # depthnav's own from here
     "global_temperature": ("global_temperature", float),
     "temperature_decay": ("temperature_decay", float),
+    "divergence_reset": ("divergence_reset", float),
     "set_initial_pose": ("set_initial_pose", bool),
 }
 for _i in range(1, 6):
