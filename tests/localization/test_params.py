@@ -210,10 +210,11 @@ def test_amcl_resampling_and_tempering_keys(tmp_path):
     resample_method: systematic
     global_temperature: 50.0
     temperature_decay: 0.9
+    divergence_reset: 0.1
 """)
     c = load_amcl_params(f).config
     assert (c.selective_resampling, c.resample_method, c.global_temperature,
-            c.temperature_decay) == (True, "systematic", 50.0, 0.9)
+            c.temperature_decay, c.divergence_reset) == (True, "systematic", 50.0, 0.9, 0.1)
     f.write_text("amcl:\n  max_particles: 2000\n  resample_method: stratified\n")
     with pytest.raises(ConfigError, match="resample_method"):
         load_amcl_params(f)
