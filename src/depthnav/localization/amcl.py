@@ -10,11 +10,14 @@ converted depth scan ``/scan2`` at once, or one of them); as amcl it
    when :meth:`request_nomotion_update` was called);
 2. moves the particles with the motion model (``differential`` / ``omnidirectional`` and
    ROS 1's ``diff`` / ``omni`` / ``*-corrected``, see :mod:`amcl_models`);
-3. weights them with the laser model of every scan and tracks ``w_slow`` / ``w_fast``
+3. weights them with the laser model of every scan (tempered after global localization
+   when ``global_temperature`` > 1) and tracks ``w_slow`` / ``w_fast``
    (``recovery_alpha_slow`` / ``_fast``);
-4. every ``resample_interval`` updates, resamples with KLD sampling (``pf_err``, ``pf_z``,
-   ``min_particles`` .. ``max_particles``, histogram bins 0.5 m x 0.5 m x 10 deg), drawing a
-   uniform free-space particle with probability ``max(0, 1 - w_fast / w_slow)``;
+4. every ``resample_interval`` updates (with ``selective_resampling`` only when the
+   effective sample size is below N / 2), resamples with KLD sampling (``pf_err``,
+   ``pf_z``, ``min_particles`` .. ``max_particles``, histogram bins 0.5 m x 0.5 m x 10 deg),
+   drawing a uniform free-space particle with probability ``max(0, 1 - w_fast / w_slow)``
+   (multinomial as amcl, or ``systematic``);
 5. estimates the pose as the weighted mean of the heaviest cluster of occupied bins.
 
 A :class:`JumpDetector` flags estimates that leap further than the odometry moved (the
@@ -33,7 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from depthnav.core.errors import ConfigError, InputError
-from depthnav.geometry.se2 import between, compose, inverse, wrap_angle
+from depthnav.geometry.se2 import compose, inverse, wrap_angle
 from depthnav.localization import _amcl_kernels as K
 from depthnav.localization.amcl_models import (
     MOTION_MODELS,
@@ -50,11 +53,14 @@ __all__ = [
     "JumpDetector",
     "JumpEvent",
     "kld_limit",
+    "kld_resample_numpy",
 ]
 
 log = logging.getLogger(__name__)
 F64 = NDArray[np.float64]
 LASER_MODELS = ("likelihood_field", "likelihood_field_prob", "beam")
+RESAMPLE_METHODS = ("multinomial", "systematic")
+MAX_BIN_CELLS = 8_000_000
 BIN_XY_M = 0.5
 BIN_TH_RAD = math.radians(10.0)
 N_YAW_BINS = 36
@@ -66,7 +72,24 @@ class AmclConfig:
 
     ``laser_max_range_m`` / ``laser_min_range_m`` <= 0 use each scan's own
     ``range_max`` / ``range_min``.  ``jump_distance_m`` / ``jump_angle_rad`` configure the
-    jump detector (depthnav's own).
+    jump detector (depthnav's own).  ``selective_resampling`` (Beluga AMCL's parameter):
+    resample only when the effective sample size ``1 / sum w^2`` falls below half the
+    particles.  ``resample_method``: ``multinomial`` (amcl's independent draws) or
+    ``systematic`` (low-variance: the same KLD particle count, drawn with one random
+    offset; depthnav's own).  ``global_temperature`` (depthnav's own; 1 = amcl): after
+    global localization the laser likelihoods are tempered, ``p^(1 / T)``, starting at
+    ``T = global_temperature`` and multiplied by ``temperature_decay`` per update down to
+    1, so that the sparse uniform cloud is not collapsed onto a look-alike place before
+    the evidence has accumulated; the recovery averages ``w_slow`` / ``w_fast`` restart when
+    ``T`` reaches 1 (they would otherwise remember the uniform phase's low likelihoods
+    and never see a kidnapping).  ``divergence_reset`` (depthnav's own; 0 = off): a
+    divergence detector — the filter keeps bias-corrected exponential averages of the
+    untempered per-beam (geometric-mean) likelihood ``sum_i w_i p_i^(1/beams)`` with
+    ``recovery_alpha_slow`` / ``_fast`` (amcl's ``w_slow`` seeds itself with the first,
+    often unrepresentative update, and ``p`` itself swings by orders of magnitude from place
+    to place; both make ``w_fast / w_slow`` useless as a detector), and when
+    ``1 - fast / slow`` exceeds ``divergence_reset`` (after 10 updates at T = 1) it restarts
+    global localization, tempered again (:attr:`Amcl.resets` counts it).
     """
 
     min_particles: int = 500
@@ -97,8 +120,13 @@ class AmclConfig:
     update_min_d_m: float = 0.25
     update_min_a_rad: float = 0.2
     resample_interval: int = 1
+    selective_resampling: bool = False
+    resample_method: str = "multinomial"
     recovery_alpha_slow: float = 0.0
     recovery_alpha_fast: float = 0.0
+    global_temperature: float = 1.0
+    temperature_decay: float = 0.95
+    divergence_reset: float = 0.0
     initial_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
     initial_cov: tuple[float, float, float] = (0.5 * 0.5, 0.5 * 0.5, (math.pi / 12) ** 2)
     set_initial_pose: bool = False
@@ -131,12 +159,21 @@ class AmclConfig:
                   "beam_skip_error_threshold"):
             num(n, 0.0, 1.0)
         num("sigma_hit_m", 0.0, lo_open=True)
+        num("global_temperature", 1.0)
+        num("temperature_decay", 0.0, 1.0, lo_open=True)
+        num("divergence_reset", 0.0, 1.0)
         num("laser_likelihood_max_dist_m", 0.0, lo_open=True)
         num("jump_distance_m", 0.0, lo_open=True)
         num("jump_angle_rad", 0.0, lo_open=True)
         if self.robot_model_type not in MOTION_MODELS:
             raise ConfigError(f"robot_model_type {self.robot_model_type!r} unknown; one of "
                               f"{', '.join(MOTION_MODELS)}")
+        if self.resample_method not in RESAMPLE_METHODS:
+            raise ConfigError(f"resample_method {self.resample_method!r} unknown; one of "
+                              f"{', '.join(RESAMPLE_METHODS)}")
+        if not isinstance(self.selective_resampling, bool):
+            raise ConfigError("selective_resampling must be true or false, got "
+                              f"{self.selective_resampling!r}")
         if self.laser_model_type not in LASER_MODELS:
             raise ConfigError(f"laser_model_type {self.laser_model_type!r} unknown; one of "
                               f"{', '.join(LASER_MODELS)}")
@@ -170,11 +207,15 @@ class AmclConfig:
 
     @classmethod
     def depthnav(cls, **overrides: Any) -> AmclConfig:
-        """The thesis' AMCL with depthnav's motion noise: nav2's ``differential`` model
-        (ROS 1 ``diff-corrected``) with alphas 0.05 and 60 beams.  In the simulated loop it
-        halves the thesis preset's error (docs/localization.md)."""
-        base = cls.thesis(robot_model_type="diff-corrected", alpha1=0.05, alpha2=0.05,
-                          alpha3=0.05, alpha4=0.05, alpha5=0.05, max_beams=60)
+        """The thesis' AMCL with depthnav's motion and laser models: nav2's ``differential``
+        model (ROS 1 ``diff-corrected``) with alphas 0.01, ``likelihood_field_prob`` with
+        60 beams.  The thesis' alphas (2.5 on the legacy model, or even 0.05 here) spread the
+        cloud far beyond the odometry's real error, and amcl's ``1 + sum pz^3`` weighs the
+        few along-corridor features too weakly to pull it back; in the simulated loop this
+        preset reaches 0.03 m mean / 0.11 m max error (docs/localization.md)."""
+        base = cls.thesis(robot_model_type="diff-corrected", alpha1=0.01, alpha2=0.01,
+                          alpha3=0.01, alpha4=0.01, alpha5=0.01, max_beams=60,
+                          laser_model_type="likelihood_field_prob")
         return replace(base, **overrides)
 
     @classmethod
@@ -225,6 +266,39 @@ def _kld_count_numpy(poses: F64, pf_err: float, pf_z: float, nmin: int, nmax: in
     return int(stop[0]) + 1 if stop.size else poses.shape[0]
 
 
+def kld_resample_numpy(particles: F64, cum: F64, u_pick: F64, w_diff: float, u_inj: F64,
+                       free_xy: F64, res_m: float, u_rand: F64, pf_err: float, pf_z: float,
+                       nmin: int, nmax: int, systematic: bool = False,
+                       u_sys: float = 0.0) -> F64:
+    """KLD-sampling resampling in NumPy (the reference of the compiled kernel).
+
+    ``nmax`` draws: draw ``i`` is a uniform free-space pose (cell ``u_rand[i, 0]``, jitter
+    ``u_rand[i, 1:3]``, yaw ``u_rand[i, 3]``) when ``u_inj[i] < w_diff``, else the
+    particle ``searchsorted(cum, u_pick[i], 'right')``; kept are the first ``n`` draws,
+    ``n`` the first count above the KLD limit of the bins occupied so far (amcl).  With
+    ``systematic`` the non-random slots are refilled by systematic resampling at
+    ``(u_sys + j) / slots``."""
+    m = particles.shape[0]
+    picks = np.minimum(np.searchsorted(cum, u_pick[:nmax], side="right"), m - 1)
+    new = particles[picks].copy()
+    rnd = np.zeros(nmax, dtype=bool)
+    if w_diff > 0:
+        rnd = u_inj[:nmax] < w_diff
+        nf = free_xy.shape[0]
+        f = np.minimum((u_rand[:nmax, 0] * nf).astype(np.int64), nf - 1)
+        rp = np.column_stack([free_xy[f, 0] + (u_rand[:nmax, 1] - 0.5) * res_m,
+                              free_xy[f, 1] + (u_rand[:nmax, 2] - 0.5) * res_m,
+                              -math.pi + 2.0 * math.pi * u_rand[:nmax, 3]])
+        new[rnd] = rp[rnd]
+    n = _kld_count_numpy(new, pf_err, pf_z, nmin, nmax)
+    new, rnd = new[:n], rnd[:n]
+    slots = int(np.count_nonzero(~rnd))
+    if systematic and slots:
+        pos = (u_sys + np.arange(slots)) / slots
+        new[~rnd] = particles[np.minimum(np.searchsorted(cum, pos, side="right"), m - 1)]
+    return new
+
+
 def _bin_codes(poses: F64) -> NDArray[np.int64]:
     """One int64 per histogram bin (21 bits per axis, offset to stay positive)."""
     k = _bin_keys(poses) + (1 << 20)
@@ -271,9 +345,17 @@ class JumpDetector:
         self._prev = (est.copy(), odo.copy())
         if prev is None:
             return None
-        predicted = compose(prev[0], between(prev[1], odo))
-        d = between(predicted, est)
-        dist, ang = float(math.hypot(d[0], d[1])), float(abs(d[2]))
+        # predicted = prev_est (+) (prev_odom^-1 (+) odo), in scalar arithmetic
+        c0, s0 = math.cos(prev[1][2]), math.sin(prev[1][2])
+        ddx, ddy = odo[0] - prev[1][0], odo[1] - prev[1][1]
+        rx, ry = c0 * ddx + s0 * ddy, -s0 * ddx + c0 * ddy
+        c1, s1 = math.cos(prev[0][2]), math.sin(prev[0][2])
+        px, py = prev[0][0] + c1 * rx - s1 * ry, prev[0][1] + s1 * rx + c1 * ry
+        pth = prev[0][2] + (odo[2] - prev[1][2])
+        cp, sp = math.cos(pth), math.sin(pth)
+        ex, ey = est[0] - px, est[1] - py
+        dist = float(math.hypot(cp * ex + sp * ey, -sp * ex + cp * ey))
+        ang = float(abs(math.remainder(est[2] - pth, 2.0 * math.pi)))
         if dist > self.distance_m or ang > self.angle_rad:
             ev = JumpEvent(float(t_s), tuple(float(v) for v in prev[0]),  # type: ignore[arg-type]
                            tuple(float(v) for v in est), dist, ang)  # type: ignore[arg-type]
@@ -302,8 +384,18 @@ class Amcl:
             raise InputError("the map has no free cell: AMCL cannot place particles")
         self.rng = np.random.default_rng(cfg.seed)
         self._pz_cache: dict[float, tuple[F64, float]] = {}
+        self._normals = np.empty((3, 0))
+        free = self.map.free_xy
+        half = 0.5 * self.map.resolution_m
+        self._free_bins = (int(math.floor((free[:, 0].min() - half) / BIN_XY_M)),
+                           int(math.floor((free[:, 1].min() - half) / BIN_XY_M)),
+                           int(math.floor((free[:, 0].max() + half) / BIN_XY_M)),
+                           int(math.floor((free[:, 1].max() + half) / BIN_XY_M)))
         self.w_slow = 0.0
         self.w_fast = 0.0
+        self.temperature = 1.0
+        self.resets = 0
+        self._div = [0.0, 0.0, 0]  # divergence averages: slow, fast (uncorrected), count
         self.updates = 0
         self._resample_count = 0
         self._last_odom: F64 | None = None
@@ -337,9 +429,12 @@ class Amcl:
         self.particles = self._random_poses(n)
         self.weights = np.full(n, 1.0 / n)
         self._reset_filter()
+        self.temperature = self.cfg.global_temperature
 
     def _reset_filter(self) -> None:
         self.w_slow = self.w_fast = 0.0
+        self._div = [0.0, 0.0, 0]
+        self.temperature = 1.0
         self._force = True
         self._estimate()
 
@@ -399,9 +494,22 @@ class Amcl:
         for scan, laser_pose in scans:
             lx, ly, lth = laser_pose
             weighted |= self._sensor_update(scan, (float(lx), float(ly), float(lth)))
+        if weighted and self.temperature > 1.0:
+            self.temperature = max(1.0, self.temperature * cfg.temperature_decay)
+            if self.temperature == 1.0:  # the recovery averages start now
+                self.w_slow = self.w_fast = 0.0
+                self._div = [0.0, 0.0, 0]
+        elif weighted and self._diverged():
+            log.info("AMCL: likelihood fell below %.2f of its average; restarting global "
+                     "localization", 1.0 - cfg.divergence_reset)
+            self.resets += 1
+            self.global_localization()
+            weighted = False
         if weighted:
             self._resample_count += 1
-            if self._resample_count % cfg.resample_interval == 0:
+            if self._resample_count % cfg.resample_interval == 0 and not (
+                    cfg.selective_resampling and self.effective_sample_size()
+                    >= 0.5 * self.weights.size):
                 self._resample()
         self.updates += 1
         self._estimate()
@@ -410,21 +518,51 @@ class Amcl:
             self.jumps.check(t_s, self.estimate.pose, odo)
         return True
 
+    def divergence_ratio(self) -> float:
+        """``fast / slow`` of the bias-corrected likelihood averages (1 before any update at
+        T = 1; see ``divergence_reset``)."""
+        slow, fast, k = self._div
+        a_s, a_f = self.cfg.recovery_alpha_slow, self.cfg.recovery_alpha_fast
+        if k == 0 or a_s <= 0 or a_f <= 0:
+            return 1.0
+        slow /= 1.0 - (1.0 - a_s) ** k
+        fast /= 1.0 - (1.0 - a_f) ** k
+        return fast / slow if slow > 0 else 1.0
+
+    def _diverged(self) -> bool:
+        r = self.cfg.divergence_reset
+        return r > 0 and self._div[2] >= 10 and 1.0 - self.divergence_ratio() > r
+
+    def effective_sample_size(self) -> float:
+        """``1 / sum w^2`` of the normalised weights (N for equal weights, 1 for one)."""
+        w = self.weights
+        return float(1.0 / np.dot(w, w))
+
     def _move(self, odo: F64, delta: F64) -> None:
-        """The motion model, compiled (same draws and numbers as ``sample_motion``)."""
+        """The motion model, compiled (same numbers as ``sample_motion`` for the same
+        draws); the normals go into a buffer kept between updates."""
         cfg = self.cfg
         kind, prm = motion_parameters(odo, delta, cfg.robot_model_type, cfg.alphas)
-        p = np.ascontiguousarray(self.particles, dtype=np.float64)
-        g = self.rng.standard_normal((3, p.shape[0]))
+        p = self.particles
+        if not (p.flags.c_contiguous and p.dtype == np.float64):
+            p = self.particles = np.ascontiguousarray(p, dtype=np.float64)
+        g = self._normals
+        if g.shape[1] != p.shape[0]:
+            g = self._normals = np.empty((3, p.shape[0]))
+        self.rng.standard_normal(out=g)
         if kind == "diff":
-            K.diff_motion_kernel(p, *prm, g)
+            K.diff_motion_fast_kernel(p, *prm, g)
         else:
             K.omni_motion_kernel(p, *prm, g)
-        self.particles = p
 
     def likelihoods(self, scan: Any, laser_pose: Sequence[float],
                     particles: ArrayLike | None = None) -> F64:
         """The laser model's per-particle ``p`` for ``scan`` (no state change)."""
+        return self._likelihoods(scan, laser_pose, particles)[0]
+
+    def _likelihoods(self, scan: Any, laser_pose: Sequence[float],
+                     particles: ArrayLike | None = None) -> tuple[F64, int]:
+        """``p`` per particle and the number of beams used."""
         parts = self.particles if particles is None else np.asarray(particles, np.float64)
         cfg = self.cfg
         r_max = cfg.laser_max_range_m if cfg.laser_max_range_m > 0 else float(scan.range_max)
@@ -433,14 +571,26 @@ class Amcl:
         ranges, angles = beam_select(np.asarray(scan.ranges, np.float64),
                                      np.asarray(scan.angles(), np.float64), cfg.max_beams,
                                      r_max, skip_max=not beam, range_min=r_min)
-        poses_g = sensor_poses_in_grid(parts, tuple(laser_pose), self.map)  # type: ignore[arg-type]
-        out = np.empty(poses_g.shape[0])
         amap = self.map
+        if not beam and not (cfg.laser_model_type == "likelihood_field_prob"
+                             and cfg.do_beamskip):
+            pz_grid, pz_out = self._pz_grid(r_max)
+            parts = np.ascontiguousarray(parts, dtype=np.float64).reshape(-1, 3)
+            out = np.empty(parts.shape[0])
+            lx, ly, lth = (float(v) for v in laser_pose)
+            ox, oy, oth = amap.origin
+            K.lf_particles_kernel(parts, lx, ly, lth, ox, oy, oth, ranges * np.cos(angles),
+                                  ranges * np.sin(angles), pz_grid, 1.0 / amap.resolution_m,
+                                  pz_out, cfg.laser_model_type == "likelihood_field_prob",
+                                  out)
+            return out, int(ranges.size)
+        poses_g = sensor_poses_in_grid(parts, tuple(laser_pose), amap)  # type: ignore[arg-type]
+        out = np.empty(poses_g.shape[0])
         if beam:
             K.beam_kernel(poses_g, ranges, angles, amap.occ, amap.resolution_m, r_max,
                           cfg.z_hit, cfg.z_short, cfg.z_max, cfg.z_rand, cfg.sigma_hit_m,
                           cfg.lambda_short, out)
-            return out
+            return out, int(ranges.size)
         pz_grid, pz_out = self._pz_grid(r_max)
         bx, by = ranges * np.cos(angles), ranges * np.sin(angles)
         inv_res = 1.0 / amap.resolution_m
@@ -449,10 +599,10 @@ class Amcl:
                                       amap.max_dist_m, cfg.beam_skip_distance_m,
                                       cfg.beam_skip_threshold,
                                       cfg.beam_skip_error_threshold, out)
-        else:
+        else:  # pragma: no cover - the fused kernel above takes these models
             K.lf_kernel(poses_g, bx, by, pz_grid, inv_res, pz_out,
                         cfg.laser_model_type == "likelihood_field_prob", out)
-        return out
+        return out, int(ranges.size)
 
     def _pz_grid(self, range_max: float) -> tuple[F64, float]:
         hit = self._pz_cache.get(range_max)
@@ -468,14 +618,23 @@ class Amcl:
         return hit
 
     def _sensor_update(self, scan: Any, laser_pose: tuple[float, float, float]) -> bool:
-        p = self.likelihoods(scan, laser_pose)
+        p, beams = self._likelihoods(scan, laser_pose)
+        cfg = self.cfg
+        if cfg.divergence_reset > 0 and self.temperature == 1.0 and beams > 0:
+            x = float(np.dot(self.weights, p ** (1.0 / beams)))
+            if math.isfinite(x):
+                d = self._div
+                d[0] += cfg.recovery_alpha_slow * (x - d[0])
+                d[1] += cfg.recovery_alpha_fast * (x - d[1])
+                d[2] += 1
+        if self.temperature > 1.0:
+            p = p ** (1.0 / self.temperature)
         w = self.weights * p
         total = float(w.sum())
         n = w.size
         if total > 0 and math.isfinite(total):
             self.weights = w / total
             w_avg = total / n
-            cfg = self.cfg
             if self.w_slow == 0.0:
                 self.w_slow = w_avg
             else:
@@ -489,48 +648,49 @@ class Amcl:
         return True
 
     def _resample(self) -> None:
+        """KLD-sampling resampling with recovery particles (compiled, one pass; the NumPy
+        reference :func:`kld_resample_numpy` gives the same particles for the same draws)."""
         cfg = self.cfg
         nmax = cfg.max_particles
         w_diff = 0.0
         if self.w_slow > 0:
             w_diff = max(0.0, 1.0 - self.w_fast / self.w_slow)
-        c = np.cumsum(self.weights)
-        c /= c[-1]
-        picks = np.searchsorted(c, self.rng.random(nmax), side="right")
-        picks = np.minimum(picks, self.weights.size - 1)
-        new = self.particles[picks]
+        cum = np.cumsum(self.weights)
+        cum /= cum[-1]
+        u_pick = self.rng.random(nmax)
         if w_diff > 0:
-            rnd = self.rng.random(nmax) < w_diff
-            if rnd.any():
-                new[rnd] = self._random_poses(int(rnd.sum()))
-        # KLD: stop at the first count n with n > limit(k(n)), k = occupied bins so far
-        keys = _bin_keys(new)
-        lo = keys[:, :2].min(axis=0)
-        span = keys[:, :2].max(axis=0) - lo + 1
-        if int(span[0]) * int(span[1]) * N_YAW_BINS <= 8_000_000:
-            n = int(K.kld_stop_kernel(keys, int(lo[0]), int(lo[1]), int(span[0]),
-                                      int(span[1]), N_YAW_BINS, cfg.pf_err, cfg.pf_z,
-                                      cfg.min_particles, nmax))
+            u_inj, u_rand = self.rng.random(nmax), self.rng.random((nmax, 4))
         else:
-            n = _kld_count_numpy(new, cfg.pf_err, cfg.pf_z, cfg.min_particles, nmax)
-        self.particles = new[:n].copy()
-        self.weights = np.full(n, 1.0 / n)
+            u_inj, u_rand = np.empty(0), np.empty((0, 4))
+        u_sys = float(self.rng.random())
+        systematic = cfg.resample_method == "systematic"
+        p = np.ascontiguousarray(self.particles, dtype=np.float64)
+        fb = self._free_bins if w_diff > 0 else (1 << 40, 1 << 40, -(1 << 40), -(1 << 40))
+        out = np.empty((nmax, 3))
+        n = int(K.kld_resample_kernel(p, cum, u_pick, w_diff, u_inj, self.map.free_xy,
+                                      self.map.resolution_m, u_rand, fb[0], fb[1], fb[2],
+                                      fb[3], BIN_XY_M, BIN_TH_RAD, N_YAW_BINS, cfg.pf_err,
+                                      cfg.pf_z, cfg.min_particles, nmax, systematic, u_sys,
+                                      MAX_BIN_CELLS, out))
+        if n < 0:  # the bins' bounding box is too large for the dense grid
+            new = kld_resample_numpy(p, cum, u_pick, w_diff, u_inj, self.map.free_xy,
+                                     self.map.resolution_m, u_rand, cfg.pf_err, cfg.pf_z,
+                                     cfg.min_particles, nmax, systematic, u_sys)
+        else:
+            new = out[:n]  # a C-contiguous view of the draw buffer
+        self.particles = new
+        self.weights = np.full(new.shape[0], 1.0 / new.shape[0])
         if w_diff > 0:
             self.w_slow = self.w_fast = 0.0
 
     def _estimate(self) -> None:
         """Weighted mean of the heaviest cluster (compiled; see :meth:`_estimate_reference`)."""
-        p, w = self.particles, self.weights
-        keys = _bin_keys(p)
-        lo = keys[:, :2].min(axis=0)
-        span = keys[:, :2].max(axis=0) - lo + 1
-        if int(span[0]) * int(span[1]) * N_YAW_BINS > 8_000_000:
+        p = np.ascontiguousarray(self.particles, dtype=np.float64)
+        w = np.ascontiguousarray(self.weights, dtype=np.float64)
+        o = np.empty(9)
+        if not K.cluster_estimate_poses_kernel(p, w, BIN_XY_M, BIN_TH_RAD, N_YAW_BINS, o):
             self._estimate_reference()
             return
-        o = np.empty(9)
-        K.cluster_estimate_kernel(np.ascontiguousarray(p), np.ascontiguousarray(w), keys,
-                                  int(lo[0]), int(lo[1]), int(span[0]), int(span[1]),
-                                  N_YAW_BINS, o)
         cov = np.zeros((3, 3))
         cov[0, 0], cov[0, 1], cov[1, 0], cov[1, 1] = o[4], o[5], o[5], o[6]
         r = math.hypot(o[2], o[3])
