@@ -95,13 +95,54 @@ def _supported(depth, v, u, inv_scale, tol, min_n):
     return n >= min_n
 
 
-@njit(inline="always", nogil=True)
+@njit(fastmath=_FM, inline="always", nogil=True)
 def _drop_unsupported(depth, v, buf, inv_scale, tol, min_n):
     """Set the key of every obstacle / too-close pixel of image row ``v`` without support to
-    KEY_NONE (``buf`` holds the row's keys)."""
-    for u in range(depth.shape[1]):
+    KEY_NONE (``buf`` holds the row's keys).
+
+    Interior pixels: the neighbour count of every pixel of the row, straight-line and
+    branch-free (vectorises); a -Inf ("too close") pixel and the first / last column take
+    :func:`_supported`.
+    """
+    h, w = depth.shape
+    if v == 0 or v == h - 1 or w < 3:
+        for u in range(w):
+            if buf[u] <= KEY_CLOSE and not _supported(depth, v, u, inv_scale, tol, min_n):
+                buf[u] = KEY_NONE
+        return
+    n_cand = 0
+    for u in range(w):
+        n_cand += np.int64(buf[u] <= KEY_CLOSE)
+    if n_cand == 0:
+        return  # nothing to check (a floor row)
+    up = depth[v - 1]
+    mid = depth[v]
+    dn = depth[v + 1]
+    n_close = 0
+    # the test |zn - z| <= tol z is the same in raw units: no scaling per neighbour
+    for u in range(1, w - 1):
+        z = np.float32(mid[u])
+        dz = tol * z
+        n = (np.int64(_supports(np.float32(up[u - 1]), z, dz))
+             + np.int64(_supports(np.float32(up[u]), z, dz))
+             + np.int64(_supports(np.float32(up[u + 1]), z, dz))
+             + np.int64(_supports(np.float32(mid[u - 1]), z, dz))
+             + np.int64(_supports(np.float32(mid[u + 1]), z, dz))
+             + np.int64(_supports(np.float32(dn[u - 1]), z, dz))
+             + np.int64(_supports(np.float32(dn[u]), z, dz))
+             + np.int64(_supports(np.float32(dn[u + 1]), z, dz)))
+        close = z == -np.inf
+        n_close += np.int64(close)
+        drop = (buf[u] <= KEY_CLOSE) & (n < min_n) & (~close)
+        buf[u] = KEY_NONE if drop else buf[u]
+    for u in (0, w - 1):
         if buf[u] <= KEY_CLOSE and not _supported(depth, v, u, inv_scale, tol, min_n):
             buf[u] = KEY_NONE
+    if n_close > 0:  # float frames only: -Inf pixels are supported by -Inf neighbours
+        for u in range(1, w - 1):
+            if np.float32(mid[u]) == -np.inf and buf[u] <= KEY_CLOSE \
+                    and not _supported(depth, v, u, inv_scale, tol, min_n):
+                buf[u] = KEY_NONE
 
 
 #: a flush pair packs (column << PAIR_SHIFT) | bin into one uint32 (one load, not two)

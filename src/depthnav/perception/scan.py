@@ -49,6 +49,9 @@ log = logging.getLogger(__name__)
 
 #: rounds of "drop the unsupported winners, recompute" before every band pixel is checked
 _SUPPORT_ROUNDS = 4
+#: more unsupported winners than this in a round: filter every candidate pixel instead (one
+#: pass with the vectorised support count costs about two rounds; speckle needs 3-4 rounds)
+_SUPPORT_RECHECK_MAX = 16
 _NO_WIN = np.empty(0, np.int32)
 
 __all__ = ["PROJECTIONS", "DepthToScan", "ScanConfig", "ScanTables"]
@@ -571,6 +574,8 @@ class DepthToScan:
                                       cfg.min_neighbors, out_v, out_u)
             if n == 0:
                 return keys
+            if n > _SUPPORT_RECHECK_MAX:
+                break  # many stray winners (a speckled frame): one filtered pass is cheaper
             if work is depth:
                 work = depth.copy()
             work[out_v[:n], out_u[:n]] = 0
