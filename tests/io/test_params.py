@@ -164,3 +164,44 @@ def test_key_table_ranges_name_file_key_and_unit():
     with pytest.raises(ConfigError, match=r"tilt_angle_max in pose.yaml must be in \[-90, 90\] "
                                           r"deg, got 120"):
         read_ros_params({"tilt_angle_max": 120}, table, source="pose.yaml")
+
+
+def test_reader_deprecated_name_loses_to_the_current_one_in_either_order():
+    """An old ROS name (``max_trans_vel``) and its current one (``max_vel_trans``) in one
+    file: the current one wins, whichever comes first; the old one alone is read."""
+    from depthnav.io.params import ParamKey, key_table, read_ros_params
+
+    table = key_table(ParamKey("max_vel_trans", "v_mps"),
+                      ParamKey("max_trans_vel", "v_mps", deprecated=True))
+    for data in ({"max_vel_trans": 0.3, "max_trans_vel": 0.9},
+                 {"max_trans_vel": 0.9, "max_vel_trans": 0.3}):
+        assert read_ros_params(data, table, flat=True).group("config") == {"v_mps": 0.3}
+    assert read_ros_params({"max_trans_vel": 0.9}, table, flat=True).group("config") == {
+        "v_mps": 0.9}
+
+
+def test_reader_finite_and_nan_outside_every_range():
+    from depthnav.io.params import ParamKey, key_table, read_ros_params
+
+    table = key_table(ParamKey("a", "a_m", lo=0.0), ParamKey("b", "b_m", finite=True),
+                      ParamKey("c", "c_m"))
+    with pytest.raises(ConfigError, match=r"parameter a in f.yaml must be in \[0, inf\], got nan"):
+        read_ros_params({"a": float("nan")}, table, source="f.yaml", flat=True)
+    with pytest.raises(ConfigError, match="parameter b in f.yaml must be finite, got inf"):
+        read_ros_params({"b": float("inf")}, table, source="f.yaml", flat=True)
+    # no range, not finite: +inf passes (a range_max of inf is legal in some nodes)
+    assert read_ros_params({"c": float("inf"), "a": float("inf")}, table,
+                           flat=True).group("config") == {"c_m": math.inf, "a_m": math.inf}
+
+
+def test_reader_matches_the_last_component_of_slash_and_dot_names():
+    """``ns/key`` and ``ns.key`` are looked up by ``key``; messages keep the whole name."""
+    from depthnav.io.params import ParamKey, key_table, read_ros_params
+
+    table = key_table(ParamKey("width", "width_m", lo=0.0, unit="m"))
+    read = read_ros_params({"local_costmap/width": 4.0, "grp.width": 5.0, "ns/nope": 1},
+                           table, source="f.yaml", flat=True)
+    assert read.group("config") == {"width_m": 5.0}
+    assert read.warnings == ["f.yaml: unknown parameter ns/nope ignored"]
+    with pytest.raises(ConfigError, match=r"local_costmap/width in f.yaml must be in \[0, inf\] m"):
+        read_ros_params({"local_costmap/width": -1}, table, source="f.yaml", flat=True)

@@ -119,7 +119,9 @@ def test_thesis_ros_files_in_their_layout(thesis_files):
     cfg = load_nav_config(*thesis_files)
     # the only warnings: the rotate recovery's TrajectoryPlannerROS limits are not set in the
     # thesis' files, so depthnav falls back to the DWA limits (ROS would use 1.0/3.2/0.4)
-    assert [w.split(" not set")[0] for w in cfg.warnings] == [
+    src = ", ".join(str(p) for p in thesis_files)
+    assert all(w.startswith(f"{src}: ") for w in cfg.warnings)  # not set in any one file
+    assert [w[len(src) + 2:].split(" not set")[0] for w in cfg.warnings] == [
         "parameter TrajectoryPlannerROS/max_vel_theta",
         "parameter TrajectoryPlannerROS/acc_lim_theta",
         "parameter TrajectoryPlannerROS/min_in_place_vel_theta"]
@@ -172,10 +174,10 @@ def test_unknown_keys_are_warnings_naming_them(caplog):
     tree["DWAPlannerROS"]["max_vel_z"] = 1.0
     tree["local_costmap"] = {"rolling_window": True, "fancy_option": 3}
     with caplog.at_level(logging.WARNING):
-        cfg = nav_config_from_mapping(tree)
-    assert "unknown parameter DWAPlannerROS/max_vel_z (ignored)" in cfg.warnings
-    assert "unknown parameter local_costmap/fancy_option (ignored)" in cfg.warnings
-    assert "max_vel_z" in caplog.text
+        cfg = nav_config_from_mapping(tree, source="nav.yaml")
+    assert "nav.yaml: unknown parameter DWAPlannerROS/max_vel_z ignored" in cfg.warnings
+    assert "nav.yaml: unknown parameter local_costmap/fancy_option ignored" in cfg.warnings
+    assert "nav.yaml: unknown parameter DWAPlannerROS/max_vel_z ignored" in caplog.text
 
 
 @pytest.mark.parametrize(
@@ -186,18 +188,23 @@ def test_unknown_keys_are_warnings_naming_them(caplog):
         ({"base_local_planner": "teb_local_planner/TebLocalPlannerROS"},
          "unknown base_local_planner"),
         ({"costmap_common": {"inflation_radius": -0.5}},
-         r"global_costmap/inflation_radius must be >= 0, got -0.5"),
+         r"global_costmap/inflation_radius in nav.yaml must be in \[0, inf\] m, got -0.5"),
         ({"costmap_common": {"footprint": [[0.2, 0.2], [0.2, -0.2]]}},
          "footprint must have at least 3 points"),
         ({"costmap_common": {"footprint": [], "robot_radius": 0.0}},
          "robot_radius must be > 0"),
-        ({"controller_frequency": "fast"}, "controller_frequency must be a number"),
-        ({"DWAPlannerROS": {"vx_samples": 2.5}}, "DWAPlannerROS/vx_samples must be an integer"),
-        ({"DWAPlannerROS": {"vtheta_samples": 0}}, r"DWAPlannerROS/vtheta_samples must be >= 1"),
+        ({"controller_frequency": "fast"},
+         "controller_frequency in nav.yaml must be a number"),
+        ({"DWAPlannerROS": {"vx_samples": 2.5}},
+         "DWAPlannerROS/vx_samples in nav.yaml must be an integer"),
+        ({"DWAPlannerROS": {"vtheta_samples": 0}},
+         r"DWAPlannerROS/vtheta_samples in nav.yaml must be in \[1, inf\], got 0"),
         ({"DWAPlannerROS": {"latch_xy_goal_tolerance": "yes"}}, "must be true or false"),
         ({"DWAPlannerROS": {"use_dwa": False}}, "use_dwa: false"),
-        ({"DWAPlannerROS": {"sim_time": -1.0}}, r"DWAPlannerROS/sim_time must be >= 0"),
-        ({"GlobalPlanner": {"lethal_cost": 300}}, r"lethal_cost must be in \[1, 255\]"),
+        ({"DWAPlannerROS": {"sim_time": -1.0}},
+         r"DWAPlannerROS/sim_time in nav.yaml must be in \[0, inf\] s, got -1.0"),
+        ({"GlobalPlanner": {"lethal_cost": 300}},
+         r"lethal_cost in nav.yaml must be in \[1, 255\], got 300"),
         ({"local_costmap": {"plugins": [{"name": "x", "type": "costmap_2d::Nope"}]}},
          "unknown layer type 'costmap_2d::Nope'"),
         ({"recovery_behaviors": [{"name": "r", "type": "foo/Bar"}]}, "unknown type 'foo/Bar'"),
@@ -206,8 +213,9 @@ def test_unknown_keys_are_warnings_naming_them(caplog):
 def test_bad_configs_are_config_errors(patch, match):
     tree = yaml.safe_load(MOVE_BASE)
     tree.update(patch)
-    with pytest.raises(ConfigError, match=match):
-        nav_config_from_mapping(tree)
+    with pytest.raises(ConfigError, match=match) as err:
+        nav_config_from_mapping(tree, source="nav.yaml")
+    assert "nav.yaml" in str(err.value)  # every error names the file
 
 
 def test_unknown_preset_lists_known():
@@ -235,5 +243,6 @@ def test_planner_keys_without_effect_warn_naming_them():
         "GlobalPlanner": {"planner_window_x": 1.0, "outline_map": True,
                           "visualize_potential": False, "use_dijkstra": True}}, source="nav.yaml")
     for key in ("planner_window_x", "outline_map", "visualize_potential"):
-        assert f"parameter GlobalPlanner/{key} has no effect in depthnav; ignored" in cfg.warnings
+        assert (f"nav.yaml: parameter GlobalPlanner/{key} has no effect in depthnav; ignored"
+                in cfg.warnings)
     assert not any("use_dijkstra" in w for w in cfg.warnings)

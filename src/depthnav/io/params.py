@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import logging
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -202,7 +203,9 @@ class ParamKey:
     target : which group of fields the value belongs to (``config``, ``mount``, ``prior`` ...)
     nullable : ``null`` in the file is kept as None
     lo, hi : allowed range of the file value (inclusive; None: open), checked here so the
-        error names the file and the key
+        error names the file and the key (NaN is outside every range)
+    finite : the value must be finite (NaN and +-inf are errors)
+    deprecated : an old ROS name of ``field``; when a file sets both, the current name wins
     """
 
     name: str
@@ -214,6 +217,8 @@ class ParamKey:
     nullable: bool = False
     lo: float | None = None
     hi: float | None = None
+    finite: bool = False
+    deprecated: bool = False
 
 
 def key_table(*groups: Any) -> dict[str, ParamKey]:
@@ -271,28 +276,40 @@ def read_ros_params(data: Mapping[str, Any], table: Mapping[str, ParamKey], *,
     Every key found is typed (:func:`typed_param`; a wrong type is a ConfigError naming the
     key and ``source``), scaled by its ``factor`` and stored under its target.  A key in
     ``no_effect`` or not in the table is a warning naming ``source`` and the key.
-    ``flat``: ``data`` is already ``{name: value}`` (:func:`flatten_ros_params`).
+    ``flat``: ``data`` is already ``{name: value}`` (:func:`flatten_ros_params`); a name's
+    last component (after the last ``.`` or ``/``) is looked up in the table, the whole name
+    is what messages say.
     """
     items = data if flat else flatten_ros_params(data)
     out = ParamRead()
     where = f"{source}: " if source else ""
+    at = f" in {source}" if source else ""
+    by_current: set[tuple[str, str]] = set()  # fields set by their current name
     for key, value in items.items():
-        base = str(key).rsplit(".", 1)[-1]
+        base = re.split(r"[./]", str(key))[-1]
         k = table.get(base)
         if k is not None:
             if value is None and k.nullable:
                 v = None
             else:
                 v = typed_param(key, value, k.type, source)
+                if k.type is float and k.finite and not math.isfinite(v):
+                    raise ConfigError(f"parameter {key}{at} must be finite, got {value!r}")
                 if k.type in (int, float) and (
-                        (k.lo is not None and v < k.lo) or (k.hi is not None and v > k.hi)):
+                        (k.lo is not None and not v >= k.lo)
+                        or (k.hi is not None and not v <= k.hi)):
                     lo = "-inf" if k.lo is None else f"{k.lo:g}"
                     hi = "inf" if k.hi is None else f"{k.hi:g}"
                     unit = f" {k.unit}" if k.unit else ""
-                    raise ConfigError(f"parameter {key}{' in ' + source if source else ''} "
+                    raise ConfigError(f"parameter {key}{at} "
                                       f"must be in [{lo}, {hi}]{unit}, got {value!r}")
                 if k.factor != 1.0 and k.type is float:
                     v = v * k.factor
+            slot = (k.target, k.field)
+            if k.deprecated and slot in by_current:
+                continue  # the current name, also in the file, wins
+            if not k.deprecated:
+                by_current.add(slot)
             out.values.setdefault(k.target, {})[k.field] = v
         elif base in no_effect:
             out.warnings.append(f"{where}parameter {key} has no effect in depthnav; ignored")

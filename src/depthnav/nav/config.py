@@ -18,10 +18,16 @@ builds it (listings C.3-C.8):
 Values keep ROS units (m, s, rad, Hz); the returned dataclasses carry them in unit-suffixed
 fields.  Old ROS names are accepted as aliases (``max_trans_vel`` -> ``max_vel_trans``,
 ``max_rot_vel`` -> ``max_vel_theta``, ``acc_lim_th`` -> ``acc_lim_theta``, ``vtheta_samples``
--> ``vth_samples``, ``rot_stopped_vel`` -> ``theta_stopped_vel`` ...).  ROS files carry keys
-of other nodes, so an unknown key is a warning naming it (collected in
-``NavConfig.warnings`` and logged); a known key with a wrong type, a negative radius, an
-unknown planner name or a footprint of fewer than 3 points is a :class:`ConfigError`.
+-> ``vth_samples``, ``rot_stopped_vel`` -> ``theta_stopped_vel`` ...).
+
+The keys are data: one key table per namespace (:data:`MOVE_BASE_KEYS`, :data:`DWA_KEYS`,
+:data:`COSTMAP_KEYS`, :data:`SOURCE_KEYS` ...; ROS name, type, unit, allowed range, target
+field), read by the one ROS-parameter reader, :func:`depthnav.io.params.read_ros_params`.
+ROS files carry keys of other nodes, so an unknown key, and a key ROS reads but depthnav does
+not use (``*_NO_EFFECT``), is a warning naming the file and the key (collected in
+``NavConfig.warnings`` and logged); a known key with a wrong type or a value outside its
+range, an unknown planner name or a footprint of fewer than 3 points is a
+:class:`ConfigError` naming the file, the key and the value.
 
 Costmap keys written at the costmap's top level (``inflation_radius``, ``obstacle_range`` ...)
 are defaults for the plugin namespaces (``inflater:``, ``obstacles:``), which override them,
@@ -33,23 +39,28 @@ from __future__ import annotations
 import copy
 import logging
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, fields, replace
 from importlib import resources
 from pathlib import Path
-from typing import Any, overload
+from typing import Any, TypeVar
 
 from depthnav.core.errors import ConfigError
 from depthnav.core.validate import require_positive
-from depthnav.io.params import read_yaml_mapping, typed_param
+from depthnav.io.params import ParamKey, key_table, read_ros_params, read_yaml_mapping
 from depthnav.nav.controllers.dwa import DWAConfig
 from depthnav.nav.costmap.layered import LAYER_TYPES, CostmapConfig, PluginSpec
 from depthnav.nav.costmap.obstacle_layer import DATA_TYPES, ObservationSource
 from depthnav.nav.footprint import parse_footprint
-from depthnav.nav.planners.base import PLANNER_ROS_NAMES, GlobalPlannerConfig
 from depthnav.nav.velocity import VelocityFilterConfig
 
 __all__ = [
+    "COSTMAP_KEYS",
+    "DWA_KEYS",
+    "MOVE_BASE_KEYS",
+    "OBSTACLE_KEYS",
+    "PLANNER_KEYS",
+    "SOURCE_KEYS",
     "CostmapParams",
     "GLOBAL_PLANNERS",
     "LOCAL_PLANNERS",
@@ -65,6 +76,7 @@ __all__ = [
 ]
 
 log = logging.getLogger(__name__)
+T = TypeVar("T")
 
 #: move_base ``base_global_planner`` names -> the parameter namespace they read
 GLOBAL_PLANNERS: dict[str, str] = {
@@ -79,94 +91,132 @@ RECOVERY_TYPES = {
     "rotate_recovery/RotateRecovery": "rotate",
 }
 
-# ----------------------------------------------------------------------------- typed reads
+# ----------------------------------------------------------------------------- the one reader
 
 
-class _Reader:
-    """Typed access to one parameter namespace (types checked by the one checker,
-    :func:`depthnav.io.params.typed_param`); records which keys were used, so that every
-    key left over is a warning naming it."""
+class _Ctx:
+    """Where a configuration comes from and what was said about it.
 
-    def __init__(self, data: Mapping[str, Any], ns: str, warnings: list[str]) -> None:
+    ``source`` names the files (all of them); ``origin`` maps a key path
+    (``("local_costmap", "width")``) to the file that set it, so that a warning or an error
+    about a key names that key's file.  ``warnings`` collects the warnings.
+    """
+
+    def __init__(self, source: str, origin: Mapping[tuple[str, ...], str] | None = None
+                 ) -> None:
+        self.source = source
+        self.origin = dict(origin or {})
+        self.warnings: list[str] = []
+
+    def file(self, path: tuple[str, ...] = ()) -> str:
+        """The file that set ``path`` (``source`` when not known)."""
+        for p in (path, ("costmap_common", *path[1:]) if path[:1] in (
+                ("global_costmap",), ("local_costmap",)) else None):
+            if p and p in self.origin:
+                return self.origin[p]
+        return self.source
+
+    def warn(self, msg: str, path: tuple[str, ...] = ()) -> None:
+        f = self.file(path)
+        self.warnings.append(f"{f}: {msg}" if f else msg)
+
+    def error(self, msg: str, path: tuple[str, ...] = ()) -> ConfigError:
+        f = self.file(path)
+        return ConfigError(f"{f}: {msg}" if f else msg)
+
+
+class _Ns:
+    """One parameter namespace read through its key table by the one reader,
+    :func:`depthnav.io.params.read_ros_params` (types, ranges, units and unknown / no-effect
+    keys are all handled there, and every message names the file and the key).
+
+    Scalar keys go to the reader; ``lists`` (footprints, plugin lists ...) and mappings
+    (sub-namespaces) are left to the code, which takes them with :meth:`take`; a
+    sub-namespace nobody takes is warned about by :meth:`finish`.
+    """
+
+    def __init__(self, ctx: _Ctx, data: Any, ns: str, table: Mapping[str, ParamKey], *,
+                 no_effect: frozenset[str] = frozenset(), lists: tuple[str, ...] = (),
+                 quiet: bool = False) -> None:
         if not isinstance(data, Mapping):
-            raise ConfigError(f"{ns or 'parameters'} must be a mapping, got {data!r}")
-        self.data = dict(data)
-        self.ns = ns
-        self.used: set[str] = set()
-        self.warnings = warnings
+            raise ctx.error(f"{ns or 'parameters'} must be a mapping, got {data!r}",
+                            tuple(ns.split("/")) if ns else ())
+        self.ctx, self.ns, self.quiet = ctx, ns, quiet
+        self.path = tuple(ns.split("/")) if ns else ()
+        by_file: dict[str, dict[str, Any]] = {}  # key -> value, by the file that set it
+        self.rest: dict[str, Any] = {}
+        for key, value in data.items():
+            row = table.get(str(key))
+            if row is None and (str(key) in lists or isinstance(value, Mapping)):
+                self.rest[str(key)] = value
+                continue
+            if row is not None and row.type is int and isinstance(value, float) \
+                    and value.is_integer():
+                value = int(value)  # ROS files write 2.0 for ints at times
+            by_file.setdefault(ctx.file((*self.path, str(key))), {})[self.name(key)] = value
+        self.values: dict[str, dict[str, Any]] = {}
+        for source, scalars in by_file.items():
+            read = read_ros_params(scalars, table, source=source, no_effect=no_effect,
+                                   flat=True)
+            for target, vals in read.values.items():
+                self.values.setdefault(target, {}).update(vals)
+            if not quiet:
+                ctx.warnings.extend(read.warnings)
+        self.taken: set[str] = set()
 
-    def _name(self, key: str) -> str:
-        return f"{self.ns}/{key}" if self.ns else key
+    def name(self, key: Any) -> str:
+        return f"{self.ns}/{key}" if self.ns else str(key)
 
-    def has(self, *keys: str) -> bool:
-        return any(k in self.data for k in keys)
+    def get(self, fname: str, default: Any = None, target: str = "config") -> Any:
+        return self.values.get(target, {}).get(fname, default)
 
-    def raw(self, *keys: str) -> Any:
-        for k in keys:
-            if k in self.data:
-                self.used.add(k)
-                return self.data[k]
-        return None
+    def has(self, fname: str, target: str = "config") -> bool:
+        return fname in self.values.get(target, {})
 
-    @overload
-    def num(self, keys: str | tuple[str, ...], default: float, *,
-            lo: float | None = None, allow_inf: bool = False) -> float: ...
+    def take(self, key: str) -> Any:
+        """A list value or sub-namespace by its key (None when absent)."""
+        self.taken.add(key)
+        return self.rest.get(key)
 
-    @overload
-    def num(self, keys: str | tuple[str, ...], default: None, *,
-            lo: float | None = None, allow_inf: bool = False) -> float | None: ...
+    def finish(self) -> None:
+        if self.quiet:
+            return
+        for k in self.rest:
+            if k not in self.taken:
+                self.ctx.warn(f"unknown parameter {self.name(k)} ignored", (*self.path, k))
 
-    def num(self, keys: str | tuple[str, ...], default: float | None, *,
-            lo: float | None = None, allow_inf: bool = False) -> float | None:
-        keys = (keys,) if isinstance(keys, str) else keys
-        v = self.raw(*keys)
-        if v is None:
-            return default
-        k = next(k for k in keys if k in self.data)
-        v = typed_param(self._name(k), v, float)
-        if math.isnan(v) or (math.isinf(v) and not allow_inf):
-            raise ConfigError(f"parameter {self._name(k)} must be finite, got {v!r}")
-        if lo is not None and v < lo:
-            raise ConfigError(f"parameter {self._name(k)} must be >= {lo:g}, got {v!r}")
-        return v
 
-    def int_(self, keys: str | tuple[str, ...], default: int, *, lo: int | None = None) -> int:
-        keys = (keys,) if isinstance(keys, str) else keys
-        v = self.raw(*keys)
-        if v is None:
-            return default
-        k = next(k for k in keys if k in self.data)
-        if isinstance(v, float) and v.is_integer():
-            v = int(v)  # ROS files write 2.0 for ints at times
-        v = typed_param(self._name(k), v, int)
-        if lo is not None and v < lo:
-            raise ConfigError(f"parameter {self._name(k)} must be >= {lo}, got {v!r}")
-        return int(v)
+def _make(ctx: _Ctx, path: tuple[str, ...], cls: Callable[..., T], *args: Any,
+          **kw: Any) -> T:
+    """``cls(*args, **kw)``; its validation error names the file of ``path``."""
+    try:
+        return cls(*args, **kw)
+    except ConfigError as err:
+        raise ctx.error(str(err), path) from None
 
-    def bool_(self, keys: str | tuple[str, ...], default: bool) -> bool:
-        keys = (keys,) if isinstance(keys, str) else keys
-        v = self.raw(*keys)
-        if v is None:
-            return default
-        k = next(k for k in keys if k in self.data)
-        return bool(typed_param(self._name(k), v, bool))
 
-    def str_(self, keys: str | tuple[str, ...], default: str) -> str:
-        keys = (keys,) if isinstance(keys, str) else keys
-        v = self.raw(*keys)
-        if v is None:
-            return default
-        k = next(k for k in keys if k in self.data)
-        return str(typed_param(self._name(k), v, str))
+def _rows(*rows: ParamKey) -> dict[str, ParamKey]:
+    return key_table(rows)
 
-    def ignore(self, *keys: str) -> None:
-        self.used.update(k for k in keys if k in self.data)
 
-    def finish(self, skip: set[str] = frozenset()) -> None:  # type: ignore[assignment]
-        for k in self.data:
-            if k not in self.used and k not in skip:
-                msg = f"unknown parameter {self._name(k)} (ignored)"
-                self.warnings.append(msg)
+def _num(name: str, fname: str, unit: str = "", lo: float | None = 0.0, *,
+         deprecated: bool = False, target: str = "config") -> ParamKey:
+    """A finite number (>= ``lo`` unless None)."""
+    return ParamKey(name, fname, float, unit, lo=lo, finite=True, deprecated=deprecated,
+                    target=target)
+
+
+def _int(name: str, fname: str, lo: int | None = None, hi: int | None = None, *,
+         deprecated: bool = False) -> ParamKey:
+    return ParamKey(name, fname, int, lo=lo, hi=hi, deprecated=deprecated)
+
+
+def _bool(name: str, fname: str, target: str = "config") -> ParamKey:
+    return ParamKey(name, fname, bool, target=target)
+
+
+def _str(name: str, fname: str, target: str = "config") -> ParamKey:
+    return ParamKey(name, fname, str, target=target)
 
 
 # ----------------------------------------------------------------------------- dataclasses
@@ -277,52 +327,83 @@ class NavConfig:
         return self.local_planner.footprint
 
 
-# ----------------------------------------------------------------------------- parsing
+# ----------------------------------------------------------------------------- key tables
+# Each node's keys as data: ROS name -> field, type, unit, allowed range (read by
+# depthnav.io.params.read_ros_params).  ``deprecated`` rows are old ROS names of the same
+# field (the current name wins when a file has both).  ``*_NO_EFFECT``: keys ROS reads and
+# depthnav does not (visualisation, topics, dynamic_reconfigure ...): a warning naming them.
 
-_DWA_KEYS: dict[str, tuple[tuple[str, ...], str, str]] = {
-    # field: (ROS names, newest first), kind
-    "max_vel_x_mps": (("max_vel_x",), "num", ""),
-    "min_vel_x_mps": (("min_vel_x",), "num", ""),
-    "max_vel_y_mps": (("max_vel_y",), "num", ""),
-    "min_vel_y_mps": (("min_vel_y",), "num", ""),
-    "max_vel_trans_mps": (("max_vel_trans", "max_trans_vel"), "num", "pos"),
-    "min_vel_trans_mps": (("min_vel_trans", "min_trans_vel"), "num", "pos"),
-    "max_vel_theta_radps": (("max_vel_theta", "max_rot_vel"), "num", "pos"),
-    "min_vel_theta_radps": (("min_vel_theta", "min_rot_vel"), "num", "pos"),
-    "acc_lim_x_mps2": (("acc_lim_x",), "num", "pos"),
-    "acc_lim_y_mps2": (("acc_lim_y",), "num", "pos"),
-    "acc_lim_theta_radps2": (("acc_lim_theta", "acc_lim_th"), "num", "pos"),
-    "sim_time_s": (("sim_time",), "num", "pos"),
-    "sim_granularity_m": (("sim_granularity",), "num", "pos"),
-    "angular_sim_granularity_rad": (("angular_sim_granularity",), "num", "pos"),
-    "vx_samples": (("vx_samples",), "int", ""),
-    "vy_samples": (("vy_samples",), "int", ""),
-    "vth_samples": (("vth_samples", "vtheta_samples"), "int", ""),
-    "path_distance_bias": (("path_distance_bias",), "num", "pos"),
-    "goal_distance_bias": (("goal_distance_bias",), "num", "pos"),
-    "occdist_scale": (("occdist_scale",), "num", "pos"),
-    "twirling_scale": (("twirling_scale",), "num", "pos"),
-    "forward_point_distance_m": (("forward_point_distance",), "num", "pos"),
-    "stop_time_buffer_s": (("stop_time_buffer",), "num", "pos"),
-    "scaling_speed_mps": (("scaling_speed",), "num", "pos"),
-    "max_scaling_factor": (("max_scaling_factor",), "num", "pos"),
-    "oscillation_reset_dist_m": (("oscillation_reset_dist",), "num", "pos"),
-    "oscillation_reset_angle_rad": (("oscillation_reset_angle",), "num", "pos"),
-    "xy_goal_tolerance_m": (("xy_goal_tolerance",), "num", "pos"),
-    "yaw_goal_tolerance_rad": (("yaw_goal_tolerance",), "num", "pos"),
-    "latch_xy_goal_tolerance": (("latch_xy_goal_tolerance",), "bool", ""),
-    "trans_stopped_vel_mps": (("trans_stopped_vel",), "num", "pos"),
-    "theta_stopped_vel_radps": (("theta_stopped_vel", "rot_stopped_vel"), "num", "pos"),
-    "prune_plan": (("prune_plan",), "bool", ""),
-    "discretize_by_time": (("discretize_by_time",), "bool", ""),
-    "holonomic": (("holonomic_robot",), "bool", ""),
-}
-#: DWAPlannerROS keys with no effect here (visualisation, or derived elsewhere)
-_DWA_NO_EFFECT = {
-    "sim_period", "publish_traj_pc", "publish_cost_grid_pc", "publish_cost_grid",
-    "global_frame_id", "restore_defaults", "meter_scoring", "acc_lim_trans", "odom_topic",
-    "use_dwa",
-}
+#: move_base's own keys (listing C.5)
+MOVE_BASE_KEYS: dict[str, ParamKey] = _rows(
+    _str("base_global_planner", "base_global_planner"),
+    _str("base_local_planner", "base_local_planner"),
+    _bool("recovery_behavior_enabled", "recovery_behavior_enabled"),
+    _bool("clearing_rotation_allowed", "clearing_rotation_allowed"),
+    _int("max_planning_retries", "max_planning_retries"),
+    _num("controller_frequency", "controller_frequency_hz", "Hz"),
+    _num("planner_frequency", "planner_frequency_hz", "Hz"),
+    _num("planner_patience", "planner_patience_s", "s"),
+    _num("controller_patience", "controller_patience_s", "s"),
+    _num("conservative_reset_dist", "conservative_reset_dist_m", "m"),
+    _num("oscillation_timeout", "oscillation_timeout_s", "s"),
+    _num("oscillation_distance", "oscillation_distance_m", "m"),
+)
+MOVE_BASE_NO_EFFECT = frozenset({
+    "shutdown_costmaps", "make_plan_clear_costmap", "make_plan_add_unreachable_goal",
+    "restore_defaults", "use_sim_time"})
+
+#: DWAPlannerROS (listing C.3); old names (``max_trans_vel`` ...) are deprecated rows
+DWA_KEYS: dict[str, ParamKey] = _rows(
+    _num("max_vel_x", "max_vel_x_mps", "m/s", None),
+    _num("min_vel_x", "min_vel_x_mps", "m/s", None),
+    _num("max_vel_y", "max_vel_y_mps", "m/s", None),
+    _num("min_vel_y", "min_vel_y_mps", "m/s", None),
+    _num("max_vel_trans", "max_vel_trans_mps", "m/s"),
+    _num("max_trans_vel", "max_vel_trans_mps", "m/s", deprecated=True),
+    _num("min_vel_trans", "min_vel_trans_mps", "m/s"),
+    _num("min_trans_vel", "min_vel_trans_mps", "m/s", deprecated=True),
+    _num("max_vel_theta", "max_vel_theta_radps", "rad/s"),
+    _num("max_rot_vel", "max_vel_theta_radps", "rad/s", deprecated=True),
+    _num("min_vel_theta", "min_vel_theta_radps", "rad/s"),
+    _num("min_rot_vel", "min_vel_theta_radps", "rad/s", deprecated=True),
+    _num("acc_lim_x", "acc_lim_x_mps2", "m/s^2"),
+    _num("acc_lim_y", "acc_lim_y_mps2", "m/s^2"),
+    _num("acc_lim_theta", "acc_lim_theta_radps2", "rad/s^2"),
+    _num("acc_lim_th", "acc_lim_theta_radps2", "rad/s^2", deprecated=True),
+    _num("sim_time", "sim_time_s", "s"),
+    _num("sim_granularity", "sim_granularity_m", "m"),
+    _num("angular_sim_granularity", "angular_sim_granularity_rad", "rad"),
+    _int("vx_samples", "vx_samples", 1),
+    _int("vy_samples", "vy_samples", 1),
+    _int("vth_samples", "vth_samples", 1),
+    _int("vtheta_samples", "vth_samples", 1, deprecated=True),
+    _num("path_distance_bias", "path_distance_bias"),
+    _num("goal_distance_bias", "goal_distance_bias"),
+    _num("occdist_scale", "occdist_scale"),
+    _num("twirling_scale", "twirling_scale"),
+    _num("forward_point_distance", "forward_point_distance_m", "m"),
+    _num("stop_time_buffer", "stop_time_buffer_s", "s"),
+    _num("scaling_speed", "scaling_speed_mps", "m/s"),
+    _num("max_scaling_factor", "max_scaling_factor"),
+    _num("oscillation_reset_dist", "oscillation_reset_dist_m", "m"),
+    _num("oscillation_reset_angle", "oscillation_reset_angle_rad", "rad"),
+    _num("xy_goal_tolerance", "xy_goal_tolerance_m", "m"),
+    _num("yaw_goal_tolerance", "yaw_goal_tolerance_rad", "rad"),
+    _bool("latch_xy_goal_tolerance", "latch_xy_goal_tolerance"),
+    _num("trans_stopped_vel", "trans_stopped_vel_mps", "m/s"),
+    _num("theta_stopped_vel", "theta_stopped_vel_radps", "rad/s"),
+    _num("rot_stopped_vel", "theta_stopped_vel_radps", "rad/s", deprecated=True),
+    _bool("prune_plan", "prune_plan"),
+    _bool("discretize_by_time", "discretize_by_time"),
+    _bool("holonomic_robot", "holonomic"),
+    # read, not DWAConfig fields: sim_period is derived from controller_frequency (as
+    # DWAPlannerROS does), use_dwa: false is refused
+    _num("sim_period", "sim_period", "s", target="derived"),
+    _bool("use_dwa", "use_dwa", target="derived"),
+)
+DWA_NO_EFFECT = frozenset({
+    "publish_traj_pc", "publish_cost_grid_pc", "publish_cost_grid", "global_frame_id",
+    "restore_defaults", "meter_scoring", "acc_lim_trans", "odom_topic"})
 #: DWAPlannerROS defaults where the ROS default differs from DWAConfig's thesis defaults
 _DWA_ROS_DEFAULTS = {
     "max_vel_x_mps": 0.55, "min_vel_x_mps": 0.0, "max_vel_trans_mps": 0.55,
@@ -335,313 +416,375 @@ _DWA_ROS_DEFAULTS = {
     "xy_goal_tolerance_m": 0.1, "yaw_goal_tolerance_rad": 0.05,
 }
 
+#: costmap_2d keys at a costmap's top level (C.6-C.8).  ``top`` rows are defaults for the
+#: plugin namespaces and observation sources (pre-hydro layout); ``layout`` rows choose the
+#: layers when there is no ``plugins`` list (ROS ignores them when there is one).
+COSTMAP_KEYS: dict[str, ParamKey] = _rows(
+    _str("global_frame", "global_frame"),
+    _str("robot_base_frame", "robot_base_frame"),
+    _num("update_frequency", "update_frequency_hz", "Hz"),
+    _num("publish_frequency", "publish_frequency_hz", "Hz"),
+    _bool("rolling_window", "rolling_window"),
+    _num("width", "width_m", "m"),
+    _num("height", "height_m", "m"),
+    _num("resolution", "resolution_m", "m"),
+    _num("origin_x", "origin_x_m", "m", None),
+    _num("origin_y", "origin_y_m", "m", None),
+    _num("robot_radius", "robot_radius_m", "m"),
+    _num("footprint_padding", "footprint_padding_m", "m"),
+    _num("transform_tolerance", "transform_tolerance_s", "s"),
+    _num("inflation_radius", "inflation_radius", "m", target="top"),
+    _num("cost_scaling_factor", "cost_scaling_factor", target="top"),
+    _num("obstacle_range", "obstacle_range", "m", target="top"),
+    _num("raytrace_range", "raytrace_range", "m", target="top"),
+    _num("max_obstacle_height", "max_obstacle_height", "m", target="top"),
+    _num("min_obstacle_height", "min_obstacle_height", "m", None, target="top"),
+    _bool("track_unknown_space", "track_unknown_space", target="top"),
+    _str("observation_sources", "observation_sources", target="top"),
+    _bool("static_map", "static_map", target="layout"),
+    _str("map_type", "map_type", target="layout"),
+)
+COSTMAP_NO_EFFECT = frozenset({
+    "map_topic", "always_send_full_costmap", "publish_voxel_map", "footprint_topic",
+    "use_maximum"})
+#: every plugin namespace
+PLUGIN_KEYS: dict[str, ParamKey] = _rows(_bool("enabled", "enabled", target="layout"))
+INFLATION_KEYS: dict[str, ParamKey] = key_table(
+    PLUGIN_KEYS.values(),
+    [_num("inflation_radius", "inflation_radius_m", "m"),
+     _num("cost_scaling_factor", "cost_scaling_factor"),
+     _bool("inflate_unknown", "inflate_unknown")])
+STATIC_KEYS: dict[str, ParamKey] = key_table(
+    PLUGIN_KEYS.values(),
+    [_int("lethal_cost_threshold", "lethal_cost_threshold", 0),
+     _int("unknown_cost_value", "unknown_cost_value"),
+     _bool("trinary_costmap", "trinary_costmap"),
+     _bool("track_unknown_space", "track_unknown_static")])
+STATIC_NO_EFFECT = frozenset({"map_topic", "first_map_only", "subscribe_to_updates",
+                              "use_maximum"})
+#: obstacle layer; its ranges are defaults for its observation sources
+OBSTACLE_KEYS: dict[str, ParamKey] = key_table(
+    PLUGIN_KEYS.values(),
+    [_bool("track_unknown_space", "track_unknown_space"),
+     _str("observation_sources", "observation_sources"),
+     _num("obstacle_range", "obstacle_range", "m"),
+     _num("raytrace_range", "raytrace_range", "m"),
+     _num("max_obstacle_height", "max_obstacle_height", "m")])
+OBSTACLE_NO_EFFECT = frozenset({
+    "combination_method", "footprint_clearing_enabled", "z_voxels", "z_resolution",
+    "origin_z", "unknown_threshold", "mark_threshold", "publish_voxel_map"})
+#: an observation source of an obstacle layer
+SOURCE_KEYS: dict[str, ParamKey] = _rows(
+    _str("data_type", "data_type"),
+    _str("topic", "topic"),
+    _str("sensor_frame", "sensor_frame"),
+    _bool("marking", "marking"),
+    _bool("clearing", "clearing"),
+    _bool("inf_is_valid", "inf_is_valid"),
+    _num("obstacle_range", "obstacle_range_m", "m"),
+    _num("raytrace_range", "raytrace_range_m", "m"),
+    _num("min_obstacle_height", "min_obstacle_height_m", "m", None),
+    _num("max_obstacle_height", "max_obstacle_height_m", "m"),
+    _num("expected_update_rate", "expected_update_rate_s", "s"),
+    _num("observation_persistence", "observation_persistence_s", "s"),
+)
 
-def _dwa_from(r: _Reader, footprint: tuple[tuple[float, float], ...],
+#: GlobalPlanner / NavfnROS keys depthnav's planner uses (``global_planner`` keeps the ROS
+#: names; :data:`PLANNER_ROS_NAMES` maps them to GlobalPlannerConfig fields)
+PLANNER_KEYS: dict[str, dict[str, ParamKey]] = {
+    "GlobalPlanner": _rows(
+        _bool("use_quadratic", "use_quadratic"), _bool("use_dijkstra", "use_dijkstra"),
+        _bool("use_grid_path", "use_grid_path"), _bool("allow_unknown", "allow_unknown"),
+        _num("default_tolerance", "default_tolerance", "m"),
+        _int("lethal_cost", "lethal_cost", 1, 255), _int("neutral_cost", "neutral_cost", 0),
+        _num("cost_factor", "cost_factor"), _int("orientation_mode", "orientation_mode", 0, 6),
+        _int("orientation_window_size", "orientation_window_size")),
+    "NavfnROS": _rows(_bool("allow_unknown", "allow_unknown"),
+                      _num("default_tolerance", "default_tolerance", "m")),
+}
+PLANNER_NO_EFFECT: dict[str, frozenset[str]] = {
+    "GlobalPlanner": frozenset({
+        "old_navfn_behavior", "planner_window_x", "planner_window_y", "publish_scale",
+        "planner_costmap_publish_frequency", "publish_potential", "outline_map",
+        "visualize_potential"}),
+    "NavfnROS": frozenset({"planner_window_x", "planner_window_y", "visualize_potential"}),
+}
+
+#: a recovery behaviour's namespace (clear_costmap_recovery); ``unimplemented`` rows are
+#: warned about when set to anything but ROS' default (_UNIMPLEMENTED_DEFAULTS)
+RECOVERY_KEYS: dict[str, ParamKey] = _rows(
+    _num("reset_distance", "reset_distance_m", "m"),
+    _str("affected_maps", "affected_maps", target="unimplemented"),
+    _bool("invert_area_to_clear", "invert_area_to_clear", target="unimplemented"),
+    _bool("force_updating", "force_updating", target="unimplemented"),
+)
+_UNIMPLEMENTED_DEFAULTS = {"affected_maps": "both", "invert_area_to_clear": False,
+                           "force_updating": False}
+#: rotate_recovery's own keys (depthnav turns at the local planner's rate)
+ROTATE_NO_EFFECT = frozenset({"sim_granularity", "frequency"})
+
+#: RotateRecovery's limits, read from ``TrajectoryPlannerROS/`` as rotate_recovery.cpp does
+#: (current and deprecated names); the rest of that namespace is another planner's
+TRAJECTORY_PLANNER_KEYS: dict[str, ParamKey] = _rows(
+    _num("max_vel_theta", "rotate_max_vel_radps", "rad/s"),
+    _num("max_rotational_vel", "rotate_max_vel_radps", "rad/s", deprecated=True),
+    _num("acc_lim_theta", "rotate_acc_lim_radps2", "rad/s^2"),
+    _num("acc_lim_th", "rotate_acc_lim_radps2", "rad/s^2", deprecated=True),
+    _num("min_in_place_vel_theta", "rotate_min_vel_radps", "rad/s"),
+    _num("min_in_place_rotational_vel", "rotate_min_vel_radps", "rad/s", deprecated=True),
+)
+#: MoveBaseParams field -> (current key, ROS default, DWAConfig field of depthnav's fallback)
+_ROTATE_FALLBACK = {
+    "rotate_max_vel_radps": ("max_vel_theta", 1.0, "max_vel_theta_radps"),
+    "rotate_acc_lim_radps2": ("acc_lim_theta", 3.2, "acc_lim_theta_radps2"),
+    "rotate_min_vel_radps": ("min_in_place_vel_theta", 0.4, "min_vel_theta_radps"),
+}
+
+#: yocs_velocity_smoother
+VELOCITY_SMOOTHER_KEYS: dict[str, ParamKey] = _rows(
+    _num("speed_lim_v", "speed_lim_v_mps", "m/s"),
+    _num("speed_lim_w", "speed_lim_w_radps", "rad/s"),
+    _num("accel_lim_v", "accel_lim_v_mps2", "m/s^2"),
+    _num("accel_lim_w", "accel_lim_w_radps2", "rad/s^2"),
+    _num("decel_factor", "decel_factor"),
+)
+VELOCITY_SMOOTHER_NO_EFFECT = frozenset({"frequency", "robot_feedback", "quiet"})
+
+
+# ----------------------------------------------------------------------------- parsing
+
+
+def _dwa_from(ctx: _Ctx, data: Any, ns: str, footprint: tuple[tuple[float, float], ...],
               controller_frequency_hz: float, holonomic: bool) -> DWAConfig:
+    r = _Ns(ctx, data, ns, DWA_KEYS, no_effect=DWA_NO_EFFECT)
     kw: dict[str, Any] = {}
-    for fname, (names, kind, rule) in _DWA_KEYS.items():
-        default = getattr(DWAConfig, fname)
-        default = _DWA_ROS_DEFAULTS.get(fname, default)
-        if kind == "num":
-            kw[fname] = r.num(names, default, lo=0.0 if rule == "pos" else None)
-        elif kind == "int":
-            kw[fname] = r.int_(names, default, lo=1)
-        else:
-            kw[fname] = r.bool_(names, default)
-    if r.has("use_dwa") and r.data["use_dwa"] is False:
-        raise ConfigError(f"{r.ns}/use_dwa: false (trajectory rollout with continued "
-                          "acceleration) is not implemented; use use_dwa: true")
-    if r.has("sim_period"):
+    for key in DWA_KEYS.values():
+        if key.target == "config" and key.field not in kw:
+            default = _DWA_ROS_DEFAULTS.get(key.field, getattr(DWAConfig, key.field))
+            kw[key.field] = r.get(key.field, default)
+    if r.get("use_dwa", True, "derived") is False:
+        raise ctx.error(f"{ns}/use_dwa: false (trajectory rollout with continued "
+                        "acceleration) is not implemented; use use_dwa: true", (ns, "use_dwa"))
+    if r.has("sim_period", "derived"):
         log.info("%s/sim_period is derived from controller_frequency (as DWAPlannerROS does)",
-                 r.ns)
-    r.ignore(*_DWA_NO_EFFECT)
+                 ns)
     r.finish()
     kw["holonomic"] = bool(kw["holonomic"]) or holonomic
     if not kw["holonomic"] and (kw["max_vel_y_mps"] != 0 or kw["min_vel_y_mps"] != 0):
-        log.info("%s: max_vel_y / min_vel_y / vy_samples ignored for a non-holonomic base",
-                 r.ns)
+        log.info("%s: max_vel_y / min_vel_y / vy_samples ignored for a non-holonomic base", ns)
     kw["sim_period_s"] = 1.0 / controller_frequency_hz
     kw["footprint"] = footprint
-    return DWAConfig(**kw)
+    return _make(ctx, (ns,), DWAConfig, **kw)
 
 
-def _footprint(value: Any, where: str) -> tuple[tuple[float, float], ...] | None:
-
+def _footprint(ctx: _Ctx, value: Any, where: str) -> tuple[tuple[float, float], ...] | None:
     try:
         return parse_footprint(value)
     except ConfigError as err:
-        raise ConfigError(f"{where}: {err}") from None
+        raise ctx.error(f"{where}: {err}", tuple(where.split("/"))) from None
 
 
-def _plugins(r: _Reader, ns: str, static_map: bool | None) -> tuple[PluginSpec, ...]:
-    raw = r.raw("plugins")
-    if raw is None:  # pre-hydro layout: static_map decides the static layer
+def _plugins(ctx: _Ctx, r: _Ns, ns: str) -> tuple[PluginSpec, ...]:
+    raw = r.take("plugins")
+    if raw is None:  # pre-hydro layout: static_map / map_type decide the layers
         out = []
-        if static_map:
+        if r.get("static_map", False, "layout"):
             out.append(PluginSpec("static_layer", "costmap_2d::StaticLayer"))
+        if r.get("map_type", "costmap", "layout") == "voxel":
+            ctx.warn(f"parameter {ns}/map_type: voxel has no effect in depthnav (a 2D "
+                     "obstacle layer is used)", (ns, "map_type"))
         out.append(PluginSpec("obstacle_layer", "costmap_2d::ObstacleLayer"))
         out.append(PluginSpec("inflation_layer", "costmap_2d::InflationLayer"))
         return tuple(out)
     if not isinstance(raw, list):
-        raise ConfigError(f"{ns}/plugins must be a list of {{name, type}}, got {raw!r}")
+        raise ctx.error(f"{ns}/plugins must be a list of {{name, type}}, got {raw!r}",
+                        (ns, "plugins"))
     out = []
     for i, p in enumerate(raw):
         if not isinstance(p, Mapping) or "name" not in p or "type" not in p:
-            raise ConfigError(f"{ns}/plugins[{i}] must be {{name: ..., type: ...}}, got {p!r}")
+            raise ctx.error(f"{ns}/plugins[{i}] must be {{name: ..., type: ...}}, got {p!r}",
+                            (ns, "plugins"))
         if p["type"] not in LAYER_TYPES:
-            raise ConfigError(f"{ns}/plugins[{i}]: unknown layer type {p['type']!r}; "
-                              f"known: {', '.join(LAYER_TYPES)}")
+            raise ctx.error(f"{ns}/plugins[{i}]: unknown layer type {p['type']!r}; "
+                            f"known: {', '.join(LAYER_TYPES)}", (ns, "plugins"))
         out.append(PluginSpec(str(p["name"]), str(p["type"])))
     return tuple(out)
 
 
-def _costmap_from(data: Mapping[str, Any], ns: str, warnings: list[str]) -> CostmapConfig:
-    r = _Reader(data, ns, warnings)
-    static_map = r.bool_("static_map", False) if r.has("static_map") else None
-    plugins = _plugins(r, ns, static_map)
-    fp = _footprint(r.raw("footprint"), f"{ns}/footprint")
-    robot_radius = r.num("robot_radius", 0.46, lo=0.0)
+def _costmap_from(ctx: _Ctx, data: Mapping[str, Any], ns: str) -> CostmapConfig:
+    r = _Ns(ctx, data, ns, COSTMAP_KEYS, no_effect=COSTMAP_NO_EFFECT,
+            lists=("plugins", "footprint"))
+    plugins = _plugins(ctx, r, ns)
+    fp = _footprint(ctx, r.take("footprint"), f"{ns}/footprint")
+    robot_radius = r.get("robot_radius_m", 0.46)
     if fp is None and not robot_radius > 0:
-        raise ConfigError(f"parameter {ns}/robot_radius must be > 0 without a footprint, "
-                          f"got {robot_radius!r}")
+        raise ctx.error(f"parameter {ns}/robot_radius must be > 0 without a footprint, "
+                        f"got {robot_radius!r}", (ns, "robot_radius"))
     top = {
-        "inflation_radius": r.num("inflation_radius", 0.55, lo=0.0),
-        "cost_scaling_factor": r.num("cost_scaling_factor", 10.0, lo=0.0),
-        "obstacle_range": r.num("obstacle_range", 2.5, lo=0.0),
-        "raytrace_range": r.num("raytrace_range", 3.0, lo=0.0),
-        "max_obstacle_height": r.num("max_obstacle_height", 2.0, lo=0.0),
-        "min_obstacle_height": r.num("min_obstacle_height", 0.0),
-        "track_unknown_space": r.bool_("track_unknown_space", False),
-        "observation_sources": r.raw("observation_sources"),
-    }
-    kw: dict[str, Any] = dict(
-        name=ns, plugins=plugins,
-        global_frame=r.str_("global_frame", "map").lstrip("/"),
-        robot_base_frame=r.str_("robot_base_frame", "base_link").lstrip("/"),
-        update_frequency_hz=r.num("update_frequency", 5.0, lo=0.0),
-        publish_frequency_hz=r.num("publish_frequency", 0.0, lo=0.0),
-        rolling_window=r.bool_("rolling_window", False),
-        width_m=r.num("width", 10.0, lo=0.0), height_m=r.num("height", 10.0, lo=0.0),
-        resolution_m=r.num("resolution", 0.05, lo=0.0),
-        origin_x_m=r.num("origin_x", 0.0), origin_y_m=r.num("origin_y", 0.0),
-        footprint=fp, robot_radius_m=robot_radius,
-        footprint_padding_m=r.num("footprint_padding", 0.01, lo=0.0),
-        transform_tolerance_s=r.num("transform_tolerance", 0.3, lo=0.0),
-    )
-    if not kw["resolution_m"] > 0:
-        raise ConfigError(f"parameter {ns}/resolution must be > 0, got {kw['resolution_m']!r}")
-    r.ignore("map_type", "map_topic", "always_send_full_costmap", "publish_voxel_map",
-             "footprint_topic", "use_maximum", "static_map")
+        "inflation_radius": 0.55, "cost_scaling_factor": 10.0, "obstacle_range": 2.5,
+        "raytrace_range": 3.0, "max_obstacle_height": 2.0, "min_obstacle_height": 0.0,
+        "track_unknown_space": False, "observation_sources": None,
+    } | r.values.get("top", {})
+    kw: dict[str, Any] = {f: r.get(f) for f in (k.field for k in COSTMAP_KEYS.values()
+                                                 if k.target == "config") if r.has(f)}
+    kw.update(name=ns, plugins=plugins, footprint=fp, robot_radius_m=robot_radius)
+    for frame in ("global_frame", "robot_base_frame"):
+        if frame in kw:
+            kw[frame] = kw[frame].lstrip("/")
+    if "resolution_m" in kw and not kw["resolution_m"] > 0:
+        raise ctx.error(f"parameter {ns}/resolution must be > 0, got {kw['resolution_m']!r}",
+                        (ns, "resolution"))
     sources: list[ObservationSource] = []
-    plugin_names = {p.name for p in plugins}
     for p in plugins:
-        sub = r.raw(p.name)
         # the thesis names its static layer "static_map", which is also the old boolean
         # parameter: ROS' parameter server then has no namespace for it (defaults apply)
+        sub = r.take(p.name)
         sub = sub if isinstance(sub, Mapping) else {}
-        pr = _Reader(sub, f"{ns}/{p.name}", warnings)
-        pr.bool_("enabled", True)
+        where = f"{ns}/{p.name}"
         if p.kind == "inflation":
-            kw["inflation_radius_m"] = pr.num("inflation_radius", top["inflation_radius"], lo=0.0)
-            kw["cost_scaling_factor"] = pr.num("cost_scaling_factor",
-                                               top["cost_scaling_factor"], lo=0.0)
-            kw["inflate_unknown"] = pr.bool_("inflate_unknown", False)
+            pr = _Ns(ctx, sub, where, INFLATION_KEYS)
+            kw["inflation_radius_m"] = pr.get("inflation_radius_m", top["inflation_radius"])
+            kw["cost_scaling_factor"] = pr.get("cost_scaling_factor",
+                                               top["cost_scaling_factor"])
+            kw["inflate_unknown"] = pr.get("inflate_unknown", False)
         elif p.kind == "static":
-            kw["lethal_cost_threshold"] = pr.int_("lethal_cost_threshold", 100, lo=0)
-            kw["unknown_cost_value"] = pr.int_("unknown_cost_value", -1)
-            kw["trinary_costmap"] = pr.bool_("trinary_costmap", True)
-            kw["track_unknown_static"] = pr.bool_("track_unknown_space", True)
-            pr.ignore("map_topic", "first_map_only", "subscribe_to_updates", "use_maximum")
+            pr = _Ns(ctx, sub, where, STATIC_KEYS, no_effect=STATIC_NO_EFFECT)
+            kw["lethal_cost_threshold"] = pr.get("lethal_cost_threshold", 100)
+            kw["unknown_cost_value"] = pr.get("unknown_cost_value", -1)
+            kw["trinary_costmap"] = pr.get("trinary_costmap", True)
+            kw["track_unknown_static"] = pr.get("track_unknown_static", True)
         elif p.kind == "obstacle":
-            kw["track_unknown_space"] = pr.bool_("track_unknown_space",
-                                                 top["track_unknown_space"])
-            names = pr.raw("observation_sources")
-            names = top["observation_sources"] if names is None else names
-            names_l = str(names).split() if names else []
-            for sname in names_l:
-                spec = pr.raw(sname)
+            pr = _Ns(ctx, sub, where, OBSTACLE_KEYS, no_effect=OBSTACLE_NO_EFFECT)
+            kw["track_unknown_space"] = pr.get("track_unknown_space",
+                                               top["track_unknown_space"])
+            names = pr.get("observation_sources", top["observation_sources"])
+            # plugin-level ranges override the costmap's for this layer's sources
+            layer_top = top | {k: pr.get(k, top[k]) for k in
+                               ("obstacle_range", "raytrace_range", "max_obstacle_height")}
+            for sname in (names.split() if names else []):
+                spec = pr.take(sname)
                 if spec is None:
-                    spec = r.raw(sname)  # pre-hydro: sources at the costmap level
+                    spec = r.take(sname)  # pre-hydro: sources at the costmap level
                 if spec is None:
-                    raise ConfigError(f"{ns}/{p.name}: observation source {sname!r} has no "
-                                      "parameters")
-                sources.append(replace(_source_from(spec, f"{ns}/{p.name}/{sname}", sname,
-                                                    top, pr, warnings), layer=p.name))
-            pr.ignore("combination_method", "footprint_clearing_enabled", "max_obstacle_height",
-                      "obstacle_range", "raytrace_range", "z_voxels", "z_resolution",
-                      "origin_z", "unknown_threshold", "mark_threshold", "publish_voxel_map")
+                    raise ctx.error(f"{where}: observation source {sname!r} has no "
+                                    "parameters", (ns, p.name))
+                sources.append(replace(_source_from(ctx, spec, f"{where}/{sname}", sname,
+                                                    layer_top), layer=p.name))
+        else:
+            pr = _Ns(ctx, sub, where, PLUGIN_KEYS)
         pr.finish()
     if not sources:
         # pre-hydro layout without a plugins list: sources named at the costmap level
         names = top["observation_sources"]
-        for sname in (str(names).split() if names else []):
-            spec = r.raw(sname)
+        for sname in (names.split() if names else []):
+            spec = r.take(sname)
             if spec is not None:
-                sources.append(_source_from(spec, f"{ns}/{sname}", sname, top, r, warnings))
+                sources.append(_source_from(ctx, spec, f"{ns}/{sname}", sname, top))
     kw["sources"] = tuple(sources)
     kw.setdefault("inflation_radius_m", top["inflation_radius"])
     kw.setdefault("cost_scaling_factor", top["cost_scaling_factor"])
     kw.setdefault("track_unknown_space", top["track_unknown_space"])
-    r.finish(skip=plugin_names)
-    return CostmapConfig(**kw)
+    r.finish()
+    return _make(ctx, (ns,), CostmapConfig, **kw)
 
 
-def _source_from(spec: Any, where: str, name: str, top: dict[str, Any], parent: _Reader,
-                 warnings: list[str]) -> ObservationSource:
-    sr = _Reader(spec, where, warnings)
-    data_type = sr.str_("data_type", "LaserScan")
+def _source_from(ctx: _Ctx, spec: Any, where: str, name: str,
+                 top: dict[str, Any]) -> ObservationSource:
+    sr = _Ns(ctx, spec, where, SOURCE_KEYS)
+    data_type = sr.get("data_type", "LaserScan")
     if data_type not in DATA_TYPES:
-        raise ConfigError(f"{where}/data_type must be LaserScan, PointCloud or PointCloud2, "
-                          f"got {data_type!r}")
-    obstacle_range = parent.num("obstacle_range", top["obstacle_range"], lo=0.0)
-    raytrace_range = parent.num("raytrace_range", top["raytrace_range"], lo=0.0)
-    max_h = parent.num("max_obstacle_height", top["max_obstacle_height"], lo=0.0)
-    out = ObservationSource(
+        raise ctx.error(f"{where}/data_type must be LaserScan, PointCloud or PointCloud2, "
+                        f"got {data_type!r}", (*where.split("/"), "data_type"))
+    out = _make(
+        ctx, tuple(where.split("/")), ObservationSource,
         name=name,
-        topic=sr.str_("topic", name),
-        sensor_frame=sr.str_("sensor_frame", ""),
+        topic=sr.get("topic", name),
+        sensor_frame=sr.get("sensor_frame", ""),
         data_type=data_type,
-        marking=sr.bool_("marking", True),
-        clearing=sr.bool_("clearing", False),
-        inf_is_valid=sr.bool_("inf_is_valid", False),
-        obstacle_range_m=sr.num("obstacle_range", obstacle_range, lo=0.0),
-        raytrace_range_m=sr.num("raytrace_range", raytrace_range, lo=0.0),
-        min_obstacle_height_m=sr.num("min_obstacle_height", top["min_obstacle_height"]),
-        max_obstacle_height_m=sr.num("max_obstacle_height", max_h, lo=0.0),
-        expected_update_rate_s=sr.num("expected_update_rate", 0.0, lo=0.0),
-        observation_persistence_s=sr.num("observation_persistence", 0.0, lo=0.0),
+        marking=sr.get("marking", True),
+        clearing=sr.get("clearing", False),
+        inf_is_valid=sr.get("inf_is_valid", False),
+        obstacle_range_m=sr.get("obstacle_range_m", top["obstacle_range"]),
+        raytrace_range_m=sr.get("raytrace_range_m", top["raytrace_range"]),
+        min_obstacle_height_m=sr.get("min_obstacle_height_m", top["min_obstacle_height"]),
+        max_obstacle_height_m=sr.get("max_obstacle_height_m", top["max_obstacle_height"]),
+        expected_update_rate_s=sr.get("expected_update_rate_s", 0.0),
+        observation_persistence_s=sr.get("observation_persistence_s", 0.0),
     )
     sr.finish()
     return out
 
 
-_MOVE_BASE_KEYS = {
-    "controller_frequency": "controller_frequency_hz",
-    "planner_frequency": "planner_frequency_hz",
-    "planner_patience": "planner_patience_s",
-    "controller_patience": "controller_patience_s",
-    "conservative_reset_dist": "conservative_reset_dist_m",
-    "oscillation_timeout": "oscillation_timeout_s",
-    "oscillation_distance": "oscillation_distance_m",
-}
-_MOVE_BASE_NO_EFFECT = {"shutdown_costmaps", "make_plan_clear_costmap",
-                        "make_plan_add_unreachable_goal", "restore_defaults", "use_sim_time"}
-_PLANNER_KEYS: dict[str, dict[str, type]] = {
-    "GlobalPlanner": {
-        "old_navfn_behavior": bool, "use_quadratic": bool, "use_dijkstra": bool,
-        "use_grid_path": bool, "allow_unknown": bool, "planner_window_x": float,
-        "planner_window_y": float, "default_tolerance": float, "publish_scale": int,
-        "planner_costmap_publish_frequency": float, "lethal_cost": int, "neutral_cost": int,
-        "cost_factor": float, "publish_potential": bool, "orientation_mode": int,
-        "orientation_window_size": int, "outline_map": bool, "visualize_potential": bool,
-    },
-    "NavfnROS": {
-        "allow_unknown": bool, "planner_window_x": float, "planner_window_y": float,
-        "default_tolerance": float, "visualize_potential": bool,
-    },
-}
-
-
-def _planner_from(data: Any, ns: str, warnings: list[str]) -> dict[str, Any]:
-    r = _Reader(data or {}, ns, warnings)
-    out: dict[str, Any] = {}
-    for key, typ in _PLANNER_KEYS[ns].items():
-        if not r.has(key):
-            continue
-        if typ is bool:
-            out[key] = r.bool_(key, False)
-        elif typ is int:
-            out[key] = r.int_(key, 0)
-        else:
-            out[key] = r.num(key, 0.0)
-    for key in ("planner_window_x", "planner_window_y", "default_tolerance", "neutral_cost",
-                "cost_factor", "lethal_cost"):
-        if key in out and out[key] < 0:
-            raise ConfigError(f"parameter {ns}/{key} must be >= 0, got {out[key]!r}")
-    if "lethal_cost" in out and not 1 <= out["lethal_cost"] <= 255:
-        raise ConfigError(f"parameter {ns}/lethal_cost must be in [1, 255], "
-                          f"got {out['lethal_cost']!r}")
-    if "orientation_mode" in out and not 0 <= out["orientation_mode"] <= 6:
-        raise ConfigError(f"parameter {ns}/orientation_mode must be in [0, 6], "
-                          f"got {out['orientation_mode']!r}")
+def _planner_from(ctx: _Ctx, data: Any, ns: str) -> dict[str, Any]:
+    r = _Ns(ctx, data or {}, ns, PLANNER_KEYS[ns], no_effect=PLANNER_NO_EFFECT[ns])
     r.finish()
-    # keys ROS' planner reads that depthnav's planner has no use for: say so, do not drop
-    # them silently (planner_window_x, outline_map, visualize_potential ...)
-    effective = {f.name for f in fields(GlobalPlannerConfig)} | set(PLANNER_ROS_NAMES)
-    for key in out:
-        if key not in effective:
-            warnings.append(f"parameter {ns}/{key} has no effect in depthnav; ignored")
-    return out
+    return dict(r.values.get("config", {}))
 
 
-def _recoveries(r: _Reader, mb: dict[str, Any], tree: Mapping[str, Any], circumscribed: float,
-                warnings: list[str]) -> tuple[RecoverySpec, ...]:
-    raw = r.raw("recovery_behaviors")
+_DEFAULT_RECOVERIES = ("conservative_reset", "rotate_recovery", "aggressive_reset")
+
+
+def _recovery_specs(ctx: _Ctx, raw: Any, rotation: bool) -> list[tuple[str, str]]:
     if raw is None:
         specs = [("conservative_reset", "clear_costmap_recovery/ClearCostmapRecovery")]
-        if mb["clearing_rotation_allowed"]:
+        if rotation:
             specs.append(("rotate_recovery", "rotate_recovery/RotateRecovery"))
         specs.append(("aggressive_reset", "clear_costmap_recovery/ClearCostmapRecovery"))
-        if mb["clearing_rotation_allowed"]:
+        if rotation:
             specs.append(("rotate_recovery", "rotate_recovery/RotateRecovery"))
-    else:
-        if not isinstance(raw, list):
-            raise ConfigError(f"recovery_behaviors must be a list of {{name, type}}, got {raw!r}")
-        specs = []
-        for i, p in enumerate(raw):
-            if not isinstance(p, Mapping) or "name" not in p or "type" not in p:
-                raise ConfigError(f"recovery_behaviors[{i}] must be {{name, type}}, got {p!r}")
-            if p["type"] not in RECOVERY_TYPES:
-                raise ConfigError(f"recovery_behaviors[{i}]: unknown type {p['type']!r}; "
-                                  f"known: {', '.join(RECOVERY_TYPES)}")
-            specs.append((str(p["name"]), str(p["type"])))
+        return specs
+    if not isinstance(raw, list):
+        raise ctx.error(f"recovery_behaviors must be a list of {{name, type}}, got {raw!r}",
+                        ("recovery_behaviors",))
+    specs = []
+    for i, p in enumerate(raw):
+        if not isinstance(p, Mapping) or "name" not in p or "type" not in p:
+            raise ctx.error(f"recovery_behaviors[{i}] must be {{name, type}}, got {p!r}",
+                            ("recovery_behaviors",))
+        if p["type"] not in RECOVERY_TYPES:
+            raise ctx.error(f"recovery_behaviors[{i}]: unknown type {p['type']!r}; "
+                            f"known: {', '.join(RECOVERY_TYPES)}", ("recovery_behaviors",))
+        specs.append((str(p["name"]), str(p["type"])))
+    return specs
+
+
+def _recoveries(ctx: _Ctx, r: _Ns, specs: list[tuple[str, str]], conservative_m: float,
+                circumscribed: float) -> tuple[RecoverySpec, ...]:
     out = []
     for name, typ in specs:
-        sub = tree.get(name) or {}
-        sr = _Reader(sub, name, warnings)
-        r.ignore(name)
+        sub = r.take(name) or {}
+        sr = _Ns(ctx, sub, name, RECOVERY_KEYS,
+                 no_effect=ROTATE_NO_EFFECT if RECOVERY_TYPES[typ] == "rotate" else frozenset(),
+                 lists=("layer_names",))
         if name == "conservative_reset":
-            default = mb["conservative_reset_dist_m"]
+            default = conservative_m
         elif name == "aggressive_reset":
             default = 4.0 * circumscribed
         else:
             default = 3.0
-        dist = sr.num("reset_distance", default, lo=0.0)
-        layers = sr.raw("layer_names")
+        dist = sr.get("reset_distance_m", default)
+        layers = sr.take("layer_names")
         if layers is None:
             layers_t: tuple[str, ...] = ("obstacles",)  # clear_costmap_recovery's default
         elif isinstance(layers, list) and all(isinstance(x, str) for x in layers):
             layers_t = tuple(x.rsplit("/", 1)[-1] for x in layers)
         else:
-            raise ConfigError(f"parameter {name}/layer_names must be a list of layer names, "
-                              f"got {layers!r}")
+            raise ctx.error(f"parameter {name}/layer_names must be a list of layer names, "
+                            f"got {layers!r}", (name, "layer_names"))
         # keys depthnav does not implement: a value that would change what ROS does is warned
-        for key, ros_default in (("affected_maps", "both"), ("invert_area_to_clear", False),
-                                 ("force_updating", False)):
-            v = sr.raw(key)
-            if v is not None and v != ros_default:
-                warnings.append(f"parameter {name}/{key} = {v!r} is not implemented in depthnav"
-                                f" (it behaves as {ros_default!r}: both costmaps, outside the "
-                                "square, updated at their next cycle)")
-        sr.ignore("sim_granularity", "frequency")
+        for key, ros_default in _UNIMPLEMENTED_DEFAULTS.items():
+            v = sr.get(key, ros_default, "unimplemented")
+            if v != ros_default:
+                ctx.warn(f"parameter {name}/{key} = {v!r} is not implemented in depthnav"
+                         f" (it behaves as {ros_default!r}: both costmaps, outside the "
+                         "square, updated at their next cycle)", (name, key))
         sr.finish()
-        out.append(RecoverySpec(name, typ, dist, layers_t))
+        out.append(_make(ctx, (name,), RecoverySpec, name, typ, dist, layers_t))
     return tuple(out)
 
 
-#: RotateRecovery's limits, read from ``TrajectoryPlannerROS/`` as rotate_recovery.cpp does:
-#: MoveBaseParams field -> (current name, deprecated name, ROS default, DWAConfig field of
-#: depthnav's fallback)
-_ROTATE_KEYS = {
-    "rotate_max_vel_radps": ("max_vel_theta", "max_rotational_vel", 1.0, "max_vel_theta_radps"),
-    "rotate_acc_lim_radps2": ("acc_lim_theta", "acc_lim_th", 3.2, "acc_lim_theta_radps2"),
-    "rotate_min_vel_radps": ("min_in_place_vel_theta", "min_in_place_rotational_vel", 0.4,
-                             "min_vel_theta_radps"),
-}
-
-
-def _rotate_limits(tree: Mapping[str, Any], mb: MoveBaseParams, dwa: DWAConfig,
-                   warnings: list[str]) -> dict[str, float]:
+def _rotate_limits(ctx: _Ctx, raw: Any, mb: MoveBaseParams,
+                   dwa: DWAConfig) -> dict[str, float]:
     """The rotate recovery's limits.  ROS (rotate_recovery.cpp) reads them from the
     ``TrajectoryPlannerROS`` namespace whatever the local planner is; a key set there is
     used as is.  A key missing there would be ROS' default (1.0 rad/s, 3.2 rad/s^2,
@@ -649,29 +792,25 @@ def _rotate_limits(tree: Mapping[str, Any], mb: MoveBaseParams, dwa: DWAConfig,
     local planner's limit (min of ROS' default and DWA's max / acc; DWA's ``min_vel_theta``
     for the slowest turn) and says so (a warning naming the key, when the robot has a
     rotate recovery)."""
-    raw = tree.get("TrajectoryPlannerROS")
-    if raw is not None and not isinstance(raw, Mapping):
-        raise ConfigError(f"TrajectoryPlannerROS must be a mapping, got {raw!r}")
-    tp = _Reader(raw or {}, "TrajectoryPlannerROS", [])
+    # the rest of TrajectoryPlannerROS configures another local planner: not warned about
+    tp = _Ns(ctx, raw or {}, "TrajectoryPlannerROS", TRAJECTORY_PLANNER_KEYS, quiet=True)
     rotates = any(s.kind == "rotate" for s in mb.recovery_behaviors)
     out: dict[str, float] = {}
-    for fname, (key, old, ros_default, dwa_field) in _ROTATE_KEYS.items():
-        v = tp.num((key, old), None, lo=0.0)
-        if v is not None:
-            out[fname] = v
+    for fname, (key, ros_default, dwa_field) in _ROTATE_FALLBACK.items():
+        if tp.has(fname):
+            out[fname] = tp.get(fname)
             continue
         local = float(getattr(dwa, dwa_field))
         out[fname] = local if fname == "rotate_min_vel_radps" else min(ros_default, local)
         if rotates and out[fname] != ros_default:
-            warnings.append(
-                f"parameter TrajectoryPlannerROS/{key} not set: the rotate recovery uses "
-                f"{out[fname]:g} from the local planner (ROS would use its default "
-                f"{ros_default:g}); set it to choose")
+            ctx.warn(f"parameter TrajectoryPlannerROS/{key} not set: the rotate recovery uses "
+                     f"{out[fname]:g} from the local planner (ROS would use its default "
+                     f"{ros_default:g}); set it to choose")
     return out
 
 
-def _check_layer_names(mb: MoveBaseParams, costmaps: Mapping[str, CostmapConfig],
-                       warnings: list[str]) -> None:
+def _check_layer_names(ctx: _Ctx, mb: MoveBaseParams,
+                       costmaps: Mapping[str, CostmapConfig]) -> None:
     """Warn when a clear recovery's ``layer_names`` names no obstacle plugin (ROS then
     clears nothing, silently) or names a non-obstacle plugin (ROS would clear it; depthnav
     clears obstacle layers only)."""
@@ -685,13 +824,13 @@ def _check_layer_names(mb: MoveBaseParams, costmaps: Mapping[str, CostmapConfig]
             continue
         for name in spec.layer_names:
             if name in other:
-                warnings.append(f"parameter {spec.name}/layer_names: {name!r} is not an "
-                                "obstacle layer; depthnav clears obstacle layers only (ROS "
-                                "would reset it)")
+                ctx.warn(f"parameter {spec.name}/layer_names: {name!r} is not an "
+                         "obstacle layer; depthnav clears obstacle layers only (ROS "
+                         "would reset it)", (spec.name, "layer_names"))
             elif name not in obstacle:
-                warnings.append(f"parameter {spec.name}/layer_names: no obstacle plugin named "
-                                f"{name!r} (plugins: {', '.join(sorted(obstacle)) or 'none'});"
-                                " this recovery clears nothing")
+                ctx.warn(f"parameter {spec.name}/layer_names: no obstacle plugin named "
+                         f"{name!r} (plugins: {', '.join(sorted(obstacle)) or 'none'});"
+                         " this recovery clears nothing", (spec.name, "layer_names"))
 
 
 def _merge(dst: dict[str, Any], src: Mapping[str, Any]) -> dict[str, Any]:
@@ -704,8 +843,21 @@ def _merge(dst: dict[str, Any], src: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def nav_config_from_mapping(tree: Mapping[str, Any], *, source: str = "",
-                            holonomic: bool = False) -> NavConfig:
+                            holonomic: bool = False,
+                            origin: Mapping[tuple[str, ...], str] | None = None) -> NavConfig:
     """Build a :class:`NavConfig` from a move_base parameter tree (see the module doc).
+
+    Parameters
+    ----------
+    tree : mapping
+        The move_base parameter tree (or ``{move_base: tree}``).
+    source : str
+        Where the tree comes from (file names); named in every warning and error.
+    holonomic : bool
+        Treat the base as holonomic whatever ``DWAPlannerROS/holonomic_robot`` says.
+    origin : mapping, optional
+        Key path (``("local_costmap", "width")``) -> the file that set it, so that messages
+        name the key's own file (:func:`load_nav_config` fills it); ``source`` otherwise.
 
     Raises
     ------
@@ -714,30 +866,26 @@ def nav_config_from_mapping(tree: Mapping[str, Any], *, source: str = "",
         of fewer than 3 points.
     """
     if not isinstance(tree, Mapping):
-        raise ConfigError(f"a navigation configuration must be a mapping, got {type(tree)}")
+        raise ConfigError(f"{source + ': ' if source else ''}a navigation configuration must "
+                          f"be a mapping, got {type(tree)}")
     tree = dict(tree)
+    origin = dict(origin or {})
     if "move_base" in tree and isinstance(tree["move_base"], Mapping) and len(tree) == 1:
         tree = dict(tree["move_base"])
-    warnings: list[str] = []
+        origin = {k[1:]: v for k, v in origin.items() if k[:1] == ("move_base",)}
+    ctx = _Ctx(source, origin)
     common = tree.pop("costmap_common", None) or {}
     if not isinstance(common, Mapping):
-        raise ConfigError(f"costmap_common must be a mapping, got {common!r}")
-    r = _Reader(tree, "", warnings)
-    mb: dict[str, Any] = {
-        "base_global_planner": r.str_("base_global_planner", "navfn/NavfnROS"),
-        "base_local_planner": r.str_("base_local_planner", "dwa_local_planner/DWAPlannerROS"),
-        "recovery_behavior_enabled": r.bool_("recovery_behavior_enabled", True),
-        "clearing_rotation_allowed": r.bool_("clearing_rotation_allowed", True),
-        "max_planning_retries": r.int_("max_planning_retries", -1),
-    }
+        raise ctx.error(f"costmap_common must be a mapping, got {common!r}", ("costmap_common",))
+    r = _Ns(ctx, tree, "", MOVE_BASE_KEYS, no_effect=MOVE_BASE_NO_EFFECT,
+            lists=("recovery_behaviors",))
+    mb: dict[str, Any] = {f: r.get(f) for f in (k.field for k in MOVE_BASE_KEYS.values())
+                          if r.has(f)}
     defaults: dict[str, Any] = {f.name: f.default for f in fields(MoveBaseParams)}
-    for key, fname in _MOVE_BASE_KEYS.items():
-        mb[fname] = r.num(key, float(defaults[fname]), lo=0.0)
-    r.ignore(*_MOVE_BASE_NO_EFFECT)
     costmaps = {}
     for ns in ("global_costmap", "local_costmap"):
-        data = _merge(copy.deepcopy(dict(common)), r.raw(ns) or {})
-        costmaps[ns] = _costmap_from(data, ns, warnings)
+        data = _merge(copy.deepcopy(dict(common)), r.take(ns) or {})
+        costmaps[ns] = _costmap_from(ctx, data, ns)
     fp = costmaps["local_costmap"].footprint
     if fp is None:
         rr = costmaps["local_costmap"].robot_radius_m
@@ -746,42 +894,45 @@ def nav_config_from_mapping(tree: Mapping[str, Any], *, source: str = "",
     pad = costmaps["local_costmap"].footprint_padding_m
     fp = tuple((x + math.copysign(pad, x), y + math.copysign(pad, y)) for x, y in fp)
     circ = max(math.hypot(x, y) for x, y in fp)
-    mb["recovery_behaviors"] = _recoveries(r, mb, tree, circ, warnings)
-    rot = _Reader(tree.get("rotate_recovery") or {}, "rotate_recovery", warnings)
-    r.ignore("rotate_recovery")
-    rot.ignore("sim_granularity", "frequency")
-    rot.finish()
-    move_base = MoveBaseParams(**mb)
+    specs = _recovery_specs(ctx, r.take("recovery_behaviors"),
+                            mb.get("clearing_rotation_allowed", True))
+    mb["recovery_behaviors"] = _recoveries(
+        ctx, r, specs, mb.get("conservative_reset_dist_m",
+                              defaults["conservative_reset_dist_m"]), circ)
+    if "rotate_recovery" not in {name for name, _ in specs}:
+        # move_base's own rotate_recovery namespace (read by ROS whether listed or not)
+        _Ns(ctx, r.take("rotate_recovery") or {}, "rotate_recovery", {},
+            no_effect=ROTATE_NO_EFFECT).finish()
+    move_base = _make(ctx, (), MoveBaseParams, **mb)
     local_ns = LOCAL_PLANNERS[move_base.base_local_planner]
-    dwa = _dwa_from(_Reader(r.raw(local_ns) or {}, local_ns, warnings), fp,
+    dwa = _dwa_from(ctx, r.take(local_ns) or {}, local_ns, fp,
                     move_base.controller_frequency_hz, holonomic)
-    rot_lim = _rotate_limits(tree, move_base, dwa, warnings)
-    move_base = replace(move_base, rotate_max_vel_radps=rot_lim["rotate_max_vel_radps"],
-                        rotate_acc_lim_radps2=rot_lim["rotate_acc_lim_radps2"],
-                        rotate_min_vel_radps=rot_lim["rotate_min_vel_radps"])
-    _check_layer_names(move_base, costmaps, warnings)
+    rot_lim = _rotate_limits(ctx, r.take("TrajectoryPlannerROS"), move_base, dwa)
+    move_base = _make(ctx, ("TrajectoryPlannerROS",), replace, move_base, **rot_lim)
+    _check_layer_names(ctx, move_base, costmaps)
     planner_ns = GLOBAL_PLANNERS[move_base.base_global_planner]
-    planner = _planner_from(r.raw(planner_ns), planner_ns, warnings)
-    other = "NavfnROS" if planner_ns == "GlobalPlanner" else "GlobalPlanner"
-    r.ignore(other, "TrajectoryPlannerROS")
-    vs = _Reader(r.raw("velocity_smoother") or {}, "velocity_smoother", warnings)
-    vf = VelocityFilterConfig(
-        speed_lim_v_mps=vs.num("speed_lim_v", dwa.max_vel_trans_mps, lo=0.0),
-        speed_lim_w_radps=vs.num("speed_lim_w", dwa.max_vel_theta_radps, lo=0.0),
-        accel_lim_v_mps2=vs.num("accel_lim_v", dwa.acc_lim_x_mps2, lo=0.0),
-        accel_lim_w_radps2=vs.num("accel_lim_w", dwa.acc_lim_theta_radps2, lo=0.0),
-        decel_factor=vs.num("decel_factor", 1.0, lo=0.0),
+    planner = _planner_from(ctx, r.take(planner_ns), planner_ns)
+    r.take("NavfnROS" if planner_ns == "GlobalPlanner" else "GlobalPlanner")
+    vs = _Ns(ctx, r.take("velocity_smoother") or {}, "velocity_smoother",
+             VELOCITY_SMOOTHER_KEYS, no_effect=VELOCITY_SMOOTHER_NO_EFFECT)
+    vf = _make(
+        ctx, ("velocity_smoother",), VelocityFilterConfig,
+        speed_lim_v_mps=vs.get("speed_lim_v_mps", dwa.max_vel_trans_mps),
+        speed_lim_w_radps=vs.get("speed_lim_w_radps", dwa.max_vel_theta_radps),
+        accel_lim_v_mps2=vs.get("accel_lim_v_mps2", dwa.acc_lim_x_mps2),
+        accel_lim_w_radps2=vs.get("accel_lim_w_radps2", dwa.acc_lim_theta_radps2),
+        decel_factor=vs.get("decel_factor", 1.0),
     )
-    vs.ignore("frequency", "robot_feedback", "quiet")
     vs.finish()
     r.finish()
+    warnings = tuple(dict.fromkeys(ctx.warnings))  # a namespace read twice warns once
     # a shipped preset lists the thesis' files as they were (keys without effect included):
     # said once at debug level, not on every run; a user's file is warned about
     level = logging.DEBUG if source.startswith("preset ") else logging.WARNING
     for w in warnings:
-        log.log(level, "%s: %s", source or "navigation config", w)
+        log.log(level, "%s", w if source else f"navigation config: {w}")
     return NavConfig(move_base, dwa, planner, costmaps["global_costmap"],
-                     costmaps["local_costmap"], vf, tuple(warnings), source)
+                     costmaps["local_costmap"], vf, warnings, source)
 
 
 def load_nav_config(*paths: str | Path, holonomic: bool = False) -> NavConfig:
@@ -795,13 +946,25 @@ def load_nav_config(*paths: str | Path, holonomic: bool = False) -> NavConfig:
     if not paths:
         raise ConfigError("load_nav_config needs at least one parameter file")
     tree: dict[str, Any] = {}
+    origin: dict[tuple[str, ...], str] = {}
     for p in paths:
         data = read_yaml_mapping(p)
         if Path(p).name.startswith("costmap_common"):
             data = {"costmap_common": data}
         _merge(tree, data)
+        _note_origin(origin, data, (), str(p))
     return nav_config_from_mapping(tree, source=", ".join(str(p) for p in paths),
-                                   holonomic=holonomic)
+                                   holonomic=holonomic, origin=origin)
+
+
+def _note_origin(origin: dict[tuple[str, ...], str], data: Mapping[str, Any],
+                 prefix: tuple[str, ...], source: str) -> None:
+    """Record ``source`` as the file of every key path in ``data`` (later files win)."""
+    for k, v in data.items():
+        path = (*prefix, str(k))
+        origin[path] = source
+        if isinstance(v, Mapping):
+            _note_origin(origin, v, path, source)
 
 
 def _presets_dir() -> Any:
