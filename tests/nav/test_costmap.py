@@ -370,7 +370,7 @@ def test_update_with_max_semantics():
 def test_cliff_layer_marks_points_and_decays():
     cfg = CostmapConfig(width_m=4.0, height_m=4.0, origin_x_m=-2.0, origin_y_m=-2.0,
                         robot_radius_m=0.2)
-    cliff = CliffLayer(CliffLayerConfig(clearing="decay", cliff_persistence=2.0))
+    cliff = CliffLayer(CliffLayerConfig(clearing="decay", cliff_persistence_s=2.0))
     lc = LayeredCostmap(cfg, [cliff])
     cliff.add_points(np.array([[1.0, 1.0], [1.05, 1.0], [np.nan, 0.0]]), time_s=0.0)
     lc.update_map((0.0, 0.0, 0.0))

@@ -62,10 +62,10 @@ def test_stairs_down_of_the_simulator_within_5_cm():
     from depthnav.sim.scene import load_scene
 
     scene = load_scene("stairs_down")
-    well = next(h for h in scene.holes if h.sx > 1.0)
+    well = next(h for h in scene.holes if h.sx_m > 1.0)
     assert abs(well.yaw_rad) < 1e-9
-    edge = well.cx - well.sx / 2  # the top edge, 3 m ahead of the start
-    half_width = well.sy / 2
+    edge = well.cx_m - well.sx_m / 2  # the top edge, 3 m ahead of the start
+    half_width = well.sy_m / 2
     x0, y0, _ = scene.start
     cam = DepthCamera(scene)
     for h, tilt, noise in ((0.5, 20.0, False), (1.25, 30.0, False), (1.25, 30.0, True)):

@@ -52,7 +52,7 @@ def test_rotated_origin_and_errors():
     scene = scene_from_grid(grid)
     b = scene.primitives[0]
     # the column x in [0.9, 1.0] of the grid lies at world y in [0.9, 1.0]
-    assert (b.cx, b.cy) == pytest.approx((-0.5, 0.95))
+    assert (b.cx_m, b.cy_m) == pytest.approx((-0.5, 0.95))
     with pytest.raises(SceneError, match="no occupied"):
         scene_from_grid(OccupancyGrid.from_occupied_mask(np.zeros((3, 3), bool), 0.1))
 

@@ -37,11 +37,11 @@ def test_laser_plane_map_misses_the_table_top_full_band_does_not():
     top_centre = (2.0, 0.3)
     assert _cell(laser, *top_centre) == 0 and _cell(full, *top_centre) == 100
     leg = s.primitives[s.part_names.index("table/leg_fl")]
-    assert _cell(laser, leg.cx, leg.cy) == 100
+    assert _cell(laser, leg.cx_m, leg.cy_m) == 100
     chair_leg = s.primitives[s.part_names.index("chair/leg_bl")]  # 3 cm across: still a cell
-    assert _cell(laser, chair_leg.cx, chair_leg.cy) == 100
+    assert _cell(laser, chair_leg.cx_m, chair_leg.cy_m) == 100
     shelf = s.primitives[s.part_names.index("shelf/board0")]  # overhang from 0.5 m
-    assert _cell(laser, shelf.cx, shelf.cy) == 0 and _cell(full, shelf.cx, shelf.cy) == 100
+    assert _cell(laser, shelf.cx_m, shelf.cy_m) == 0 and _cell(full, shelf.cx_m, shelf.cy_m) == 100
     # walls are closed: the border cells of the room are occupied in both maps
     assert _cell(laser, 4.98, 0.0) == 100
 

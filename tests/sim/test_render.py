@@ -228,11 +228,11 @@ def _reference_render(scene, origin, dirs):
     for i, p in enumerate(scene.primitives):
         if isinstance(p, Box):
             c, s = math.cos(p.yaw_rad), math.sin(p.yaw_rad)
-            lo = np.array([c * (o[0] - p.cx) + s * (o[1] - p.cy),
-                           -s * (o[0] - p.cx) + c * (o[1] - p.cy), o[2]])
+            lo = np.array([c * (o[0] - p.cx_m) + s * (o[1] - p.cy_m),
+                           -s * (o[0] - p.cx_m) + c * (o[1] - p.cy_m), o[2]])
             ld = np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], d[:, 2]], 1)
-            lo_b = np.array([-p.sx / 2, -p.sy / 2, p.z_min])
-            hi_b = np.array([p.sx / 2, p.sy / 2, p.z_max])
+            lo_b = np.array([-p.sx_m / 2, -p.sy_m / 2, p.z_min_m])
+            hi_b = np.array([p.sx_m / 2, p.sy_m / 2, p.z_max_m])
             with np.errstate(divide="ignore", invalid="ignore"):
                 t1 = (lo_b - lo) / ld
                 t2 = (hi_b - lo) / ld
@@ -240,18 +240,18 @@ def _reference_render(scene, origin, dirs):
             tmax = np.nanmin(np.maximum(t1, t2), axis=1)
             t = np.where((tmax >= tmin) & (tmin > 0), tmin, np.inf)
         else:
-            qx, qy = o[0] - p.cx, o[1] - p.cy
+            qx, qy = o[0] - p.cx_m, o[1] - p.cy_m
             a = d[:, 0] ** 2 + d[:, 1] ** 2
             b = qx * d[:, 0] + qy * d[:, 1]
-            cc = qx * qx + qy * qy - p.radius**2
+            cc = qx * qx + qy * qy - p.radius_m**2
             disc = b * b - a * cc
             with np.errstate(invalid="ignore", divide="ignore"):
                 ts = (-b - np.sqrt(disc)) / a
             z = o[2] + ts * d[:, 2]
-            t = np.where((disc >= 0) & (ts > 0) & (z >= p.z_min) & (z <= p.z_max), ts, np.inf)
+            t = np.where((disc >= 0) & (ts > 0) & (z >= p.z_min_m) & (z <= p.z_max_m), ts, np.inf)
             with np.errstate(invalid="ignore", divide="ignore"):
-                tc = np.where(d[:, 2] < 0, (p.z_max - o[2]) / d[:, 2], np.inf)
-            inside = (qx + tc * d[:, 0]) ** 2 + (qy + tc * d[:, 1]) ** 2 <= p.radius**2
+                tc = np.where(d[:, 2] < 0, (p.z_max_m - o[2]) / d[:, 2], np.inf)
+            inside = (qx + tc * d[:, 0]) ** 2 + (qy + tc * d[:, 1]) ** 2 <= p.radius_m**2
             t = np.where(inside & (tc > 0) & (tc < t), tc, t)
         closer = t < best
         best[closer], part[closer] = t[closer], i

@@ -124,9 +124,9 @@ def test_table_top_collides_for_remedi_but_not_under_it_for_the_skid_steer():
     assert footprint_collisions(scene, robot_preset("remedi"), under) == ("table/top",)
     assert footprint_collisions(scene, robot_preset("skid_steer"), under) == ()
     leg = scene.primitives[scene.part_names.index("table/leg_br")]
-    near_leg = (leg.cx - 0.025 - 0.175 + 0.005, leg.cy, 0.0)  # 5 mm into the leg
+    near_leg = (leg.cx_m - 0.025 - 0.175 + 0.005, leg.cy_m, 0.0)  # 5 mm into the leg
     assert footprint_collisions(scene, robot_preset("skid_steer"), near_leg) == ("table/leg_br",)
-    clear = (leg.cx - 0.025 - 0.175 - 0.005, leg.cy, 0.0)
+    clear = (leg.cx_m - 0.025 - 0.175 - 0.005, leg.cy_m, 0.0)
     assert footprint_collisions(scene, robot_preset("skid_steer"), clear) == ()
 
 

@@ -30,9 +30,9 @@ def test_table_room_has_30_to_50_primitives_and_the_thesis_objects():
     names = {o.name for o in s.objects}
     assert {"table", "desk", "chair", "walls"} <= names
     top = s.primitives[s.part_names.index("table/top")]
-    assert top.z_max == pytest.approx(0.75) and top.z_min == pytest.approx(0.71)
+    assert top.z_max_m == pytest.approx(0.75) and top.z_min_m == pytest.approx(0.71)
     desk_top = s.primitives[s.part_names.index("desk/top")]
-    assert desk_top.z_min > 0.25  # above the laser plane
+    assert desk_top.z_min_m > 0.25  # above the laser plane
 
 
 def test_table_expands_into_top_and_four_legs_at_the_corners():
@@ -41,21 +41,21 @@ def test_table_expands_into_top_and_four_legs_at_the_corners():
                                   "leg_size": 0.05, "leg_inset": 0.0}]})
     assert s.part_names == ("t/top", "t/leg_fl", "t/leg_fr", "t/leg_bl", "t/leg_br")
     legs = s.primitives[1:]
-    xs = sorted(round(p.cx, 6) for p in legs)
-    ys = sorted(round(p.cy, 6) for p in legs)
+    xs = sorted(round(p.cx_m, 6) for p in legs)
+    ys = sorted(round(p.cy_m, 6) for p in legs)
     assert xs == [0.525, 0.525, 1.475, 1.475]
     assert ys == [1.725, 1.725, 2.275, 2.275]
-    assert all(p.z_max == pytest.approx(0.66) for p in legs)
+    assert all(p.z_max_m == pytest.approx(0.66) for p in legs)
 
 
 def test_chair_legs_are_cylinders_and_yaw_rotates_the_back():
     s = parse_scene({"objects": [{"kind": "chair", "name": "c", "center": [0, 0],
                                   "yaw_deg": 90}]})
     legs = [p for p in s.primitives if isinstance(p, Cylinder)]
-    assert len(legs) == 4 and all(p.radius == pytest.approx(0.015) for p in legs)
+    assert len(legs) == 4 and all(p.radius_m == pytest.approx(0.015) for p in legs)
     back = s.primitives[s.part_names.index("c/back")]
     # the back sits at local -x; with yaw 90 deg that is world -y
-    assert back.cx == pytest.approx(0.0, abs=1e-9) and back.cy == pytest.approx(-0.205)
+    assert back.cx_m == pytest.approx(0.0, abs=1e-9) and back.cy_m == pytest.approx(-0.205)
 
 
 def test_doorway_leaves_an_opening_with_a_lintel():
@@ -64,9 +64,9 @@ def test_doorway_leaves_an_opening_with_a_lintel():
                                   "door_height": 2.0, "height": 2.5}]})
     assert s.part_names == ("d/wall_a", "d/wall_b", "d/lintel")
     a, b, lintel = s.primitives
-    assert a.cx + a.sx / 2 == pytest.approx(1.5)  # wall ends at the door's edge
-    assert b.cx - b.sx / 2 == pytest.approx(2.5)
-    assert (lintel.z_min, lintel.z_max) == (2.0, 2.5) and lintel.sx == pytest.approx(1.0)
+    assert a.cx_m + a.sx_m / 2 == pytest.approx(1.5)  # wall ends at the door's edge
+    assert b.cx_m - b.sx_m / 2 == pytest.approx(2.5)
+    assert (lintel.z_min_m, lintel.z_max_m) == (2.0, 2.5) and lintel.sx_m == pytest.approx(1.0)
 
 
 def test_stairs_down_make_a_hole_with_steps():
@@ -75,8 +75,8 @@ def test_stairs_down_make_a_hole_with_steps():
                                   "landing": 0.5}]})
     (hole,) = s.holes
     assert hole.depth_m == pytest.approx(0.6)
-    assert hole.cx == pytest.approx(1 + (0.9 + 0.5) / 2) and hole.sx == pytest.approx(1.4)
-    tops = [p.z_max for p in s.primitives]
+    assert hole.cx_m == pytest.approx(1 + (0.9 + 0.5) / 2) and hole.sx_m == pytest.approx(1.4)
+    tops = [p.z_max_m for p in s.primitives]
     assert tops == pytest.approx([-0.2, -0.4])
 
 
@@ -87,7 +87,7 @@ def test_outline_gives_one_polygon_per_primitive():
     box = s.primitives[s.part_names.index("box/box")]
     poly = dict(out)["box/box"]
     assert isinstance(box, Box)
-    assert np.allclose(poly.mean(axis=0), (box.cx, box.cy))
+    assert np.allclose(poly.mean(axis=0), (box.cx_m, box.cy_m))
 
 
 @pytest.mark.parametrize("objects, match", [

@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from depthnav.core.deprecation import renamed_fields
 from depthnav.geometry.camera import CameraModel
 from depthnav.geometry.mount import SensorMount
 from depthnav.perception.floor_calibration import (
@@ -170,13 +171,18 @@ def noise_source() -> str:
 
 
 # ---------------------------------------------------------------------- sweep
+@renamed_fields({"floor_cover": "floor_cover_frac", "ms": "time_ms"})
 @dataclass
 class SweepCase:
+    """One case of the calibration sweep: the true mount, the scene, how much of the image
+    the floor covers (``floor_cover_frac``, 0-1), the calibrator's status, errors and
+    standard errors, and its time per frame (``time_ms``; Open3D's beside it when run)."""
+
     height_m: float
     tilt_deg: float
     roll_deg: float
     scene: str
-    floor_cover: float
+    floor_cover_frac: float
     status: str
     err_height_m: float
     err_tilt_deg: float
@@ -185,7 +191,7 @@ class SweepCase:
     std_tilt_deg: float
     std_roll_deg: float
     wrong_plane: bool
-    ms: float
+    time_ms: float
     o3d_err_height_m: float = math.nan
     o3d_err_tilt_deg: float = math.nan
     o3d_ms: float = math.nan
@@ -193,7 +199,7 @@ class SweepCase:
     @property
     def in_target(self) -> bool:
         """Case counted by the accuracy targets (floor < 4 m covers >= 10% of the image)."""
-        return self.floor_cover >= 0.10
+        return self.floor_cover_frac >= 0.10
 
     @property
     def covered(self) -> bool:
@@ -308,8 +314,8 @@ def summarize(cases: list[SweepCase]) -> dict[str, float]:
         "wrong_plane": sum(c.wrong_plane for c in cases),
         "no_answer": sum(c.status not in ("ok", "ill_conditioned") for c in cases),
         "coverage_3sigma": float(np.mean([c.covered for c in cases])) if cases else math.nan,
-        "ms_median": float(np.median([c.ms for c in cases])) if cases else math.nan,
-        "ms_p90": float(np.percentile([c.ms for c in cases], 90)) if cases else math.nan,
+        "ms_median": float(np.median([c.time_ms for c in cases])) if cases else math.nan,
+        "ms_p90": float(np.percentile([c.time_ms for c in cases], 90)) if cases else math.nan,
     }
 
 
@@ -336,7 +342,7 @@ def format_table(cases: list[SweepCase]) -> str:
             f"| {mm(lambda c: c.err_height_m, 1000.0)} | {mm(lambda c: c.err_tilt_deg)} "
             f"| {mm(lambda c: c.err_roll_deg)} | {sum(c.wrong_plane for c in sub)} "
             f"| {100 * np.mean([c.covered for c in sub]):.1f}% "
-            f"| {np.median([c.ms for c in sub]):.1f} |")
+            f"| {np.median([c.time_ms for c in sub]):.1f} |")
     return "\n".join(lines)
 
 

@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from depthnav.core.deprecation import renamed_fields
 from depthnav.core.errors import ConfigError
 from depthnav.core.laserscan import LaserScan
 from depthnav.core.validate import require_int_range, require_positive
@@ -46,6 +47,7 @@ from depthnav.perception.scan import ScanConfig, build_tables
 __all__ = ["CliffConfig", "CliffDetector", "CliffResult", "parse_cliff_params"]
 
 
+@renamed_fields({"angle_increment": "angle_increment_rad"})
 @dataclass(frozen=True)
 class CliffConfig:
     """Parameters of :class:`CliffDetector` (cliff_detector's ROS names in brackets).
@@ -68,7 +70,7 @@ class CliffConfig:
         Only this many rows from the image bottom [used_depth_height]; None: all.
     missing_is_cliff : bool
         Count pixels without a reading where the floor should be as evidence.
-    angle_increment : float or None
+    angle_increment_rad : float or None
         Scan bin width, rad (None: the converter's default, ``2 atan(1 / (2 fx))``).
     output_frame_id : str
         ``frame_id`` of the cliff scan.
@@ -91,7 +93,7 @@ class CliffConfig:
     col_step: int = 1
     used_rows: int | None = None
     missing_is_cliff: bool = False
-    angle_increment: float | None = None
+    angle_increment_rad: float | None = None
     output_frame_id: str = "camera_depth_frame"
     noise_sigma0_m: float = 0.0012
     noise_quad_per_m: float = 0.0019
@@ -114,11 +116,11 @@ class CliffConfig:
         if self.used_rows is not None:
             object.__setattr__(self, "used_rows",
                                require_int_range("used_rows", self.used_rows, 1))
-        if self.angle_increment is not None:
-            inc = require_positive("angle_increment", self.angle_increment)
+        if self.angle_increment_rad is not None:
+            inc = require_positive("angle_increment_rad", self.angle_increment_rad)
             if inc > math.pi / 4:
-                raise ConfigError(f"angle_increment must be <= pi/4 rad, got {inc}")
-            object.__setattr__(self, "angle_increment", inc)
+                raise ConfigError(f"angle_increment_rad must be <= pi/4 rad, got {inc}")
+            object.__setattr__(self, "angle_increment_rad", inc)
         if not isinstance(self.missing_is_cliff, bool):
             raise ConfigError(f"missing_is_cliff must be true or false, got "
                               f"{self.missing_is_cliff!r}")
@@ -153,6 +155,7 @@ CLIFF_KEYS: dict[str, ParamKey] = key_table(
     ParamKey("depth_img_step_row", "row_step", int),
     ParamKey("depth_img_step_col", "col_step", int),
     ParamKey("used_depth_height", "used_rows", int, nullable=True),
+    ParamKey("angle_increment", "angle_increment_rad", float, "rad", nullable=True),
     MOUNT_KEYS.values(),
 )
 
@@ -302,7 +305,7 @@ class CliffDetector:
         self._floor_in_range = self._descends & (self._z_floor * self._k <= cfg.range_max_m)
         # the converter's angle grid (exact projection) for the same camera and mount
         t = build_tables(cam, ScanConfig(range_min_m=cfg.range_min_m, range_max_m=cfg.range_max_m,
-                                         angle_increment_rad=cfg.angle_increment), mount)
+                                         angle_increment_rad=cfg.angle_increment_rad), mount)
         self._angle_min, self._inc, self._n_bins = t.angle_min, t.angle_increment, t.n_bins
         # every pixel covers the bins between its left and right edges (as the converter);
         # b0 > b1 marks a pixel that looks backward

@@ -277,16 +277,16 @@ def _footprint_distance(scene: Scene, idx: list[int], x: float, y: float) -> flo
         if isinstance(prim, Box):
             poly = prim.corners_xy()
             c, s = math.cos(prim.yaw_rad), math.sin(prim.yaw_rad)
-            d = p0 - (prim.cx, prim.cy)
+            d = p0 - (prim.cx_m, prim.cy_m)
             lx, ly = c * d[0] + s * d[1], -s * d[0] + c * d[1]
-            if abs(lx) <= prim.sx / 2 and abs(ly) <= prim.sy / 2:
+            if abs(lx) <= prim.sx_m / 2 and abs(ly) <= prim.sy_m / 2:
                 return 0.0
             a, b = poly, np.roll(poly, -1, axis=0)
             ab = b - a
             t = np.clip(np.einsum("ij,ij->i", p0 - a, ab) / np.einsum("ij,ij->i", ab, ab), 0, 1)
             best = min(best, float(np.min(np.hypot(*(a + t[:, None] * ab - p0).T))))
         else:
-            best = min(best, max(0.0, math.hypot(x - prim.cx, y - prim.cy) - prim.radius))
+            best = min(best, max(0.0, math.hypot(x - prim.cx_m, y - prim.cy_m) - prim.radius_m))
     return best
 
 
@@ -361,7 +361,7 @@ def run_demo(scene: str | Scene = "table_room", robot: str | RobotSpec = "remedi
         fin_c = np.isfinite(scans["column"].ranges)
         cp, cn = seen(bins["column"][fin_c], pts["column"])
         band = [i for i in obj.primitives
-                if sc.primitives[i].z_min < spec.height_m and sc.primitives[i].z_max > 0]
+                if sc.primitives[i].z_min_m < spec.height_m and sc.primitives[i].z_max_m > 0]
         true_d = _footprint_distance(sc, band, pose[0], pose[1])
         objects.append(ObjectSighting(obj.name, lp, dp, cp, ln, dn, cn, true_d,
                                       bool(in_view[oi]),

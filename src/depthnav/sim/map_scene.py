@@ -64,8 +64,9 @@ def scene_from_grid(grid: Any, wall_height_m: float = 2.0, occupied_min: int = 6
     boxes = []
     for k, (x0, y0, x1, y1) in enumerate(grid_rectangles(mask)):
         gx, gy = (x0 + x1) / 2 * res, (y0 + y1) / 2 * res
-        boxes.append(Box(cx=ox + c * gx - s * gy, cy=oy + s * gx + c * gy, z_min=0.0,
-                         z_max=float(wall_height_m), sx=(x1 - x0) * res, sy=(y1 - y0) * res,
+        boxes.append(Box(cx_m=ox + c * gx - s * gy, cy_m=oy + s * gx + c * gy, z_min_m=0.0,
+                         z_max_m=float(wall_height_m), sx_m=(x1 - x0) * res,
+                         sy_m=(y1 - y0) * res,
                          yaw_rad=oth, name=f"walls/w{k}"))
     h, w = data.shape
     corners = np.array([[0, 0], [w * res, 0], [0, h * res], [w * res, h * res]])

@@ -58,23 +58,23 @@ def occupied_mask(scene: Scene, resolution_m: float = 0.05, z_min_m: float = 0.0
         return (slice(iy0, iy1), slice(ix0, ix1)), gx, gy
 
     for p in scene.primitives:
-        if not (p.z_min <= z_hi and p.z_max >= z_lo):
+        if not (p.z_min_m <= z_hi and p.z_max_m >= z_lo):
             continue
-        w = window(p.cx, p.cy, p.radius_xy + res)
+        w = window(p.cx_m, p.cy_m, p.radius_xy + res)
         if w is None:
             continue
         sl, gx, gy = w
         if isinstance(p, Box):
             c, s = math.cos(p.yaw_rad), math.sin(p.yaw_rad)
-            dx, dy = gx - p.cx, gy - p.cy
+            dx, dy = gx - p.cx_m, gy - p.cy_m
             lx, ly = c * dx + s * dy, -s * dx + c * dy
-            m = (np.abs(lx) <= p.sx / 2 + half) & (np.abs(ly) <= p.sy / 2 + half)
+            m = (np.abs(lx) <= p.sx_m / 2 + half) & (np.abs(ly) <= p.sy_m / 2 + half)
         else:
-            m = np.hypot(gx - p.cx, gy - p.cy) <= p.radius + half
+            m = np.hypot(gx - p.cx_m, gy - p.cy_m) <= p.radius_m + half
         occ[sl] |= m
     if holes_occupied:
         for h in scene.holes:
-            w = window(h.cx, h.cy, math.hypot(h.sx, h.sy) / 2 + res)
+            w = window(h.cx_m, h.cy_m, math.hypot(h.sx_m, h.sy_m) / 2 + res)
             if w is None:
                 continue
             sl, gx, gy = w

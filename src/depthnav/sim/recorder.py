@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from depthnav.core.deprecation import renamed_fields
 from depthnav.core.errors import ConfigError, InputError
 from depthnav.core.laserscan import LaserScan
 from depthnav.core.validate import require_positive
@@ -84,26 +85,27 @@ class TeleopScript:
         return ctrl
 
 
+@renamed_fields({"heading_gain": "heading_gain_per_s"})
 @dataclass(frozen=True)
 class WaypointPath:
-    """Waypoints ``(x, y)`` in the world, followed with speed ``speed_mps``.
+    """Waypoints ``(x, y)`` in the world (metres), followed with speed ``speed_mps``.
 
-    The controller turns toward the next waypoint (``w = gain * heading error``, clipped)
-    and drives at ``speed_mps * max(0, cos(error))^2``; a waypoint counts as reached within
-    ``tolerance_m``.  The run ends at the last waypoint.
+    The controller turns toward the next waypoint (``w = heading_gain_per_s * heading
+    error``, rad/s per rad of error) and drives at ``speed_mps * max(0, cos(error))^2``; a
+    waypoint counts as reached within ``tolerance_m``.  The run ends at the last waypoint.
     """
 
     waypoints: tuple[tuple[float, float], ...]
     speed_mps: float = 0.3
     tolerance_m: float = 0.15
-    heading_gain: float = 1.5
+    heading_gain_per_s: float = 1.5
 
     def __post_init__(self) -> None:
         if not self.waypoints:
             raise ConfigError("a path needs at least one waypoint")
         require_positive("speed_mps", self.speed_mps)
         require_positive("tolerance_m", self.tolerance_m)
-        require_positive("heading_gain", self.heading_gain)
+        require_positive("heading_gain_per_s", self.heading_gain_per_s)
 
     def controller(self) -> Controller:
         state = {"i": 0}
@@ -121,7 +123,7 @@ class WaypointPath:
             err = math.atan2(gy - pose[1], gx - pose[0]) - pose[2]
             err = (err + math.pi) % (2 * math.pi) - math.pi
             v = self.speed_mps * max(0.0, math.cos(err)) ** 2
-            return v, self.heading_gain * err
+            return v, self.heading_gain_per_s * err
 
         return ctrl
 

@@ -310,9 +310,9 @@ def footprint_collisions(scene: Scene, spec: RobotSpec, pose: tuple[float, float
             hits_out.extend(scene.primitives[int(i)].name for i in np.flatnonzero(mask))
     for h in scene.holes:
         c, s = math.cos(h.yaw_rad), math.sin(h.yaw_rad)
-        lx = c * (x - h.cx) + s * (y - h.cy)
-        ly = -s * (x - h.cx) + c * (y - h.cy)
-        if abs(lx) < h.sx / 2 and abs(ly) < h.sy / 2:
+        lx = c * (x - h.cx_m) + s * (y - h.cy_m)
+        ly = -s * (x - h.cx_m) + c * (y - h.cy_m)
+        if abs(lx) < h.sx_m / 2 and abs(ly) < h.sy_m / 2:
             hits_out.append(h.name)
     return tuple(hits_out)
 

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from depthnav.core.deprecation import renamed_fields
 from depthnav.core.errors import InputError, SceneError
 from depthnav.io.textfile import load_yaml_text, read_text_file
 
@@ -49,71 +50,81 @@ P_TYPE, P_CX, P_CY, P_ZMIN, P_ZMAX, P_HX, P_HY, P_YAW, P_R = range(9)
 TYPE_BOX, TYPE_CYL = 0.0, 1.0
 
 
+_SHAPE_RENAMES = {"cx": "cx_m", "cy": "cy_m", "z_min": "z_min_m", "z_max": "z_max_m",
+                  "sx": "sx_m", "sy": "sy_m", "radius": "radius_m"}
+
+
+@renamed_fields({k: v for k, v in _SHAPE_RENAMES.items() if k != "radius"})
 @dataclass(frozen=True)
 class Box:
-    """A solid cuboid, yawed about z.  Sizes are full lengths in metres."""
+    """A solid cuboid, yawed about z: centre ``(cx_m, cy_m)``, heights ``z_min_m ..
+    z_max_m``, full side lengths ``sx_m``, ``sy_m`` (world frame, metres)."""
 
-    cx: float
-    cy: float
-    z_min: float
-    z_max: float
-    sx: float
-    sy: float
+    cx_m: float
+    cy_m: float
+    z_min_m: float
+    z_max_m: float
+    sx_m: float
+    sy_m: float
     yaw_rad: float = 0.0
     name: str = ""
 
     def corners_xy(self) -> np.ndarray:
         """Footprint corners, shape (4, 2), counter-clockwise, world frame."""
         c, s = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
-        hx, hy = self.sx / 2, self.sy / 2
+        hx, hy = self.sx_m / 2, self.sy_m / 2
         local = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
         rot = np.array([[c, -s], [s, c]])
-        return local @ rot.T + np.array([self.cx, self.cy])
+        return local @ rot.T + np.array([self.cx_m, self.cy_m])
 
     @property
     def radius_xy(self) -> float:
         """Radius of the footprint's bounding circle, metres."""
-        return math.hypot(self.sx, self.sy) / 2
+        return math.hypot(self.sx_m, self.sy_m) / 2
 
 
+@renamed_fields({k: v for k, v in _SHAPE_RENAMES.items() if k not in ("sx", "sy")})
 @dataclass(frozen=True)
 class Cylinder:
-    """A solid vertical cylinder."""
+    """A solid vertical cylinder: axis at ``(cx_m, cy_m)``, ``radius_m``, heights
+    ``z_min_m .. z_max_m`` (world frame, metres)."""
 
-    cx: float
-    cy: float
-    radius: float
-    z_min: float
-    z_max: float
+    cx_m: float
+    cy_m: float
+    radius_m: float
+    z_min_m: float
+    z_max_m: float
     name: str = ""
 
     @property
     def radius_xy(self) -> float:
-        return self.radius
+        return self.radius_m
 
 
+@renamed_fields({k: v for k, v in _SHAPE_RENAMES.items() if k in ("cx", "cy", "sx", "sy")})
 @dataclass(frozen=True)
 class Hole:
-    """A rectangular drop in the floor: no floor inside, a bottom at ``-depth_m``."""
+    """A rectangular drop in the floor: no floor inside, a bottom at ``-depth_m``; centre
+    ``(cx_m, cy_m)``, full side lengths ``sx_m``, ``sy_m`` (world frame, metres)."""
 
-    cx: float
-    cy: float
-    sx: float
-    sy: float
+    cx_m: float
+    cy_m: float
+    sx_m: float
+    sy_m: float
     depth_m: float
     yaw_rad: float = 0.0
     name: str = ""
 
     def corners_xy(self) -> np.ndarray:
-        return Box(self.cx, self.cy, -self.depth_m, 0.0, self.sx, self.sy,
+        return Box(self.cx_m, self.cy_m, -self.depth_m, 0.0, self.sx_m, self.sy_m,
                    self.yaw_rad).corners_xy()
 
     def contains(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """True where the world points (x, y) lie over the hole."""
         c, s = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
-        dx, dy = np.asarray(x) - self.cx, np.asarray(y) - self.cy
+        dx, dy = np.asarray(x) - self.cx_m, np.asarray(y) - self.cy_m
         lx, ly = c * dx + s * dy, -s * dx + c * dy
-        return (np.abs(lx) < self.sx / 2) & (np.abs(ly) < self.sy / 2)
+        return (np.abs(lx) < self.sx_m / 2) & (np.abs(ly) < self.sy_m / 2)
 
 
 Primitive = Box | Cylinder
@@ -164,11 +175,11 @@ class Scene:
         rows = []
         for p in self.primitives:
             if isinstance(p, Box):
-                rows.append((TYPE_BOX, p.cx, p.cy, p.z_min, p.z_max, p.sx / 2, p.sy / 2,
-                             p.yaw_rad, p.radius_xy))
+                rows.append((TYPE_BOX, p.cx_m, p.cy_m, p.z_min_m, p.z_max_m, p.sx_m / 2,
+                             p.sy_m / 2, p.yaw_rad, p.radius_xy))
             else:
-                rows.append((TYPE_CYL, p.cx, p.cy, p.z_min, p.z_max, p.radius, p.radius, 0.0,
-                             p.radius))
+                rows.append((TYPE_CYL, p.cx_m, p.cy_m, p.z_min_m, p.z_max_m, p.radius_m,
+                             p.radius_m, 0.0, p.radius_m))
         a = np.array(rows, dtype=np.float64).reshape(-1, 9)
         a.setflags(write=False)
         return a
@@ -176,8 +187,8 @@ class Scene:
     @cached_property
     def hole_array(self) -> np.ndarray:
         """Holes as rows ``(cx, cy, hx, hy, yaw, depth)``, (K, 6) float64."""
-        a = np.array([(h.cx, h.cy, h.sx / 2, h.sy / 2, h.yaw_rad, h.depth_m) for h in self.holes],
-                     dtype=np.float64).reshape(-1, 6)
+        a = np.array([(h.cx_m, h.cy_m, h.sx_m / 2, h.sy_m / 2, h.yaw_rad, h.depth_m)
+                      for h in self.holes], dtype=np.float64).reshape(-1, 6)
         a.setflags(write=False)
         return a
 
@@ -211,7 +222,7 @@ class Scene:
 
     def primitives_in_band(self, z_lo: float, z_hi: float) -> list[int]:
         """Indices of primitives that reach into the height band ``(z_lo, z_hi)``."""
-        return [i for i, p in enumerate(self.primitives) if p.z_min < z_hi and p.z_max > z_lo]
+        return [i for i, p in enumerate(self.primitives) if p.z_min_m < z_hi and p.z_max_m > z_lo]
 
     def outline(self) -> list[tuple[str, np.ndarray]]:
         """Footprint outlines for plotting: (part name, (N, 2) polygon) per primitive."""
@@ -221,8 +232,8 @@ class Scene:
                 out.append((p.name, p.corners_xy()))
             else:
                 a = np.linspace(0, 2 * math.pi, 25)
-                out.append((p.name, np.stack([p.cx + p.radius * np.cos(a),
-                                              p.cy + p.radius * np.sin(a)], axis=1)))
+                out.append((p.name, np.stack([p.cx_m + p.radius_m * np.cos(a),
+                                              p.cy_m + p.radius_m * np.sin(a)], axis=1)))
         return out
 
 
@@ -316,7 +327,7 @@ def parse_scene(text: str | Mapping[str, Any], default_name: str = "scene") -> S
         pts = [np.array([[start_pose[0], start_pose[1]]])]
         for p in b.primitives:
             r = p.radius_xy
-            pts.append(np.array([[p.cx - r, p.cy - r], [p.cx + r, p.cy + r]]))
+            pts.append(np.array([[p.cx_m - r, p.cy_m - r], [p.cx_m + r, p.cy_m + r]]))
         for h in b.holes:
             pts.append(h.corners_xy())
         allp = np.concatenate(pts)

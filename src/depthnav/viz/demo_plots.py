@@ -23,9 +23,9 @@ def _draw_scene(ax, result: DemoResult) -> None:
     sc = result.scene
     zl = result.laser_pose[2]
     for prim, (_, poly) in zip(sc.primitives, sc.outline(), strict=True):
-        if prim.z_min > result.robot.height_m:
+        if prim.z_min_m > result.robot.height_m:
             continue
-        crosses = prim.z_min <= zl <= prim.z_max
+        crosses = prim.z_min_m <= zl <= prim.z_max_m
         if crosses:
             ax.add_patch(Polygon(poly, closed=True, fc="0.75", ec="0.45", lw=0.6, zorder=1))
         else:
@@ -37,8 +37,8 @@ def _draw_scene(ax, result: DemoResult) -> None:
     for o in sc.objects:
         if o.name == "walls" or not o.primitives:
             continue
-        xs = [sc.primitives[i].cx for i in o.primitives]
-        ys = [sc.primitives[i].cy for i in o.primitives]
+        xs = [sc.primitives[i].cx_m for i in o.primitives]
+        ys = [sc.primitives[i].cy_m for i in o.primitives]
         ax.annotate(o.name, (float(np.mean(xs)), float(np.mean(ys))), fontsize=7,
                     color="0.25", ha="center", va="center", zorder=5)
 

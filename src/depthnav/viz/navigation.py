@@ -48,15 +48,15 @@ def _draw(ax: Any, result: Any, *, costmap: bool = True, legend: bool = True,
     band = (result.robot.ground_clearance_m, result.robot.height_m)
     tops_labelled = False
     for p in result.scene.primitives:
-        if not (p.z_max > band[0] and p.z_min < band[1]):
+        if not (p.z_max_m > band[0] and p.z_min_m < band[1]):
             continue
         if hasattr(p, "corners_xy"):
             xy = p.corners_xy()
         else:
             a = np.linspace(0, 2 * np.pi, 25)
-            xy = np.stack([p.cx + p.radius * np.cos(a), p.cy + p.radius * np.sin(a)], 1)
+            xy = np.stack([p.cx_m + p.radius_m * np.cos(a), p.cy_m + p.radius_m * np.sin(a)], 1)
         above_laser = (result.robot.laser is not None
-                       and p.z_min > result.robot.laser.z_m)
+                       and p.z_min_m > result.robot.laser.z_m)
         if above_laser:
             ax.add_patch(Polygon(xy, closed=True, fill=False, ec="crimson", lw=1.2, ls="--",
                                  label=None if tops_labelled else "true outline above laser"))

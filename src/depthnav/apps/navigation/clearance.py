@@ -66,14 +66,14 @@ def clearance_to_objects(scene: Any, footprint: np.ndarray, poses: np.ndarray,
     fp_w = footprint_polygons(np.asarray(footprint, float), np.asarray(poses, float))
     out: dict[str, float] = {}
     for p in scene.primitives:
-        if not (p.z_max > z_lo and p.z_min < z_hi):
+        if not (p.z_max_m > z_lo and p.z_min_m < z_hi):
             continue
         obj = p.name.split("/")[0]
         if isinstance(p, Box):
             d = _convex_distance(fp_w, p.corners_xy()).min()
         else:
-            d = max(0.0, float((_point_polygon_distance(fp_w, np.array([p.cx, p.cy]))
-                                - p.radius).min()))
+            d = max(0.0, float((_point_polygon_distance(fp_w, np.array([p.cx_m, p.cy_m]))
+                                - p.radius_m).min()))
         out[obj] = min(out.get(obj, math.inf), float(d))
     return dict(sorted(out.items()))
 
@@ -85,12 +85,12 @@ def path_clearance(scene: Any, xy: np.ndarray, obj: str, z_lo: float, z_hi: floa
     best = math.inf
     pts = np.asarray(xy, float)
     for p in scene.primitives:
-        if p.name.split("/")[0] != obj or not (p.z_max > z_lo and p.z_min < z_hi):
+        if p.name.split("/")[0] != obj or not (p.z_max_m > z_lo and p.z_min_m < z_hi):
             continue
         if isinstance(p, Box):
             d = _many_point_dist(p.corners_xy(), pts)
         else:
-            d = np.hypot(pts[:, 0] - p.cx, pts[:, 1] - p.cy) - p.radius
+            d = np.hypot(pts[:, 0] - p.cx_m, pts[:, 1] - p.cy_m) - p.radius_m
         best = min(best, float(np.min(d)))
     return best
 

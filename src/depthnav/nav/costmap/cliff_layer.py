@@ -5,7 +5,7 @@ away, as an (N, 2) array of world-frame metres.  The layer keeps them in a buffe
 marks their cells every update.  Clearing policy (``clearing``):
 
 * ``"latest"``: only the most recent set is marked (a cliff no longer reported is gone);
-* ``"decay"``: points are kept for ``cliff_persistence`` seconds after they were seen;
+* ``"decay"``: points are kept for ``cliff_persistence_s`` seconds after they were seen;
 * ``"persistent"``: points stay until :meth:`CliffLayer.reset` (clear-costmap recovery).
 
 Cliff cells are never cleared by the obstacle layer's ray tracing (a scan cannot see a
@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from depthnav.core.deprecation import renamed_fields
 from depthnav.core.errors import ConfigError, InputError
 from depthnav.core.validate import require_int_range, require_positive
 from depthnav.nav.costmap import _kernels
@@ -35,13 +36,14 @@ __all__ = ["CLIFF_CLEARING", "CliffLayer", "CliffLayerConfig"]
 CLIFF_CLEARING = ("latest", "decay", "persistent")
 
 
+@renamed_fields({"cliff_persistence": "cliff_persistence_s"})
 @dataclass(frozen=True)
 class CliffLayerConfig:
-    """clearing : {"latest", "decay", "persistent"}; cliff_persistence : s (decay);
+    """clearing : {"latest", "decay", "persistent"}; cliff_persistence_s : s (decay);
     max_points : int, the buffer keeps the newest points up to this number."""
 
     clearing: str = "decay"
-    cliff_persistence: float = 5.0
+    cliff_persistence_s: float = 5.0
     max_points: int = 100_000
     enabled: bool = True
 
@@ -50,8 +52,8 @@ class CliffLayerConfig:
             raise ConfigError(
                 f"clearing must be one of {', '.join(CLIFF_CLEARING)}, got {self.clearing!r}"
             )
-        object.__setattr__(self, "cliff_persistence",
-                           require_positive("cliff_persistence", self.cliff_persistence,
+        object.__setattr__(self, "cliff_persistence_s",
+                           require_positive("cliff_persistence_s", self.cliff_persistence_s,
                                             allow_zero=True))
         require_int_range("max_points", self.max_points, 1)
 
@@ -103,12 +105,12 @@ class CliffLayer:
         if not self.enabled:
             return bounds
         if self.config.clearing == "decay" and len(self._t):
-            keep = self._t >= self._now - self.config.cliff_persistence
+            keep = self._t >= self._now - self.config.cliff_persistence_s
             self._xy, self._t = self._xy[keep], self._t[keep]
         # cells marked last time must be rebuilt too (points may have gone)
         old = self._marked
         if not old.is_empty:
-            bounds = bounds.expand(old.min_x, old.min_y, old.max_x, old.max_y)
+            bounds = bounds.expand(old.min_x_m, old.min_y_m, old.max_x_m, old.max_y_m)
         self._marked = Bounds.empty().expand_points(self._xy[:, 0], self._xy[:, 1])
         return bounds.expand_points(self._xy[:, 0], self._xy[:, 1]) if len(self._xy) else bounds
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from depthnav.core.deprecation import renamed_fields
 from depthnav.core.errors import ConfigError
 from depthnav.core.grid import GridGeometry
 
@@ -36,33 +37,40 @@ LETHAL_OBSTACLE: int = 254
 NO_INFORMATION: int = 255
 
 
+@renamed_fields({"min_x": "min_x_m", "min_y": "min_y_m", "max_x": "max_x_m",
+                 "max_y": "max_y_m"})
 @dataclass(frozen=True)
 class Bounds:
-    """An axis-aligned world-frame window ``[min_x, max_x] x [min_y, max_y]`` in metres.
+    """An axis-aligned world-frame window ``[min_x_m, max_x_m] x [min_y_m, max_y_m]``, metres.
 
     ``Bounds.empty()`` (min > max) is the neutral element of :meth:`expand`.
     """
 
-    min_x: float
-    min_y: float
-    max_x: float
-    max_y: float
+    min_x_m: float
+    min_y_m: float
+    max_x_m: float
+    max_y_m: float
 
     @staticmethod
     def empty() -> Bounds:
+        """The empty window (min = +inf, max = -inf)."""
         return Bounds(math.inf, math.inf, -math.inf, -math.inf)
 
     @property
     def is_empty(self) -> bool:
-        return self.min_x > self.max_x or self.min_y > self.max_y
+        return self.min_x_m > self.max_x_m or self.min_y_m > self.max_y_m
 
-    def expand(self, min_x: float, min_y: float, max_x: float, max_y: float) -> Bounds:
+    def expand(self, min_x_m: float, min_y_m: float, max_x_m: float, max_y_m: float
+               ) -> Bounds:
+        """The smallest window holding this one and ``[min_x_m, max_x_m] x [min_y_m,
+        max_y_m]`` (metres)."""
         return Bounds(
-            min(self.min_x, min_x), min(self.min_y, min_y),
-            max(self.max_x, max_x), max(self.max_y, max_y),
+            min(self.min_x_m, min_x_m), min(self.min_y_m, min_y_m),
+            max(self.max_x_m, max_x_m), max(self.max_y_m, max_y_m),
         )
 
     def expand_points(self, x_m: ArrayLike, y_m: ArrayLike) -> Bounds:
+        """The smallest window holding this one and the points ``(x_m, y_m)`` (metres)."""
         x = np.asarray(x_m)
         y = np.asarray(y_m)
         if x.size == 0:
@@ -70,9 +78,11 @@ class Bounds:
         return self.expand(float(x.min()), float(y.min()), float(x.max()), float(y.max()))
 
     def pad(self, d_m: float) -> Bounds:
+        """The window grown by ``d_m`` metres on every side (an empty one stays empty)."""
         if self.is_empty:
             return self
-        return Bounds(self.min_x - d_m, self.min_y - d_m, self.max_x + d_m, self.max_y + d_m)
+        return Bounds(self.min_x_m - d_m, self.min_y_m - d_m, self.max_x_m + d_m,
+                      self.max_y_m + d_m)
 
 
 class Costmap2D:
@@ -199,8 +209,8 @@ class Costmap2D:
         """
         if b.is_empty:
             return (0, 0, 0, 0)
-        xs = np.array([b.min_x, b.max_x, b.max_x, b.min_x])
-        ys = np.array([b.min_y, b.min_y, b.max_y, b.max_y])
+        xs = np.array([b.min_x_m, b.max_x_m, b.max_x_m, b.min_x_m])
+        ys = np.array([b.min_y_m, b.min_y_m, b.max_y_m, b.max_y_m])
         xs = np.clip(xs, -1e12, 1e12)
         ys = np.clip(ys, -1e12, 1e12)
         gx, gy = self._geometry.world_to_grid(xs, ys)

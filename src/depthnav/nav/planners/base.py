@@ -38,7 +38,7 @@ PLANNER_ROS_NAMES = {"default_tolerance": "default_tolerance_m",
                      "planner_frequency": "planner_frequency_hz"}
 
 
-@renamed_fields(PLANNER_ROS_NAMES)
+@renamed_fields({**PLANNER_ROS_NAMES, "path_step": "path_step_cells"})
 @dataclass(frozen=True)
 class GlobalPlannerConfig:
     """ROS global_planner parameters (same names and defaults except allow_unknown's note).
@@ -55,7 +55,7 @@ class GlobalPlannerConfig:
     orientation_mode : int or str, default "none" (0 none, 1 forward, 2 interpolate,
         3 forward_then_interpolate, 4 backward, 5 leftward, 6 rightward)
     orientation_window_size : int, default 1
-    path_step : float, cells, default 0.5 -- gradient descent step
+    path_step_cells : float, cells, default 0.5 -- gradient descent step
     connectivity : {8, 4}, default 8 -- A* neighbourhood (not a ROS parameter; the
         Dijkstra wavefront is 4-neighbour with interpolation by construction)
     planner_frequency_hz : float, Hz -- informational (the navigator replans)
@@ -71,7 +71,7 @@ class GlobalPlannerConfig:
     cost_factor: float = 3.0
     orientation_mode: int | str = "none"
     orientation_window_size: int = 1
-    path_step: float = 0.5
+    path_step_cells: float = 0.5
     connectivity: int = 8
     planner_frequency_hz: float = 0.0
 
@@ -89,7 +89,8 @@ class GlobalPlannerConfig:
                            require_positive("cost_factor", self.cost_factor, allow_zero=True))
         object.__setattr__(self, "orientation_mode", _orientation_mode(self.orientation_mode))
         require_int_range("orientation_window_size", self.orientation_window_size, 1)
-        object.__setattr__(self, "path_step", require_positive("path_step", self.path_step))
+        object.__setattr__(self, "path_step_cells",
+                           require_positive("path_step_cells", self.path_step_cells))
         if self.connectivity not in (4, 8) or isinstance(self.connectivity, bool):
             raise ConfigError(f"connectivity must be 4 or 8, got {self.connectivity!r}")
         object.__setattr__(self, "planner_frequency_hz",

@@ -296,7 +296,7 @@ class GlobalPlannerBase:
             # start position first
             sx, sy = start % nx, start // nx
             pts, ok = _kernels.gradient_path(pot, nx, ny, float(sx), float(sy), gfx, gfy,
-                                             float(cfg.lethal_cost), cfg.path_step)
+                                             float(cfg.lethal_cost), cfg.path_step_cells)
             if ok:
                 return pts
             log.debug("gradient path failed; falling back to the grid path")
