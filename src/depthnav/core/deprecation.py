@@ -14,7 +14,8 @@ T = TypeVar("T", bound=type)
 
 
 def warn_renamed(owner: str, old: str, new: str, stacklevel: int = 3) -> None:
-    """Warn that ``owner.old`` is now ``owner.new``."""
+    """Warn that ``owner.old`` is now ``owner.new`` (a DeprecationWarning, ``stacklevel`` as in
+    :func:`warnings.warn`)."""
     warnings.warn(f"{owner}.{old} is deprecated, use {owner}.{new} (units in the name)",
                   DeprecationWarning, stacklevel=stacklevel)
 

@@ -100,7 +100,8 @@ class GridGeometry:
 
     # -- conversions ------------------------------------------------------------------
     def world_to_grid(self, x_m: ArrayLike, y_m: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-        """World metres -> continuous grid coordinates in cells (cell ix spans [ix, ix+1))."""
+        """World metres ``(x_m, y_m)`` -> continuous grid coordinates in cells (cell ix spans
+        [ix, ix+1))."""
         x = np.asarray(x_m, dtype=np.float64) - self.origin_x_m
         y = np.asarray(y_m, dtype=np.float64) - self.origin_y_m
         if self.origin_yaw_rad != 0.0:
@@ -109,7 +110,8 @@ class GridGeometry:
         return x / self.resolution_m, y / self.resolution_m
 
     def grid_to_world(self, gx: np.ndarray, gy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Continuous grid coordinates (cells) -> world metres; inverse of world_to_grid."""
+        """Continuous grid coordinates ``(gx, gy)`` (cells) -> world metres; inverse of
+        :meth:`world_to_grid`."""
         x = np.asarray(gx, dtype=np.float64) * self.resolution_m
         y = np.asarray(gy, dtype=np.float64) * self.resolution_m
         if self.origin_yaw_rad != 0.0:
@@ -118,7 +120,8 @@ class GridGeometry:
         return x + self.origin_x_m, y + self.origin_y_m
 
     def world_to_cell(self, x_m: ArrayLike, y_m: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-        """World metres -> integer cell indices ``(ix, iy)`` (int64, floor; may be off-grid).
+        """World metres ``(x_m, y_m)`` -> integer cell indices ``(ix, iy)`` (int64, floor; may be
+        off-grid).
 
         Use :meth:`in_bounds` on the result, or :meth:`world_to_cell_checked`.
         """
@@ -126,7 +129,8 @@ class GridGeometry:
         return np.floor(gx).astype(np.int64), np.floor(gy).astype(np.int64)
 
     def world_to_cell_checked(self, x_m: float, y_m: float) -> tuple[int, int]:
-        """One world point -> ``(ix, iy)``; raises OutOfBounds when it falls off the grid."""
+        """One world point ``(x_m, y_m)`` -> ``(ix, iy)``; raises OutOfBounds when it falls off
+        the grid."""
         ix, iy = self.world_to_cell(x_m, y_m)
         if not bool(self.in_bounds(ix, iy)):
             raise OutOfBounds(
@@ -137,18 +141,18 @@ class GridGeometry:
         return int(ix), int(iy)
 
     def cell_to_world(self, ix: np.ndarray, iy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Cell indices -> world metres of the cell **centres**."""
+        """Cell indices ``(ix, iy)`` -> world metres of the cell **centres**."""
         return self.grid_to_world(np.asarray(ix, np.float64) + 0.5,
                                   np.asarray(iy, np.float64) + 0.5)
 
     def in_bounds(self, ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
-        """Boolean mask of cell indices inside ``[0, width) x [0, height)``."""
+        """Boolean mask of cell indices ``(ix, iy)`` inside ``[0, width) x [0, height)``."""
         ix = np.asarray(ix)
         iy = np.asarray(iy)
         return (ix >= 0) & (ix < self.width) & (iy >= 0) & (iy < self.height)
 
     def contains(self, x_m: ArrayLike, y_m: ArrayLike) -> np.ndarray:
-        """Boolean mask of world points that fall on the grid."""
+        """Boolean mask of the world points ``(x_m, y_m)`` that fall on the grid."""
         return self.in_bounds(*self.world_to_cell(x_m, y_m))
 
     def corners_world(self) -> np.ndarray:
@@ -220,7 +224,11 @@ class OccupancyGrid:
         unknown: np.ndarray | None = None,
         frame_id: str = "map",
     ) -> OccupancyGrid:
-        """Build a trinary grid from boolean masks ``occupied[iy, ix]`` (and ``unknown``)."""
+        """Build a trinary grid from boolean masks ``occupied[iy, ix]`` (and ``unknown``).
+
+        ``resolution_m`` is the cell edge (m), ``origin`` the map_server origin
+        ``(x_m, y_m, yaw_rad)`` of cell (0, 0), ``frame_id`` the map's frame.
+        """
         occ = np.asarray(occupied, dtype=bool)
         data = np.where(occ, np.int8(OCCUPIED), np.int8(FREE)).astype(np.int8)
         if unknown is not None:
@@ -257,10 +265,12 @@ class OccupancyGrid:
         return self.geometry.cell_to_world(ix, iy)
 
     def in_bounds(self, ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
+        """See :meth:`GridGeometry.in_bounds`."""
         return self.geometry.in_bounds(ix, iy)
 
     def value_at(self, x_m: ArrayLike, y_m: ArrayLike, outside: int = UNKNOWN) -> np.ndarray:
-        """Cell values at world points (int8); points off the grid give ``outside``."""
+        """Cell values at the world points ``(x_m, y_m)`` (int8); points off the grid give
+        ``outside``."""
         ix, iy = self.world_to_cell(x_m, y_m)
         ok = self.in_bounds(ix, iy)
         out = np.full(np.shape(ix), outside, dtype=np.int8)
@@ -269,6 +279,7 @@ class OccupancyGrid:
 
     # -- masks ------------------------------------------------------------------------
     def unknown_mask(self) -> np.ndarray:
+        """Cells of unknown occupancy (value < 0)."""
         return self.data < 0
 
     def occupied_mask(self, threshold: int = 65) -> np.ndarray:
@@ -280,6 +291,7 @@ class OccupancyGrid:
         return (self.data >= 0) & (self.data <= threshold)
 
     def copy(self) -> OccupancyGrid:
+        """A copy with its own data array."""
         return OccupancyGrid(self.data.copy(), self.resolution_m, self.origin, self.frame_id)
 
     def __repr__(self) -> str:

@@ -10,7 +10,8 @@ __all__ = ["require_finite", "require_positive", "require_range", "require_int_r
 
 
 def require_finite(name: str, value: float) -> float:
-    """Return ``value`` as float, or raise ConfigError when it is not a finite number."""
+    """Return ``value`` as float, or raise ConfigError naming ``name`` when it is not a
+    finite number."""
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -21,7 +22,8 @@ def require_finite(name: str, value: float) -> float:
 
 
 def require_positive(name: str, value: float, *, allow_zero: bool = False) -> float:
-    """Return ``value`` as float, or raise ConfigError when it is not > 0 (>= 0 with allow_zero)."""
+    """Return ``value`` as float, or raise ConfigError naming ``name`` when it is not > 0
+    (>= 0 with ``allow_zero``)."""
     v = require_finite(name, value)
     if v < 0 or (v == 0 and not allow_zero):
         rel = ">= 0" if allow_zero else "> 0"
@@ -32,7 +34,8 @@ def require_positive(name: str, value: float, *, allow_zero: bool = False) -> fl
 def require_range(
     name: str, value: float, lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False
 ) -> float:
-    """Return ``value`` as float, or raise ConfigError when it is outside the interval."""
+    """Return ``value`` as float, or raise ConfigError naming ``name`` when it is outside
+    ``[lo, hi]`` (an end excluded with ``lo_open`` / ``hi_open``)."""
     v = require_finite(name, value)
     bad = v < lo or v > hi or (lo_open and v == lo) or (hi_open and v == hi)
     if bad:
@@ -43,7 +46,8 @@ def require_range(
 
 
 def require_int_range(name: str, value: int, lo: int, hi: int | None = None) -> int:
-    """Return ``value`` as int, or raise ConfigError when it is not an integer in [lo, hi]."""
+    """Return ``value`` as int, or raise ConfigError naming ``name`` when it is not an integer
+    in ``[lo, hi]`` (``hi`` None: no upper bound)."""
     if isinstance(value, bool) or not isinstance(value, int | float) or int(value) != value:
         raise ConfigError(f"{name} must be an integer, got {value!r}")
     v = int(value)

@@ -268,7 +268,8 @@ class CameraModel:
         return valid
 
     def distort(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Pixel coordinates of undistorted normalised coordinates (forward lens model)."""
+        """Pixel coordinates of the undistorted normalised coordinates ``(x, y)`` (forward lens
+        model)."""
         x = np.asarray(x, dtype=np.float64)
         y = np.asarray(y, dtype=np.float64)
         if self.distortion is not None:

@@ -61,7 +61,8 @@ class SensorMount:
 
     @classmethod
     def from_degrees(cls, height_m: float, tilt_deg: float, roll_deg: float = 0.0) -> SensorMount:
-        """Build from angles in degrees (the CLI / YAML edge)."""
+        """Build from ``height_m`` (m) and ``tilt_deg`` / ``roll_deg`` in degrees (the CLI / YAML
+        edge)."""
         return cls(height_m, math.radians(tilt_deg), math.radians(roll_deg))
 
     @property
@@ -97,7 +98,10 @@ class SensorMount:
 
 
 def rotation_floor_from_optical(tilt_rad: float, roll_rad: float = 0.0) -> np.ndarray:
-    """Columns are the optical x (right), y (down), z (forward) axes in the floor frame."""
+    """Rotation floor <- optical for a camera tilted ``tilt_rad`` down and rolled ``roll_rad``.
+
+    Columns are the optical x (right), y (down), z (forward) axes in the floor frame.
+    """
     ca, sa = math.cos(tilt_rad), math.sin(tilt_rad)
     cr, sr = math.cos(roll_rad), math.sin(roll_rad)
     forward = np.array([ca, 0.0, -sa])

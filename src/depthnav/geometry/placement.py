@@ -57,6 +57,17 @@ def dead_zone_m(height_m: float, tilt_rad: float, fov_v_rad: float, h1_m: float 
 
     the horizontal distance from the camera's foot to where the lower edge of the field of
     view reaches height ``h1_m``; nothing at that height nearer than this is seen.
+
+    Parameters
+    ----------
+    height_m : float
+        Camera height ``h`` above the floor, m.
+    tilt_rad : float
+        Downward tilt ``alpha`` of the optical axis, rad.
+    fov_v_rad : float
+        Vertical field of view ``theta``, rad.
+    h1_m : float
+        Height of the obstacle top, m (0: the floor).
     """
     if h1_m > height_m:
         raise ConfigError(f"h1_m ({h1_m}) must not exceed height_m ({height_m})")
@@ -69,6 +80,17 @@ def max_detection_height_m(
     """Highest point seen at horizontal distance ``distance_m`` (4.10).
 
     ``h + sgn(theta/2 - alpha) l1 tan(|theta/2 - alpha|)``.
+
+    Parameters
+    ----------
+    height_m : float
+        Camera height ``h`` above the floor, m.
+    tilt_rad : float
+        Downward tilt ``alpha`` of the optical axis, rad.
+    fov_v_rad : float
+        Vertical field of view ``theta``, rad.
+    distance_m : float
+        Horizontal distance ``l1`` from the camera, m.
     """
     e = fov_v_rad / 2 - tilt_rad
     return height_m + math.copysign(1.0, e) * distance_m * math.tan(abs(e))
@@ -89,7 +111,17 @@ def fov_edges_rad(camera: CameraModel) -> tuple[float, float]:
 
 def dead_zone_exact_m(camera: CameraModel, mount: SensorMount, h1_m: float = 0.0) -> float:
     """Exact lower dead zone at height ``h1_m`` on the central column, metres (0 when the
-    lower edge looks behind the camera's foot)."""
+    lower edge looks behind the camera's foot).
+
+    Parameters
+    ----------
+    camera : CameraModel
+        Intrinsics (the field-of-view edges of the central column).
+    mount : SensorMount
+        Height and tilt of the camera.
+    h1_m : float
+        Height of the obstacle top, m (0: the floor).
+    """
     if h1_m > mount.height_m:
         raise ConfigError(f"h1_m ({h1_m}) must not exceed the mount height ({mount.height_m})")
     _, down = fov_edges_rad(camera)
@@ -104,14 +136,32 @@ def dead_zone_exact_m(camera: CameraModel, mount: SensorMount, h1_m: float = 0.0
 def max_detection_height_exact_m(
     camera: CameraModel, mount: SensorMount, distance_m: float
 ) -> float:
-    """Exact highest point seen at horizontal distance ``distance_m`` (central column)."""
+    """Exact highest point seen at horizontal distance ``distance_m`` (central column).
+
+    Parameters
+    ----------
+    camera : CameraModel
+        Intrinsics (the field-of-view edges of the central column).
+    mount : SensorMount
+        Height and tilt of the camera.
+    distance_m : float
+        Horizontal distance from the camera, m.
+    """
     up, _ = fov_edges_rad(camera)
     return mount.height_m + distance_m * math.tan(up - mount.tilt_rad)
 
 
 def floor_reach_m(camera: CameraModel, mount: SensorMount) -> float:
     """Farthest floor point seen on the central column, metres (inf when the upper edge
-    looks at or above the horizon)."""
+    looks at or above the horizon).
+
+    Parameters
+    ----------
+    camera : CameraModel
+        Intrinsics (the upper field-of-view edge of the central column).
+    mount : SensorMount
+        Height and tilt of the camera.
+    """
     up, _ = fov_edges_rad(camera)
     e = mount.tilt_rad - up
     return math.inf if e <= 0 else mount.height_m / math.tan(e)
@@ -167,6 +217,29 @@ def recommend_mount(
     that meet both, the one with the shortest dead zone for that obstacle (the lower edge and
     the minimum depth both count) is chosen, ties (within 5 mm) broken by the farther floor
     reach (up to ``max_depth_m``), then the lower mount.
+
+    Parameters
+    ----------
+    camera : CameraModel
+        Intrinsics of the camera to place.
+    robot_height_m : float
+        Full height of the robot, m (requirement 2).
+    see_height_m : float
+        Height of the obstacle to see, m (requirement 1).
+    at_m : float
+        Horizontal distance at which it must be seen, m.
+    stop_distance_m : float or None
+        Distance at which the full robot height must be seen, m (None: ``at_m``).
+    height_range_m : (float, float)
+        Camera heights searched, m.
+    min_depth_m, max_depth_m : float
+        The sensor's depth range, m.
+    height_step_m : float
+        Step of the height search, m.
+    tilt_step_rad : float
+        Step of the tilt search, rad.
+    tilt_range_rad : (float, float) or None
+        Tilts searched, rad (None: 0 to 80 deg down).
     """
     stop = at_m if stop_distance_m is None else stop_distance_m
     for name, v in (("robot_height_m", robot_height_m), ("at_m", at_m), ("stop_distance_m", stop)):

@@ -22,14 +22,17 @@ __all__ = [
 
 
 def ray_angle_rad(v: np.ndarray | float, camera: CameraModel) -> np.ndarray:
-    """Exact angle of row ``v``'s ray below the optical axis, rad: ``atan((v - cy) / fy)``."""
+    """Exact angle of row ``v``'s ray below the optical axis of ``camera``, rad:
+    ``atan((v - cy) / fy)``."""
     return np.arctan((np.asarray(v, dtype=np.float64) - camera.cy) / camera.fy)
 
 
 def ray_angle_linear_rad(
     v: np.ndarray | float, camera: CameraModel, fov_v_rad: float
 ) -> np.ndarray:
-    """The thesis' linear approximation (4.6): ``theta_v (v - cy - 1/2) / (H - 1)``."""
+    """The thesis' linear approximation (4.6) of row ``v``'s ray angle:
+    ``theta_v (v - cy - 1/2) / (H - 1)`` with ``theta_v = fov_v_rad`` and ``cy``, ``H`` of
+    ``camera``."""
     v = np.asarray(v, dtype=np.float64)
     return fov_v_rad * (v - camera.cy - 0.5) / (camera.height - 1)
 
@@ -39,6 +42,15 @@ def floor_depth_m(delta_rad: np.ndarray, height_m: float, tilt_rad: float) -> np
 
     ``h cos(delta) / sin(delta + alpha)``; ``+inf`` where the ray does not reach the
     floor (``delta + alpha <= 0``).
+
+    Parameters
+    ----------
+    delta_rad : ndarray
+        Ray angles below the optical axis, rad.
+    height_m : float
+        Camera height ``h``, m.
+    tilt_rad : float
+        Downward tilt ``alpha``, rad.
     """
     d = np.asarray(delta_rad, dtype=np.float64)
     s = np.sin(d + tilt_rad)
@@ -48,7 +60,8 @@ def floor_depth_m(delta_rad: np.ndarray, height_m: float, tilt_rad: float) -> np
 
 
 def tilt_compensation_factor(delta_rad: np.ndarray, tilt_rad: float) -> np.ndarray:
-    """Horizontal forward distance per unit depth (4.5): ``cos(delta + alpha) / cos(delta)``."""
+    """Horizontal forward distance per unit depth (4.5): ``cos(delta + alpha) / cos(delta)``
+    for rays ``delta_rad`` below the axis of a camera tilted ``tilt_rad`` (``alpha``)."""
     d = np.asarray(delta_rad, dtype=np.float64)
     return np.cos(d + tilt_rad) / np.cos(d)
 
@@ -60,6 +73,15 @@ def floor_rays(camera: CameraModel, mount: SensorMount, u: np.ndarray | None = N
     A pixel with depth ``z`` lies at ``(0, 0, height_m) + z * ray``.  With ``u`` and ``v``
     given (same shape, pixel coordinates, may be fractional) the rays of those image
     positions are returned instead, shape ``u.shape + (3,)``.
+
+    Parameters
+    ----------
+    camera : CameraModel
+        Intrinsics (and distortion) of the image.
+    mount : SensorMount
+        Height, tilt and roll of the camera over the floor.
+    u, v : ndarray, optional
+        Pixel coordinates to compute the rays of (default: every pixel centre).
     """
     if u is None or v is None:
         rays_cam = camera.pixel_rays

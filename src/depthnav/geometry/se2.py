@@ -77,7 +77,7 @@ def between(a: ArrayLike, b: ArrayLike) -> F64:
 
 
 def transform_points(pose: ArrayLike, points_xy: ArrayLike) -> F64:
-    """Map points ``(N, 2)`` given in the pose's child frame into its parent frame."""
+    """Map ``points_xy (N, 2)`` given in the child frame of ``pose`` into its parent frame."""
     p = _pose(pose)
     pts = np.asarray(points_xy, dtype=np.float64)
     c, s = np.cos(p[..., 2]), np.sin(p[..., 2])

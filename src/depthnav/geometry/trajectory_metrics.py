@@ -53,6 +53,7 @@ class ErrorStats:
 
     @classmethod
     def of(cls, e: ArrayLike) -> ErrorStats:
+        """Statistics of the error series ``e`` (InputError when it is empty)."""
         a = np.asarray(e, np.float64).reshape(-1)
         if a.size == 0:
             raise InputError("no matched poses to compute an error over")
@@ -103,6 +104,7 @@ class RelationsError:
         return float((self.rot_deg**2).std())
 
     def format(self) -> str:
+        """The statistics as the text block ``depthnav evaluate`` prints."""
         return (f"relations: {self.used} used, {self.skipped} without a matching pose\n"
                 f"translational error  {self.trans_mean_m:.4f} +- {self.trans_std_m:.4f} m\n"
                 f"rotational error     {self.rot_mean_deg:.4f} +- {self.rot_std_deg:.4f} deg\n"
@@ -112,8 +114,8 @@ class RelationsError:
 
 def associate(stamps_s: ArrayLike, query_s: ArrayLike,
               max_diff_s: float = 0.01) -> NDArray[np.int64]:
-    """Index of the nearest of sorted-or-not ``stamps_s`` for every query; -1 when farther
-    than ``max_diff_s``."""
+    """Index of the nearest of sorted-or-not ``stamps_s`` for every stamp of ``query_s``;
+    -1 when farther than ``max_diff_s``."""
     t = np.asarray(stamps_s, np.float64).reshape(-1)
     q = np.asarray(query_s, np.float64).reshape(-1)
     if t.size == 0:
@@ -135,6 +137,19 @@ def relations_error(stamps_s: ArrayLike, poses: ArrayLike, stamp1_s: ArrayLike,
 
     A relation whose either stamp has no pose within ``max_diff_s`` is skipped (counted);
     InputError when none is left.
+
+    Parameters
+    ----------
+    stamps_s : array_like
+        Stamps of ``poses``, s.
+    poses : array_like, shape (N, 3)
+        Planar poses ``(x_m, y_m, yaw_rad)``.
+    stamp1_s, stamp2_s : array_like, shape (R,)
+        Stamps of the two ends of each relation, s.
+    relations : array_like, shape (R, 3)
+        The true relative motion ``(dx_m, dy_m, dyaw_rad)`` of each relation.
+    max_diff_s : float
+        Largest stamp difference of a match, s.
     """
     p = np.asarray(poses, np.float64).reshape(-1, 3)
     rel = np.asarray(relations, np.float64).reshape(-1, 3)
@@ -152,7 +167,8 @@ def relations_error(stamps_s: ArrayLike, poses: ArrayLike, stamp1_s: ArrayLike,
 
 def umeyama(src: ArrayLike, dst: ArrayLike,
             with_scale: bool = False) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
-    """``R, t, s`` minimising ``sum |dst - (s R src + t)|^2`` (Umeyama 1991) for ``(N, d)``."""
+    """``R, t, s`` minimising ``sum |dst - (s R src + t)|^2`` (Umeyama 1991) for ``(N, d)``
+    point sets; ``s`` is 1 unless ``with_scale``."""
     x = np.asarray(src, np.float64)
     y = np.asarray(dst, np.float64)
     if x.shape != y.shape or x.ndim != 2 or len(x) < 2:
@@ -184,7 +200,19 @@ def ape_series(est_stamps_s: ArrayLike, est_xyz: ArrayLike, ref_stamps_s: ArrayL
                ref_xyz: ArrayLike, *, align: bool = False, correct_scale: bool = False,
                align_origin: bool = False,
                max_diff_s: float = 0.01) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Stamps and absolute translation errors (m) of the matched estimated poses."""
+    """Stamps and absolute translation errors (m) of the matched estimated poses.
+
+    Parameters
+    ----------
+    est_stamps_s, ref_stamps_s : array_like
+        Stamps of the estimated and the reference poses, s.
+    est_xyz, ref_xyz : array_like, shape (N, 3) and (M, 3)
+        Their positions, m.
+    align, correct_scale, align_origin : bool
+        As for :func:`ape`.
+    max_diff_s : float
+        Largest stamp difference of a match, s.
+    """
     e_t = np.asarray(est_stamps_s, np.float64)
     r_t = np.asarray(ref_stamps_s, np.float64)
     ie, ir = _match(e_t, r_t, max_diff_s)
@@ -205,6 +233,17 @@ def ape(est_stamps_s: ArrayLike, est_xyz: ArrayLike, ref_stamps_s: ArrayLike,
 
     ``align``: Umeyama rigid alignment (evo ``-a``), ``correct_scale``: with scale (``-s``),
     ``align_origin``: translate the first matched pose onto the reference's.
+
+    Parameters
+    ----------
+    est_stamps_s, ref_stamps_s : array_like
+        Stamps of the estimated and the reference poses, s.
+    est_xyz, ref_xyz : array_like, shape (N, 3) and (M, 3)
+        Their positions, m.
+    align, correct_scale, align_origin : bool
+        See above.
+    max_diff_s : float
+        Largest stamp difference of a match, s.
     """
     return ErrorStats.of(ape_series(est_stamps_s, est_xyz, ref_stamps_s, ref_xyz,
                                     align=align, correct_scale=correct_scale,
@@ -217,6 +256,19 @@ def rpe_series(est_stamps_s: ArrayLike, est_poses: ArrayLike, ref_stamps_s: Arra
     """Relative pose errors over pose pairs ``delta`` matched frames apart (planar poses).
 
     ``component``: ``"trans"`` (m) or ``"rot"`` (deg), as ``evo_rpe -r trans_part|angle_deg``.
+
+    Parameters
+    ----------
+    est_stamps_s, ref_stamps_s : array_like
+        Stamps of the estimated and the reference poses, s.
+    est_poses, ref_poses : array_like, shape (N, 3) and (M, 3)
+        Planar poses ``(x_m, y_m, yaw_rad)``.
+    delta : int
+        Pairs this many matched frames apart (>= 1).
+    component : {"trans", "rot"}
+        The error reported.
+    max_diff_s : float
+        Largest stamp difference of a match, s.
     """
     if component not in ("trans", "rot"):
         raise InputError(f"component must be 'trans' or 'rot', got {component!r}")
@@ -238,6 +290,20 @@ def rpe_series(est_stamps_s: ArrayLike, est_poses: ArrayLike, ref_stamps_s: Arra
 def rpe(est_stamps_s: ArrayLike, est_poses: ArrayLike, ref_stamps_s: ArrayLike,
         ref_poses: ArrayLike, *, delta: int = 1, component: str = "trans",
         max_diff_s: float = 0.01) -> ErrorStats:
-    """Statistics of :func:`rpe_series`."""
+    """Statistics of :func:`rpe_series`.
+
+    Parameters
+    ----------
+    est_stamps_s, ref_stamps_s : array_like
+        Stamps of the estimated and the reference poses, s.
+    est_poses, ref_poses : array_like, shape (N, 3) and (M, 3)
+        Planar poses ``(x_m, y_m, yaw_rad)``.
+    delta : int
+        Pairs this many matched frames apart (>= 1).
+    component : {"trans", "rot"}
+        ``"trans"`` (m) or ``"rot"`` (deg).
+    max_diff_s : float
+        Largest stamp difference of a match, s.
+    """
     return ErrorStats.of(rpe_series(est_stamps_s, est_poses, ref_stamps_s, ref_poses,
                                     delta=delta, component=component, max_diff_s=max_diff_s))

@@ -166,6 +166,7 @@ def register_pending(path: str | Path) -> None:
 
 
 def unregister_pending(path: str | Path) -> None:
+    """Forget a temporary ``path`` registered for clean-up (it was renamed or removed)."""
     _PENDING.pop(_key(Path(path)), None)
 
 
@@ -383,6 +384,15 @@ def atomic_dir(path: str | Path, *, force: bool = False, make_parents: bool = Tr
     or when another run has claimed it; ``path`` is claimed (:func:`claim_output`) and,
     without ``force``, never replaced by the final rename if it appeared meanwhile.
     On any exception the temporary folder is removed and ``path`` is left as it was.
+
+    Parameters
+    ----------
+    path : str or Path
+        The output folder.
+    force : bool
+        Replace an existing output.
+    make_parents : bool
+        Create missing parent folders.
     """
     out = Path(path)
     if out.exists() and not force and not (out.is_dir() and not any(out.iterdir())):
@@ -432,6 +442,17 @@ def check_outputs(outputs: Sequence[str | Path], inputs: Sequence[str | Path | N
     is not given, when an existing output is not a regular file or folder (a device, a
     FIFO), when its folder is missing, or when another run has claimed it.  Every output is
     then claimed for the rest of the run (:func:`claim_output`) unless ``claim`` is false.
+
+    Parameters
+    ----------
+    outputs : sequence of path
+        The command's outputs.
+    inputs : sequence of path or None
+        Its inputs (None entries are skipped).
+    force : bool
+        Existing outputs may be replaced.
+    claim : bool
+        Claim the outputs for this run.
     """
     import stat
 

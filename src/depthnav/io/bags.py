@@ -62,6 +62,7 @@ class DepthStream:
     compressed: bool = False
 
     def describe(self) -> str:
+        """One line for the user: topic, type, encoding, count and camera info."""
         info = self.camera_info_topic or "NO camera info (give --camera-info)"
         kind = "CompressedImage" if self.compressed else "Image"
         return f"{self.topic} ({kind} {self.encoding}, {self.count} msgs) + {info}"
@@ -135,6 +136,15 @@ def select_depth_stream(streams: list[DepthStream], topic: str | None, bag: str)
 
     Preference: raw Image over CompressedImage, a topic whose name contains "depth", one
     with camera info.  Raises InputError when there is none or the choice is ambiguous.
+
+    Parameters
+    ----------
+    streams : list of DepthStream
+        The bag's depth streams (:func:`find_depth_streams`).
+    topic : str or None
+        The user's choice.
+    bag : str
+        The bag's name, for messages.
     """
     if topic is not None:
         for s in streams:

@@ -68,7 +68,8 @@ def load_camera_info_yaml(path: str | Path) -> CameraModel:
 def save_camera_info_yaml(
     camera: CameraModel, path: str | Path, camera_name: str = "depth"
 ) -> None:
-    """Write a camera_calibration-style YAML that :func:`load_camera_info_yaml` reads back."""
+    """Write ``camera`` to ``path`` as a camera_calibration-style YAML (``camera_name``) that
+    :func:`load_camera_info_yaml` reads back."""
     info = camera.to_camera_info()
     doc = {
         "image_width": camera.width,

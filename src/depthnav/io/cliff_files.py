@@ -13,7 +13,8 @@ __all__ = ["write_cliff_points"]
 
 
 def write_cliff_points(path: str | Path, result: Any) -> None:
-    """Write a CliffResult's points: .json (points, pixels, scan) or .csv (x, y, z, u, v)."""
+    """Write the points of the CliffResult ``result`` to ``path``: .json (points, pixels,
+    scan) or .csv (x, y, z, u, v)."""
 
     p = Path(path)
     suffix = p.suffix.lower()

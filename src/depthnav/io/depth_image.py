@@ -28,7 +28,8 @@ SUPPORTED_ENCODINGS = ("16UC1", "mono16", "32FC1")
 
 
 def infer_encoding(depth: np.ndarray, encoding: str | None = None) -> str:
-    """Return the canonical encoding ("16UC1" or "32FC1") of ``depth``.
+    """Return the canonical encoding ("16UC1" or "32FC1") of ``depth`` (``encoding``: the
+    message's, checked; None: from the dtype).
 
     Raises InputError naming the encoding when it is unsupported or does not match
     the array's dtype.
@@ -57,7 +58,11 @@ def infer_encoding(depth: np.ndarray, encoding: str | None = None) -> str:
 def depth_to_metres(
     depth: np.ndarray, encoding: str | None = None, depth_scale: float | None = None
 ) -> np.ndarray:
-    """Depth in metres as float32; no reading -> NaN (±Inf of 32FC1 kept)."""
+    """``depth`` in metres as float32; no reading -> NaN (±Inf of 32FC1 kept).
+
+    ``encoding`` as :func:`infer_encoding` takes it; ``depth_scale`` is the raw units per
+    metre of 16UC1 (default 1000).
+    """
     enc = infer_encoding(depth, encoding)
     if enc == "16UC1":
         scale = 1000.0 if depth_scale is None else float(depth_scale)
@@ -113,6 +118,15 @@ def read_depth_file(path: str | Path, expected_shape: tuple[int, int] | None = N
     Only regular files are read. The image size is checked from the file's header, before
     any pixel is decoded: at most ``max_pixels``, and ``expected_shape`` (rows, cols) when
     given (the camera's). Every failure is an InputError naming the file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The depth image file.
+    expected_shape : (int, int), optional
+        ``(rows, cols)`` the image must have.
+    max_pixels : int
+        Largest image accepted.
     """
     p = Path(path)
     check_regular_file(p, "depth frame")
@@ -156,7 +170,7 @@ def read_depth_file(path: str | Path, expected_shape: tuple[int, int] | None = N
 
 
 def write_depth_png(path: str | Path, depth: np.ndarray) -> None:
-    """Write a uint16 depth frame as a 16-bit greyscale PNG, atomically."""
+    """Write the uint16 frame ``depth`` as a 16-bit greyscale PNG at ``path``, atomically."""
     from PIL import Image
 
 

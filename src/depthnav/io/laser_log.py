@@ -88,6 +88,21 @@ def read_laser_log(path: str | Path, *, scan_topic: str | None = None,
     ``/odom`` when there are several, else InputError);
     ``use_tf`` takes odometry from ``/tf`` instead; ``no_odometry`` reads none.
     ``progress(done, total)`` is called every 500 messages.
+
+    Parameters
+    ----------
+    path : str or Path
+        The bag.
+    scan_topic, odom_topic : str, optional
+        The topics to read.
+    use_tf : bool
+        Odometry from ``/tf`` (``odom_frame`` -> ``base_frame``).
+    odom_frame, base_frame : str
+        The frames of the odometry transform.
+    no_odometry : bool
+        Read no odometry.
+    progress : callable, optional
+        ``progress(done, total)``.
     """
     with BagReader(path) as r:
         st = _pick_topic(r, scan_topic, LASER_SCAN, "scan")

@@ -170,7 +170,15 @@ def load_map_image(
     free_thresh: float = 0.196,
     mode: str = "trinary",
 ) -> np.ndarray:
-    """Convert a map image to occupancy values, shape (H, W) int8, row 0 = image bottom."""
+    """Convert a map image to occupancy values, shape (H, W) int8, row 0 = image bottom.
+
+    Parameters
+    ----------
+    image_path : str or Path
+        The map image (PGM, PNG ...).
+    negate, occupied_thresh, free_thresh, mode
+        As map_server's YAML keys (``mode``: trinary, scale or raw).
+    """
     chans, alpha = _read_image_channels(Path(image_path))
     ncol = chans.shape[2]
     colour_sum = chans.sum(axis=2) if ncol > 1 else chans[:, :, 0] * 3.0

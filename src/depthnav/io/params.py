@@ -168,9 +168,9 @@ def flatten_ros_params(data: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def typed_param(key: str, value: Any, typ: type, source: str = "") -> Any:
-    """Check a parameter value against ``typ`` (bool, int, float accepting ints, str).
+    """Check a parameter ``value`` against ``typ`` (bool, int, float accepting ints, str).
 
-    Raises ConfigError naming the key (and the file) on a wrong type.
+    Raises ConfigError naming the ``key`` (and the file, ``source``) on a wrong type.
     """
     where = f" in {source}" if source else ""
     if typ is bool:
@@ -234,7 +234,17 @@ def key_table(*groups: Any) -> dict[str, ParamKey]:
 def dataclass_keys(cls: type, target: str = "config", *, skip: tuple[str, ...] = ()
                    ) -> list[ParamKey]:
     """Key rows for a dataclass' own field names (a depthnav params file may use them),
-    typed from the field annotations (never guessed from the defaults)."""
+    typed from the field annotations (never guessed from the defaults).
+
+    Parameters
+    ----------
+    cls : type
+        The dataclass.
+    target : str
+        The rows' target group.
+    skip : tuple of str
+        Fields without a row.
+    """
     import dataclasses
     import types
     import typing
@@ -265,6 +275,7 @@ class ParamRead:
     warnings: list[str] = field(default_factory=list)
 
     def group(self, target: str) -> dict[str, Any]:
+        """The values read for ``target`` (``{field: value}``; empty when none)."""
         return self.values.get(target, {})
 
 
@@ -277,7 +288,7 @@ def read_ros_params(data: Mapping[str, Any], table: Mapping[str, ParamKey], *,
     key and ``source``), scaled by its ``factor`` and stored under its target.  A key in
     ``no_effect`` or not in the table is a warning naming ``source`` and the key.
     ``flat``: ``data`` is already ``{name: value}`` (:func:`flatten_ros_params`); a name's
-    last component (after the last ``.`` or ``/``) is looked up in the table, the whole name
+    last component (after the last ``.`` or ``/``) is looked up in ``table``, the whole name
     is what messages say.
     """
     items = data if flat else flatten_ros_params(data)
@@ -340,7 +351,8 @@ def node_name(key: Any) -> str:
 
 
 def scan_params_from_mapping(data: Mapping[str, Any], source: str = "") -> ScanParams:
-    """Map a (ROS) parameter mapping onto ScanConfig fields and mount values.
+    """Map a (ROS) parameter mapping ``data`` onto ScanConfig fields and mount values
+    (warnings name ``source``, the file).
 
     Sections of a combined file named ``depth_sensor_pose`` or ``cliff_detector`` are left
     to those tools (their ``range_min`` and the like are not the scan's).
@@ -398,11 +410,12 @@ def save_mount_yaml(
     std: Mapping[str, float] | None = None,
     extra: Mapping[str, Any] | None = None,
 ) -> None:
-    """Write a mount file readable by :func:`load_mount_yaml` (and by laserscan_kinect).
+    """Write ``mount`` to ``path`` as a mount file readable by :func:`load_mount_yaml` (and by
+    laserscan_kinect).
 
     ``std`` may hold ``height_m``, ``tilt_rad``, ``roll_rad`` standard errors; they are
     written as ``sensor_mount_height_std`` (m) and ``sensor_tilt_angle_std`` /
-    ``sensor_roll_angle_std`` (deg).
+    ``sensor_roll_angle_std`` (deg).  ``extra`` keys are written after them as given.
     """
     doc: dict[str, Any] = {
         "sensor_mount_height": round(mount.height_m, 6),

@@ -71,14 +71,15 @@ class RunFolderWriter:
         return self.start_stamp_ns + int(round(t_s * 1e9))
 
     def csv(self, name: str, header: Sequence[str], rows: Sequence[Sequence[Any]]) -> None:
-        """A CSV table with a header row (floats as ``repr``, non-finite as ``nan``/``inf``)."""
+        """The CSV table ``name``: the ``header`` row, then ``rows`` (floats as ``repr``,
+        non-finite as ``nan``/``inf``)."""
         with (self.path / name).open("w", newline="") as f:
             w = csv.writer(f)
             w.writerow(header)
             w.writerows([_fmt(v) for v in r] for r in rows)
 
     def scans(self, name: str, stamps_ns: Sequence[int], scans: Sequence[LaserScan]) -> None:
-        """Scans of one sensor as ``name`` (.npz): ``stamps_ns``, ``ranges`` (T, N) float32
+        """``scans`` of one sensor as ``name`` (.npz): ``stamps_ns``, ``ranges`` (T, N) float32
         and the LaserScan fields of the first scan (one sensor: one geometry, one rate)."""
         if len(stamps_ns) != len(scans):
             raise ValueError(f"{len(stamps_ns)} stamps for {len(scans)} scans")
@@ -95,11 +96,11 @@ class RunFolderWriter:
             frame_id=np.array(s0.frame_id))
 
     def text(self, name: str, text: str) -> None:
-        """A text file (``scene.yaml`` ...)."""
+        """The text file ``name`` holding ``text`` (``scene.yaml`` ...)."""
         (self.path / name).write_text(text)
 
     def yaml(self, name: str, data: dict[str, Any]) -> None:
-        """A YAML file in key order (``report.yaml`` ...)."""
+        """The YAML file ``name`` of ``data``, in key order (``report.yaml`` ...)."""
         self.text(name, yaml.safe_dump(data, sort_keys=False))
 
     def meta(self, meta: dict[str, Any]) -> None:
@@ -115,6 +116,7 @@ def write_run_folder(out_dir: str | Path, *, force: bool = False,
     sibling of ``out_dir``, which replaces ``out_dir`` when the block ends without error.
 
     Raises InputError when ``out_dir`` exists and is not an empty folder, unless ``force``.
+    ``start_stamp_ns`` is the ROS stamp of simulated time 0 (recorded in ``meta.yaml``).
     """
     with atomic_dir(out_dir, force=force) as tmp:
         yield RunFolderWriter(tmp, start_stamp_ns)

@@ -26,7 +26,8 @@ _META = ("angle_min", "angle_max", "angle_increment", "time_increment", "scan_ti
 
 
 def write_scan(path: str | Path, scan: LaserScan) -> None:
-    """Write ``scan`` in the format chosen by the extension (.json, .csv, .npz), atomically."""
+    """Write ``scan`` to ``path`` in the format its extension chooses (.json, .csv, .npz),
+    atomically."""
     p = Path(path)
     suffix = p.suffix.lower()
     if suffix == ".json":

@@ -136,6 +136,7 @@ class DepthSource:
         return n
 
     def describe(self) -> str:
+        """One line naming the source for the user."""
         return self.kind
 
     @property
@@ -188,6 +189,7 @@ class FileSource(DepthSource):
         return list(self.paths)
 
     def describe(self) -> str:
+        """One line for the user: the files and the depth scale."""
         return (f"{self.label}: {len(self.paths)} depth image(s), "
                 f"{self.depth_scale:g} units per metre for 16-bit")
 
@@ -331,6 +333,7 @@ class BagSource(DepthSource):
         self.reader.close()
 
     def describe(self) -> str:
+        """One line for the user: the bag, its depth stream and camera info."""
         cam = self.info_topic or ("camera info given" if self.camera else "no camera info")
         return f"{self.path} (ROS {self.ros_version}): {self.stream.describe().split(' + ')[0]}" \
                f" + {cam}"

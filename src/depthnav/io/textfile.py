@@ -37,7 +37,8 @@ MAX_YAML_NODES = 2_000_000
 
 
 def check_regular_file(path: str | Path, what: str) -> os.stat_result:
-    """``os.stat`` of ``path``; InputError unless it is an existing regular file."""
+    """``os.stat`` of ``path``; InputError (naming it as ``what``) unless it is an existing
+    regular file."""
     p = Path(path)
     try:
         st = os.stat(p)
@@ -54,7 +55,8 @@ def check_regular_file(path: str | Path, what: str) -> os.stat_result:
 
 
 def read_text_file(path: str | Path, what: str, max_bytes: int = MAX_TEXT_BYTES) -> str:
-    """The UTF-8 text of a regular file of at most ``max_bytes`` bytes."""
+    """The UTF-8 text of the regular file ``path`` of at most ``max_bytes`` bytes (errors
+    call it ``what``)."""
     p = Path(path)
     st = check_regular_file(p, what)
     if st.st_size > max_bytes:
@@ -131,13 +133,15 @@ def load_yaml_text(text: str, source: str, *, multi_document: bool = False) -> A
 
 
 def load_yaml_file(path: str | Path, what: str, *, multi_document: bool = False) -> Any:
-    """Read and parse a YAML file (see :func:`read_text_file`, :func:`load_yaml_text`)."""
+    """Read and parse the YAML file ``path`` (errors call it ``what``; ``multi_document``:
+    a list of its documents); see :func:`read_text_file`, :func:`load_yaml_text`."""
     return load_yaml_text(read_text_file(path, what), f"{what} {Path(path)}",
                           multi_document=multi_document)
 
 
 def closest_key(key: str, known: Iterable[str]) -> str:
-    """`` (did you mean 'x'?)`` for the closest known key, or an empty string."""
+    """`` (did you mean 'x'?)`` for the entry of ``known`` closest to ``key``, or an empty
+    string."""
     match = difflib.get_close_matches(key, list(known), n=1, cutoff=0.6)
     return f" (did you mean {match[0]!r}?)" if match else ""
 

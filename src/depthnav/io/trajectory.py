@@ -62,7 +62,8 @@ class Trajectory:
     @classmethod
     def from_poses_2d(cls, stamps_s: ArrayLike, poses: ArrayLike,
                       z_m: float = 0.0) -> Trajectory:
-        """Planar poses ``(N, 3)`` of ``(x_m, y_m, yaw_rad)`` at ``stamps_s`` (N,)."""
+        """Planar ``poses (N, 3)`` of ``(x_m, y_m, yaw_rad)`` at ``stamps_s`` (N,), at height
+        ``z_m``."""
         p = np.asarray(poses, dtype=np.float64).reshape(-1, 3)
         t = np.asarray(stamps_s, dtype=np.float64).reshape(-1)
         pos = np.column_stack([p[:, 0], p[:, 1], np.full(len(p), float(z_m))])
@@ -139,7 +140,7 @@ def format_tum(trajectory: Trajectory) -> str:
 
 
 def write_tum(path: str | Path, trajectory: Trajectory) -> None:
-    """Write ``trajectory`` as a TUM file, atomically."""
+    """Write ``trajectory`` as the TUM file ``path``, atomically."""
     atomic_write_text(path, format_tum(trajectory))
 
 

@@ -135,11 +135,19 @@ class CliffConfig:
         field names too.  ``sensor_mount_height`` / ``sensor_tilt_angle`` are recognised (use
         :meth:`CliffDetector.from_ros_params` to get the mount as well).  Returns the config
         and the warnings (unknown or ineffective keys); a wrong type raises ConfigError.
+
+        Parameters
+        ----------
+        params : mapping
+            The parameter file's mapping.
+        source : str
+            The file's name, named in warnings and errors.
         """
         values, _, warnings = parse_cliff_params(params, source)
         return cls(**values), warnings
 
     def sigma_m(self, z_m: np.ndarray | float) -> np.ndarray:
+        """The config's depth noise model at depth ``z_m``, metres."""
         return depth_sigma_m(z_m, self.noise_sigma0_m, self.noise_quad_per_m, self.noise_z0_m)
 
 
@@ -166,6 +174,13 @@ def parse_cliff_params(params: Mapping[str, Any], source: str = ""
 
     Mount values are keyed ``height_m``, ``tilt_deg``, ``roll_deg`` (degrees as in the file).
     Warnings name ``source`` (the file) and the key.
+
+    Parameters
+    ----------
+    params : mapping
+        The parameter file's mapping (ROS 1 flat or ROS 2 layout).
+    source : str
+        The file's name.
     """
     read = read_ros_params(params, CLIFF_KEYS, source=source)
     return read.group("config"), read.group("mount"), read.warnings
@@ -264,7 +279,17 @@ class CliffDetector:
                         ) -> tuple[CliffDetector, list[str]]:
         """Detector from cliff_detector parameters; the mount from ``sensor_mount_height``
         (m), ``sensor_tilt_angle`` (deg, positive down) and optional ``sensor_roll_angle``
-        unless ``mount`` is given.  Returns the detector and the warnings."""
+        unless ``mount`` is given.  Returns the detector and the warnings.
+
+        Parameters
+        ----------
+        camera : CameraModel
+            Intrinsics of the depth images.
+        params : mapping
+            The cliff_detector parameter mapping.
+        mount : SensorMount, optional
+            The camera mount; read from ``params`` when None.
+        """
         values, m, warnings = parse_cliff_params(params)
         if mount is None:
             if "height_m" not in m or "tilt_deg" not in m:
@@ -275,6 +300,7 @@ class CliffDetector:
         return cls(camera, mount, CliffConfig(**values)), warnings
 
     def with_mount(self, mount: SensorMount) -> CliffDetector:
+        """The same detector for another ``mount`` (tables rebuilt)."""
         return CliffDetector(self.camera, mount, self.config)
 
     # ------------------------------------------------------------------ tables
@@ -319,6 +345,17 @@ class CliffDetector:
         """Find cliff evidence in one depth frame (16UC1 / 32FC1, see the module docstring).
 
         Raises InputError for a frame of the wrong size or dtype.
+
+        Parameters
+        ----------
+        depth : ndarray, shape (H, W)
+            The depth image (uint16 raw units or float32 metres).
+        depth_scale : float
+            Raw units per metre of a 16UC1 image.
+        encoding : str, optional
+            ``16UC1`` / ``32FC1`` (inferred from the dtype when None).
+        stamp_ns : int
+            The frame's stamp, copied into the result's scan.
         """
         cam, cfg, mount = self.camera, self.config, self.mount
         depth = np.asarray(depth)

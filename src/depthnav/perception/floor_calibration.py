@@ -151,6 +151,17 @@ def depth_sigma_m(z_m: np.ndarray | float, sigma0_m: float = 0.0012,
     """Axial depth noise of a Kinect-like sensor, metres: ``sigma0 + quad (z - z0)^2``.
 
     Defaults: Nguyen, Izadi, Lovell (2012), the simulator's model.
+
+    Parameters
+    ----------
+    z_m : float or ndarray
+        Depth, m.
+    sigma0_m : float
+        Noise at ``z0_m``, m.
+    quad_per_m : float
+        Quadratic growth, m per m^2.
+    z0_m : float
+        Depth of the smallest noise, m.
     """
     z = np.asarray(z_m, dtype=np.float64)
     return sigma0_m + quad_per_m * (z - z0_m) ** 2
@@ -209,7 +220,17 @@ class FloorPrior:
     @classmethod
     def ranges(cls, height_min_m: float, height_max_m: float, tilt_min_rad: float,
                tilt_max_rad: float, roll_max_rad: float = math.radians(10.0)) -> FloorPrior:
-        """Ranges as depth_sensor_pose takes them (roll symmetric, ``|roll| <= roll_max``)."""
+        """Ranges as depth_sensor_pose takes them (roll symmetric, ``|roll| <= roll_max``).
+
+        Parameters
+        ----------
+        height_min_m, height_max_m : float
+            Camera heights allowed, m.
+        tilt_min_rad, tilt_max_rad : float
+            Downward tilts allowed, rad.
+        roll_max_rad : float
+            Largest ``|roll|``, rad.
+        """
         r = require_positive("roll_max_rad", roll_max_rad, allow_zero=True)
         return cls(height_min_m, height_max_m, tilt_min_rad, tilt_max_rad, -r, r)
 
@@ -217,7 +238,15 @@ class FloorPrior:
     def rough(cls, height_m: float, tilt_rad: float, roll_rad: float = 0.0, *,
               height_tol_m: float = 0.1, tilt_tol_rad: float = math.radians(5.0),
               roll_tol_rad: float = math.radians(3.0)) -> FloorPrior:
-        """Rough values with tolerances (the thesis' Algorithm 1): ``value +- tol``."""
+        """Rough values with tolerances (the thesis' Algorithm 1): ``value +- tol``.
+
+        Parameters
+        ----------
+        height_m, tilt_rad, roll_rad : float
+            The rough mount (m, rad).
+        height_tol_m, tilt_tol_rad, roll_tol_rad : float
+            Their tolerances (m, rad).
+        """
         nominal = SensorMount(height_m, tilt_rad, roll_rad)
         ht = require_positive("height_tol_m", height_tol_m, allow_zero=True)
         tt = require_positive("tilt_tol_rad", tilt_tol_rad, allow_zero=True)
@@ -244,6 +273,13 @@ class FloorPrior:
 
         Returns the prior and the warnings (unknown keys).  Keys missing keep the defaults
         of :meth:`none`.  A key of the wrong type raises ConfigError.
+
+        Parameters
+        ----------
+        params : mapping
+            The depth_sensor_pose parameter mapping.
+        source : str
+            The file's name, named in warnings and errors.
         """
         values, warnings = _parse_ros(params, source)
         kw = {k: v for k, v in values.items() if k in _PRIOR_FIELDS}
@@ -251,7 +287,15 @@ class FloorPrior:
 
     def contains(self, mount: SensorMount, slack_m: float = 0.0, slack_rad: float = 0.0
                  ) -> bool:
-        """True when ``mount`` lies inside the box widened by the slacks."""
+        """True when ``mount`` lies inside the box widened by the slacks.
+
+        Parameters
+        ----------
+        mount : SensorMount
+            The mount to test.
+        slack_m, slack_rad : float
+            Widening of the height (m) and angle (rad) ranges.
+        """
         return bool(
             self.height_min_m - slack_m <= mount.height_m <= self.height_max_m + slack_m
             and self.tilt_min_rad - slack_rad <= mount.tilt_rad <= self.tilt_max_rad + slack_rad
@@ -448,6 +492,13 @@ class FloorCalibrationConfig:
         ransac_dist_m, ``ransac_max_iter``, ``ground_max_points``; depthnav's own field names
         are accepted too.  Returns the config and warnings (unknown or ineffective keys);
         a wrong type raises ConfigError naming the key.
+
+        Parameters
+        ----------
+        params : mapping
+            The parameter file's mapping.
+        source : str
+            The file's name, named in warnings and errors.
         """
         values, warnings = _parse_ros(params, source)
         kw = {k: v for k, v in values.items() if k in _CONFIG_FIELDS}
@@ -676,6 +727,7 @@ class FloorCalibrator:
         self._build_tables()
 
     def with_prior(self, prior: FloorPrior) -> FloorCalibrator:
+        """The same calibrator with another ``prior``."""
         return FloorCalibrator(self.camera, prior, self.config)
 
     # -------------------------------------------------------------- tables

@@ -218,6 +218,17 @@ class FloorTracker:
 
         Returns the estimate after this frame.  Never raises for a frame without usable
         floor; raises InputError for a frame of the wrong size or dtype.
+
+        Parameters
+        ----------
+        depth : ndarray, shape (H, W)
+            The depth image (uint16 raw units or float32 metres).
+        depth_scale : float
+            Raw units per metre of a 16UC1 image.
+        stamp_ns : int
+            The frame's stamp.
+        encoding : str, optional
+            ``16UC1`` / ``32FC1`` (inferred from the dtype when None).
         """
         self._index += 1
         res = self.calibrator.calibrate(depth, depth_scale, encoding=encoding, rng=self._rng)

@@ -90,6 +90,21 @@ def check_mount(depth: np.ndarray, camera: CameraModel, mount: SensorMount, *,
     ``depth`` is 16UC1 (``depth_scale`` units per metre, default 1000) or 32FC1 (metres).
     Returns the diagnostics, most specific first; empty when the frame agrees (or shows too
     little floor to tell and nothing looks wrong).
+
+    Parameters
+    ----------
+    depth : ndarray, shape (H, W)
+        One depth frame.
+    camera : CameraModel
+        Its intrinsics.
+    mount : SensorMount
+        The mount to check.
+    depth_scale : float
+        Raw units per metre of a 16UC1 frame.
+    encoding : str, optional
+        ``16UC1`` / ``32FC1`` (inferred from the dtype when None).
+    ground_margin_m, range_max_m : float
+        The scan settings the check applies (m).
     """
     out = check_mount_values(mount)
     scale = 1000.0 if depth_scale is None else float(depth_scale)
@@ -177,6 +192,17 @@ def likely_depth_scale(depth: np.ndarray, camera: CameraModel, prior: FloorPrior
     For a 16UC1 ``depth`` read with ``depth_scale`` units per metre (default 1000) whose
     floor does not fit the prior, try the scales users confuse (5000 of TUM, metres as
     millimetres ...). Returns ``(units_per_metre, mount)`` of the first that fits, or None.
+
+    Parameters
+    ----------
+    depth : ndarray, shape (H, W)
+        One 16UC1 depth frame.
+    camera : CameraModel
+        Its intrinsics.
+    prior : FloorPrior
+        The mounts the floor must fit.
+    depth_scale : float
+        The scale the frame was read with, units per metre.
     """
     if np.asarray(depth).dtype != np.uint16:
         return None

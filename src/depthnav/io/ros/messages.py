@@ -72,7 +72,7 @@ def _where(topic: str | None, index: int | None) -> str:
 
 
 def decode_image(msg: Any, topic: str | None = None, index: int | None = None):
-    """Depth array of a sensor_msgs/Image: ``(depth, encoding)``.
+    """Depth array of the sensor_msgs/Image ``msg``: ``(depth, encoding)``.
 
     Returns
     -------
@@ -138,7 +138,8 @@ def _decode_png16(payload: bytes, where: str) -> np.ndarray:
 
 
 def decode_compressed_depth(msg: Any, topic: str | None = None, index: int | None = None):
-    """Depth array of a sensor_msgs/CompressedImage: ``(depth, encoding)``.
+    """Depth array of the sensor_msgs/CompressedImage ``msg``: ``(depth, encoding)``; errors
+    name ``topic`` and message ``index``.
 
     Accepts image_transport's ``compressedDepth`` (12-byte config header + PNG) and a bare
     16-bit PNG.  32FC1 compressedDepth is decoded back to float32 metres (NaN = no reading).
@@ -181,8 +182,9 @@ def encode_compressed_depth(depth: np.ndarray, depth_max_m: float = 10.0,
                             quantization: float = 100.0) -> tuple[str, bytes]:
     """image_transport-style compressedDepth payload of a depth frame: ``(format, data)``.
 
-    uint16 -> PNG of the values; float32 metres -> inverse-depth quantisation as
-    compressed_depth_image_transport does (``A = q (q + 1)``, ``B = 1 - A / d_max``).
+    uint16 ``depth`` -> PNG of the values; float32 metres -> inverse-depth quantisation as
+    compressed_depth_image_transport does (``A = q (q + 1)``, ``B = 1 - A / d_max`` with
+    ``q = quantization``, ``d_max = depth_max_m``).
     """
     from PIL import Image
 
@@ -206,7 +208,8 @@ def encode_compressed_depth(depth: np.ndarray, depth_max_m: float = 10.0,
 
 
 def camera_from_info(msg: Any, topic: str | None = None, index: int | None = None) -> CameraModel:
-    """CameraModel of a sensor_msgs/CameraInfo (ROS 1 ``K``/``D`` or ROS 2 ``k``/``d``)."""
+    """CameraModel of the sensor_msgs/CameraInfo ``msg`` (ROS 1 ``K``/``D`` or ROS 2
+    ``k``/``d``); errors name ``topic`` and message ``index``."""
     k = getattr(msg, "k", None)
     if k is None:
         k = msg.K
@@ -274,12 +277,14 @@ class MessageFactory:
 
     # ------------------------------------------------------------------ basics
     def serialize(self, msg: Any, msgtype: str) -> bytes:
-        """Wire bytes of ``msg`` (ROS 1 or CDR little-endian)."""
+        """Wire bytes of ``msg`` of type ``msgtype`` (ROS 1 or CDR little-endian)."""
         if self.ros_version == 1:
             return bytes(self.typestore.serialize_ros1(msg, msgtype))
         return bytes(self.typestore.serialize_cdr(msg, msgtype))
 
     def header(self, stamp: int | None, frame_id: str, seq_key: str | None = None) -> Any:
+        """std_msgs/Header at ``stamp`` (ns; None: 0) in ``frame_id``; ROS 1 numbers
+        ``seq`` per ``seq_key`` (default: per frame)."""
         s = int(stamp or 0)
         t = self._time(sec=s // 1_000_000_000, nanosec=s % 1_000_000_000)
         if self.ros_version == 1:
@@ -291,6 +296,7 @@ class MessageFactory:
 
     # ------------------------------------------------------------------ messages
     def laser_scan(self, scan: LaserScan, stamp: int | None = None) -> Any:
+        """sensor_msgs/LaserScan of ``scan``, stamped ``stamp`` (ns; None: the scan's)."""
         return self._t[LASER_SCAN](
             header=self.header(scan.stamp if stamp is None else stamp, scan.frame_id, "scan"),
             angle_min=float(scan.angle_min),
@@ -305,10 +311,12 @@ class MessageFactory:
         )
 
     def float64(self, value: float) -> Any:
+        """std_msgs/Float64 holding ``value``."""
         return self._t[FLOAT64](data=float(value))
 
     def image(self, array: np.ndarray, encoding: str, stamp: int | None, frame_id: str) -> Any:
-        """sensor_msgs/Image of a 2-D (depth) or (H, W, 3) uint8 ``rgb8`` array."""
+        """sensor_msgs/Image of ``array``: 2-D depth or (H, W, 3) uint8 ``rgb8``, with
+        ``encoding``, ``stamp`` (ns) and ``frame_id`` in its header."""
         a = np.ascontiguousarray(array)
         h, w = a.shape[:2]
         step = a.strides[0]
@@ -319,12 +327,15 @@ class MessageFactory:
         )
 
     def compressed_image(self, fmt: str, data: bytes, stamp: int | None, frame_id: str) -> Any:
+        """sensor_msgs/CompressedImage: ``format`` ``fmt``, payload ``data``, ``stamp`` (ns)
+        and ``frame_id`` in its header."""
         return self._t[COMPRESSED_IMAGE](
             header=self.header(stamp, frame_id, "compressed"), format=fmt,
             data=np.frombuffer(data, dtype=np.uint8),
         )
 
     def camera_info(self, camera: CameraModel, stamp: int | None, frame_id: str) -> Any:
+        """sensor_msgs/CameraInfo of ``camera`` at ``stamp`` (ns) in ``frame_id``."""
         info = camera.to_camera_info()
         cls = self._t[CAMERA_INFO]
         roi = self._t["sensor_msgs/msg/RegionOfInterest"](
@@ -343,7 +354,8 @@ class MessageFactory:
         )
 
     def point_cloud_xyz(self, points: np.ndarray, stamp: int | None, frame_id: str) -> Any:
-        """Unorganised sensor_msgs/PointCloud2 with float32 x, y, z fields."""
+        """Unorganised sensor_msgs/PointCloud2 of ``points`` (N, 3), float32 x, y, z fields, at
+        ``stamp`` (ns) in ``frame_id``."""
         pts = np.ascontiguousarray(np.asarray(points, dtype=np.float32).reshape(-1, 3))
         pf = self._t["sensor_msgs/msg/PointField"]
         fields = [pf(name=n, offset=4 * i, datatype=7, count=1) for i, n in enumerate("xyz")]
@@ -363,7 +375,8 @@ class MessageFactory:
 
     def transform(self, parent: str, child: str, translation, quaternion,
                   stamp: int | None) -> Any:
-        """geometry_msgs/TransformStamped: ``child`` expressed in ``parent``."""
+        """geometry_msgs/TransformStamped: ``child`` expressed in ``parent`` by ``translation``
+        (m) and ``quaternion`` (x, y, z, w), at ``stamp`` (ns)."""
         tr = self._t["geometry_msgs/msg/Transform"](
             translation=self._vec3(translation), rotation=self._quat(quaternion)
         )
@@ -372,6 +385,7 @@ class MessageFactory:
         )
 
     def tf_message(self, transforms: list[Any]) -> Any:
+        """tf2_msgs/TFMessage of the TransformStamped ``transforms``."""
         return self._t[TF_MESSAGE](transforms=list(transforms))
 
     def _pose(self, xyz, quat) -> Any:
@@ -379,11 +393,28 @@ class MessageFactory:
         return self._t["geometry_msgs/msg/Pose"](position=p, orientation=self._quat(quat))
 
     def pose_stamped(self, xyz, quat, stamp: int | None, frame_id: str) -> Any:
+        """geometry_msgs/PoseStamped: position ``xyz`` (m), orientation ``quat`` (x, y, z, w)
+        in ``frame_id`` at ``stamp`` (ns)."""
         return self._t[POSE_STAMPED](header=self.header(stamp, frame_id, "pose"),
                                      pose=self._pose(xyz, quat))
 
     def odometry(self, xyz, quat, lin_vel, ang_vel, stamp: int | None, frame_id: str,
                  child_frame_id: str, pose_cov=None, twist_cov=None) -> Any:
+        """nav_msgs/Odometry of ``child_frame_id`` in ``frame_id`` at ``stamp`` (ns).
+
+        Parameters
+        ----------
+        xyz, quat : sequence of float
+            Position (m) and orientation (x, y, z, w) in ``frame_id``.
+        lin_vel, ang_vel : sequence of float
+            Twist in ``child_frame_id`` (m/s, rad/s; 3 components each).
+        stamp : int or None
+            Stamp, ns.
+        frame_id, child_frame_id : str
+            The odometry frame and the base frame.
+        pose_cov, twist_cov : array_like of 36, optional
+            Row-major 6x6 covariances (default zeros).
+        """
         pc = np.zeros(36) if pose_cov is None else np.asarray(pose_cov, np.float64).ravel()
         tc = np.zeros(36) if twist_cov is None else np.asarray(twist_cov, np.float64).ravel()
         pwc = self._t["geometry_msgs/msg/PoseWithCovariance"](pose=self._pose(xyz, quat),
@@ -396,6 +427,21 @@ class MessageFactory:
 
     def imu(self, quat, ang_vel, lin_acc, stamp: int | None, frame_id: str,
             orientation_known: bool = True) -> Any:
+        """sensor_msgs/Imu in ``frame_id`` at ``stamp`` (ns).
+
+        Parameters
+        ----------
+        quat : sequence of float
+            Orientation (x, y, z, w).
+        ang_vel, lin_acc : sequence of float
+            Angular velocity (rad/s) and linear acceleration (m/s^2), 3 components each.
+        stamp : int or None
+            Stamp, ns.
+        frame_id : str
+            The IMU frame.
+        orientation_known : bool
+            False: orientation covariance[0] = -1 (REP 145: no orientation).
+        """
         oc = np.zeros(9)
         if not orientation_known:
             oc[0] = -1.0  # REP 145: orientation not provided

@@ -98,6 +98,7 @@ class BagReader:
         self.close()
 
     def open(self) -> None:
+        """Open the bag (once; :meth:`close` or ``with`` closes it)."""
         if self._reader is not None:
             return
         if self.ros_version == 1:
@@ -128,6 +129,7 @@ class BagReader:
         self.topics = topics
 
     def close(self) -> None:
+        """Close the bag (idempotent)."""
         if self._reader is not None:
             try:
                 self._reader.close()
@@ -188,6 +190,7 @@ class BagReader:
         return int(self._check().message_count)
 
     def connections_of(self, topics: Iterable[str]) -> list[Any]:
+        """The connections of ``topics``; InputError naming those not in the bag."""
         want = set(topics)
         missing = want - set(self.topics)
         if missing:
@@ -228,7 +231,8 @@ class BagReader:
             yield conn, int(t), raw, i
 
     def deserialize(self, raw: bytes, msgtype: str, topic: str = "?", index: int | None = None):
-        """Decode ``raw`` (ROS 1 or CDR) into a rosbags message object; BagError on failure."""
+        """Decode ``raw`` (ROS 1 or CDR) of type ``msgtype`` into a rosbags message object;
+        BagError naming ``topic`` and message ``index`` on failure."""
         try:
             if self.ros_version == 1:
                 return self.typestore.deserialize_ros1(raw, msgtype)
@@ -252,7 +256,8 @@ class BagReader:
         return store
 
     def convert_raw(self, raw: bytes, msgtype: str, ros_version: int) -> bytes:
-        """``raw`` re-encoded for ROS ``ros_version`` (unchanged when it matches the bag's).
+        """``raw`` of type ``msgtype`` re-encoded for ROS ``ros_version`` (unchanged when it
+        matches the bag's).
 
         Between ROS 1 and ROS 2 the message is migrated field by field (rosbags' converter:
         ``header.seq`` dropped or zeroed, ``K`` <-> ``k`` ...).

@@ -49,6 +49,7 @@ class OutputFormat:
         return f"OutputFormat(ROS {self.ros_version}, {self.storage}, {kind})"
 
     def describe(self) -> str:
+        """One line for the user: "ROS 1 bag", "ROS 2 mcap" ..."""
         if self.ros_version == 1:
             return "ROS 1 bag"
         return f"ROS 2 {self.storage}" + ("" if self.single_file else " bag folder")
@@ -128,6 +129,8 @@ class BagWriter:
             self.abort()
 
     def open(self) -> None:
+        """Check the output (InputError when it exists without ``force``) and start the bag
+        in a temporary file beside it."""
         p = self.path
         if p.exists() and not self.force:
             raise InputError(f"output {p} exists; use --force to overwrite it")
@@ -181,7 +184,8 @@ class BagWriter:
                   digest: str | None = None, latched: bool = False) -> Any:
         """Register (once) and return the connection of ``topic`` with type ``msgtype``.
 
-        Without ``msgdef``/``digest`` the definition comes from the output's typestore.
+        Without ``msgdef``/``digest`` the definition comes from the output's typestore;
+        ``latched`` marks the topic latched (transient local in ROS 2).
         """
         key = (topic, msgtype)
         if key in self._conns:
@@ -216,7 +220,8 @@ class BagWriter:
 
     def write_msg(self, topic: str, msgtype: str, msg: Any, log_time_ns: int,
                   latched: bool = False) -> None:
-        """Serialise ``msg`` (built with :attr:`factory`) and write it on ``topic``."""
+        """Serialise ``msg`` of type ``msgtype`` (built with :attr:`factory`) and write it on
+        ``topic`` at ``log_time_ns`` (``latched``: see :meth:`add_topic`)."""
         conn = self.add_topic(topic, msgtype, latched=latched)
         self.write(conn, log_time_ns, self.factory.serialize(msg, msgtype))
 
