@@ -6,17 +6,18 @@ module of the API reference, i.e. no ``_`` component in its dotted name; methods
 public classes, inherited docstrings count):
 
 1. it has a docstring;
-2. each of its parameters (``self``/``cls``, ``*args`` and ``**kwargs`` aside) is documented,
-   either as an entry of a numpydoc ``Parameters`` section (``name : type``, ``a, name :
-   type`` or a bare ``name`` line) or by its name inside double or single backticks in the
-   text (``name``, the compact style of short helpers: "Write ``scan`` to ``path``");
+2. each of its parameters (``self``/``cls``, ``*args``, ``**kwargs`` and private ``_name``
+   ones aside) is documented, either as an entry of a numpydoc ``Parameters`` section
+   (``name : type``, ``a, name : type`` or a bare ``name`` line) or by its name inside
+   double or single backticks in the text (``name``, the compact style of short helpers:
+   "Write ``scan`` to ``path``");
 3. exempt from 2: a function with at most one parameter (its one-line summary says what
    the parameter is), and a docstring starting "See :..." (it documents by reference to a
    documented callable).
 
-Scope, honestly: the rule holds for the lowest layers, :data:`LAYERS` (core, geometry, io,
-perception), where it was checked and the gaps fixed.  The layers above (sim, nav,
-localization, mapping, viz, apps, batch, ros, bench, cli) are not yet held to it;
+Scope, honestly: the rule holds for the layers :data:`LAYERS` (core, geometry, io,
+perception, sim, nav), where it was checked and the gaps fixed.  The layers above
+(localization, mapping, viz, apps, batch, ros, bench, cli) are not yet held to it:
 :func:`test_rule_report_upper_layers` prints how many callables there lack parameter
 documentation, and does not fail.
 ``depthnav.perception.scan`` (ScanConfig and the converter) is checked once the work on it
@@ -33,7 +34,7 @@ import warnings
 
 import pytest
 
-LAYERS = ("core", "geometry", "io", "perception")
+LAYERS = ("core", "geometry", "io", "perception", "sim", "nav")
 EXCLUDED_MODULES = {
     "depthnav.perception.scan": "ScanConfig and the converter are being reworked in parallel "
                                 "(three methods without parameter entries: keys, "
@@ -59,6 +60,7 @@ def _params(fn) -> list[str]:
     except (TypeError, ValueError):
         return []
     return [p.name for p in sig.parameters.values() if p.name not in ("self", "cls")
+            and not p.name.startswith("_")
             and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)]
 
 
@@ -114,14 +116,13 @@ def _callables(layers):
 
 def test_public_api_of_the_lower_layers_documents_every_parameter():
     found = list(_callables(LAYERS))
-    assert len(found) > 200  # the walk reached the API (215 callables when written)
+    assert len(found) > 350  # the walk reached the API (386 callables when written)
     bad = [f"{q}: {p}" for q, fn in found if (p := problems(fn))]
     assert not bad, "numpydoc gaps (see this file's docstring for the rule):\n" + "\n".join(bad)
 
 
 def test_rule_report_upper_layers(capsys):
-    upper = ("sim", "nav", "localization", "mapping", "viz", "apps", "batch", "ros", "bench",
-             "cli")
+    upper = ("localization", "mapping", "viz", "apps", "batch", "ros", "bench", "cli")
     bad = [q for q, fn in _callables(upper) if problems(fn)]
     with capsys.disabled():
         print(f"\nnumpydoc rule not yet held by {len(bad)} callables of {', '.join(upper)}")

@@ -977,7 +977,9 @@ def list_presets() -> list[str]:
 
 
 def load_preset(name: str, *, holonomic: bool = False) -> NavConfig:
-    """Load a shipped preset by name (ConfigError listing the presets when unknown)."""
+    """Load the shipped preset ``name`` (ConfigError listing the presets when unknown);
+    ``holonomic`` as for :func:`nav_config_from_mapping`.
+    """
     import yaml
 
     f = _presets_dir() / f"{name}.yaml"

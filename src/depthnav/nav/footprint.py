@@ -137,7 +137,7 @@ class Footprint:
         return polygon_inscribed_circumscribed(self.polygon)[1]
 
     def transformed(self, x_m: float, y_m: float, yaw_rad: float) -> np.ndarray:
-        """Polygon placed at a pose in the world frame, shape (M, 2)."""
+        """Polygon placed at the world pose ``(x_m, y_m, yaw_rad)``, shape (M, 2)."""
         p = self.polygon
         c, s = math.cos(yaw_rad), math.sin(yaw_rad)
         return np.stack([x_m + c * p[:, 0] - s * p[:, 1], y_m + s * p[:, 0] + c * p[:, 1]], axis=1)

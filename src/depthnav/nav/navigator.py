@@ -92,7 +92,17 @@ class NavCostmaps(Protocol):
                       layer_names: Sequence[str]) -> None:
         """Reset the named obstacle layers (ROS default ("obstacles",); all obstacle layers when
         empty) of both costmaps
-        outside the square of side ``reset_distance_m`` centred on the robot."""
+        outside the square of side ``reset_distance_m`` centred on the robot.
+
+        Parameters
+        ----------
+        pose : ndarray, shape (3,)
+            The robot's pose.
+        reset_distance_m : float
+            Side of the square, m.
+        layer_names : sequence of str
+            The obstacle layers to reset.
+        """
         ...
 
     # optional: ``stale_sources(t_s) -> list`` (the controller costmap's observation sources
@@ -138,7 +148,21 @@ class NavStep:
 def rotation_collides(pose: np.ndarray, angle_rad: float, footprint: Any, costmap: Any,
                       step_rad: float = 0.017) -> bool:
     """True when turning in place by ``angle_rad`` from ``pose`` puts the footprint outline
-    on a lethal / unknown / off-map cell of ``costmap`` (RotateRecovery's check)."""
+    on a lethal / unknown / off-map cell of ``costmap`` (RotateRecovery's check).
+
+    Parameters
+    ----------
+    pose : ndarray, shape (3,)
+        The robot's pose.
+    angle_rad : float
+        The turn, rad (signed).
+    footprint : Footprint
+        The robot's footprint.
+    costmap : Costmap2D
+        The costmap checked.
+    step_rad : float
+        Angular step of the check, rad.
+    """
     grid = as_grid_view(costmap)
     fp = footprint_samples(footprint, grid.resolution_m)
     n = max(1, math.ceil(abs(angle_rad) / step_rad))
@@ -225,7 +249,7 @@ class Navigator:
 
     # ---------------------------------------------------------------- goal handling
     def set_goal(self, goal: Any, t_s: float) -> None:
-        """Start a new goal (x, y, yaw) at time ``t_s`` (preempts the current one)."""
+        """Start the new ``goal`` (x, y, yaw) at time ``t_s`` (preempts the current one)."""
         self.goal = as_pose(goal)
         self.controller.reset()
         self.state = NavState.PLANNING
@@ -296,7 +320,9 @@ class Navigator:
 
     # ---------------------------------------------------------------- the cycle
     def step(self, t_s: float, pose: Any, velocity: Any) -> NavStep:
-        """One move_base cycle at time ``t_s`` with the localised pose and base velocity."""
+        """One move_base cycle at time ``t_s`` with the localised ``pose`` and base
+        ``velocity``.
+        """
         if self.state in (NavState.IDLE, NavState.DONE) or self.goal is None:
             return NavStep(Twist2D(), self.state, getattr(self, "outcome", None))
         self._t = t_s

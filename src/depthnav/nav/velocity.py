@@ -132,6 +132,9 @@ class VelocityFilter:
         self.last = Twist2D(*(current or Twist2D()))
 
     def apply(self, command: Twist2D, dt_s: float) -> Twist2D:
+        """Limit ``command`` to the speed and acceleration limits over ``dt_s`` seconds since
+        the last command; returns (and remembers) the limited twist.
+        """
         cfg = self.config
         if not (dt_s > 0 and math.isfinite(dt_s)):
             raise ConfigError(f"dt_s must be > 0, got {dt_s!r}")

@@ -111,6 +111,7 @@ class DemoResult:
     notes: list[str] = field(default_factory=list)
 
     def sighting(self, name: str) -> ObjectSighting:
+        """The sighting of the scene object ``name`` (KeyError when there is none)."""
         for o in self.objects:
             if o.name == name:
                 return o
@@ -205,7 +206,8 @@ def bin_pixels(conv: DepthToScan, depth: np.ndarray, scan: LaserScan) -> np.ndar
     """The pixel ``(row, col)`` whose range set each finite bin of ``scan``, (N, 2) int64,
     -1 for bins without a finite range.
 
-    Recomputed from public geometry (``classify`` and ``floor_rays``): among the obstacle
+    ``conv`` is the converter that made ``scan`` from ``depth``.  Recomputed from public
+    geometry (``classify`` and ``floor_rays``): among the obstacle
     pixels, one whose range equals the bin's (within 0.5 mm) and whose bearing lies within
     three degrees of the bin's.
     """
@@ -419,8 +421,9 @@ def _objects_in_view(scene: Scene, part_img: np.ndarray) -> np.ndarray:
 
 # ====================================================================== files
 def save_demo_files(result: DemoResult, out_dir: str | Path) -> list[Path]:
-    """Write ``depth.png`` (16UC1 mm), ``laser_scan.json``, ``depth_scan.json`` (exact) and
-    ``summary.txt`` into ``out_dir`` (created); returns the paths.  The pictures are drawn by
+    """Write the demo ``result``: ``depth.png`` (16UC1 mm), ``laser_scan.json``,
+    ``depth_scan.json`` (exact) and ``summary.txt`` into ``out_dir`` (created); returns the
+    paths.  The pictures are drawn by
     ``depthnav.viz.demo_plots`` (matplotlib lives in viz)."""
 
     out = Path(out_dir)

@@ -104,7 +104,8 @@ class DepthCameraConfig:
 
 
 def axial_sigma_m(z_m: np.ndarray | float, noise: DepthNoise | None = None) -> np.ndarray:
-    """Model standard deviation of depth at depth z (Nguyen et al. 2012), metres."""
+    """Model standard deviation of depth at depth ``z_m`` (Nguyen et al. 2012), metres, with
+    the coefficients of ``noise`` (None: the defaults)."""
     n = noise or DepthNoise()
     z = np.asarray(z_m, dtype=np.float64)
     return n.axial_a_m + n.axial_b_per_m * (z - n.axial_z0_m) ** 2
@@ -112,7 +113,7 @@ def axial_sigma_m(z_m: np.ndarray | float, noise: DepthNoise | None = None) -> n
 
 def quantisation_step_m(z_m: np.ndarray | float, fx: float | None = None,
                         noise: DepthNoise | None = None) -> np.ndarray:
-    """Depth step of one disparity quantum at depth z, ``z^2 step / (f b)``, metres
+    """Depth step of one disparity quantum at depth ``z_m``, ``z^2 step / (f b)``, metres
     (``f = noise.disparity_fx_px``, or ``fx`` when that is None)."""
     n = noise or DepthNoise()
     if n.disparity_fx_px is not None:
@@ -165,7 +166,8 @@ class DepthCamera:
 
     def hits(self, mount: SensorMount, x_m: float = 0.0, y_m: float = 0.0,
              yaw_rad: float = 0.0) -> Hits:
-        """Exact ray-cast result (depth z, part index, incidence) for a camera pose."""
+        """Exact ray-cast result (depth z, part index, incidence) for the camera at ``mount``
+        on a robot at world ``(x_m, y_m)`` heading ``yaw_rad``."""
         return render_hits(self.scene, self.camera, mount, x_m, y_m, yaw_rad,
                            rays=self.rays(mount), prims=self._prims, holes=self._holes)
 
@@ -198,7 +200,9 @@ class DepthCamera:
     def frame_from_hits(self, hits: Hits, *, noise: bool | None = None,
                         rng: np.random.Generator | int | None = None,
                         encoding: str = "16UC1") -> np.ndarray:
-        """Turn a ray-cast result into a depth frame (noise, limits, encoding)."""
+        """Turn the ray-cast result ``hits`` into a depth frame: ``noise`` (None: the config's)
+        drawn from ``rng`` (a generator or a seed), the range limits, ``encoding`` 16UC1 (mm)
+        or 32FC1 (m)."""
         if encoding not in ENCODINGS:
             raise ConfigError(f"encoding must be one of {ENCODINGS}, got {encoding!r}")
         cfg = self.config

@@ -83,7 +83,8 @@ class Laser:
         self._cos, self._sin = np.cos(a), np.sin(a)
 
     def hits(self, x_m: float, y_m: float, z_m: float, yaw_rad: float) -> Hits:
-        """Exact beam hits (distance in metres, part index) for a scanner pose."""
+        """Exact beam hits (distance in metres, part index) for a scanner at world
+        ``(x_m, y_m, z_m)`` heading ``yaw_rad``."""
         c, s = math.cos(yaw_rad), math.sin(yaw_rad)
         dirs = np.empty((self.config.n_beams, 3))
         dirs[:, 0] = c * self._cos - s * self._sin
@@ -95,13 +96,17 @@ class Laser:
     def scan(self, x_m: float, y_m: float, z_m: float, yaw_rad: float, *,
              noise: bool | None = None, rng: np.random.Generator | int | None = None,
              stamp: int | None = None) -> LaserScan:
-        """One scan from a scanner at world ``(x_m, y_m, z_m)`` heading ``yaw_rad``."""
+        """One scan from a scanner at world ``(x_m, y_m, z_m)`` heading ``yaw_rad``: ``noise``
+        (None: the config's) drawn from ``rng`` (a generator or a seed), header ``stamp``
+        (ns)."""
         return self.scan_from_hits(self.hits(x_m, y_m, z_m, yaw_rad), noise=noise, rng=rng,
                                    stamp=stamp)
 
     def scan_from_hits(self, hits: Hits, *, noise: bool | None = None,
                        rng: np.random.Generator | int | None = None,
                        stamp: int | None = None) -> LaserScan:
+        """The scan of the beam ``hits`` (:meth:`hits`); ``noise``, ``rng`` and ``stamp`` as
+        :meth:`scan` takes them."""
         cfg = self.config
         r = hits.t.astype(np.float64)
         if cfg.noise if noise is None else noise:

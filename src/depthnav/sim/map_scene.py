@@ -49,7 +49,9 @@ def grid_rectangles(mask: np.ndarray) -> list[tuple[int, int, int, int]]:
 
 def scene_from_grid(grid: Any, wall_height_m: float = 2.0, occupied_min: int = 65,
                     unknown_is_wall: bool = False, name: str = "map") -> Scene:
-    """A :class:`Scene` whose walls are the grid's occupied cells (see the module docstring)."""
+    """A :class:`Scene` named ``name`` whose walls, ``wall_height_m`` tall, are the occupied
+    cells of ``grid`` (value >= ``occupied_min``; unknown ones too with
+    ``unknown_is_wall``); see the module docstring."""
     if not (math.isfinite(wall_height_m) and wall_height_m > 0):
         raise SceneError(f"wall_height_m must be > 0, got {wall_height_m!r}")
     data = np.asarray(grid.data)
@@ -99,7 +101,8 @@ def scene_from_grid(grid: Any, wall_height_m: float = 2.0, occupied_min: int = 6
 
 
 def scene_from_map_yaml(yaml_path: str, wall_height_m: float = 2.0, **kw: Any) -> Scene:
-    """:func:`scene_from_grid` of a map_server YAML file."""
+    """:func:`scene_from_grid` (walls ``wall_height_m`` tall, the other keywords as it takes
+    them) of the map_server YAML file ``yaml_path``."""
     from pathlib import Path
 
 

@@ -31,7 +31,9 @@ __all__ = ["occupied_mask", "rasterize_scene", "save_scene_map"]
 def occupied_mask(scene: Scene, resolution_m: float = 0.05, z_min_m: float = 0.0,
                   z_max_m: float = math.inf, holes_occupied: bool = True,
                   bounds: tuple[float, float, float, float] | None = None) -> np.ndarray:
-    """Boolean mask ``[iy, ix]`` (row 0 at ``bounds`` ymin) of occupied cells."""
+    """Boolean mask ``[iy, ix]`` (row 0 at ``bounds`` ymin) of the cells of ``scene``
+    occupied between heights ``z_min_m`` and ``z_max_m``, cell edge ``resolution_m``
+    (``holes_occupied``: floor holes too)."""
     res = require_positive("resolution_m", resolution_m)
     z_lo = require_finite("z_min_m", z_min_m)
     z_hi = float(z_max_m)
@@ -86,7 +88,22 @@ def rasterize_scene(scene: Scene, resolution_m: float = 0.05, z_min_m: float = 0
                     z_max_m: float = math.inf, holes_occupied: bool = True,
                     bounds: tuple[float, float, float, float] | None = None,
                     frame_id: str = "map") -> OccupancyGrid:
-    """The scene as an :class:`~depthnav.core.grid.OccupancyGrid` for a height band.
+    """``scene`` as an :class:`~depthnav.core.grid.OccupancyGrid` for a height band.
+
+    Parameters
+    ----------
+    scene : Scene
+        The scene.
+    resolution_m : float
+        Cell edge, m.
+    z_min_m, z_max_m : float
+        The height band: a primitive reaching into it is occupied, m.
+    holes_occupied : bool
+        Floor holes are occupied (a robot must not drive into them).
+    bounds : (xmin, ymin, xmax, ymax), optional
+        The map's extent, m (default: the scene's bounds).
+    frame_id : str
+        The map's frame.
 
     Examples
     --------
@@ -105,7 +122,9 @@ def rasterize_scene(scene: Scene, resolution_m: float = 0.05, z_min_m: float = 0
 def save_scene_map(scene: Scene, yaml_path: str | Path, resolution_m: float = 0.05,
                    z_min_m: float = 0.0, z_max_m: float = math.inf,
                    holes_occupied: bool = True, force: bool = True) -> Path:
-    """Rasterise and write a map_server map (``<stem>.pgm`` + YAML); returns the image path."""
+    """Rasterise ``scene`` (:func:`rasterize_scene`: ``resolution_m``, ``z_min_m``,
+    ``z_max_m``, ``holes_occupied``) and write a map_server map at ``yaml_path``
+    (``<stem>.pgm`` + YAML; ``force``: replace); returns the image path."""
 
     grid = rasterize_scene(scene, resolution_m, z_min_m, z_max_m, holes_occupied)
     return save_map(grid, yaml_path, image_format="pgm", mode="trinary", force=force)

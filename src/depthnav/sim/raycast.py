@@ -66,6 +66,8 @@ def cast_rays(scene: Scene, origin: np.ndarray | tuple[float, float, float], dir
 
     Parameters
     ----------
+    scene : Scene
+        The scene.
     origin : array (3,)
         Ray origin, world frame, metres.
     dirs : ndarray, shape (N, 3) or (H, W, 3)
@@ -97,7 +99,8 @@ def render_hits(scene: Scene, camera: CameraModel, mount: SensorMount, x_m: floa
 
     ``yaw_rad`` is the heading of the camera's floor frame (the optical axis projected on the
     floor) in the world.  Returns :class:`Hits` of shape (H, W) with ``t`` = optical depth z.
-    ``rays`` may pass a cached ``floor_rays(camera, mount)`` (C-contiguous float64).
+    ``rays`` may pass a cached ``floor_rays(camera, mount)`` (C-contiguous float64), ``prims``
+    / ``holes`` the precomputed kernel arrays of ``scene`` (see :func:`cast_rays`).
     """
     if rays is None:
         rays = np.ascontiguousarray(floor_rays(camera, mount), dtype=np.float64)

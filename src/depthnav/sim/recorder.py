@@ -74,6 +74,7 @@ class TeleopScript:
         return float(sum(s[2] for s in self.segments))
 
     def controller(self) -> Controller:
+        """The controller ``(t, pose) -> (v, w) or None`` that plays the segments."""
         ends = np.cumsum([s[2] for s in self.segments])
 
         def ctrl(t: float, pose: tuple[float, float, float]) -> tuple[float, float] | None:
@@ -108,6 +109,7 @@ class WaypointPath:
         require_positive("heading_gain_per_s", self.heading_gain_per_s)
 
     def controller(self) -> Controller:
+        """The controller ``(t, pose) -> (v, w) or None`` that follows the waypoints."""
         state = {"i": 0}
         wps = self.waypoints
 
@@ -450,7 +452,25 @@ def write_snapshot(scene: Scene, robot: RobotSpec, pose: tuple[float, float, flo
     """Render one robot pose into ``out_dir``: ``depth.png`` (16UC1 mm), ``laser_scan.json``
     (when the robot has a laser), ``camera_info.yaml``, ``mount.yaml`` (the true camera mount,
     :func:`depthnav.io.params.load_mount_yaml` format) and ``pose.yaml`` (robot, camera and
-    laser poses in the world)."""
+    laser poses in the world).
+
+    Parameters
+    ----------
+    scene : Scene
+        The world.
+    robot : RobotSpec
+        The robot and its sensors.
+    pose : (x_m, y_m, yaw_rad)
+        The robot's pose in the world.
+    out_dir : str or Path
+        The output folder.
+    noise, seed : bool, int
+        Sensor noise, and the seed of its generator.
+    camera, laser : DepthCameraConfig, LaserConfig, optional
+        Sensor settings (default: the robot's).
+    force : bool
+        Replace an existing output.
+    """
 
     out = Path(out_dir)
     if out.exists() and not force and not _empty_dir(out):

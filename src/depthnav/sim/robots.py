@@ -68,6 +68,7 @@ class CameraMountSpec:
         return _compose(pose, (self.x_m, self.y_m, self.yaw_rad))
 
     def with_mount(self, mount: SensorMount) -> CameraMountSpec:
+        """The same camera mounted at ``mount``."""
         return replace(self, mount=mount)
 
 
@@ -81,6 +82,7 @@ class LaserMountSpec:
     yaw_rad: float = 0.0
 
     def world_pose(self, pose: tuple[float, float, float]) -> tuple[float, float, float]:
+        """World ``(x, y, yaw)`` of the laser for a robot ``pose``."""
         return _compose(pose, (self.x_m, self.y_m, self.yaw_rad))
 
 
@@ -296,6 +298,8 @@ def footprint_collisions(scene: Scene, spec: RobotSpec, pose: tuple[float, float
                          prims: np.ndarray | None = None) -> tuple[str, ...]:
     """Part names the footprint at ``pose`` touches: primitives reaching into the robot's
     height band ``(ground_clearance_m, height_m)`` and floor holes under the footprint centre.
+    ``scene`` and ``spec`` (the robot) give the geometry; ``candidates`` (primitive indices
+    in the band) and ``prims`` (kernel array) may be passed precomputed.
     """
 
     x, y, yaw = float(pose[0]), float(pose[1]), float(pose[2])

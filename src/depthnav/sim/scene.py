@@ -116,11 +116,12 @@ class Hole:
     name: str = ""
 
     def corners_xy(self) -> np.ndarray:
+        """Corners of the hole, shape (4, 2), counter-clockwise, world frame."""
         return Box(self.cx_m, self.cy_m, -self.depth_m, 0.0, self.sx_m, self.sy_m,
                    self.yaw_rad).corners_xy()
 
     def contains(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """True where the world points (x, y) lie over the hole."""
+        """True where the world points ``(x, y)`` lie over the hole."""
         c, s = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
         dx, dy = np.asarray(x) - self.cx_m, np.asarray(y) - self.cy_m
         lx, ly = c * dx + s * dy, -s * dx + c * dy
@@ -215,6 +216,7 @@ class Scene:
         return self.objects[int(self.object_index[part])].name
 
     def object(self, name: str) -> SceneObject:
+        """The object ``name`` (SceneError when the scene has none)."""
         for o in self.objects:
             if o.name == name:
                 return o
@@ -273,7 +275,8 @@ def load_scene(name_or_path: str | Path) -> Scene:
 
 
 def parse_scene(text: str | Mapping[str, Any], default_name: str = "scene") -> Scene:
-    """Parse a scene from YAML text or an already-loaded mapping; raises SceneError."""
+    """Parse a scene from YAML ``text`` or an already-loaded mapping (named ``default_name``
+    when it has no name); raises SceneError."""
     if isinstance(text, str):
         try:
             doc = load_yaml_text(text, "scene")  # alias-safe

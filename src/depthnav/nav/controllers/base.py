@@ -38,6 +38,7 @@ class Twist2D(NamedTuple):
     wz_radps: float = 0.0
 
     def as_array(self) -> np.ndarray:
+        """``[vx_mps, vy_mps, wz_radps]`` as a float array."""
         return np.array([self.vx_mps, self.vy_mps, self.wz_radps], dtype=float)
 
 
@@ -81,7 +82,9 @@ class LocalController(Protocol):
     def compute_command(
         self, pose: Any, velocity: Any, plan: np.ndarray, costmap: Any
     ) -> ControlResult:
-        """One control cycle: pose (x, y, yaw), velocity (vx, vy, wz), plan (N, 2|3)."""
+        """One control cycle: ``pose`` (x, y, yaw), ``velocity`` (vx, vy, wz), ``plan`` (N,
+        2|3) on ``costmap``.
+        """
         ...
 
     def reset(self) -> None:
@@ -106,6 +109,9 @@ class GridView(NamedTuple):
         return self.costs.shape
 
     def world_to_cell(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World metres ``(x, y)`` -> cell indices ``(ix, iy)`` (int64, floor; may be off the
+        grid).
+        """
         ix = np.floor((np.asarray(x) - self.origin_x_m) / self.resolution_m).astype(np.int64)
         iy = np.floor((np.asarray(y) - self.origin_y_m) / self.resolution_m).astype(np.int64)
         return ix, iy

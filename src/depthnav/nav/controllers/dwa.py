@@ -180,7 +180,9 @@ class DWAConfig:
 
 
 def velocity_iterator(vmin: float, vmax: float, n: int) -> np.ndarray:
-    """base_local_planner VelocityIterator: n even samples, a 0 inserted across zero."""
+    """base_local_planner VelocityIterator: ``n`` even samples from ``vmin`` to ``vmax``, a
+    0 inserted across zero.
+    """
     if vmin == vmax:
         return np.array([vmin])
     n = max(2, int(n))
@@ -198,7 +200,9 @@ def velocity_iterator(vmin: float, vmax: float, n: int) -> np.ndarray:
 
 
 def dynamic_window(velocity: np.ndarray, cfg: DWAConfig) -> tuple[np.ndarray, np.ndarray]:
-    """(min, max) of (vx, vy, wz) reachable within one sim period (thesis eq. 3.4 and 3.6)."""
+    """(min, max) of (vx, vy, wz) reachable from ``velocity`` within one sim period of
+    ``cfg`` (thesis eq. 3.4 and 3.6).
+    """
     v = np.asarray(velocity, dtype=float)
     dt = cfg.sim_period_s
     acc = np.array([cfg.acc_lim_x_mps2, cfg.acc_lim_y_mps2, cfg.acc_lim_theta_radps2])
@@ -212,7 +216,9 @@ def dynamic_window(velocity: np.ndarray, cfg: DWAConfig) -> tuple[np.ndarray, np
 
 
 def velocity_samples(velocity: np.ndarray, cfg: DWAConfig) -> np.ndarray:
-    """Admissible (vx, vy, wz) samples in ROS order (x outer, theta inner), shape (K, 3)."""
+    """Admissible (vx, vy, wz) samples around ``velocity`` in ROS order (x outer, theta
+    inner), shape (K, 3), with the limits and sample counts of ``cfg``.
+    """
     lo, hi = dynamic_window(velocity, cfg)
     xs = velocity_iterator(lo[0], hi[0], cfg.vx_samples)
     ys = velocity_iterator(lo[1], hi[1], cfg.vy_samples if cfg.holonomic else 1)
@@ -250,6 +256,7 @@ class Rollouts:
     dt: np.ndarray
 
     def end_index(self) -> np.ndarray:
+        """Index of the last scored step of each rollout."""
         return self.n_score - 1
 
 
@@ -257,6 +264,15 @@ def simulate_rollouts(pose: np.ndarray, vel: np.ndarray, cfg: DWAConfig) -> Roll
     """Integrate all samples at once (ROS' Euler steps), returning :class:`Rollouts`.
 
     Samples that would not move (zero steps) are dropped, as ROS does.
+
+    Parameters
+    ----------
+    pose : ndarray, shape (3,)
+        Start pose ``(x_m, y_m, yaw_rad)``.
+    vel : ndarray, shape (K, 3)
+        The velocity samples ``(vx, vy, wz)``.
+    cfg : DWAConfig
+        Simulation time and granularity.
     """
     vel = np.asarray(vel, dtype=float).reshape(-1, 3)
     T = cfg.sim_time_s
@@ -296,7 +312,9 @@ def simulate_rollouts(pose: np.ndarray, vel: np.ndarray, cfg: DWAConfig) -> Roll
 
 
 def footprint_samples(footprint: Any, resolution_m: float) -> np.ndarray:
-    """Points along the footprint's outline every <= resolution/2, plus the centre, (M, 2)."""
+    """Points along the outline of ``footprint`` every <= ``resolution_m`` / 2, plus the
+    centre, (M, 2).
+    """
     fp = np.asarray(footprint, dtype=float)
     pts = [np.zeros((1, 2))]
     for a, b in zip(fp, np.roll(fp, -1, axis=0), strict=True):
@@ -454,6 +472,7 @@ class DWAPlanner:
 
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
+        """Forget the plan and the per-goal state (latched tolerance, oscillation flags)."""
         self._plan: np.ndarray | None = None
         self._plan_src: np.ndarray | None = None
         self._latched = False
@@ -516,7 +535,15 @@ class DWAPlanner:
         return scale
 
     def check_rollouts(self, ro: Rollouts, grid: GridView) -> tuple[np.ndarray, np.ndarray]:
-        """Max footprint cost per rollout and whether it collides (within its check horizon)."""
+        """Max footprint cost per rollout and whether it collides (within its check horizon).
+
+        Parameters
+        ----------
+        ro : Rollouts
+            The simulated trajectories.
+        grid : GridView
+            The local costmap.
+        """
         fp = self._footprint(grid.resolution_m)
         max_cost, first_hit = footprint_costs(
             ro.x, ro.y, ro.yaw, ro.n_check, ro.n_score, self.scaling_factor(ro.vel),

@@ -77,7 +77,15 @@ class CliffLayer:
         return self._xy
 
     def add_points(self, points_xy: np.ndarray, time_s: float = 0.0) -> None:
-        """Add cliff points (N, 2) in the costmap's world frame, seen at ``time_s``."""
+        """Add cliff points (N, 2) in the costmap's world frame, seen at ``time_s``.
+
+        Parameters
+        ----------
+        points_xy : ndarray, shape (N, 2)
+            Cliff points, metres.
+        time_s : float
+            When they were seen, s.
+        """
         p = np.asarray(points_xy, dtype=np.float64)
         if p.size == 0:
             p = p.reshape(0, 2)
@@ -99,9 +107,11 @@ class CliffLayer:
         self._now = max(self._now, float(time_s))
 
     def match_size(self, master: Costmap2D) -> None:
+        """See :meth:`depthnav.nav.costmap.layer.CostmapLayer.match_size`."""
         self._grid = None
 
     def update_bounds(self, robot_pose: Pose2D, bounds: Bounds) -> Bounds:
+        """See :meth:`depthnav.nav.costmap.layer.CostmapLayer.update_bounds`."""
         if not self.enabled:
             return bounds
         if self.config.clearing == "decay" and len(self._t):
@@ -115,6 +125,7 @@ class CliffLayer:
         return bounds.expand_points(self._xy[:, 0], self._xy[:, 1]) if len(self._xy) else bounds
 
     def update_costs(self, master: Costmap2D, window: CellWindow) -> None:
+        """See :meth:`depthnav.nav.costmap.layer.CostmapLayer.update_costs`."""
         if not self.enabled or len(self._xy) == 0:
             return
         if self._grid is None or self._grid.shape != master.data.shape:
@@ -125,5 +136,6 @@ class CliffLayer:
         update_with_max(master, self._grid, window)
 
     def reset(self) -> None:
+        """Forget every cliff point (clear-costmap recovery)."""
         self._xy = np.zeros((0, 2), np.float64)
         self._t = np.zeros(0, np.float64)

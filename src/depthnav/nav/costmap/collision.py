@@ -88,5 +88,7 @@ class FootprintCostChecker:
         return out.reshape(shape)
 
     def collides(self, costmap: Costmap2D, poses: np.ndarray) -> np.ndarray:
-        """Boolean per pose: footprint in collision or off the grid."""
+        """Boolean per pose of ``poses`` (N, 3): footprint in collision or off the grid of
+        ``costmap``.
+        """
         return self.costs(costmap, poses) < 0

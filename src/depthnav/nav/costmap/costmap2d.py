@@ -128,6 +128,9 @@ class Costmap2D:
     # -- construction -----------------------------------------------------------------
     @classmethod
     def from_geometry(cls, geometry: GridGeometry, default_value: int = FREE_SPACE) -> Costmap2D:
+        """A costmap of ``geometry``'s size, resolution and origin, filled with
+        ``default_value``.
+        """
         return cls(geometry.width, geometry.height, geometry.resolution_m, geometry.origin_x_m,
                    geometry.origin_y_m, geometry.origin_yaw_rad, default_value)
 
@@ -141,7 +144,19 @@ class Costmap2D:
         origin_yaw_rad: float = 0.0,
         default_value: int = FREE_SPACE,
     ) -> Costmap2D:
-        """Wrap a copy of a (size_y, size_x) array of cost values."""
+        """Wrap a copy of a (size_y, size_x) array of cost values.
+
+        Parameters
+        ----------
+        data : ndarray, shape (size_y, size_x)
+            Cost values (copied).
+        resolution_m : float
+            Cell edge, m.
+        origin_x_m, origin_y_m, origin_yaw_rad : float
+            World pose of cell (0, 0)'s corner (m, rad).
+        default_value : int
+            The cost :meth:`reset` writes.
+        """
         a = np.asarray(data)
         if a.ndim != 2:
             raise ConfigError(f"costmap data must be 2-D, got shape {a.shape}")
@@ -151,6 +166,7 @@ class Costmap2D:
         return cm
 
     def copy(self) -> Costmap2D:
+        """A copy with its own data array."""
         cm = Costmap2D.from_geometry(self._geometry, self.default_value)
         cm.data[...] = self.data
         return cm
@@ -185,17 +201,19 @@ class Costmap2D:
         return self._geometry.origin_yaw_rad
 
     def world_to_cell(self, x_m: ArrayLike, y_m: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-        """World metres -> (ix, iy) int64 (floor; may be off the grid)."""
+        """World metres ``(x_m, y_m)`` -> ``(ix, iy)`` int64 (floor; may be off the grid)."""
         return self._geometry.world_to_cell(x_m, y_m)
 
     def world_to_grid(self, x_m: ArrayLike, y_m: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """See :meth:`depthnav.core.grid.GridGeometry.world_to_grid`."""
         return self._geometry.world_to_grid(x_m, y_m)
 
     def cell_to_world(self, ix: np.ndarray, iy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Cell indices -> world metres of the cell centres."""
+        """Cell indices ``(ix, iy)`` -> world metres of the cell centres."""
         return self._geometry.cell_to_world(ix, iy)
 
     def in_bounds(self, ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
+        """See :meth:`depthnav.core.grid.GridGeometry.in_bounds`."""
         return self._geometry.in_bounds(ix, iy)
 
     def cell_distance(self, d_m: float) -> int:
@@ -223,7 +241,9 @@ class Costmap2D:
     # -- queries ----------------------------------------------------------------------
     def cost_at(self, x_m: ArrayLike, y_m: ArrayLike,
                 outside: int = NO_INFORMATION) -> np.ndarray:
-        """Cost at world points (uint8, vectorised); points off the grid give ``outside``."""
+        """Cost at the world points ``(x_m, y_m)`` (uint8, vectorised); points off the grid
+        give ``outside``.
+        """
         ix, iy = self.world_to_cell(x_m, y_m)
         ok = self.in_bounds(ix, iy)
         out = np.full(np.shape(ix), outside, dtype=np.uint8)
@@ -243,6 +263,11 @@ class Costmap2D:
         """Move an axis-aligned grid (costmap_2d updateOrigin): keep the overlap, reset the rest.
 
         The new origin is snapped to a whole number of cells from the old one.
+
+        Parameters
+        ----------
+        new_origin_x_m, new_origin_y_m : float
+            The new origin, world metres.
         """
         g = self._geometry
         if g.origin_yaw_rad != 0.0:
@@ -279,7 +304,17 @@ def _window(master: Costmap2D, window: tuple[int, int, int, int] | None) -> tupl
 def update_with_max(master: Costmap2D, layer: np.ndarray,
                     window: tuple[int, int, int, int] | None = None) -> None:
     """costmap_2d updateWithMax: layer cells that are not NO_INFORMATION raise the master;
-    master NO_INFORMATION cells take the layer's known value."""
+    master NO_INFORMATION cells take the layer's known value.
+
+    Parameters
+    ----------
+    master : Costmap2D
+        The costmap written.
+    layer : ndarray
+        The layer's cost array (same shape).
+    window : (i0, j0, i1, j1), optional
+        Half-open cell window (default: the whole grid).
+    """
     sy, sx = _window(master, window)
     m = master.data[sy, sx]
     lay = layer[sy, sx]
@@ -289,7 +324,9 @@ def update_with_max(master: Costmap2D, layer: np.ndarray,
 
 def update_with_overwrite(master: Costmap2D, layer: np.ndarray,
                           window: tuple[int, int, int, int] | None = None) -> None:
-    """costmap_2d updateWithOverwrite: copy every layer cell that is not NO_INFORMATION."""
+    """costmap_2d updateWithOverwrite: copy every ``layer`` cell that is not NO_INFORMATION
+    into ``master`` inside ``window``.
+    """
     sy, sx = _window(master, window)
     m = master.data[sy, sx]
     lay = layer[sy, sx]
@@ -299,6 +336,8 @@ def update_with_overwrite(master: Costmap2D, layer: np.ndarray,
 
 def update_with_true_overwrite(master: Costmap2D, layer: np.ndarray,
                                window: tuple[int, int, int, int] | None = None) -> None:
-    """costmap_2d updateWithTrueOverwrite: copy every layer cell, unknown included."""
+    """costmap_2d updateWithTrueOverwrite: copy every ``layer`` cell, unknown included,
+    into ``master`` inside ``window``.
+    """
     sy, sx = _window(master, window)
     master.data[sy, sx] = layer[sy, sx]

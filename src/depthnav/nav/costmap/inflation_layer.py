@@ -64,7 +64,9 @@ class InflationLayerConfig:
 
 def inflation_cost(distance_m: np.ndarray, inscribed_radius_m: float,
                    cost_scaling_factor: float) -> np.ndarray:
-    """costmap_2d computeCost for distances in metres (vectorised, uint8)."""
+    """costmap_2d computeCost for ``distance_m`` (vectorised, uint8) with
+    ``inscribed_radius_m`` and ``cost_scaling_factor`` (1/m).
+    """
     d = np.asarray(distance_m, dtype=np.float64)
     factor = np.exp(-cost_scaling_factor * (d - inscribed_radius_m))
     cost = np.floor((INSCRIBED_INFLATED_OBSTACLE - 1) * factor)
@@ -89,7 +91,23 @@ class _Kernel:
 def inflate(costmap: Costmap2D, inflation_radius: float, inscribed_radius_m: float,
             cost_scaling_factor: float, window: CellWindow | None = None,
             inflate_unknown: bool = False, _kernel: _Kernel | None = None) -> None:
-    """Inflate the LETHAL cells of ``costmap`` in place (the whole grid or a cell window)."""
+    """Inflate the LETHAL cells of ``costmap`` in place (the whole grid or a cell window).
+
+    Parameters
+    ----------
+    costmap : Costmap2D
+        Inflated in place.
+    inflation_radius : float
+        Inflation radius, m.
+    inscribed_radius_m : float
+        The footprint's inscribed radius, m.
+    cost_scaling_factor : float
+        Cost decay rate, 1/m.
+    window : CellWindow, optional
+        Cells to update (default: all).
+    inflate_unknown : bool
+        Inflate into NO_INFORMATION cells too.
+    """
     k = _kernel or _Kernel(costmap.resolution_m, inflation_radius, inscribed_radius_m,
                            cost_scaling_factor)
     if k.radius_cells == 0:
@@ -131,6 +149,7 @@ class InflationLayer:
         self.kernel_builds = 0
 
     def set_inscribed_radius(self, inscribed_radius_m: float) -> None:
+        """Set the footprint's inscribed radius (m), the distance of INSCRIBED cost."""
         self.inscribed_radius_m = require_positive("inscribed_radius_m", inscribed_radius_m,
                                                    allow_zero=True)
 
@@ -155,9 +174,11 @@ class InflationLayer:
     def update_bounds(self, robot_pose: Pose2D, bounds: Bounds) -> Bounds:
         # costmap_2d grows the window by the inflation radius so that obstacles changed
         # near its edge re-inflate the cells around them
+        """See :meth:`depthnav.nav.costmap.layer.CostmapLayer.update_bounds`."""
         return bounds.pad(self.config.inflation_radius_m)
 
     def update_costs(self, master: Costmap2D, window: CellWindow) -> None:
+        """See :meth:`depthnav.nav.costmap.layer.CostmapLayer.update_costs`."""
         if not self.enabled:
             return
         k = self._get_kernel(master.resolution_m)
@@ -167,4 +188,5 @@ class InflationLayer:
         _run(master.data, i0, j0, i1, j1, k, self.config.inflate_unknown)
 
     def reset(self) -> None:
+        """Nothing to forget (the inflation layer keeps no observations)."""
         pass

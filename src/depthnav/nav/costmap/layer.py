@@ -38,7 +38,15 @@ class CostmapLayer(Protocol):
         ...
 
     def update_bounds(self, robot_pose: Pose2D, bounds: Bounds) -> Bounds:
-        """Fold the world window this layer will change into ``bounds`` and return it."""
+        """Fold the world window this layer will change into ``bounds`` and return it.
+
+        Parameters
+        ----------
+        robot_pose : Pose2D
+            The robot's pose, world frame.
+        bounds : Bounds
+            The window so far.
+        """
         ...
 
     def update_costs(self, master: Costmap2D, window: CellWindow) -> None:

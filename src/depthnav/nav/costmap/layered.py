@@ -145,6 +145,9 @@ class CostmapConfig:
         self.make_footprint()
 
     def make_footprint(self) -> Footprint:
+        """The :class:`Footprint` of ``footprint`` / ``robot_radius_m`` and
+        ``footprint_padding_m``.
+        """
         return Footprint(self.footprint, self.robot_radius_m, self.footprint_padding_m)
 
     @property
@@ -200,6 +203,7 @@ class LayeredCostmap:
 
     # -- composition ------------------------------------------------------------------
     def add_layer(self, layer: CostmapLayer) -> None:
+        """Append ``layer`` (a :class:`CostmapLayer`; ConfigError when its name is taken)."""
         if not isinstance(layer, CostmapLayer):
             raise ConfigError(f"{layer!r} does not implement the CostmapLayer protocol")
         if any(ly.name == layer.name for ly in self.layers):
@@ -210,6 +214,7 @@ class LayeredCostmap:
         self.layers.append(layer)
 
     def layer(self, name: str) -> CostmapLayer:
+        """The layer called ``name`` (ConfigError when there is none)."""
         for ly in self.layers:
             if ly.name == name:
                 return ly
@@ -217,6 +222,7 @@ class LayeredCostmap:
         raise ConfigError(f"no costmap layer named {name!r} (layers: {known})")
 
     def layers_of(self, kind: type) -> list:
+        """The layers that are instances of ``kind``."""
         return [ly for ly in self.layers if isinstance(ly, kind)]
 
     @property
@@ -236,6 +242,7 @@ class LayeredCostmap:
         return self.footprint.circumscribed_radius_m
 
     def set_footprint(self, footprint: Footprint) -> None:
+        """Use ``footprint``: the inflation layers take its inscribed radius."""
         self.footprint = footprint
         for ly in self.layers_of(InflationLayer):
             ly.set_inscribed_radius(footprint.inscribed_radius_m)
@@ -283,7 +290,15 @@ class LayeredCostmap:
 
     def clear_obstacles_outside(self, x_m: float, y_m: float, reset_distance: float) -> None:
         """ClearCostmapRecovery on the obstacle layers: forget marks outside the square of
-        side ``reset_distance`` (m) centred on the robot; the next update is full."""
+        side ``reset_distance`` (m) centred on the robot; the next update is full.
+
+        Parameters
+        ----------
+        x_m, y_m : float
+            The robot's position, world metres.
+        reset_distance : float
+            Side of the square kept, m.
+        """
         require_positive("reset_distance", reset_distance, allow_zero=True)
         for ly in self.obstacle_layers:
             ly.clear_outside(x_m, y_m, reset_distance)
@@ -300,6 +315,7 @@ class LayeredCostmap:
         return not self.stale_sources(now_s)
 
     def cost_at(self, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
+        """See :meth:`depthnav.nav.costmap.costmap2d.Costmap2D.cost_at`."""
         return self.costmap.cost_at(x_m, y_m)
 
 
@@ -317,6 +333,17 @@ def make_costmap(
     cliff (when configured), inflation (always, default parameters if not given).
 
     A rolling costmap gets no static layer unless ``use_static`` is True.
+
+    Parameters
+    ----------
+    config : CostmapConfig
+        The costmap's parameters.
+    grid : OccupancyGrid, optional
+        The static map.
+    static, obstacle, cliff, inflation : layer configs, optional
+        Settings of the layers.
+    use_static : bool, optional
+        Add the static layer (default: when a map is given and the costmap does not roll).
     """
     layers: list[CostmapLayer] = []
     if use_static is None:

@@ -174,6 +174,7 @@ class ObstacleLayerConfig:
         require_int_range("combination_method", self.combination_method, 0, 1)
 
     def source(self, name: str) -> ObservationSource:
+        """The observation source called ``name`` (ConfigError when there is none)."""
         for s in self.observation_sources:
             if s.name == name:
                 return s
@@ -183,7 +184,10 @@ class ObstacleLayerConfig:
 
 def scan_to_points(scan: LaserScan, sensor_pose: SensorPose, inf_is_valid: bool = False,
                    ) -> tuple[np.ndarray, np.ndarray]:
-    """LaserScan -> world-frame returns (x, y) float64 arrays (see the module docstring)."""
+    """``scan`` -> world-frame returns (x, y) float64 arrays for a sensor at
+    ``sensor_pose`` (``inf_is_valid``: +inf ranges become returns at range_max); see the
+    module docstring.
+    """
     r = scan.ranges.astype(np.float64)
     if inf_is_valid:
         r = np.where(np.isposinf(r), scan.range_max - 1e-4, r)
@@ -279,7 +283,19 @@ class ObstacleLayer:
 
     def add_points(self, source: str, x_m: np.ndarray, y_m: np.ndarray, sensor_pose: SensorPose,
                    time_s: float = 0.0) -> None:
-        """Queue already-projected world-frame returns (x, y) of ``source``."""
+        """Queue already-projected world-frame returns (x, y) of ``source``.
+
+        Parameters
+        ----------
+        source : str
+            The observation source's name.
+        x_m, y_m : ndarray
+            The returns, world metres.
+        sensor_pose : SensorPose
+            Where the sensor was (ray-trace origin).
+        time_s : float
+            When they were seen, s.
+        """
         self.config.source(source)
         pose = (float(sensor_pose[0]), float(sensor_pose[1]), float(sensor_pose[2]),
                 float(sensor_pose[3]))
@@ -309,6 +325,7 @@ class ObstacleLayer:
         return not self.stale_sources(now_s)
 
     def clear_observations(self) -> None:
+        """Drop the queued observations of every source (the marks stay)."""
         for k in self._obs:
             self._obs[k] = []
 
@@ -319,6 +336,7 @@ class ObstacleLayer:
 
     # -- layer protocol ---------------------------------------------------------------
     def match_size(self, master: Costmap2D) -> None:
+        """See :meth:`depthnav.nav.costmap.layer.CostmapLayer.match_size`."""
         g = master.geometry
         if self.grid is None or self.grid.size_x != g.width or self.grid.size_y != g.height \
                 or self.grid.resolution_m != g.resolution_m \
@@ -328,6 +346,7 @@ class ObstacleLayer:
             self.grid.update_origin(g.origin_x_m, g.origin_y_m)
 
     def update_bounds(self, robot_pose: Pose2D, bounds: Bounds) -> Bounds:
+        """See :meth:`depthnav.nav.costmap.layer.CostmapLayer.update_bounds`."""
         if not self.enabled or self.grid is None:
             return bounds
         grid = self.grid
@@ -372,6 +391,7 @@ class ObstacleLayer:
         return bounds
 
     def update_costs(self, master: Costmap2D, window: CellWindow) -> None:
+        """See :meth:`depthnav.nav.costmap.layer.CostmapLayer.update_costs`."""
         if not self.enabled or self.grid is None:
             return
         if self.config.combination_method == 1:
@@ -391,7 +411,15 @@ class ObstacleLayer:
     def clear_outside(self, x_m: float, y_m: float, reset_distance: float) -> None:
         """ClearCostmapRecovery: reset the cells outside the axis-aligned square of side
         ``reset_distance`` centred on (x, y) (world frame).  The latest observations are
-        kept (as costmap_2d's buffers): the next update marks what the sensors see now."""
+        kept (as costmap_2d's buffers): the next update marks what the sensors see now.
+
+        Parameters
+        ----------
+        x_m, y_m : float
+            Centre of the square, world metres.
+        reset_distance : float
+            Side of the square, m.
+        """
         if self.grid is None:
             return
         h = reset_distance / 2.0
@@ -402,5 +430,5 @@ class ObstacleLayer:
 
     @staticmethod
     def cell_raytrace_range(raytrace_range: float, resolution_m: float) -> int:
-        """costmap_2d cellDistance(raytrace_range): ceil(range / resolution) cells."""
+        """costmap_2d cellDistance(``raytrace_range``): ceil(range / ``resolution_m``) cells."""
         return int(max(0.0, math.ceil(raytrace_range / resolution_m - 1e-9)))

@@ -61,7 +61,9 @@ class StaticLayerConfig:
 
 
 def interpret_map_values(data: np.ndarray, config: StaticLayerConfig) -> np.ndarray:
-    """Occupancy values (int8 -1..100) -> costs (uint8), vectorised interpretValue."""
+    """Occupancy values ``data`` (int8 -1..100) -> costs (uint8), vectorised interpretValue
+    with the thresholds of ``config``.
+    """
     v = np.asarray(data).astype(np.int16) & 0xFF  # int8 -1 -> 255, as costmap_2d's uchar
     unknown_v = config.unknown_cost_value & 0xFF
     thr = config.lethal_cost_threshold
@@ -105,10 +107,12 @@ class StaticLayer:
         self._dirty = True
 
     def match_size(self, master: Costmap2D) -> None:
+        """See :meth:`depthnav.nav.costmap.layer.CostmapLayer.match_size`."""
         self._same_geometry = master.geometry == self.grid.geometry
         self._dirty = True
 
     def update_bounds(self, robot_pose: Pose2D, bounds: Bounds) -> Bounds:
+        """See :meth:`depthnav.nav.costmap.layer.CostmapLayer.update_bounds`."""
         if not self.enabled:
             return bounds
         if self._same_geometry and not self._dirty:
@@ -132,6 +136,7 @@ class StaticLayer:
         return self._resampled
 
     def update_costs(self, master: Costmap2D, window: CellWindow) -> None:
+        """See :meth:`depthnav.nav.costmap.layer.CostmapLayer.update_costs`."""
         if not self.enabled:
             return
         if self._same_geometry:
@@ -143,4 +148,5 @@ class StaticLayer:
             update_with_max(master, self._sample(master), window)
 
     def reset(self) -> None:
+        """Re-read the map on the next update (costmap_2d StaticLayer::reset)."""
         self._dirty = True

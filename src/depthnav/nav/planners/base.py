@@ -170,6 +170,13 @@ class GlobalPlanner(Protocol):
              goal_pose: tuple[float, float, float]) -> Path:
         """A path from start to goal on ``costmap``.
 
+        Parameters
+        ----------
+        costmap : Costmap2D
+            The costmap.
+        start_pose, goal_pose : (x_m, y_m, yaw_rad)
+            Start and goal, costmap frame.
+
         Raises
         ------
         StartOccupied
@@ -187,7 +194,7 @@ PLANNERS: dict[str, Callable[[GlobalPlannerConfig], GlobalPlanner]] = {}
 
 
 def register_planner(name: str, factory: Callable[[GlobalPlannerConfig], GlobalPlanner]) -> None:
-    """Register a planner factory under ``name`` (lower case)."""
+    """Register a planner ``factory`` (config -> planner) under ``name`` (lower case)."""
     PLANNERS[name.lower()] = factory
 
 
@@ -197,6 +204,13 @@ def make_planner(name: str, config: GlobalPlannerConfig | None = None) -> Global
     "global_planner/GlobalPlanner", "navfn/NavfnROS", "nav2_navfn_planner/NavfnPlanner".
 
     Raises ConfigError for an unknown name.
+
+    Parameters
+    ----------
+    name : str
+        The planner's name.
+    config : GlobalPlannerConfig, optional
+        Its parameters (default: ROS' defaults).
     """
     from depthnav.nav.planners import global_planner  # noqa: F401  (registers the planners)
 

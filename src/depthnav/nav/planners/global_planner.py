@@ -66,6 +66,7 @@ class Potential:
         self.visited = visited
 
     def reached(self) -> np.ndarray:
+        """Cells the wavefront reached (potential below POT_HIGH)."""
         return self.values < POT_HIGH
 
 
@@ -84,7 +85,9 @@ def _derivative_angles(xy: np.ndarray, window: int) -> np.ndarray:
 
 def apply_orientation(xy: np.ndarray, start_yaw: float, goal_yaw: float, mode: str,
                       window: int = 1) -> np.ndarray:
-    """OrientationFilter::processPath on positions (N, 2); returns yaw (N,), last = goal."""
+    """OrientationFilter::processPath on positions ``xy`` (N, 2) from ``start_yaw`` to
+    ``goal_yaw`` with ``mode`` and ``window``; returns yaw (N,), last = goal.
+    """
     n = len(xy)
     yaw = np.zeros(n)
     if n == 0:
@@ -213,7 +216,15 @@ class GlobalPlannerBase:
         return d.ravel(), (sx, sy, sfx, sfy)
 
     def potential(self, costmap: Costmap2D, start_pose: tuple[float, float, float]) -> Potential:
-        """The full navigation function from ``start_pose`` (every reachable cell)."""
+        """The full navigation function from ``start_pose`` (every reachable cell).
+
+        Parameters
+        ----------
+        costmap : Costmap2D
+            The costmap.
+        start_pose : (x_m, y_m, yaw_rad)
+            Start, costmap frame.
+        """
         data, (sx, sy, _, _) = self._prepare(costmap, start_pose)
         nx, ny = costmap.size_x, costmap.size_y
         start = sx + nx * sy
@@ -232,6 +243,15 @@ class GlobalPlannerBase:
         """Plan from ``start_pose`` to ``goal_pose`` ((x_m, y_m, yaw_rad), costmap frame).
 
         ``full_potential`` expands every reachable cell before extracting the path.
+
+        Parameters
+        ----------
+        costmap : Costmap2D
+            The costmap.
+        start_pose, goal_pose : (x_m, y_m, yaw_rad)
+            Start and goal, costmap frame.
+        full_potential : bool
+            See above.
 
         Raises
         ------
