@@ -49,7 +49,9 @@ def grid_rectangles(mask: np.ndarray) -> list[tuple[int, int, int, int]]:
 
 def scene_from_grid(grid: Any, wall_height_m: float = 2.0, occupied_min: int = 65,
                     unknown_is_wall: bool = False, name: str = "map") -> Scene:
-    """A :class:`Scene` whose walls are the grid's occupied cells (see the module docstring)."""
+    """A :class:`Scene` named ``name`` whose walls, ``wall_height_m`` tall, are the occupied
+    cells of ``grid`` (value >= ``occupied_min``; unknown ones too with
+    ``unknown_is_wall``); see the module docstring."""
     if not (math.isfinite(wall_height_m) and wall_height_m > 0):
         raise SceneError(f"wall_height_m must be > 0, got {wall_height_m!r}")
     data = np.asarray(grid.data)
@@ -64,8 +66,9 @@ def scene_from_grid(grid: Any, wall_height_m: float = 2.0, occupied_min: int = 6
     boxes = []
     for k, (x0, y0, x1, y1) in enumerate(grid_rectangles(mask)):
         gx, gy = (x0 + x1) / 2 * res, (y0 + y1) / 2 * res
-        boxes.append(Box(cx=ox + c * gx - s * gy, cy=oy + s * gx + c * gy, z_min=0.0,
-                         z_max=float(wall_height_m), sx=(x1 - x0) * res, sy=(y1 - y0) * res,
+        boxes.append(Box(cx_m=ox + c * gx - s * gy, cy_m=oy + s * gx + c * gy, z_min_m=0.0,
+                         z_max_m=float(wall_height_m), sx_m=(x1 - x0) * res,
+                         sy_m=(y1 - y0) * res,
                          yaw_rad=oth, name=f"walls/w{k}"))
     h, w = data.shape
     corners = np.array([[0, 0], [w * res, 0], [0, h * res], [w * res, h * res]])
@@ -98,7 +101,8 @@ def scene_from_grid(grid: Any, wall_height_m: float = 2.0, occupied_min: int = 6
 
 
 def scene_from_map_yaml(yaml_path: str, wall_height_m: float = 2.0, **kw: Any) -> Scene:
-    """:func:`scene_from_grid` of a map_server YAML file."""
+    """:func:`scene_from_grid` (walls ``wall_height_m`` tall, the other keywords as it takes
+    them) of the map_server YAML file ``yaml_path``."""
     from pathlib import Path
 
 

@@ -31,7 +31,9 @@ __all__ = ["occupied_mask", "rasterize_scene", "save_scene_map"]
 def occupied_mask(scene: Scene, resolution_m: float = 0.05, z_min_m: float = 0.0,
                   z_max_m: float = math.inf, holes_occupied: bool = True,
                   bounds: tuple[float, float, float, float] | None = None) -> np.ndarray:
-    """Boolean mask ``[iy, ix]`` (row 0 at ``bounds`` ymin) of occupied cells."""
+    """Boolean mask ``[iy, ix]`` (row 0 at ``bounds`` ymin) of the cells of ``scene``
+    occupied between heights ``z_min_m`` and ``z_max_m``, cell edge ``resolution_m``
+    (``holes_occupied``: floor holes too)."""
     res = require_positive("resolution_m", resolution_m)
     z_lo = require_finite("z_min_m", z_min_m)
     z_hi = float(z_max_m)
@@ -58,23 +60,23 @@ def occupied_mask(scene: Scene, resolution_m: float = 0.05, z_min_m: float = 0.0
         return (slice(iy0, iy1), slice(ix0, ix1)), gx, gy
 
     for p in scene.primitives:
-        if not (p.z_min <= z_hi and p.z_max >= z_lo):
+        if not (p.z_min_m <= z_hi and p.z_max_m >= z_lo):
             continue
-        w = window(p.cx, p.cy, p.radius_xy + res)
+        w = window(p.cx_m, p.cy_m, p.radius_xy + res)
         if w is None:
             continue
         sl, gx, gy = w
         if isinstance(p, Box):
             c, s = math.cos(p.yaw_rad), math.sin(p.yaw_rad)
-            dx, dy = gx - p.cx, gy - p.cy
+            dx, dy = gx - p.cx_m, gy - p.cy_m
             lx, ly = c * dx + s * dy, -s * dx + c * dy
-            m = (np.abs(lx) <= p.sx / 2 + half) & (np.abs(ly) <= p.sy / 2 + half)
+            m = (np.abs(lx) <= p.sx_m / 2 + half) & (np.abs(ly) <= p.sy_m / 2 + half)
         else:
-            m = np.hypot(gx - p.cx, gy - p.cy) <= p.radius + half
+            m = np.hypot(gx - p.cx_m, gy - p.cy_m) <= p.radius_m + half
         occ[sl] |= m
     if holes_occupied:
         for h in scene.holes:
-            w = window(h.cx, h.cy, math.hypot(h.sx, h.sy) / 2 + res)
+            w = window(h.cx_m, h.cy_m, math.hypot(h.sx_m, h.sy_m) / 2 + res)
             if w is None:
                 continue
             sl, gx, gy = w
@@ -86,7 +88,22 @@ def rasterize_scene(scene: Scene, resolution_m: float = 0.05, z_min_m: float = 0
                     z_max_m: float = math.inf, holes_occupied: bool = True,
                     bounds: tuple[float, float, float, float] | None = None,
                     frame_id: str = "map") -> OccupancyGrid:
-    """The scene as an :class:`~depthnav.core.grid.OccupancyGrid` for a height band.
+    """``scene`` as an :class:`~depthnav.core.grid.OccupancyGrid` for a height band.
+
+    Parameters
+    ----------
+    scene : Scene
+        The scene.
+    resolution_m : float
+        Cell edge, m.
+    z_min_m, z_max_m : float
+        The height band: a primitive reaching into it is occupied, m.
+    holes_occupied : bool
+        Floor holes are occupied (a robot must not drive into them).
+    bounds : (xmin, ymin, xmax, ymax), optional
+        The map's extent, m (default: the scene's bounds).
+    frame_id : str
+        The map's frame.
 
     Examples
     --------
@@ -105,7 +122,9 @@ def rasterize_scene(scene: Scene, resolution_m: float = 0.05, z_min_m: float = 0
 def save_scene_map(scene: Scene, yaml_path: str | Path, resolution_m: float = 0.05,
                    z_min_m: float = 0.0, z_max_m: float = math.inf,
                    holes_occupied: bool = True, force: bool = True) -> Path:
-    """Rasterise and write a map_server map (``<stem>.pgm`` + YAML); returns the image path."""
+    """Rasterise ``scene`` (:func:`rasterize_scene`: ``resolution_m``, ``z_min_m``,
+    ``z_max_m``, ``holes_occupied``) and write a map_server map at ``yaml_path``
+    (``<stem>.pgm`` + YAML; ``force``: replace); returns the image path."""
 
     grid = rasterize_scene(scene, resolution_m, z_min_m, z_max_m, holes_occupied)
     return save_map(grid, yaml_path, image_format="pgm", mode="trinary", force=force)

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from depthnav.core.deprecation import renamed_fields
 from depthnav.core.errors import ConfigError
 from depthnav.core.grid import GridGeometry
 
@@ -36,33 +37,40 @@ LETHAL_OBSTACLE: int = 254
 NO_INFORMATION: int = 255
 
 
+@renamed_fields({"min_x": "min_x_m", "min_y": "min_y_m", "max_x": "max_x_m",
+                 "max_y": "max_y_m"})
 @dataclass(frozen=True)
 class Bounds:
-    """An axis-aligned world-frame window ``[min_x, max_x] x [min_y, max_y]`` in metres.
+    """An axis-aligned world-frame window ``[min_x_m, max_x_m] x [min_y_m, max_y_m]``, metres.
 
     ``Bounds.empty()`` (min > max) is the neutral element of :meth:`expand`.
     """
 
-    min_x: float
-    min_y: float
-    max_x: float
-    max_y: float
+    min_x_m: float
+    min_y_m: float
+    max_x_m: float
+    max_y_m: float
 
     @staticmethod
     def empty() -> Bounds:
+        """The empty window (min = +inf, max = -inf)."""
         return Bounds(math.inf, math.inf, -math.inf, -math.inf)
 
     @property
     def is_empty(self) -> bool:
-        return self.min_x > self.max_x or self.min_y > self.max_y
+        return self.min_x_m > self.max_x_m or self.min_y_m > self.max_y_m
 
-    def expand(self, min_x: float, min_y: float, max_x: float, max_y: float) -> Bounds:
+    def expand(self, min_x_m: float, min_y_m: float, max_x_m: float, max_y_m: float
+               ) -> Bounds:
+        """The smallest window holding this one and ``[min_x_m, max_x_m] x [min_y_m,
+        max_y_m]`` (metres)."""
         return Bounds(
-            min(self.min_x, min_x), min(self.min_y, min_y),
-            max(self.max_x, max_x), max(self.max_y, max_y),
+            min(self.min_x_m, min_x_m), min(self.min_y_m, min_y_m),
+            max(self.max_x_m, max_x_m), max(self.max_y_m, max_y_m),
         )
 
     def expand_points(self, x_m: ArrayLike, y_m: ArrayLike) -> Bounds:
+        """The smallest window holding this one and the points ``(x_m, y_m)`` (metres)."""
         x = np.asarray(x_m)
         y = np.asarray(y_m)
         if x.size == 0:
@@ -70,9 +78,11 @@ class Bounds:
         return self.expand(float(x.min()), float(y.min()), float(x.max()), float(y.max()))
 
     def pad(self, d_m: float) -> Bounds:
+        """The window grown by ``d_m`` metres on every side (an empty one stays empty)."""
         if self.is_empty:
             return self
-        return Bounds(self.min_x - d_m, self.min_y - d_m, self.max_x + d_m, self.max_y + d_m)
+        return Bounds(self.min_x_m - d_m, self.min_y_m - d_m, self.max_x_m + d_m,
+                      self.max_y_m + d_m)
 
 
 class Costmap2D:
@@ -118,6 +128,9 @@ class Costmap2D:
     # -- construction -----------------------------------------------------------------
     @classmethod
     def from_geometry(cls, geometry: GridGeometry, default_value: int = FREE_SPACE) -> Costmap2D:
+        """A costmap of ``geometry``'s size, resolution and origin, filled with
+        ``default_value``.
+        """
         return cls(geometry.width, geometry.height, geometry.resolution_m, geometry.origin_x_m,
                    geometry.origin_y_m, geometry.origin_yaw_rad, default_value)
 
@@ -131,7 +144,19 @@ class Costmap2D:
         origin_yaw_rad: float = 0.0,
         default_value: int = FREE_SPACE,
     ) -> Costmap2D:
-        """Wrap a copy of a (size_y, size_x) array of cost values."""
+        """Wrap a copy of a (size_y, size_x) array of cost values.
+
+        Parameters
+        ----------
+        data : ndarray, shape (size_y, size_x)
+            Cost values (copied).
+        resolution_m : float
+            Cell edge, m.
+        origin_x_m, origin_y_m, origin_yaw_rad : float
+            World pose of cell (0, 0)'s corner (m, rad).
+        default_value : int
+            The cost :meth:`reset` writes.
+        """
         a = np.asarray(data)
         if a.ndim != 2:
             raise ConfigError(f"costmap data must be 2-D, got shape {a.shape}")
@@ -141,6 +166,7 @@ class Costmap2D:
         return cm
 
     def copy(self) -> Costmap2D:
+        """A copy with its own data array."""
         cm = Costmap2D.from_geometry(self._geometry, self.default_value)
         cm.data[...] = self.data
         return cm
@@ -175,17 +201,19 @@ class Costmap2D:
         return self._geometry.origin_yaw_rad
 
     def world_to_cell(self, x_m: ArrayLike, y_m: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-        """World metres -> (ix, iy) int64 (floor; may be off the grid)."""
+        """World metres ``(x_m, y_m)`` -> ``(ix, iy)`` int64 (floor; may be off the grid)."""
         return self._geometry.world_to_cell(x_m, y_m)
 
     def world_to_grid(self, x_m: ArrayLike, y_m: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """See :meth:`depthnav.core.grid.GridGeometry.world_to_grid`."""
         return self._geometry.world_to_grid(x_m, y_m)
 
     def cell_to_world(self, ix: np.ndarray, iy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Cell indices -> world metres of the cell centres."""
+        """Cell indices ``(ix, iy)`` -> world metres of the cell centres."""
         return self._geometry.cell_to_world(ix, iy)
 
     def in_bounds(self, ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
+        """See :meth:`depthnav.core.grid.GridGeometry.in_bounds`."""
         return self._geometry.in_bounds(ix, iy)
 
     def cell_distance(self, d_m: float) -> int:
@@ -199,8 +227,8 @@ class Costmap2D:
         """
         if b.is_empty:
             return (0, 0, 0, 0)
-        xs = np.array([b.min_x, b.max_x, b.max_x, b.min_x])
-        ys = np.array([b.min_y, b.min_y, b.max_y, b.max_y])
+        xs = np.array([b.min_x_m, b.max_x_m, b.max_x_m, b.min_x_m])
+        ys = np.array([b.min_y_m, b.min_y_m, b.max_y_m, b.max_y_m])
         xs = np.clip(xs, -1e12, 1e12)
         ys = np.clip(ys, -1e12, 1e12)
         gx, gy = self._geometry.world_to_grid(xs, ys)
@@ -213,7 +241,9 @@ class Costmap2D:
     # -- queries ----------------------------------------------------------------------
     def cost_at(self, x_m: ArrayLike, y_m: ArrayLike,
                 outside: int = NO_INFORMATION) -> np.ndarray:
-        """Cost at world points (uint8, vectorised); points off the grid give ``outside``."""
+        """Cost at the world points ``(x_m, y_m)`` (uint8, vectorised); points off the grid
+        give ``outside``.
+        """
         ix, iy = self.world_to_cell(x_m, y_m)
         ok = self.in_bounds(ix, iy)
         out = np.full(np.shape(ix), outside, dtype=np.uint8)
@@ -233,6 +263,11 @@ class Costmap2D:
         """Move an axis-aligned grid (costmap_2d updateOrigin): keep the overlap, reset the rest.
 
         The new origin is snapped to a whole number of cells from the old one.
+
+        Parameters
+        ----------
+        new_origin_x_m, new_origin_y_m : float
+            The new origin, world metres.
         """
         g = self._geometry
         if g.origin_yaw_rad != 0.0:
@@ -269,7 +304,17 @@ def _window(master: Costmap2D, window: tuple[int, int, int, int] | None) -> tupl
 def update_with_max(master: Costmap2D, layer: np.ndarray,
                     window: tuple[int, int, int, int] | None = None) -> None:
     """costmap_2d updateWithMax: layer cells that are not NO_INFORMATION raise the master;
-    master NO_INFORMATION cells take the layer's known value."""
+    master NO_INFORMATION cells take the layer's known value.
+
+    Parameters
+    ----------
+    master : Costmap2D
+        The costmap written.
+    layer : ndarray
+        The layer's cost array (same shape).
+    window : (i0, j0, i1, j1), optional
+        Half-open cell window (default: the whole grid).
+    """
     sy, sx = _window(master, window)
     m = master.data[sy, sx]
     lay = layer[sy, sx]
@@ -279,7 +324,9 @@ def update_with_max(master: Costmap2D, layer: np.ndarray,
 
 def update_with_overwrite(master: Costmap2D, layer: np.ndarray,
                           window: tuple[int, int, int, int] | None = None) -> None:
-    """costmap_2d updateWithOverwrite: copy every layer cell that is not NO_INFORMATION."""
+    """costmap_2d updateWithOverwrite: copy every ``layer`` cell that is not NO_INFORMATION
+    into ``master`` inside ``window``.
+    """
     sy, sx = _window(master, window)
     m = master.data[sy, sx]
     lay = layer[sy, sx]
@@ -289,6 +336,8 @@ def update_with_overwrite(master: Costmap2D, layer: np.ndarray,
 
 def update_with_true_overwrite(master: Costmap2D, layer: np.ndarray,
                                window: tuple[int, int, int, int] | None = None) -> None:
-    """costmap_2d updateWithTrueOverwrite: copy every layer cell, unknown included."""
+    """costmap_2d updateWithTrueOverwrite: copy every ``layer`` cell, unknown included,
+    into ``master`` inside ``window``.
+    """
     sy, sx = _window(master, window)
     master.data[sy, sx] = layer[sy, sx]
