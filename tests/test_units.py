@@ -58,6 +58,12 @@ ALLOWED: dict[str, str] = {
         "pf_err", "pf_z", "alpha1", "alpha2", "alpha3", "alpha4", "alpha5", "z_hit",
         "z_short", "z_max", "z_rand", "beam_skip_threshold", "beam_skip_error_threshold",
         "recovery_alpha_slow", "recovery_alpha_fast")},
+    "depthnav.localization.amcl.AmclConfig.global_temperature":
+        "the likelihood exponent's starting temperature (p^(1/T)), dimensionless",
+    "depthnav.localization.amcl.AmclConfig.temperature_decay":
+        "factor on the temperature per update, dimensionless",
+    "depthnav.localization.amcl.AmclConfig.divergence_reset":
+        "ratio of short- to long-term per-beam likelihood that restarts, dimensionless",
     "depthnav.localization.amcl.AmclConfig.lambda_short":
         "amcl's laser_lambda_short, 1/m (the exponential rate of the short-reading model)",
     **{f"depthnav.localization.fusion.FilterConfig.{f}": _UKF for f in ("alpha", "kappa", "beta")},
