@@ -5,18 +5,26 @@ Frames: the IMU sample is in its body frame (REP 103: x forward, y left, z up; t
 accelerometer reads about ``+9.81`` on z when level and still, as sensor_msgs/Imu does); the
 orientation is the body's in the world frame, ``world_frame`` ``enu`` (REP 103/105) or
 ``nwu``.  Without a magnetometer the yaw reference is the start heading, so the two world
-frames coincide; ``use_mag`` (the MARG update) is not implemented and refused.
+frames coincide; with ``use_mag`` (the MARG update, imu_filter_madgwick's
+``madgwickAHRSupdate``) the heading is magnetic: magnetic north along +y (``enu``) or +x
+(``nwu``), the magnetometer in its body frame in any unit (only its direction is used).
 
 The update is Madgwick's gradient-descent step (Madgwick 2010) with ``gain`` (beta).
-``zeta`` (gyro drift gain) acts only in imu_filter_madgwick's magnetometer update and has no
-effect here, as there.  ``stateless``: every sample's orientation comes from the
-accelerometer alone (roll and pitch; yaw 0).  The gyro bias is the mean rate over the first
-``bias_calibration_s`` seconds (the robot must stand still then; 0 disables it).
+``zeta`` (gyro drift gain) acts only in the magnetometer update, as in imu_filter_madgwick:
+the gradient's angular error is integrated into a gyro drift estimate.  ``stateless``: every
+sample's orientation comes from the accelerometer (roll and pitch) and, with ``use_mag``, the
+magnetometer (yaw); else yaw 0.  The first sample initialises the orientation the same way.
+The static gyro bias is the mean rate over the first ``bias_calibration_s`` seconds (the
+robot must stand still then; 0 disables it).
+
+:meth:`MadgwickFilter.update` is one compiled call on scalars (the filter's state is one
+float64 array), no array allocated but the returned quaternion.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,6 +37,8 @@ __all__ = [
     "MadgwickFilter",
     "madgwick_batch",
     "madgwick_step",
+    "marg_step",
+    "orientation_from_acc_mag",
     "orientation_from_accel",
     "remove_gravity",
 ]
@@ -40,7 +50,7 @@ GRAVITY_MPS2 = 9.80665
 @dataclass(frozen=True)
 class MadgwickConfig:
     """imu_filter_madgwick's parameters (``gain`` 0.1, ``zeta`` 0, ``world_frame`` enu,
-    ``use_mag`` false here, ``stateless`` false) plus the gyro-bias window."""
+    ``use_mag`` false, ``stateless`` false) plus the gyro-bias window."""
 
     gain: float = 0.1
     zeta: float = 0.0
@@ -58,9 +68,9 @@ class MadgwickConfig:
         if self.world_frame not in ("enu", "nwu"):
             raise ConfigError(f"world_frame must be 'enu' or 'nwu' (ned is not supported), "
                               f"got {self.world_frame!r}")
-        if self.use_mag:
-            raise ConfigError("use_mag: the magnetometer (MARG) update is not implemented; "
-                              "set use_mag false")
+        for n in ("use_mag", "stateless"):
+            if not isinstance(getattr(self, n), bool):
+                raise ConfigError(f"{n} must be true or false, got {getattr(self, n)!r}")
 
 
 def _q_mul(a: F64, b: F64) -> F64:
@@ -98,6 +108,56 @@ def madgwick_step(q: ArrayLike, gyro: ArrayLike, acc: ArrayLike, dt: float,
     return q / np.linalg.norm(q)
 
 
+def _rot(q: F64) -> F64:
+    """Body -> world rotation matrix of the unit quaternion ``(w, x, y, z)``."""
+    w, x, y, z = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def _field_gradient(q: F64, d: F64, m: F64) -> F64:
+    """``J^T f`` for ``f(q) = R(q)^T d - m`` (world direction ``d`` seen in the body minus
+    the measured unit vector ``m``), ``J`` by central differences on the quaternion (the
+    reference; ``R^T d`` is quadratic in ``q``, so the differences are exact)."""
+    f = _rot(q).T @ d - m
+    J = np.empty((3, 4))
+    for i in range(4):
+        e = np.zeros(4)
+        e[i] = 1e-3
+        J[:, i] = (_rot(q + e).T @ d - _rot(q - e).T @ d) / 2e-3
+    return J.T @ f
+
+
+def marg_step(q: ArrayLike, gyro: ArrayLike, acc: ArrayLike, mag: ArrayLike, dt: float,
+              beta: float, zeta: float = 0.0, world_frame: str = "enu",
+              drift: ArrayLike | None = None) -> tuple[F64, F64]:
+    """One MARG update (plain NumPy reference of imu_filter_madgwick's
+    ``madgwickAHRSupdate``): quaternion ``(w, x, y, z)``, body rates (rad/s), specific force
+    (m/s^2), magnetic field (any unit), step (s); ``drift`` the gyro drift estimate (rad/s,
+    zeta's integral).  Returns the new quaternion and drift."""
+    q = np.asarray(q, dtype=np.float64)
+    wb = np.zeros(3) if drift is None else np.asarray(drift, dtype=np.float64).copy()
+    a = np.asarray(acc, dtype=np.float64)
+    m = np.asarray(mag, dtype=np.float64)
+    if not (np.linalg.norm(m) > 0 and np.linalg.norm(a) > 0):
+        return madgwick_step(q, np.asarray(gyro, dtype=np.float64) - wb, a, dt, beta), wb
+    a, m = a / np.linalg.norm(a), m / np.linalg.norm(m)
+    h = _rot(q) @ m
+    bh = math.hypot(h[0], h[1])
+    b = np.array([bh, 0.0, h[2]]) if world_frame == "nwu" else np.array([0.0, bh, h[2]])
+    s = _field_gradient(q, np.array([0.0, 0.0, 1.0]), a) + _field_gradient(q, b, m)
+    sn = float(np.linalg.norm(s))
+    if sn > 0:
+        s = s / sn
+    err = 2 * _q_mul(q * np.array([1.0, -1.0, -1.0, -1.0]), s)[1:]
+    wb = wb + err * dt * zeta
+    g = np.asarray(gyro, dtype=np.float64) - wb
+    qdot = 0.5 * _q_mul(q, np.array([0.0, *g])) - beta * s
+    q = q + qdot * dt
+    return q / np.linalg.norm(q), wb
+
+
 def madgwick_batch(q0: ArrayLike, gyro: ArrayLike, acc: ArrayLike, dt: ArrayLike,
                    beta: float) -> F64:
     """Compiled batch of :func:`madgwick_step` over (M, 3) samples; returns (M, 4)."""
@@ -127,6 +187,21 @@ def orientation_from_accel(acc: ArrayLike) -> F64:
     return np.column_stack([cr * cp, sr * cp, cr * sp, -sr * sp])
 
 
+def orientation_from_acc_mag(acc: ArrayLike, mag: ArrayLike, world_frame: str = "enu"
+                             ) -> F64:
+    """Quaternion ``(w, x, y, z)`` of a still body from one accelerometer and magnetometer
+    sample: roll and pitch from gravity, yaw from the field's horizontal part (magnetic
+    north +y in ``enu``, +x in ``nwu``); the stateless MARG estimate."""
+    from depthnav.localization._madgwick_kernels import (  # numba: compiled on first use
+        orientation_from_acc_mag as kernel,
+    )
+
+    a = np.asarray(acc, dtype=np.float64).reshape(3)
+    m = np.asarray(mag, dtype=np.float64).reshape(3)
+    return np.array(kernel(float(a[0]), float(a[1]), float(a[2]), float(m[0]), float(m[1]),
+                           float(m[2]), True, world_frame == "nwu"))
+
+
 def _rotate(q: F64, v: F64) -> F64:
     """Rotate body vectors ``v`` (M, 3) by quaternions ``q`` (M, 4) (w, x, y, z)."""
     w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
@@ -152,13 +227,48 @@ def remove_gravity(q: ArrayLike, acc: ArrayLike, g_mps2: float = GRAVITY_MPS2) -
 
 
 class MadgwickFilter:
-    """Run the filter over stamped samples: :meth:`run` (batch) or :meth:`update` (one)."""
+    """Run the filter over stamped samples: :meth:`run` (batch) or :meth:`update` (one).
+
+    The state is one float64 array (``_madgwick_kernels.S_*`` layout); ``q`` reads the
+    orientation ``(w, x, y, z)``, ``gyro_bias`` the static bias (rad/s), ``gyro_drift`` the
+    MARG update's zeta drift (rad/s).
+    """
 
     def __init__(self, cfg: MadgwickConfig | None = None) -> None:
+        from depthnav.localization import _madgwick_kernels as MK  # numba: compiled on first use
+
         self.cfg = cfg or MadgwickConfig()
-        self.q = np.array([1.0, 0.0, 0.0, 0.0])
-        self.gyro_bias = np.zeros(3)
-        self._t: float | None = None
+        self._K = MK
+        s = np.zeros(MK.S_SIZE)
+        s[MK.S_Q + 3] = 1.0
+        s[MK.S_BETA] = self.cfg.gain
+        s[MK.S_ZETA] = self.cfg.zeta
+        s[MK.S_STATELESS] = float(self.cfg.stateless)
+        s[MK.S_MAG] = float(self.cfg.use_mag)
+        s[MK.S_NWU] = float(self.cfg.world_frame == "nwu")
+        self._s = s
+        self._step = MK.filter_step
+
+    @property
+    def q(self) -> F64:
+        """The orientation ``(w, x, y, z)``."""
+        s = self._s
+        return np.array([s[3], s[0], s[1], s[2]])
+
+    @property
+    def gyro_bias(self) -> F64:
+        b = self._K.S_BIAS
+        return self._s[b:b + 3].copy()
+
+    @gyro_bias.setter
+    def gyro_bias(self, value: ArrayLike) -> None:
+        b = self._K.S_BIAS
+        self._s[b:b + 3] = np.asarray(value, dtype=np.float64).reshape(3)
+
+    @property
+    def gyro_drift(self) -> F64:
+        b = self._K.S_WB
+        return self._s[b:b + 3].copy()
 
     def estimate_bias(self, stamps_s: F64, gyro: F64) -> F64:
         """Mean gyro rate over the first ``bias_calibration_s`` seconds."""
@@ -168,48 +278,70 @@ class MadgwickFilter:
         sel = stamps_s <= stamps_s[0] + c
         return np.asarray(gyro)[sel].mean(axis=0)
 
-    def run(self, stamps_s: ArrayLike, gyro: ArrayLike, acc: ArrayLike) -> F64:
-        """Orientations ``(M, 4)`` in ROS order ``(x, y, z, w)`` for samples (M, 3)."""
+    def run(self, stamps_s: ArrayLike, gyro: ArrayLike, acc: ArrayLike,
+            mag: ArrayLike | None = None) -> F64:
+        """Orientations ``(M, 4)`` in ROS order ``(x, y, z, w)`` for samples (M, 3);
+        ``mag`` (M, 3) the magnetometer (required with ``use_mag``, ignored without)."""
+        K = self._K
         t = np.asarray(stamps_s, dtype=np.float64).reshape(-1)
         g = np.asarray(gyro, dtype=np.float64).reshape(-1, 3)
         a = np.asarray(acc, dtype=np.float64).reshape(-1, 3)
-        if not (t.size == g.shape[0] == a.shape[0]):
-            raise InputError("IMU stamps, gyro and accelerometer arrays differ in length")
+        use_mag = self.cfg.use_mag
+        if use_mag and mag is None:
+            raise InputError("use_mag is set but no magnetometer samples were given")
+        m = np.asarray(mag, dtype=np.float64).reshape(-1, 3) if use_mag else np.zeros_like(a)
+        if not (t.size == g.shape[0] == a.shape[0] == m.shape[0]):
+            raise InputError("IMU stamps, gyro, accelerometer and magnetometer arrays differ "
+                             "in length")
         if t.size == 0:
             return np.zeros((0, 4))
         if np.any(np.diff(t) < 0):
             raise InputError("IMU stamps must not decrease")
+        if not (np.all(np.isfinite(m))):
+            raise InputError("magnetometer samples hold NaN or infinite values")
+        s = self._s
+        nwu = bool(s[K.S_NWU])
         if self.cfg.stateless:
-            q = orientation_from_accel(a)
+            if use_mag:
+                q = np.array([K.orientation_from_acc_mag(*a[k], *m[k], True, nwu)
+                              for k in range(t.size)])
+            else:
+                q = orientation_from_accel(a)
         else:
-            self.gyro_bias = self.estimate_bias(t, g)
-            dt = np.diff(t, prepend=t[0])
-            q0 = orientation_from_accel(a[:1])[0] if self._t is None else self.q
-            q = madgwick_batch(q0, g - self.gyro_bias, a, dt, self.cfg.gain)
-        self.q = q[-1].copy()
-        self._t = float(t[-1])
+            if s[K.S_INIT] == 0.0:
+                self.gyro_bias = self.estimate_bias(t, g)
+                q0 = np.array(K.orientation_from_acc_mag(*a[0], *m[0], use_mag, nwu))
+                dt = np.diff(t, prepend=t[0])
+            else:
+                q0 = self.q
+                dt = np.diff(t, prepend=s[K.S_T])
+            gb = g - self.gyro_bias
+            if use_mag:
+                if not (np.all(np.isfinite(gb)) and np.all(np.isfinite(a))):
+                    raise InputError("IMU samples hold NaN or infinite values")
+                q = np.empty((t.size, 4))
+                wb = s[K.S_WB:K.S_WB + 3].copy()
+                K.marg_batch(q0, gb, a, m, np.maximum(dt, 0.0), self.cfg.gain, self.cfg.zeta,
+                             nwu, wb, q)
+                s[K.S_WB:K.S_WB + 3] = wb
+            else:
+                q = madgwick_batch(q0, gb, a, dt, self.cfg.gain)
+        s[K.S_Q:K.S_Q + 3], s[K.S_Q + 3] = q[-1, 1:4], q[-1, 0]
+        s[K.S_T] = t[-1]
+        s[K.S_INIT] = 1.0
         return q[:, [1, 2, 3, 0]]
 
-    def update(self, t_s: float, gyro: ArrayLike, acc: ArrayLike) -> F64:
-        """One sample; returns the orientation ``(x, y, z, w)``."""
-        if self._t is None:
-            self.q = orientation_from_accel(np.asarray(acc, dtype=np.float64))[0]
-            self._t = float(t_s)
-        elif self.cfg.stateless:
-            self.q = orientation_from_accel(np.asarray(acc, dtype=np.float64))[0]
-        else:
-            from depthnav.localization._madgwick_kernels import (  # numba: compiled on first use
-                madgwick_one,  # numba: compiled on first use
-            )
+    def update(self, t_s: float, gyro: Iterable[float], acc: Iterable[float],
+               mag: Iterable[float] = (0.0, 0.0, 0.0)) -> F64:
+        """One sample (gyro rad/s, specific force m/s^2, magnetometer with ``use_mag``);
+        returns the orientation ``(x, y, z, w)`` (a new array)."""
+        gx, gy, gz = gyro
+        ax, ay, az = acc
+        mx, my, mz = mag
+        self._step(self._s, t_s, gx, gy, gz, ax, ay, az, mx, my, mz)
+        return self._s[:4].copy()
 
-            dt = max(0.0, float(t_s) - self._t)
-            b = self.gyro_bias
-            gx, gy, gz = np.asarray(gyro, dtype=np.float64)
-            ax, ay, az = np.asarray(acc, dtype=np.float64)
-            w, x, y, z = madgwick_one(self.q[0], self.q[1], self.q[2], self.q[3],
-                                      gx - b[0], gy - b[1], gz - b[2], float(ax), float(ay),
-                                      float(az), dt, self.cfg.gain)
-            self.q = np.array([w, x, y, z])
-            self._t = float(t_s)
-            return np.array([x, y, z, w])
-        return self.q[[1, 2, 3, 0]].copy()
+    def step(self, t_s: float, gx: float, gy: float, gz: float, ax: float, ay: float,
+             az: float, mx: float = 0.0, my: float = 0.0, mz: float = 0.0) -> None:
+        """:meth:`update` on scalars, without returning the orientation (read ``q``)."""
+        self._step(self._s, t_s, gx, gy, gz, ax, ay, az, mx, my, mz)
