@@ -8,6 +8,10 @@ thesis drove them by teleoperation).  Every pose source runs at once on the same
 * ``odom`` - wheel odometry from the encoder ticks;
 * ``madgwick`` - heading from the Madgwick filter on the IMU (orientation only);
 * ``ukf`` - robot_localization's UKF fusing the odometry twist and the gyro;
+* ``ukf_dn`` - depthnav's planar UKF on the same inputs, estimating the gyro bias and the
+  odometry's yaw-rate scale and speed coupling (:mod:`depthnav.localization.planar`);
+* ``ukf_acc`` - the same plus the accelerometer's lateral reading (the centripetal
+  ``v w``: a bias-free yaw-rate reference on the simulator's level floor);
 * ``amcl`` - AMCL with the laser (ReMeDi only; the skid-steer platform has none), the
   thesis' parameters (:meth:`AmclConfig.thesis`);
 * ``amcl_dn`` - the same with depthnav's motion noise (:meth:`AmclConfig.depthnav`);
@@ -44,7 +48,7 @@ from depthnav.sim.map_scene import scene_from_grid
 __all__ = ["LocalizationRun", "corridor_loop_grid", "format_localization_table",
            "loop_waypoints", "run_localization", "summarize_localization"]
 
-METHODS = ("odom", "madgwick", "ukf", "amcl", "amcl_dn", "amcl2")
+METHODS = ("odom", "madgwick", "ukf", "ukf_dn", "ukf_acc", "amcl", "amcl_dn", "amcl2")
 RES_M = 0.05
 EPISODE_M = 0.5
 
@@ -176,6 +180,11 @@ def run_localization(robot: str = "remedi", seed: int = 0, laps: int = 2,
         locs["odom"] = WheelOdometryLocalizer(sim, start)
     if "ukf" in methods:
         locs["ukf"] = FusionLocalizer(sim, start, "ukf", tap_steps=False)
+    if "ukf_dn" in methods:
+        locs["ukf_dn"] = FusionLocalizer(sim, start, tap_steps=False, model="depthnav")
+    if "ukf_acc" in methods:
+        locs["ukf_acc"] = FusionLocalizer(sim, start, tap_steps=False, model="depthnav",
+                                             lateral_acceleration=True)
     if "amcl" in methods and spec.laser is not None:
         locs["amcl"] = AmclLocalizer(sim, start, grid, amcl_cfg, ("scan",), 10.0, seed=seed)
     if "amcl_dn" in methods and spec.laser is not None:
@@ -209,8 +218,9 @@ def run_localization(robot: str = "remedi", seed: int = 0, laps: int = 2,
         cur = np.array(r.pose)
         dist += float(np.hypot(*(cur[:2] - prev[:2])))
         prev = cur
-        if "ukf" in locs:
-            locs["ukf"].imu(t, r.imu.gyro_z)
+        for m in ("ukf", "ukf_dn", "ukf_acc"):
+            if m in locs:
+                locs[m].imu(t, r.imu.gyro_z, r.imu.acc_y)
         if mad is not None:
             q = mad.update(t, (0.0, 0.0, r.imu.gyro_z), (r.imu.acc_x, r.imu.acc_y, r.imu.acc_z))
         ests = {m: loc.pose(t) for m, loc in locs.items()}

@@ -10,7 +10,9 @@ base_link``).  None imports the navigation layer.
 * :class:`WheelOdometryLocalizer` - depthnav's wheel odometry from the encoder ticks;
 * :class:`FusionLocalizer` - robot_localization's EKF / UKF fusing the odometry twist and
   the IMU's yaw rate (``tap_steps=True`` wraps ``sim.step`` on that instance to see the
-  IMU samples; without it, odometry alone);
+  IMU samples; without it, odometry alone); ``model="depthnav"``: depthnav's planar UKF
+  that also estimates the gyro bias and the odometry's yaw-rate scale / speed coupling
+  (:mod:`depthnav.localization.planar`);
 * :class:`AmclLocalizer` - AMCL on a map of the scene, with the laser (``scan``), the
   converted depth scan (``scan2``, the thesis' AMCL2) or both.
 """
@@ -35,6 +37,7 @@ from depthnav.localization.fusion import (
     SensorConfig,
 )
 from depthnav.localization.odometry import OdometryConfig, WheelOdometry
+from depthnav.localization.planar import PlanarUKF
 from depthnav.perception.scan import DepthToScan, ScanConfig
 from depthnav.sim import DepthCamera, DepthCameraConfig, Laser, LaserConfig, rasterize_scene
 
@@ -74,52 +77,146 @@ class WheelOdometryLocalizer:
         return self.odometry.velocity()
 
 
+FUSION_MODELS = ("robot_localization", "depthnav")
+
+
 class FusionLocalizer:
-    """robot_localization over the simulator: odom0 (vx, vyaw from the odometry) and imu0
-    (yaw rate), two_d_mode; the output is composed onto the start pose."""
+    """Odometry + gyro fusion over the simulator; the output is composed onto the start pose.
+
+    ``model="robot_localization"``: robot_localization's 15-state ``filter_type`` (ekf /
+    ukf) node, odom0 (vx, vy, vyaw from the odometry) and imu0 (yaw rate), two_d_mode.  It
+    has no gyro-bias state: with the gyro trusted, the bias' random walk goes straight into
+    the heading.
+
+    ``model="depthnav"``: :class:`depthnav.localization.planar.PlanarUKF` with 8 states
+    (pose, v, w, gyro bias, odometry yaw-rate scale ``k_w`` and coupling ``k_d``).  Its noise
+    model is the robot's spec: the gyro's white noise and bias walk (``spec.imu``), the wheel
+    slip variances (``spec.odometry``) turned into the odometry twist's covariance over each
+    odometry period, and the encoder quantisation.  ``lateral_acceleration`` also fuses
+    the accelerometer's body-y reading as the centripetal ``v w``: a yaw-rate reference
+    without a bias, valid on a level floor with a calibrated accelerometer (an offset of
+    ``e`` m/s^2 reads as a yaw-rate error ``e / v``; the simulator's accelerometer has none).
+    """
 
     def __init__(self, sim: Any, start: ArrayLike, filter_type: str = "ukf",
                  cfg: FilterConfig | None = None, tap_steps: bool = True,
                  odom_twist_var: tuple[float, float] = (1e-3, 1e-2),
-                 gyro_var: float | None = None) -> None:
+                 gyro_var: float | None = None, model: str = "robot_localization",
+                 frequency_hz: float = 30.0, lateral_acceleration: bool = False) -> None:
+        if model not in FUSION_MODELS:
+            raise ConfigError(f"model must be one of {', '.join(FUSION_MODELS)}, got {model!r}")
         self.sim = sim
+        self.model = model
         self.start = np.asarray(start, dtype=np.float64).reshape(3)
-        if cfg is None:
-            cfg = FilterConfig(filter_type=filter_type, two_d_mode=True,
-                               process_noise_covariance=PLANAR_PROCESS_NOISE, sensors=(
-                SensorConfig("odom0", "odom", tuple(i in (6, 7, 11) for i in range(15))),
-                SensorConfig("imu0", "imu", tuple(i == 11 for i in range(15)))))
-        self.filter = FusionFilter(cfg)
+        imu = sim.spec.imu
         self._odom = _OdomTracker()
         self._var = odom_twist_var
-        imu = sim.spec.imu
-        self._gyro_var = gyro_var if gyro_var is not None else (
-            imu.gyro_sigma_radps ** 2 + imu.gyro_bias_radps ** 2)
         self._t_odom = -math.inf
-        self._period = 1.0 / cfg.frequency_hz
+        self._prev_odom: tuple[float, np.ndarray] | None = None
+        self.planar: PlanarUKF | None = None
+        self.lateral_acceleration = bool(lateral_acceleration) and model == "depthnav"
+        self._acc_var = max(imu.acc_sigma_mps2, 1e-4) ** 2
+        if model == "robot_localization":
+            if cfg is None:
+                cfg = FilterConfig(filter_type=filter_type, two_d_mode=True,
+                                   process_noise_covariance=PLANAR_PROCESS_NOISE, sensors=(
+                    SensorConfig("odom0", "odom", tuple(i in (6, 7, 11) for i in range(15))),
+                    SensorConfig("imu0", "imu", tuple(i == 11 for i in range(15)))))
+            self.filter = FusionFilter(cfg)
+            self._gyro_var = gyro_var if gyro_var is not None else (
+                imu.gyro_sigma_radps ** 2 + imu.gyro_bias_radps ** 2)
+            self._period = 1.0 / cfg.frequency_hz
+        else:
+            self.planar = self._planar_filter(sim.spec)
+            self._gyro_var = gyro_var if gyro_var is not None else imu.gyro_sigma_radps ** 2
+            self._period = 1.0 / frequency_hz
+            self._t_filter: float | None = None
+            self._gyro_prev: float | None = None
         if tap_steps:
             inner = sim.step
 
             def step(v_cmd: float, w_cmd: float, dt: float) -> Any:
                 r = inner(v_cmd, w_cmd, dt)
-                self.imu(r.t_s, r.imu.gyro_z)
+                self.imu(r.t_s, r.imu.gyro_z, r.imu.acc_y)
                 return r
 
             sim.step = step  # this instance only: the IMU sample reaches the filter
 
-    def imu(self, t_s: float, gyro_z_radps: float) -> None:
-        """Feed one IMU yaw-rate sample (rad/s) at ``t_s``."""
+    @staticmethod
+    def _planar_filter(spec: Any) -> PlanarUKF:
+        imu = spec.imu
+        acc_w = max(spec.acc_w_radps2, 0.1)
+        acc_v = max(spec.acc_v_mps2, 0.1)
+        # per-second process noise: pose exact given (v, w); v, w change with the robot's
+        # accelerations; the bias walks as the IMU's spec; k_w and k_d are constants
+        Q = np.diag([1e-6, 1e-6, 1e-8, acc_v ** 2, acc_w ** 2,
+                     max(imu.gyro_bias_walk_radps_sqrt_s, 1e-6) ** 2, 1e-10, 1e-10])
+        P0 = np.diag([1e-9, 1e-9, 1e-9, 1e-4, 1e-4,
+                      max(3 * imu.gyro_bias_radps, 1e-3) ** 2, 0.1 ** 2, 0.02 ** 2])
+        return PlanarUKF(Q, P0)
+
+    def imu(self, t_s: float, gyro_z_radps: float, acc_y_mps2: float | None = None) -> None:
+        """Feed one IMU sample at ``t_s``: yaw rate (rad/s) and, used with
+        ``lateral_acceleration``, the body-y specific force (m/s^2)."""
+        if self.planar is not None:
+            if acc_y_mps2 is not None and self.lateral_acceleration:
+                self._advance(t_s)
+                self.planar.update_lateral_acceleration(acc_y_mps2, self._acc_var)
+            self._advance(t_s)
+            # the simulator's gyro reads the rate at the end of its step: average successive
+            # samples to the step's mean rate, which is what the pose integrates
+            g = gyro_z_radps if self._gyro_prev is None else 0.5 * (gyro_z_radps +
+                                                                    self._gyro_prev)
+            self._gyro_prev = gyro_z_radps
+            self.planar.update_gyro(g, self._gyro_var)
+            return
         v = np.full(15, np.nan)
         v[11] = gyro_z_radps
         C = np.zeros((15, 15))
         C[11, 11] = self._gyro_var
         self.filter.process(Measurement(t_s, "imu0", v, C))
 
+    def _advance(self, t_s: float) -> None:
+        assert self.planar is not None
+        if self._t_filter is None:
+            self._t_filter = t_s
+        elif t_s > self._t_filter:
+            self.planar.predict(t_s - self._t_filter)
+            self._t_filter = t_s
+
+    def _odom_twist_cov(self, ds_l: float, ds_r: float, dth: float, dt: float) -> np.ndarray:
+        """Covariance of the odometry twist over ``dt`` from the wheel slip model and the
+        encoder quantisation (m^2/s^2, rad^2/s^2)."""
+        sp = self.sim.spec
+        e = sp.odometry
+        b = sp.odom_track_width_m
+        q = (2 * math.pi * sp.wheel_radius_m / sp.ticks_per_rev) ** 2 / 6.0  # two roundings
+        var_l = e.slip_per_m * abs(ds_l) + e.slip_per_rad * abs(dth) + q
+        var_r = e.slip_per_m * abs(ds_r) + e.slip_per_rad * abs(dth) + q
+        C = np.array([[(var_l + var_r) / 4, (var_r - var_l) / (2 * b)],
+                      [(var_r - var_l) / (2 * b), (var_l + var_r) / (b * b)]])
+        return C / (dt * dt)
+
     def _odometry(self, t_s: float) -> None:
-        if t_s - self._t_odom < self._period:
+        if t_s - self._t_odom < self._period - 1e-9:
             return
         self._t_odom = t_s
-        vel = self._odom.update(t_s, np.asarray(self.sim.odom_pose, dtype=np.float64))
+        odom = np.asarray(self.sim.odom_pose, dtype=np.float64)
+        vel = self._odom.update(t_s, odom)
+        if self.planar is not None:
+            prev, self._prev_odom = self._prev_odom, (t_s, odom.copy())
+            if prev is None or t_s <= prev[0]:
+                return
+            dt = t_s - prev[0]
+            rel = between(prev[1], odom)
+            ds, dth = float(math.hypot(rel[0], rel[1])) * (1 if rel[0] >= 0 else -1), \
+                float(rel[2])
+            half = self.sim.spec.odom_track_width_m / 2
+            self._advance(t_s)
+            self.planar.update_odometry(ds / dt, dth / dt,
+                                        self._odom_twist_cov(ds - dth * half, ds + dth * half,
+                                                             dth, dt))
+            return
         v = np.full(15, np.nan)
         v[6], v[7], v[11] = vel[0], vel[1], vel[2]
         C = np.zeros((15, 15))
@@ -129,10 +226,15 @@ class FusionLocalizer:
 
     def pose(self, t_s: float) -> np.ndarray:
         self._odometry(t_s)
+        if self.planar is not None:
+            self._advance(t_s)
+            return compose(self.start, self.planar.x[:3].copy())
         out = self.filter.output(max(t_s, self.filter.t_s or t_s))
         return compose(self.start, out.pose_2d)
 
     def velocity(self, t_s: float) -> np.ndarray:
+        if self.planar is not None:
+            return np.array([self.planar.x[3], 0.0, self.planar.x[4]])
         x = self.filter.filter.x
         return np.array([x[6], x[7], x[11]])
 
