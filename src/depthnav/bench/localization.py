@@ -8,17 +8,20 @@ Cases (Willow Garage map, ``../shared/data/maps/willow/willow-full.yaml``, 0.1 m
   weighted mean) in the same run;
 * the sensor model alone, compiled kernel vs the NumPy reference;
 * the first global-localization update with 20 000 particles;
-* EKF and UKF predict + update (15 states, an odometry twist of 3 entries);
+* EKF and UKF predict + update (15 states, an odometry twist of 3 entries) and the planar
+  UKF's (5 states; 8 with the calibration states; an odometry twist of 2 entries);
 * Madgwick: one sample through the Python update, and per sample in a compiled batch;
 * global localization from 5000 uniform particles and recovery from a kidnapping
   (``recovery_alpha_slow`` 0.001 / ``_fast`` 0.1) on the experiment's corridor loop, the robot
   driving along it; the time column is the wall time per trial;
 * covariance robustness: random predict / update steps with robot_localization's default
-  alpha 1e-3, counting non-finite or non-positive-definite covariances.
+  alpha 1e-3 (15-state UKF and 8-state planar UKF), counting non-finite, asymmetric or
+  non-positive-definite covariances; ``--pd-long`` runs 10^6 steps per filter.
 
 Medians and 10th percentiles of wall-clock time.  The machine is shared: figures are slower
 than on an idle one.  Targets (issue 11): AMCL <= 1 ms at 2000 x 60, <= 5 ms at 5000 x 180,
-global first update <= 50 ms; 15-state UKF predict + update <= 50 us.
+global first update <= 50 ms; 15-state UKF predict + update <= 50 us, 5-state <= 20 us;
+Madgwick <= 1 us per sample (<= 0.05 us in batch).
 """
 
 from __future__ import annotations
@@ -43,6 +46,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--repeats", type=int, default=30, help="timed runs per case (30)")
     p.add_argument("--pd-steps", type=int, default=20000,
                    help="random UKF steps of the robustness check (20000)")
+    p.add_argument("--pd-long", action="store_true",
+                   help="the issue's long robustness run: 10^6 random steps per filter "
+                        "(several minutes)")
+    p.add_argument("--fusion-only", action="store_true",
+                   help="only the Kalman / Madgwick cases and the robustness run (no map)")
     p.add_argument("--trials", type=int, default=4,
                    help="global-localization / kidnapping trials (4; 0 skips them)")
 
@@ -160,8 +168,9 @@ def _trials(n: int, seed: int = 0) -> tuple[int, int, list[int], list[int]]:
     return g_ok, k_ok, g_n, k_n
 
 
-def measure(map_path: Path, repeats: int, pd_steps: int, trials: int = 4
+def measure(map_path: Path, repeats: int, trials: int = 4
             ) -> list[tuple[str, float, float, str]]:
+    """The AMCL cases (see the module docstring)."""
     from depthnav.io.map_server import load_map
     from depthnav.localization.amcl import Amcl, AmclConfig
     from depthnav.localization.amcl_models import (
@@ -170,8 +179,6 @@ def measure(map_path: Path, repeats: int, pd_steps: int, trials: int = 4
         likelihood_field_numpy,
         sensor_poses_in_grid,
     )
-    from depthnav.localization.kalman import EKF, UKF, ensure_pd
-
     rows: list[tuple[str, float, float, str]] = []
     grid = load_map(map_path)
     amap = AmclMap.from_grid(grid, 2.0)
@@ -236,7 +243,17 @@ def measure(map_path: Path, repeats: int, pd_steps: int, trials: int = 4
                      f"(updates {g_n})", el, el, "target 4 of 4"))
         rows.append((f"kidnapped robot: {k_ok} of {g_ok} recovered within 100 updates "
                      f"(updates {k_n})", el, el, "target 4 of 4"))
-    # Kalman filters
+    return rows
+
+
+def fusion_rows(repeats: int) -> list[tuple[str, float, float, str]]:
+    """EKF / UKF (15 states) and the planar UKF (5 and 8 states) predict + update of an
+    odometry twist, and Madgwick, in one run (the 15-state UKF is the planar one's peer)."""
+    from depthnav.localization.kalman import EKF, UKF
+    from depthnav.localization.madgwick import MadgwickFilter, madgwick_batch
+    from depthnav.localization.planar import PlanarUKF
+
+    rows: list[tuple[str, float, float, str]] = []
     R = np.eye(3) * 0.01
     idx = np.array([6, 7, 11])
     for name, cls in (("EKF", EKF), ("UKF", UKF)):
@@ -248,11 +265,20 @@ def measure(map_path: Path, repeats: int, pd_steps: int, trials: int = 4
             f.update(idx, z, R)
 
         med, p10 = _time(kstep, repeats * 20)
-        rows.append((f"{name} 15-state predict + update", med, p10,
+        rows.append((f"{name} 15-state predict + update (odom vx, vy, vyaw)", med, p10,
                      "target <= 50 us" if name == "UKF" else ""))
-    # Madgwick: one sample through the Python update, and the compiled batch over a "bag"
-    from depthnav.localization.madgwick import MadgwickFilter, madgwick_batch
+    R2 = np.diag([1e-3, 1e-2])
+    for n in (5, 8):
+        pf = PlanarUKF(np.eye(n) * 1e-2, np.eye(n) * 1e-2)
 
+        def pstep(pf=pf):
+            pf.predict(0.02)
+            pf.update_odometry(0.3, 0.1, R2)
+
+        med, p10 = _time(pstep, repeats * 20)
+        rows.append((f"planar UKF {n}-state predict + update (odom v, w)", med, p10,
+                     "target <= 20 us" if n == 5 else "gyro bias, k_w, k_d"))
+    # Madgwick: one sample through the Python update, and the compiled batch over a "bag"
     mf = MadgwickFilter()
     tk = [0.0]
 
@@ -262,32 +288,82 @@ def measure(map_path: Path, repeats: int, pd_steps: int, trials: int = 4
 
     med, p10 = _time(one, repeats * 20)
     rows.append(("Madgwick, one sample (Python update)", med, p10, "target <= 1 us"))
+    mm = MadgwickFilter()
+
+    def one_step():
+        tk[0] += 0.01
+        mm.step(tk[0], 0.01, -0.02, 0.1, 0.1, 0.2, 9.8)
+
+    med, p10 = _time(one_step, repeats * 20)
+    rows.append(("Madgwick, one sample (Python step, no return)", med, p10, ""))
     m = 200_000
     g = np.tile([0.01, -0.02, 0.1], (m, 1))
     a = np.tile([0.1, 0.2, 9.8], (m, 1))
     med, p10 = _time(lambda: madgwick_batch([1.0, 0, 0, 0], g, a, 0.01, 0.1), 5)
     rows.append(("Madgwick, per sample in a 200 000-sample batch", med / m, p10 / m,
                  "target <= 0.05 us"))
-    # robustness
+    return rows
+
+
+def pd_rows(pd_steps: int, progress: bool = False) -> list[tuple[str, float, float, str]]:
+    """Covariance robustness: ``pd_steps`` random predict / update steps of the 15-state UKF
+    (robot_localization's default alpha 1e-3; 1 to 5 random entries with random, badly
+    scaled covariances) and of the 8-state planar UKF (random gyro / odometry / pose
+    updates); a step counts when the covariance is not symmetric, not positive definite
+    (LAPACK Cholesky) or the state not finite.  Nothing is repaired between steps."""
+    from depthnav.localization.kalman import UKF
+    from depthnav.localization.planar import PlanarUKF
+
+    def bar(name: str):
+        if not progress:
+            return range(pd_steps)
+        import sys
+
+        from tqdm import tqdm  # progress bar on the long run only
+
+        return tqdm(range(pd_steps), desc=name, file=sys.stderr, mininterval=2.0)
+
+    def bad_state(x: np.ndarray, P: np.ndarray) -> bool:
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(P))) or not np.array_equal(P, P.T):
+            return True
+        try:
+            np.linalg.cholesky(P)
+        except np.linalg.LinAlgError:
+            return True
+        return False
+
+    rows: list[tuple[str, float, float, str]] = []
     f = UKF()
     rr = np.random.default_rng(7)
     bad = 0
     t0 = time.perf_counter()
-    for _ in range(pd_steps):
+    for _ in bar("UKF 15-state"):
         f.predict(float(rr.uniform(1e-3, 0.5)))
         k = int(rr.integers(1, 6))
         ii = np.sort(rr.choice(15, size=k, replace=False))
         A = rr.normal(0, 1, (k, k))
         f.update(ii, rr.normal(0, 3, k), A @ A.T * 10.0 ** rr.uniform(-9, 1))
-        try:
-            np.linalg.cholesky(f.P)
-        except np.linalg.LinAlgError:
-            bad += 1
-        if not np.all(np.isfinite(f.x)):
-            bad += 1
-        f.P = ensure_pd(f.P)
+        bad += bad_state(f.x, f.P)
     el = time.perf_counter() - t0
-    rows.append((f"UKF alpha 1e-3, {pd_steps} random steps: {bad} non-PD / NaN",
+    rows.append((f"UKF 15-state alpha 1e-3, {pd_steps} random steps: {bad} non-PD / NaN",
+                 el / pd_steps, el / pd_steps, "target 0"))
+    pf = PlanarUKF(np.diag([1e-3, 1e-3, 1e-3, 0.5, 1.0, 1e-7, 1e-10, 1e-10]), np.eye(8) * 1e-3)
+    bad = 0
+    t0 = time.perf_counter()
+    for _ in bar("planar UKF 8-state"):
+        pf.predict(float(rr.uniform(1e-3, 0.5)))
+        kind = int(rr.integers(3))
+        sc = 10.0 ** rr.uniform(-9, 1)
+        if kind == 0:
+            pf.update_gyro(float(rr.normal(0, 3)), sc)
+        elif kind == 1:
+            pf.update_odometry(float(rr.normal(0, 3)), float(rr.normal(0, 3)),
+                               np.diag(10.0 ** rr.uniform(-9, 1, 2)))
+        else:
+            pf.update([0, 1, 2], rr.normal(0, 3, 3), np.eye(3) * sc)
+        bad += bad_state(pf.x, pf.P)
+    el = time.perf_counter() - t0
+    rows.append((f"planar UKF 8-state alpha 1e-3, {pd_steps} random steps: {bad} non-PD / NaN",
                  el / pd_steps, el / pd_steps, "target 0"))
     return rows
 
@@ -296,14 +372,17 @@ def run(args: argparse.Namespace) -> int:
     import numba
 
     map_path = args.map or _default_map()
-    if not Path(map_path).is_file():
+    if not args.fusion_only and not Path(map_path).is_file():
         print(f"map not found: {map_path} (give --map)")
         return 2
     print(f"depthnav bench localization: map {map_path}")
     print(f"machine: {platform.platform()}, {platform.processor() or platform.machine()}, "
           f"python {platform.python_version()}, numpy {np.__version__}, numba {numba.__version__}")
     print("note: wall-clock on a shared 2-core machine; figures are slower than idle")
-    rows = measure(Path(map_path), args.repeats, args.pd_steps, args.trials)
+    pd_steps = 1_000_000 if args.pd_long else args.pd_steps
+    rows = [] if args.fusion_only else measure(Path(map_path), args.repeats, args.trials)
+    rows += fusion_rows(args.repeats)
+    rows += pd_rows(pd_steps, progress=pd_steps >= 100_000)
     print(f"{'case':58s} {'median':>10s} {'p10':>10s}  note")
     for name, med, p10, note in rows:
         unit, k = ("us", 1e6) if med < 1e-3 else ("ms", 1e3)
