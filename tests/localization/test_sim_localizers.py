@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from depthnav.localization.amcl import AmclConfig
 from depthnav.localization.sim_localizers import (
@@ -18,8 +19,9 @@ from depthnav.sim import RobotSim, load_scene, rasterize_scene, robot_preset
 def _drive(locs, sim, seconds=12.0, dt=0.02):
     errs = {k: [] for k in locs}
     for k in range(int(seconds / dt)):
-        t = (k + 1) * dt
+        t = sim.t_s + dt
         sim.step(0.3, 0.25 * math.sin(0.4 * t), dt)
+        t = sim.t_s
         if k % 5 == 0:
             for name, loc in locs.items():
                 p = loc.pose(t)
@@ -67,3 +69,40 @@ def test_factory_plugs_into_run_navigation_shape():
     assert math.hypot(p[0] - sim.pose[0], p[1] - sim.pose[1]) < 0.15
     with pytest.raises(ConfigError, match="localizer must be one of"):
         localizer_factory("gps")
+
+
+def test_depthnav_fusion_with_perfect_sensors_is_exact_and_learns_a_gyro_bias():
+    from dataclasses import replace
+
+    from depthnav.sim.robots import ImuSpec
+
+    # noise-free simulator (open floor): exact encoders (quantised), gyro = true rate: the
+    # fusion follows the true pose; then a gyro with a constant 0.02 rad/s bias and nothing
+    # else: the bias state takes it up and the heading stays right
+    scene = None
+    start = (1.0, 2.0, 0.5)
+    sim = RobotSim(robot_preset("remedi"), scene, start, seed=1, noise=False)
+    locs = {"dn": FusionLocalizer(sim, start, model="depthnav"),
+            "acc": FusionLocalizer(sim, start, model="depthnav", lateral_acceleration=True)}
+    e = _drive(locs, sim, seconds=10.0)
+    for k in locs:
+        # not zero: the odometry twist is the mean over its 33 ms period (half a period
+        # late) and v, w are held over each 20 ms prediction; while the robot accelerates
+        # that costs millimetres and milliradians
+        assert e[k][:, 0].max() < 0.03 and e[k][:, 1].max() < math.radians(0.5)
+    spec = replace(robot_preset("remedi"), imu=ImuSpec(gyro_sigma_radps=0.0,
+                                                       gyro_bias_radps=0.02,
+                                                       gyro_bias_walk_radps_sqrt_s=0.0),
+                   odometry=replace(robot_preset("remedi").odometry, slip_per_m=0.0,
+                                    slip_per_rad=0.0, wheel_radius_left_frac=0.0,
+                                    wheel_radius_right_frac=0.0, track_frac=0.0))
+    sim = RobotSim(spec, scene, start, seed=1, noise=True)
+    loc = FusionLocalizer(sim, start, model="depthnav")
+    for _ in range(100):  # 2 s at rest: odometry says "not turning", the gyro reads 0.02
+        sim.step(0.0, 0.0, 0.02)
+        loc.pose(sim.t_s)
+    assert loc.planar is not None
+    assert loc.planar.x[5] == pytest.approx(0.02, abs=2e-4)
+    e = _drive({"dn": loc}, sim, seconds=10.0)
+    assert e["dn"][:, 1].max() < math.radians(0.5)
+    # integrating that gyro alone would be 0.2 rad off after the 10 s drive

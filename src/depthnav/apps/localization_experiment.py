@@ -291,10 +291,17 @@ def run_cli(args: Any) -> int:
 
     robots = ("remedi", "skid_steer")
     show = not getattr(args, "quiet", False) and sys.stderr.isatty()
+    methods: Sequence[str] = METHODS
+    if getattr(args, "methods", None):
+        methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
+        bad = [m for m in methods if m not in METHODS]
+        if bad or not methods:
+            raise ConfigError(f"--methods: unknown {bad or args.methods!r}; choose from "
+                              f"{', '.join(METHODS)}")
     runs = []
     for robot in robots:
         for seed in range(args.seeds):
-            r = run_localization(robot, seed, laps=2)
+            r = run_localization(robot, seed, laps=2, methods=methods)
             runs.append(r)
             if show:
                 print(f"  {robot} seed {seed}: {r.distance_m:.0f} m", file=sys.stderr)

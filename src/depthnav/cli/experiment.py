@@ -40,6 +40,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="pose the navigator and its costmaps use (default: the simulator's "
                         "truth; ekf / ukf / amcl / amcl2: an estimator, as on a robot)")
     p.add_argument("--quiet", action="store_true", help="no progress output")
+    p.add_argument("--methods", default=None, metavar="M1,M2",
+                   help="localization experiment: only these methods (e.g. "
+                        "odom,madgwick,ukf,ukf_dn,ukf_acc, the fast rows; default all)")
     p.add_argument("--sweep", action="append", default=[], metavar="PARAM=V1,V2",
                    help="repeat for every value (a run parameter such as camera_rate_hz, or "
                         "a dotted move_base path such as costmap_common.inflation_radius); "

@@ -247,6 +247,7 @@ class MadgwickFilter:
         s[MK.S_MAG] = float(self.cfg.use_mag)
         s[MK.S_NWU] = float(self.cfg.world_frame == "nwu")
         self._s = s
+        self._q_xyzw = s[:4]  # a view: update() returns its copy
         self._step = MK.filter_step
 
     @property
@@ -339,7 +340,7 @@ class MadgwickFilter:
         ax, ay, az = acc
         mx, my, mz = mag
         self._step(self._s, t_s, gx, gy, gz, ax, ay, az, mx, my, mz)
-        return self._s[:4].copy()
+        return self._q_xyzw.copy()
 
     def step(self, t_s: float, gx: float, gy: float, gz: float, ax: float, ay: float,
              az: float, mx: float = 0.0, my: float = 0.0, mz: float = 0.0) -> None:

@@ -37,7 +37,7 @@ from depthnav.localization.fusion import (
     SensorConfig,
 )
 from depthnav.localization.odometry import OdometryConfig, WheelOdometry
-from depthnav.localization.planar import PlanarUKF
+from depthnav.localization.planar import PlanarUKF, planar_transfer
 from depthnav.perception.scan import DepthToScan, ScanConfig
 from depthnav.sim import DepthCamera, DepthCameraConfig, Laser, LaserConfig, rasterize_scene
 
@@ -131,7 +131,7 @@ class FusionLocalizer:
             self._gyro_var = gyro_var if gyro_var is not None else imu.gyro_sigma_radps ** 2
             self._period = 1.0 / frequency_hz
             self._t_filter: float | None = None
-            self._gyro_prev: float | None = None
+            self._imu_queue: list[tuple[float, float, float | None]] = []
         if tap_steps:
             inner = sim.step
 
@@ -159,22 +159,27 @@ class FusionLocalizer:
         """Feed one IMU sample at ``t_s``: yaw rate (rad/s) and, used with
         ``lateral_acceleration``, the body-y specific force (m/s^2)."""
         if self.planar is not None:
-            if acc_y_mps2 is not None and self.lateral_acceleration:
-                self._advance(t_s)
-                self.planar.update_lateral_acceleration(acc_y_mps2, self._acc_var)
-            self._advance(t_s)
-            # the simulator's gyro reads the rate at the end of its step: average successive
-            # samples to the step's mean rate, which is what the pose integrates
-            g = gyro_z_radps if self._gyro_prev is None else 0.5 * (gyro_z_radps +
-                                                                    self._gyro_prev)
-            self._gyro_prev = gyro_z_radps
-            self.planar.update_gyro(g, self._gyro_var)
+            self._imu_queue.append((t_s, gyro_z_radps, acc_y_mps2))
             return
         v = np.full(15, np.nan)
         v[11] = gyro_z_radps
         C = np.zeros((15, 15))
         C[11, 11] = self._gyro_var
         self.filter.process(Measurement(t_s, "imu0", v, C))
+
+    def _fuse_imu_until(self, t_s: float) -> None:
+        """Fuse the queued IMU samples stamped up to ``t_s`` (in time order)."""
+        assert self.planar is not None
+        q = self._imu_queue
+        k = 0
+        while k < len(q) and q[k][0] <= t_s + 1e-12:
+            t, g, ay = q[k]
+            self._advance(t)
+            if ay is not None and self.lateral_acceleration:
+                self.planar.update_lateral_acceleration(ay, self._acc_var)
+            self.planar.update_gyro(g, self._gyro_var)  # the rate at t
+            k += 1
+        del q[:k]
 
     def _advance(self, t_s: float) -> None:
         assert self.planar is not None
@@ -212,7 +217,11 @@ class FusionLocalizer:
             ds, dth = float(math.hypot(rel[0], rel[1])) * (1 if rel[0] >= 0 else -1), \
                 float(rel[2])
             half = self.sim.spec.odom_track_width_m / 2
-            self._advance(t_s)
+            # the twist is the mean over (t - dt, t): fuse it at the middle, after the IMU
+            # samples up to there (the later ones wait in the queue)
+            t_mid = t_s - dt / 2
+            self._fuse_imu_until(t_mid)
+            self._advance(t_mid)
             self.planar.update_odometry(ds / dt, dth / dt,
                                         self._odom_twist_cov(ds - dth * half, ds + dth * half,
                                                              dth, dt))
@@ -227,8 +236,14 @@ class FusionLocalizer:
     def pose(self, t_s: float) -> np.ndarray:
         self._odometry(t_s)
         if self.planar is not None:
-            self._advance(t_s)
-            return compose(self.start, self.planar.x[:3].copy())
+            # the filter runs half an odometry period behind: IMU samples newer than that
+            # wait for the next odometry twist; the output is the state moved on to t_s
+            self._fuse_imu_until(t_s - self._period / 2)
+            x = self.planar.x
+            lag = t_s - (self._t_filter if self._t_filter is not None else t_s)
+            if lag > 0:
+                x = planar_transfer(x, lag)[0]
+            return compose(self.start, x[:3].copy())
         out = self.filter.output(max(t_s, self.filter.t_s or t_s))
         return compose(self.start, out.pose_2d)
 
