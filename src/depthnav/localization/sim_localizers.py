@@ -222,9 +222,14 @@ class FusionLocalizer:
             t_mid = t_s - dt / 2
             self._fuse_imu_until(t_mid)
             self._advance(t_mid)
+            # the slip variance grows with the wheel travel and the turn: take them from the
+            # filter's prediction, not from the measurement (variances that follow the
+            # measured turn weight the under-reported turns more and bias k_w low)
+            x = self.planar.x
+            ps, pth = float(x[3]) * dt, float(x[4]) * dt
             self.planar.update_odometry(ds / dt, dth / dt,
-                                        self._odom_twist_cov(ds - dth * half, ds + dth * half,
-                                                             dth, dt))
+                                        self._odom_twist_cov(ps - pth * half, ps + pth * half,
+                                                             pth, dt))
             return
         v = np.full(15, np.nan)
         v[6], v[7], v[11] = vel[0], vel[1], vel[2]
