@@ -67,6 +67,14 @@ def test_factory_plugs_into_run_navigation_shape():
         sim.step(0.2, 0.1, 0.02)
         p = loc.pose((k + 1) * 0.02)
     assert math.hypot(p[0] - sim.pose[0], p[1] - sim.pose[1]) < 0.15
+    # ukf_dn taps sim.step: the IMU reaches it without the caller feeding it (without the
+    # gyro, odometry alone cannot tell w from k_w w and the 8-state filter diverges)
+    sim = RobotSim(robot_preset("remedi"), None, (0.0, 0.0, 0.0), seed=1, noise=False)
+    loc = localizer_factory("ukf_dn")(sim, (0.0, 0.0, 0.0))
+    for _ in range(200):
+        sim.step(0.3, 0.3, 0.02)
+        p = loc.pose(sim.t_s)
+    assert math.hypot(p[0] - sim.pose[0], p[1] - sim.pose[1]) < 0.03
     with pytest.raises(ConfigError, match="localizer must be one of"):
         localizer_factory("gps")
 

@@ -18,4 +18,5 @@ class Localizer(Protocol):
 
 #: the navigator's pose sources in the simulator (``NavRunConfig.pose_source``,
 #: ``depthnav navigate --localizer``): the truth, the simulated odometry, or an estimator
-POSE_SOURCES = ("ground_truth", "odometry", "ekf", "ukf", "amcl", "amcl2")
+#: (``ukf_dn``: depthnav's planar UKF with gyro-bias and odometry-scale states)
+POSE_SOURCES = ("ground_truth", "odometry", "ekf", "ukf", "ukf_dn", "amcl", "amcl2")

@@ -336,7 +336,7 @@ class AmclLocalizer:
 
 #: names accepted by :func:`localizer_factory` (the navigator's ``--localizer`` values
 #: beyond ``ground_truth``, which stays nav's own)
-LOCALIZER_NAMES = ("odometry", "ekf", "ukf", "amcl", "amcl2")
+LOCALIZER_NAMES = ("odometry", "ekf", "ukf", "ukf_dn", "amcl", "amcl2")
 
 
 def gmapping_like_map(scene: Any, spec: Any, resolution_m: float = 0.05) -> Any:
@@ -352,8 +352,9 @@ def localizer_factory(name: str, grid: Any = None, amcl: AmclConfig | None = Non
                       seed: int = 0) -> Any:
     """A ``(sim, start) -> localizer`` callable, the shape of
     ``run_navigation(..., localizer=...)``: ``odometry``, ``ekf`` / ``ukf`` (odometry + IMU,
-    tapping ``sim.step``), ``amcl`` (laser, thesis preset with depthnav's motion noise) or
-    ``amcl2`` (converted depth scan).  ``grid``: AMCL's map (default
+    tapping ``sim.step``), ``ukf_dn`` (depthnav's planar UKF on the same inputs), ``amcl``
+    (laser, thesis preset with depthnav's motion noise) or ``amcl2`` (converted depth
+    scan).  ``grid``: AMCL's map (default
     :func:`gmapping_like_map` of the simulator's scene)."""
     if name not in LOCALIZER_NAMES:
         raise ConfigError(f"localizer must be one of {', '.join(LOCALIZER_NAMES)}, got {name!r}")
@@ -363,6 +364,8 @@ def localizer_factory(name: str, grid: Any = None, amcl: AmclConfig | None = Non
             return WheelOdometryLocalizer(sim, start)
         if name in ("ekf", "ukf"):
             return FusionLocalizer(sim, start, name, tap_steps=True)
+        if name == "ukf_dn":
+            return FusionLocalizer(sim, start, tap_steps=True, model="depthnav")
         g = grid if grid is not None else gmapping_like_map(sim.scene, sim.spec)
         cfg = amcl or AmclConfig.depthnav(seed=seed)
         return AmclLocalizer(sim, start, g, cfg, ("scan",) if name == "amcl" else ("scan2",),
