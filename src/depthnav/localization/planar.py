@@ -87,6 +87,9 @@ class PlanarUKF:
         robot_localization's UKF parameters (1e-3, 0, 2).
     compiled : bool
         Use the compiled steps (``_planar_kernels``); False runs the NumPy reference.
+
+    ``x`` (n,) and ``P`` (n, n) are the state and covariance; the compiled steps write into
+    scratch arrays and swap them in, so copy ``x`` / ``P`` to keep a snapshot.
     """
 
     def __init__(self, process_noise: ArrayLike, initial_covariance: ArrayLike,
