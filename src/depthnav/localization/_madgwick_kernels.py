@@ -13,7 +13,7 @@ import math
 
 from numba import njit
 
-__all__ = ["S_BETA", "S_BIAS", "S_FLAGS", "S_INIT", "S_MAG", "S_NWU", "S_Q", "S_SIZE",
+__all__ = ["S_BETA", "S_BIAS", "S_INIT", "S_MAG", "S_NWU", "S_Q", "S_SIZE",
            "S_STATELESS", "S_T", "S_WB", "S_ZETA", "filter_step", "madgwick_batch",
            "madgwick_one", "marg_batch", "marg_one", "orientation_from_acc_mag"]
 
@@ -21,7 +21,6 @@ __all__ = ["S_BETA", "S_BIAS", "S_FLAGS", "S_INIT", "S_MAG", "S_NWU", "S_Q", "S_
 #: gain (beta), zeta, flags (stateless, use_mag, world_frame nwu, initialised), drift (3)
 S_Q, S_T, S_BIAS, S_BETA, S_ZETA = 0, 4, 5, 8, 9
 S_STATELESS, S_MAG, S_NWU, S_INIT, S_WB = 10, 11, 12, 13, 14
-S_FLAGS = (S_STATELESS, S_MAG, S_NWU, S_INIT)
 S_SIZE = 17
 
 
@@ -119,9 +118,9 @@ def marg_one(w, x, y, z, gx, gy, gz, ax, ay, az, mx, my, mz, dt, beta, zeta, nwu
 
 
 @njit(cache=True)
-def _quat_from_columns(c00, c01, c02, c10, c11, c12, c20, c21, c22):
-    """Unit quaternion (w, x, y, z) of the rotation matrix with rows ``c0*``, ``c1*``,
-    ``c2*`` (Shepperd's method)."""
+def _quat_from_matrix(c00, c01, c02, c10, c11, c12, c20, c21, c22):
+    """Unit quaternion (w, x, y, z), ``w >= 0``, of the rotation matrix ``c`` given row by
+    row (Shepperd's method)."""
     tr = c00 + c11 + c22
     if tr > 0:
         r = math.sqrt(1.0 + tr) * 2
@@ -158,8 +157,8 @@ def orientation_from_acc_mag(ax, ay, az, mx, my, mz, use_mag, nwu):
             ex, ey, ez = ex / en, ey / en, ez / en
             nx, ny, nz = uy * ez - uz * ey, uz * ex - ux * ez, ux * ey - uy * ex
             if nwu:  # world x north, y west (= -east), z up; rows of R are the world axes
-                return _quat_from_columns(nx, ny, nz, -ex, -ey, -ez, ux, uy, uz)
-            return _quat_from_columns(ex, ey, ez, nx, ny, nz, ux, uy, uz)
+                return _quat_from_matrix(nx, ny, nz, -ex, -ey, -ez, ux, uy, uz)
+            return _quat_from_matrix(ex, ey, ez, nx, ny, nz, ux, uy, uz)
     roll = math.atan2(uy, uz)
     pitch = math.atan2(-ux, math.sqrt(uy * uy + uz * uz))
     cr, sr = math.cos(roll / 2), math.sin(roll / 2)
