@@ -20,10 +20,20 @@ def wall_box(d, half_width=10.0, height=3.0):
 def test_floor_only_frames_give_no_obstacle(h, tilt_deg):
     mount = SensorMount.from_degrees(h, tilt_deg)
     depth = to_u16(render_m(CAM, mount))
-    scan = DepthToScan(CAM, ScanConfig(range_max_m=8.0), mount).convert(depth)
+    conv = DepthToScan(CAM, ScanConfig(range_max_m=8.0), mount)
+    scan, free = conv.convert_with_free_range(depth)
     assert not np.isfinite(scan.ranges).any()
-    # every bin saw floor (or nothing when all of its pixels look above the horizon)
-    assert np.isposinf(scan.ranges).sum() > 0.5 * len(scan)
+    # +inf ("nothing within range_max") only where the floor was seen out to range_max
+    # (floor_only="nan", the default); the others saw the floor nearer: no reading
+    # the legacy policy: every bin saw floor (or nothing when all of its pixels look above
+    # the horizon)
+    legacy = DepthToScan(CAM, ScanConfig(range_max_m=8.0, floor_only="inf"), mount)
+    old = legacy.convert(depth)
+    assert not np.isfinite(old.ranges).any()
+    assert np.isposinf(old.ranges).sum() > 0.5 * len(old)
+    far = (free >= np.float32(8.0) * (1 - 1e-5)) & np.isposinf(old.ranges)
+    assert np.array_equal(np.isposinf(scan.ranges), far)
+    assert np.array_equal(np.isnan(scan.ranges), ~far)
 
 
 @pytest.mark.parametrize("roll_deg", [-5.0, 3.0, 8.0])

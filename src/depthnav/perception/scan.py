@@ -22,9 +22,13 @@ intervals, range factors, bin spans) is computed once in :class:`DepthToScan`; t
 per-frame path reads each band pixel once.
 
 Output ranges follow REP 117 (see :mod:`depthnav.core.laserscan`): NaN when a bin had no
-valid reading, +Inf when it saw only floor, readings above the height band or beyond
-``range_max``, -Inf when its nearest obstacle is closer than ``range_min`` (or the input
-said -Inf) and nothing lies within range.
+valid reading, -Inf when its nearest obstacle is closer than ``range_min`` (or the input
+said -Inf) and nothing lies within range.  A bin without an obstacle within range is +Inf
+("nothing within range_max") only when its band was seen free out to ``range_max``
+(:meth:`DepthToScan.free_ranges`); a bin that saw only the floor nearer than that (a tilted
+camera's outer bearings see the floor to ~1 m) is NaN: nothing is known beyond the floor it
+saw.  ``ScanConfig.floor_only = "inf"`` restores the earlier behaviour (+Inf for every such
+bin, as laserscan_kinect and depthimage_to_laserscan report it).
 """
 
 from __future__ import annotations
@@ -51,9 +55,13 @@ log = logging.getLogger(__name__)
 _SUPPORT_ROUNDS = 4
 _NO_WIN = np.empty(0, np.int32)
 
-__all__ = ["PROJECTIONS", "DepthToScan", "ScanConfig", "ScanTables"]
+__all__ = ["FLOOR_ONLY_POLICIES", "PROJECTIONS", "DepthToScan", "ScanConfig", "ScanTables"]
 
 PROJECTIONS = ("exact", "column")
+#: ``ScanConfig.floor_only``: what a bin without an obstacle within range reports
+FLOOR_ONLY_POLICIES = ("nan", "inf")
+#: relative slack of "free out to range_max" (float32 rounding of the capped distance)
+_FREE_SLACK = 1e-5
 
 # pixel classes of DepthToScan.classify()
 INVALID, FLOOR, OBSTACLE, ABOVE_BAND, OUT_OF_RANGE, BELOW_FLOOR = 0, 1, 2, 3, 4, 5
@@ -103,6 +111,14 @@ class ScanConfig:
     neighbor_tolerance : float
         Relative depth difference (fraction of the pixel's depth, 0 < t <= 1) under which a
         neighbour supports a pixel; 0.05 = 5 cm at 1 m, 15 cm at 3 m.
+    floor_only : {"nan", "inf"}
+        What a bin without an obstacle within range reports.  ``"nan"`` (default): +Inf
+        (REP 117 "nothing within range_max") only when its band was seen free out to
+        ``range_max`` (its free range, :meth:`DepthToScan.free_ranges`, reaches it), else NaN
+        (no valid reading: a tilted camera's outer bins see only the floor to ~1 m, and a
+        mapper or costmap taking their +Inf as free space would clear through walls it never
+        saw).  ``"inf"``: +Inf for every such bin (the behaviour before 0.x and of
+        laserscan_kinect / depthimage_to_laserscan).
 
     The names without units (``range_min``, ``range_max``, ``ground_margin``,
     ``obstacle_height_max``, ``angle_increment``, ``scan_time``) are deprecated aliases
@@ -123,6 +139,7 @@ class ScanConfig:
     scan_time_s: float = 1.0 / 30.0
     min_neighbors: int = 2
     neighbor_tolerance: float = 0.05
+    floor_only: str = "nan"
 
     def __post_init__(self) -> None:
         rmin = require_positive("range_min_m", self.range_min_m, allow_zero=True)
@@ -168,6 +185,9 @@ class ScanConfig:
             raise ConfigError(f"neighbor_tolerance is a fraction of the depth (0 < t <= 1), "
                               f"got {tol:g}")
         object.__setattr__(self, "neighbor_tolerance", tol)
+        if self.floor_only not in FLOOR_ONLY_POLICIES:
+            raise ConfigError(f"floor_only must be one of {FLOOR_ONLY_POLICIES}, "
+                              f"got {self.floor_only!r}")
 
 
 @dataclass(frozen=True)
@@ -205,6 +225,11 @@ class ScanTables:
     colf, xmin, xmax : ndarray or None
         Column: range per unit forward distance, and the forward-distance limits that
         correspond to range_min / range_max, per column.
+    own_lo, own_hi : ndarray or None, int32
+        First and last bin whose centre lies within one bin of each pixel's (exact,
+        (R, W)) or column's (column, (W,)) centre bearing (``own_lo > own_hi`` for an
+        unused one): where its free-space evidence goes
+        (:meth:`DepthToScan.free_ranges`).
     """
 
     rows: np.ndarray
@@ -231,6 +256,8 @@ class ScanTables:
     colf: np.ndarray | None = None
     xmin: np.ndarray | None = None
     xmax: np.ndarray | None = None
+    own_lo: np.ndarray | None = None
+    own_hi: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         self.check_indices()
@@ -245,6 +272,12 @@ class ScanTables:
         used = self.b0 <= self.b1
         if n < 1 or (used & ((self.b0 < 0) | (self.b1 >= n))).any():
             raise ConfigError(f"scan tables: a pixel's bin span leaves [0, {n}) (internal error)")
+        if self.own_lo is not None and self.own_hi is not None:
+            ok = self.own_lo <= self.own_hi
+            if self.own_lo.shape != self.b0.shape or self.own_hi.shape != self.b0.shape or (
+                    ok & ((self.own_lo < 0) | (self.own_hi >= n))).any():
+                raise ConfigError(f"scan tables: a pixel's own bins leave [0, {n}) "
+                                  "(internal error)")
         if self.gather is not None:
             width = self.b0.shape[-1]
             assert self.first_bin is not None and self.n_row_bins is not None
@@ -339,6 +372,23 @@ def _footprint_bins(th_lo, th_hi, th_c, angle_min, inc, n):
     return b0.astype(np.int32), b1.astype(np.int32)
 
 
+def _own_bins(bearing: np.ndarray, used: np.ndarray, angle_min: float, inc: float,
+              n: int) -> dict[str, np.ndarray]:
+    """``own_lo`` / ``own_hi``: the bins whose centre lies within one bin of each centre
+    bearing (two bins, three when it falls on a bin centre), clipped to the scan; an empty
+    span (1, 0) where not ``used``.  Within one bin, so that rows whose pixels are up to two
+    bins apart (the lower rows of a tilted camera) leave no bin without evidence."""
+    with np.errstate(invalid="ignore"):
+        pos = (bearing - angle_min) / inc
+        lo = np.ceil(pos - 1.0 - 1e-9)
+        hi = np.floor(pos + 1.0 + 1e-9)
+    ok = used & np.isfinite(pos)
+    lo = np.clip(np.nan_to_num(lo), 0, n - 1)
+    hi = np.clip(np.nan_to_num(hi), 0, n - 1)
+    return {"own_lo": np.where(ok, lo, 1).astype(np.int32),
+            "own_hi": np.where(ok, hi, 0).astype(np.int32)}
+
+
 def _gather_tables(b0: np.ndarray, b1: np.ndarray, width: int) -> dict[str, np.ndarray]:
     """Turn the per-pixel bin spans (R, W) into the kernel's bin-centric gather lists."""
     n_rows = b0.shape[0]
@@ -406,9 +456,10 @@ def build_tables(camera: CameraModel, config: ScanConfig, mount: SensorMount) ->
         b0, b1 = _footprint_bins(th_lo, th_hi, bearing, amin, inc, n)
         b0 = np.where(forward, b0, 1).astype(np.int32)
         b1 = np.where(forward, b1, 0).astype(np.int32)
-        common = dict(rows=rows, b0=b0, b1=b1, bearing=bearing, angle_min=amin,
-                      angle_increment=inc, n_bins=n, height_lo_m=float(lo_h),
-                      height_hi_m=float(hi_h), **_gather_tables(b0, b1, w))
+        common: dict[str, Any] = dict(
+            rows=rows, b0=b0, b1=b1, bearing=bearing, angle_min=amin, angle_increment=inc,
+            n_bins=n, height_lo_m=float(lo_h), height_hi_m=float(hi_h),
+            **_own_bins(bearing, b0 <= b1, amin, inc, n), **_gather_tables(b0, b1, w))
         if camera.distortion is None:
             xn = (np.arange(w, dtype=np.float64) - camera.cx) / camera.fx
             yn = (rv - camera.cy) / camera.fy
@@ -463,10 +514,12 @@ def build_tables(camera: CameraModel, config: ScanConfig, mount: SensorMount) ->
     with np.errstate(divide="ignore"):
         xmin = config.range_min_m / colf
         xmax = config.range_max_m / colf
+    own = _own_bins(bearing, b0 <= b1, amin_c, inc, n)
     return ScanTables(
         rows=rows, b0=b0, b1=b1, bearing=bearing, angle_min=amin_c, angle_increment=inc,
         n_bins=n, zlo=_f32(zlo), zhi=_f32(zhi), rowf=rowf.astype(np.float32),
         colf=colf.astype(np.float32), xmin=_f32(xmin), xmax=_f32(xmax),
+        own_lo=own["own_lo"], own_hi=own["own_hi"],
     )
 
 
@@ -531,8 +584,117 @@ class DepthToScan:
         depth_scale : float, optional
             Units per metre of integer depth (TUM PNGs: 5000).
         """
+        return self.convert_with_free_range(depth, encoding, stamp, depth_scale)[0]
+
+    def convert_with_free_range(
+        self,
+        depth: np.ndarray,
+        encoding: str | None = None,
+        stamp: int | None = None,
+        depth_scale: float | None = None,
+    ) -> tuple[LaserScan, np.ndarray]:
+        """:meth:`convert` that also returns the per-bin free range (m, float32, (N,)).
+
+        The free range of a bin (see :meth:`free_ranges`) tells a mapper how far it may
+        clear a bin that reports NaN because it saw only the floor: up to there, not to
+        ``range_max``.
+        """
         keys = self.keys(depth, encoding, depth_scale)
-        return self._make_scan(decode_keys(keys), stamp)
+        free = self.free_ranges(depth, encoding, depth_scale)
+        return self._make_scan(self._apply_floor_only(decode_keys(keys), free), stamp), free
+
+    def free_ranges(
+        self, depth: np.ndarray, encoding: str | None = None, depth_scale: float | None = None
+    ) -> np.ndarray:
+        """Per bin, the farthest horizontal distance (m) up to which its band was seen free.
+
+        A valid band pixel that is not an obstacle within range - floor, below the floor, an
+        obstacle beyond ``range_max``, a point above the band (up to where its ray leaves the
+        band) - shows its bearing free out to its horizontal distance from the camera's foot,
+        capped at ``range_max``; a bin's free range is the maximum over the pixels whose
+        centre bearing lies within one bin of its centre (``ScanTables.own_lo`` /
+        ``own_hi``; not the whole footprint: a wide pixel's floor point says nothing about the
+        bearings beside its ray), 0 for none.
+        Exact projection: the floor-frame geometry of :mod:`depthnav.perception.scan`;
+        column projection: the tilt-compensated forward distance times the column's range
+        factor (as its ranges).  Compiled kernels; :meth:`free_ranges_reference` is the
+        NumPy reference.
+        """
+        from depthnav.perception import _scan_kernels as K  # numba: compiled on first use
+
+        enc, inv_scale = self._check(depth, encoding, depth_scale)
+        if enc == "32FC1":
+            inv_scale = np.float32(1.0)
+        t = self.tables
+        out = np.zeros(t.n_bins, np.float32)
+        rmax = np.float32(self.config.range_max_m)
+        if self.config.projection == "exact":
+            h = np.float32(self.mount.height_m)
+            lo, hi = np.float32(t.height_lo_m), np.float32(t.height_hi_m)
+            if t.rays is None:
+                a, b = t.ray_a, t.ray_b
+                assert a is not None and b is not None
+                K.free_separable(depth, t.rows, inv_scale, h, lo, hi, a[0], a[1], a[2],
+                                 b[0], b[1], b[2], t.own_lo, t.own_hi, rmax * rmax, out)
+            else:
+                K.free_rays(depth, t.rows, inv_scale, h, lo, hi, t.rays, t.own_lo, t.own_hi,
+                            rmax * rmax, out)
+            np.sqrt(out, out=out)
+        else:
+            K.free_columns(depth, t.rows, inv_scale, t.zlo, t.zhi, t.rowf, t.colf, t.xmax,
+                           t.own_lo, t.own_hi, out)
+        return np.minimum(out, rmax)
+
+    def free_ranges_reference(
+        self, depth: np.ndarray, encoding: str | None = None, depth_scale: float | None = None
+    ) -> np.ndarray:
+        """Plain-NumPy :meth:`free_ranges` (the kernels' reference)."""
+        enc, inv_scale = self._check(depth, encoding, depth_scale)
+        z, obst, in_range, _, r, hz = self._band_terms(depth, enc, inv_scale)
+        cfg = self.config
+        t = self.tables
+        rmax = np.float32(cfg.range_max_m)
+        valid = z > 0
+        with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+            zc = np.minimum(np.where(valid, z, 0), np.float32(1.0e6)).astype(np.float32)
+            if cfg.projection == "exact":
+                rays = t.band_rays()
+                h = np.float32(self.mount.height_m)
+                hz = h + zc * rays[..., 2]
+                rh = zc * np.sqrt(rays[..., 0] ** 2 + rays[..., 1] ** 2)
+                hi = np.float32(t.height_hi_m)
+                obst = (hz > np.float32(t.height_lo_m)) & (hz < hi)
+                above = hz >= hi
+                frac = np.where(above & (hz > h), (hi - h) / (hz - h), np.float32(1.0))
+                frac = np.where(above & (hz <= h), 0.0, np.maximum(frac, 0.0))
+                f = np.minimum(rh * frac, rmax)
+                f = np.where(obst & (rh > rmax), rmax, f)
+                f = np.where(obst & (rh <= rmax), 0.0, f)
+                f = np.where(valid, f, 0.0).astype(np.float32)
+                olo, ohi = t.own_lo, t.own_hi
+            else:
+                assert t.rowf is not None and t.xmax is not None and t.colf is not None
+                x = zc * t.rowf[:, None]
+                xmax = t.xmax[None, :]
+                f = np.where(obst & (x <= xmax), 0.0, np.minimum(x, xmax) * t.colf[None, :])
+                f = np.where(valid, f, 0.0).astype(np.float32)
+                assert t.own_lo is not None and t.own_hi is not None
+                olo = np.broadcast_to(t.own_lo, f.shape)
+                ohi = np.broadcast_to(t.own_hi, f.shape)
+        assert olo is not None and ohi is not None
+        out = np.zeros(t.n_bins, np.float32)
+        for extra in range(int((ohi - olo).max(initial=0)) + 1):  # 2 or 3 bins per pixel
+            use = olo + extra <= ohi
+            np.maximum.at(out, (olo + extra)[use], f[use])
+        return np.minimum(out, rmax)
+
+    def _apply_floor_only(self, ranges: np.ndarray, free: np.ndarray) -> np.ndarray:
+        """``floor_only = "nan"``: +Inf bins whose free range falls short of range_max -> NaN."""
+        if self.config.floor_only == "inf":
+            return ranges
+        short = free < np.float32(self.config.range_max_m * (1.0 - _FREE_SLACK))
+        ranges[np.isposinf(ranges) & short] = np.nan
+        return ranges
 
     def keys(
         self, depth: np.ndarray, encoding: str | None = None, depth_scale: float | None = None
@@ -654,7 +816,8 @@ class DepthToScan:
         first[1:] = sb[1:] != sb[:-1]
         winner = np.full(t.n_bins, -1, dtype=np.int64)
         winner[sb[first]] = pix[order][first]
-        ranges = decode_keys(keys)
+        ranges = self._apply_floor_only(
+            decode_keys(keys), self.free_ranges_reference(depth, encoding, depth_scale))
         winner[~np.isfinite(ranges)] = -1
         pixel = np.full((t.n_bins, 2), -1, dtype=np.int64)
         ok = winner >= 0
