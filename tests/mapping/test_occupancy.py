@@ -109,3 +109,33 @@ def test_config_and_input_errors_name_the_field():
         OccupancyConfig(resolution=0.0)
     with pytest.raises(InputError, match="ranges must be"):
         ScanSource(np.zeros((2, 3)), np.zeros((2, 4), np.float32), np.zeros(3), 0.1, 5.0)
+
+
+def test_a_nan_beam_with_a_free_range_clears_up_to_it_only():
+    # a converted depth scan's bin that saw only the floor to 2 m: NaN with free range 2.0
+    def beams(r, free, cfg=CFG):
+        m = OccupancyMapper(cfg, (0.0, 0.0), (3, 6))
+        m.integrate(ScanSource(np.array([[0.5, 0.5, 0.0]]), np.array([[r]], np.float32),
+                               np.array([0.0]), 0.1, 8.0,
+                               free_ranges=np.array([[free]], np.float32)))
+        return m
+
+    m = beams(np.nan, 2.0)  # 0.5 -> 2.4 (margin 0.1): cells 0, 1, 2 missed, no hit
+    np.testing.assert_allclose(m.logodds[0], [L_MISS, L_MISS, L_MISS, 0, 0, 0], atol=1e-6)
+    assert m.touched[0, :3].all() and not m.touched[0, 3:].any()
+    # the margin: free 2.0 less 0.6 ends at 1.9, in cell 1; cell 2 (the floor point's) kept
+    mm = beams(np.nan, 2.0, OccupancyConfig(resolution=1.0, free_range_margin_m=0.6))
+    np.testing.assert_allclose(mm.logodds[0], [L_MISS, L_MISS, 0, 0, 0, 0], atol=1e-6)
+    # a free range beyond max_laser_range is cut there; 0 / NaN clear nothing
+    far = OccupancyConfig(resolution=1.0, max_laser_range=1.0)
+    mf = OccupancyMapper(far, (0.0, 0.0), (3, 6))
+    mf.integrate(ScanSource(np.array([[0.5, 0.5, 0.0]]), np.array([[np.nan]], np.float32),
+                            np.array([0.0]), 0.1, 8.0, free_ranges=np.array([[5.0]], np.float32)))
+    np.testing.assert_allclose(mf.logodds[0, :3], [L_MISS, L_MISS, 0.0], atol=1e-6)
+    for free in (0.0, np.nan):
+        assert not beams(np.nan, free).touched.any()
+    # a finite or +inf beam ignores its free range
+    np.testing.assert_allclose(beams(3.0, 1.0).logodds[0, :4], [L_MISS] * 3 + [L_HIT], atol=1e-6)
+    with pytest.raises(InputError, match="free_ranges"):
+        ScanSource(np.zeros((2, 3)), np.zeros((2, 4), np.float32), np.zeros(4), 0.1, 5.0,
+                   free_ranges=np.zeros((2, 3), np.float32))

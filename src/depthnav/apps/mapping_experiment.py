@@ -7,8 +7,9 @@ boxes so that the walls are not featureless), steered by pure pursuit on its tru
 records the laser (URG-04LX: 4 m, 240 deg), the converted depth scan (the thesis' /scan2:
 tilted camera, 5 m, 81 deg) and the wheel odometry.  The SLAM (:func:`run_slam`) then runs
 four ways - laser / depth scan x loop closure on / off - plus the odometry alone as a baseline,
-and each map is built from its scans at the estimated poses.  The depth scan's ``+inf`` is
-taken as no reading (its edge bins report ``+inf`` in front of walls; see docs/mapping.md).
+and each map is built from its scans at the estimated poses.  The depth scan's bins that saw
+only the floor report NaN (``ScanConfig.floor_only = "nan"``) and carry their free range
+(:meth:`DepthToScan.free_ranges`): the map clears them up to the floor the camera saw.
 
 Measures (per way, mean over seeds):
 
@@ -143,6 +144,7 @@ class SensorLog:
     base_to_sensor: tuple[float, float, float]
     true_poses: NDArray[np.float64]
     odom_poses: NDArray[np.float64]
+    free_ranges: NDArray[np.float32] | None = None
 
 
 @dataclass(frozen=True)
@@ -263,7 +265,8 @@ def drive_building(seed: int = 0, *, laps: float = 1.15, speed_mps: float = 0.45
         conv = DepthToScan(cc.camera, ScanConfig(range_min_m=0.45, range_max_m=5.0,
                                                  obstacle_height_max_m=spec.height_m),
                            spec.camera.mount)
-    rec: dict[str, dict[str, list]] = {s: {"t": [], "r": [], "p": [], "o": []} for s in sensors}
+    rec: dict[str, dict[str, list]] = {s: {"t": [], "r": [], "p": [], "o": [], "f": []}
+                                       for s in sensors}
     dt = 1.0 / physics_hz
     lap_len = float(np.sum(np.hypot(*np.diff(path, axis=0).T)))
     total = laps * lap_len
@@ -299,10 +302,11 @@ def drive_building(seed: int = 0, *, laps: float = 1.15, speed_mps: float = 0.45
         if cam is not None and conv is not None and k % every_d == 0:
             cx, cy, cyaw = spec.camera.world_pose(r.pose)
             depth = cam.render(spec.camera.mount, cx, cy, cyaw, noise=True, rng=rng)
-            s2 = conv.convert(depth)
+            s2, free2 = conv.convert_with_free_range(depth)
             if angles2 is None:
                 angles2, r2min, r2max = s2.angles(), float(s2.range_min), float(s2.range_max)
             _append(rec["depth"], r.t_s, s2.ranges, cur, odom)
+            rec["depth"]["f"].append(free2)
         if progress is not None and k % 50 == 0:
             progress(min(dist / total, 1.0))
     observable = _dilate(seen, 1)
@@ -318,20 +322,11 @@ def drive_building(seed: int = 0, *, laps: float = 1.15, speed_mps: float = 0.45
             ang, lo, hi = angles2, r2min, r2max
             mount = (spec.camera.x_m, spec.camera.y_m, spec.camera.yaw_rad)
         ranges = np.vstack(d["r"]).astype(np.float32)
-        if name == "depth":
-            # the converter reports +inf ("nothing within range_max") for the edge bins the
-            # obstacle band's pixels never reach; as free space they would clear through
-            # walls: keep the bins with a return in at least 5 % of the scans
-            keep = np.isfinite(ranges).mean(axis=0) >= 0.05
-            lo_i, hi_i = int(np.argmax(keep)), len(keep) - int(np.argmax(keep[::-1]))
-            ranges, ang = ranges[:, lo_i:hi_i], ang[lo_i:hi_i]
-            # +inf claims "free up to range_max", but the tilted camera sees the floor of an
-            # edge bin only to ~1.5-3 m (measured: walls at 1.3-2.8 m reported +inf in the
-            # outer ~0.07 rad): such bins would clear through walls, so +inf is taken as no
-            # reading (NaN) and only returns clear the cells before them
-            ranges = np.where(np.isposinf(ranges), np.float32(np.nan), ranges)
+        # the depth scan: +inf only where the camera saw the band free out to range_max;
+        # bins that saw only the floor are NaN with their free range (the floor they saw)
+        free = np.vstack(d["f"]).astype(np.float32) if d["f"] else None
         logs[name] = SensorLog(np.asarray(d["t"]), ranges, ang,
-                               lo, hi, mount, np.vstack(d["p"]), np.vstack(d["o"]))
+                               lo, hi, mount, np.vstack(d["p"]), np.vstack(d["o"]), free)
     return logs, true_map, observable, dist, np.vstack(trail)
 
 
@@ -367,7 +362,7 @@ def evaluate_way(way: str, log: SensorLog, loop: bool | None, true_map: Occupanc
     occ = OccupancyConfig(resolution=RES_M, max_laser_range=log.range_max)
     sensor = compose(poses, np.asarray(log.base_to_sensor)[None, :])
     grid = map_from_poses(occ, [ScanSource(sensor, log.ranges, log.angles_rad, log.range_min,
-                                           log.range_max)])
+                                           log.range_max, free_ranges=log.free_ranges)])
     recall, precision = map_agreement(true_map, grid, truth_cells=observable)
     z = np.zeros((len(poses), 1))
     stats = ape(log.stamps_s, np.hstack([poses[:, :2], z]), log.stamps_s,

@@ -65,14 +65,19 @@ def _trace(logodds, touched, x0, y0, x1, y1, hit, l_hit, l_miss, l_min, l_max):
 
 @njit(cache=True, nogil=True, boundscheck=False)
 def integrate_scans(logodds, touched, poses, ranges, cos_a, sin_a, origin_x, origin_y, res,
-                    range_min, range_max, max_laser_range, l_hit, l_miss, l_min, l_max):
+                    range_min, range_max, max_laser_range, l_hit, l_miss, l_min, l_max,
+                    free, free_margin):
     """Ray-cast scans ``ranges (S, B)`` taken at sensor poses ``(S, 3)`` into the grid.
 
     REP 117: NaN and -inf and finite ranges below ``range_min`` are ignored; +inf and finite
     ranges >= ``range_max`` (no return) clear up to ``max_laser_range`` without a hit; finite
-    ranges beyond ``max_laser_range`` clear up to it without a hit.
+    ranges beyond ``max_laser_range`` clear up to it without a hit.  ``free`` (S, B) (or an
+    empty (0, 0) array: none) holds per-beam free ranges (m): a NaN beam with a free range
+    clears up to ``free_margin`` short of it (the floor point next to a wall lies in the
+    wall's cell; cut at ``max_laser_range``) without a hit.
     """
     s_count, b_count = ranges.shape
+    has_free = free.shape[0] == s_count and free.shape[1] == b_count and s_count > 0
     inv = 1.0 / res
     for s in range(s_count):
         px = poses[s, 0]
@@ -83,10 +88,16 @@ def integrate_scans(logodds, touched, poses, ranges, cos_a, sin_a, origin_x, ori
         gy0 = (py - origin_y) * inv
         for b in range(b_count):
             r = ranges[s, b]
-            if math.isnan(r) or r == -np.inf:
-                continue
             hit = True
-            if r == np.inf or r >= range_max:
+            if math.isnan(r) and has_free:
+                r = free[s, b] - free_margin
+                if not r > 0.0:  # also NaN
+                    continue
+                r = min(r, max_laser_range)
+                hit = False
+            elif math.isnan(r) or r == -np.inf:
+                continue
+            elif r == np.inf or r >= range_max:
                 r = max_laser_range
                 hit = False
             elif r < range_min:

@@ -8,7 +8,10 @@ holding its end point (``hit_probability``); values are clamped to
 clamping keeps a cell able to change its mind). Ranges follow REP 117: NaN and -inf are
 ignored, +inf (and finite readings >= the scan's ``range_max``) clear up to
 ``max_laser_range`` without a hit, finite readings beyond ``max_laser_range`` are cut there
-and clear without a hit. Cells no beam touched stay unknown (-1).
+and clear without a hit. A source may carry per-beam *free ranges* (a converted depth scan's
+:meth:`depthnav.perception.scan.DepthToScan.free_ranges`): a NaN beam then clears up to its
+free range (the floor the camera saw) less ``free_range_margin_m``, no farther. Cells no
+beam touched stay unknown (-1).
 """
 
 from __future__ import annotations
@@ -41,6 +44,9 @@ class OccupancyConfig:
     hit_probability / miss_probability : per-beam update of the end cell / passed cells.
     clamp_min_probability / clamp_max_probability : log-odds clamping.
     occupied_thresh / free_thresh : map_server thresholds of the written map.
+    free_range_margin_m : a NaN beam with a free range (``ScanSource.free_ranges``) clears
+    up to this much short of it (m; the floor point a camera saw next to a wall lies in the
+    wall's cell, and its bin's bearing is within a bin of the pixel's).
     """
 
     resolution: float = 0.05
@@ -51,6 +57,7 @@ class OccupancyConfig:
     clamp_max_probability: float = 0.97
     occupied_thresh: float = 0.65
     free_thresh: float = 0.25
+    free_range_margin_m: float = 0.1
 
     def __post_init__(self) -> None:
         require_positive("resolution", self.resolution)
@@ -66,6 +73,7 @@ class OccupancyConfig:
         require_range("free_thresh", self.free_thresh, 0.0, 1.0)
         require_range("occupied_thresh", self.occupied_thresh, self.free_thresh, 1.0,
                       lo_open=True)
+        require_positive("free_range_margin_m", self.free_range_margin_m, allow_zero=True)
         if self.max_laser_range / self.resolution > 1e6:
             raise InputError("max_laser_range / resolution must be <= 1e6 cells, got "
                              f"{self.max_laser_range / self.resolution:g}")
@@ -76,7 +84,9 @@ class ScanSource:
     """One range sensor's scans: ``ranges (S, B)`` float32 at ``sensor_poses (S, 3)``.
 
     ``angles_rad (B,)`` are the beam bearings in the sensor frame; ``range_min`` /
-    ``range_max`` the sensor's limits (sensor_msgs/LaserScan).
+    ``range_max`` the sensor's limits (sensor_msgs/LaserScan).  ``free_ranges (S, B)``
+    (optional, m): how far each beam saw free space; a NaN beam clears up to it (a converted
+    depth scan's bins that saw only the floor; NaN or 0: nothing).
     """
 
     sensor_poses: NDArray[np.float64]
@@ -84,6 +94,7 @@ class ScanSource:
     angles_rad: NDArray[np.float64]
     range_min: float
     range_max: float
+    free_ranges: NDArray[np.float32] | None = None
 
     def __post_init__(self) -> None:
         p = np.asarray(self.sensor_poses, np.float64).reshape(-1, 3)
@@ -97,6 +108,12 @@ class ScanSource:
         object.__setattr__(self, "sensor_poses", p)
         object.__setattr__(self, "ranges", r)
         object.__setattr__(self, "angles_rad", a)
+        if self.free_ranges is not None:
+            f = np.asarray(self.free_ranges, np.float32)
+            if f.shape != r.shape:
+                raise InputError(f"free_ranges must have the shape of ranges {r.shape}, "
+                                 f"got {f.shape}")
+            object.__setattr__(self, "free_ranges", f)
 
 
 def grid_bounds(sources: Iterable[ScanSource], max_laser_range: float,
@@ -111,6 +128,9 @@ def grid_bounds(sources: Iterable[ScanSource], max_laser_range: float,
         ok = ~np.isnan(r) & (r != -np.inf)
         r = np.where(ok, np.minimum(np.where(np.isfinite(r), r, max_laser_range),
                                     max_laser_range), 0.0)
+        if s.free_ranges is not None:  # (a bound: the margin is not taken off)
+            f = np.nan_to_num(s.free_ranges.astype(np.float64), nan=0.0, posinf=0.0)
+            r = np.where(np.isnan(s.ranges), np.clip(f, 0.0, max_laser_range), r)
         a = s.sensor_poses[:, 2:3] + s.angles_rad[None, :]
         x = s.sensor_poses[:, 0:1] + r * np.cos(a)
         y = s.sensor_poses[:, 1:2] + r * np.sin(a)
@@ -167,7 +187,9 @@ class OccupancyMapper:
                         float(source.range_min), float(source.range_max),
                         float(c.max_laser_range), logodds(c.hit_probability),
                         logodds(c.miss_probability), logodds(c.clamp_min_probability),
-                        logodds(c.clamp_max_probability))
+                        logodds(c.clamp_max_probability),
+                        np.zeros((0, 0), np.float32) if source.free_ranges is None
+                        else source.free_ranges, float(c.free_range_margin_m))
 
     def probabilities(self) -> NDArray[np.float64]:
         """Occupancy probability per cell (NaN where no beam touched it)."""
