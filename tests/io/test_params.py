@@ -164,3 +164,17 @@ def test_key_table_ranges_name_file_key_and_unit():
     with pytest.raises(ConfigError, match=r"tilt_angle_max in pose.yaml must be in \[-90, 90\] "
                                           r"deg, got 120"):
         read_ros_params({"tilt_angle_max": 120}, table, source="pose.yaml")
+
+
+def test_floor_only_key_reaches_scan_config(tmp_path):
+    from depthnav.core.errors import ConfigError
+    from depthnav.perception.scan import ScanConfig
+
+    p = tmp_path / "p.yaml"
+    p.write_text("floor_only: inf\nrange_max: 4.0\n")
+    params = load_scan_params(p)
+    assert params.scan == {"floor_only": "inf", "range_max_m": 4.0}
+    assert ScanConfig(**params.scan).floor_only == "inf"
+    p.write_text("floor_only: observed\n")
+    with pytest.raises(ConfigError, match="floor_only"):
+        ScanConfig(**load_scan_params(p).scan)

@@ -102,10 +102,10 @@ def test_outer_bins_of_a_tilted_camera_see_the_floor_to_about_a_metre():
     assert free[0] < 0.85 and free[-1] < 0.85
 
 
-def test_a_wall_bin_keeps_its_range_and_points_above_the_band_count_to_where_they_leave_it():
+def test_a_wall_bin_keeps_its_range_and_points_above_the_band_count_for_nothing():
     # level camera, rows k = -0.4 .. 0.4 (step 0.2), h = 0.5 m, band top 1.2 m, a ceiling at
-    # 2 m: upward rows end above the band and show it free to (1.2 - 0.5) / |k| only;
-    # downward rows see the floor at 0.5 / k
+    # 2 m: upward rows end above the band (no evidence: their rays crossed the band only
+    # part of the way); downward rows see the floor at 0.5 / k = 2.5 and 1.25 m
     cam = CameraModel(3, 5, 5.0, 5.0, 1.0, 2.0)
     h, hi, ceiling = 0.5, 1.2, 2.0
     k = (np.arange(5) - 2.0) / 5.0
@@ -119,16 +119,22 @@ def test_a_wall_bin_keeps_its_range_and_points_above_the_band_count_to_where_the
                        SensorMount(h, 0.0))
     scan, free = conv.convert_with_free_range(depth, "32FC1")
     c = int(np.argmin(np.abs(scan.angles())))
-    # the candidates of the centre bin: floor 2.5, 1.25; above the band 3.5, 1.75 (not the
-    # ceiling's horizontal distance 7.5, capped 5, which would claim "free to range_max")
-    assert free[c] == pytest.approx(3.5, rel=1e-5)
+    # not the ceiling's horizontal distance 7.5 (capped 5), which would claim "free to
+    # range_max" through the band above 1.2 m it never looked at
+    assert free[c] == pytest.approx(2.5, rel=1e-5)
     assert math.isnan(scan.ranges[c])
     np.testing.assert_allclose(conv.free_ranges_reference(depth, "32FC1"), free, rtol=1e-5)
+    # without the band's top the ceiling is an obstacle: at 1.5 / 0.4 = 3.75 m (the range)
+    # and at 7.5 m, beyond range_max, which shows the bearing free to range_max
+    conv2 = DepthToScan(cam, ScanConfig(range_min_m=0.1, range_max_m=5.0, min_neighbors=0,
+                                        angle_increment_rad=0.05), SensorMount(h, 0.0))
+    s2, f2 = conv2.convert_with_free_range(depth, "32FC1")
+    assert f2[c] == pytest.approx(5.0) and s2.ranges[c] == pytest.approx(3.75, rel=1e-5)
     # an obstacle (1 m tall box face at 2 m across the view) gives a finite range
     depth2 = depth.copy()
     depth2[1:4] = 2.0  # rows k = -0.2, 0, 0.2: heights 0.9, 0.5, 0.1 m at 2 m
-    s2 = conv.convert(depth2, "32FC1")
-    assert s2.ranges[c] == pytest.approx(2.0, rel=1e-5)
+    s3 = conv.convert(depth2, "32FC1")
+    assert s3.ranges[c] == pytest.approx(2.0, rel=1e-5)
 
 
 def test_floor_only_is_validated():

@@ -60,6 +60,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--obstacle-height-max", type=float, metavar="M")
     c.add_argument("--angle-increment", type=float, metavar="DEG", help="bin width, degrees")
     c.add_argument("--frame-id", metavar="ID", help="output_frame_id of the scans")
+    c.add_argument("--floor-only", choices=("nan", "inf"),
+                   help="a bin that saw only floor nearer than range_max: nan (default, no "
+                        "reading) or inf (depthnav 0.1.0, laserscan_kinect: nothing in range)")
     o = p.add_argument_group("outputs")
     o.add_argument("--debug-image", metavar="PNG", help="RGB debug picture (one frame)")
     o.add_argument("--plot", metavar="PNG", help="top-down plot of the scan (one frame)")
@@ -93,6 +96,7 @@ def build_scan_config(args: argparse.Namespace):
         "ground_margin_m": args.ground_margin,
         "obstacle_height_max_m": args.obstacle_height_max,
         "output_frame_id": args.frame_id,
+        "floor_only": getattr(args, "floor_only", None),
     }
     fields.update({k: v for k, v in overrides.items() if v is not None})
     if args.angle_increment is not None:

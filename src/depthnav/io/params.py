@@ -71,6 +71,7 @@ SCAN_PARAM_MAP: dict[str, tuple[str, type]] = {
     "obstacle_height_max": ("obstacle_height_max_m", float),
     "projection": ("projection", str),
     "angle_increment": ("angle_increment_rad", float),
+    "floor_only": ("floor_only", str),
     # the unit-suffixed field names themselves
     "range_min_m": ("range_min_m", float),
     "range_max_m": ("range_max_m", float),

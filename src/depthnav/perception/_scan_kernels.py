@@ -307,13 +307,14 @@ def scatter_columns(colkeys, colf, cb0, cb1, keys):
 
 # ---------------------------------------------------------------------------- free range
 # Per bin, the farthest horizontal distance (squared, m^2) up to which the obstacle band was
-# seen free: a valid pixel that is not an obstacle within range (floor, below the floor,
-# above the band, an obstacle beyond range_max) shows the band free along its own ray up to
-# its horizontal distance (above the band: up to where its ray leaves the band), capped at
-# range_max.  The evidence goes to the pixel's own bins (those whose centre lies within one
-# bin of its centre bearing) only, not to every bin of its footprint: a wide bottom-row
-# pixel's floor point says nothing about the bearings beside its ray, and along a wall seen
-# at a grazing angle those would cross the wall.  0 where nothing was seen.
+# seen free: a valid pixel on the floor (or below it) or an obstacle beyond range_max shows
+# the band free along its own ray up to its horizontal distance, capped at range_max.  A
+# point above the band counts for nothing (its ray crossed the band only part of the way;
+# the fraction would cost a division per pixel, four times the rest of the pass).  The
+# evidence goes to the pixel's own bins (the two whose centres bracket its centre bearing)
+# only, not to every bin of its footprint: a wide bottom-row pixel's floor point says
+# nothing about the bearings beside its ray, and along a wall seen at a grazing angle those
+# would cross the wall.  0 where nothing was seen.
 
 #: a +Inf depth ("too far") is taken at this depth (m): its ray saw nothing up to range_max
 FAR_DEPTH_M = np.float32(1.0e6)
@@ -321,55 +322,65 @@ FAR_DEPTH_M = np.float32(1.0e6)
 
 @njit(fastmath=_FM, inline="always", nogil=True)
 def _pixel_free_sq(z, rx, ry, rz, height_m, lo_h, hi_h, rmax2):
-    """Squared free distance of one pixel (see the section comment); 0 for none."""
+    """Squared free distance of one pixel (see the section comment); 0 for none.
+
+    Written with selects only, so that the row loop vectorises.
+    """
     zc = z if z < FAR_DEPTH_M else FAR_DEPTH_M  # (a NaN z is dropped at the end)
     hz = height_m + zc * rz
     r2 = (zc * zc) * (rx * rx + ry * ry)
     obst = (hz > lo_h) & (hz < hi_h)
-    # above the band: a rising ray leaves the band at the fraction (hi - h) / (hz - h) of
-    # its length (<= 0 when the camera itself is above the band)
-    up = (hz >= hi_h) & (hz > height_m)
-    frac = (hi_h - height_m) / (hz - height_m) if up else np.float32(1.0)
-    frac = max(frac, np.float32(0.0))
-    frac = np.float32(0.0) if (hz >= hi_h) & (hz <= height_m) else frac
-    f2 = min(r2 * (frac * frac), rmax2)
-    f2 = rmax2 if (obst & (r2 > rmax2)) else f2
-    f2 = np.float32(0.0) if (obst & (r2 <= rmax2)) else f2
+    f2 = r2 if r2 < rmax2 else rmax2
+    f2 = np.float32(0.0) if hz >= hi_h else f2  # above the band: no evidence
+    f2 = np.float32(0.0) if obst & (r2 <= rmax2) else f2
     # z > 0 is false for NaN, 0, negatives and -Inf
     return f2 if z > 0.0 else np.float32(0.0)
 
 
+@njit(fastmath=_FM, inline="always", nogil=True)
+def _scatter_max(buf, lo, hi, out):
+    """``out[b] = max(out[b], buf[u])`` for the bins ``lo[u]`` and ``hi[u]`` (at most two,
+    ``lo <= hi <= lo + 1``; none when ``lo > hi``) of every pixel u."""
+    for u in range(buf.shape[0]):
+        v = buf[u]
+        b0 = lo[u]
+        b1 = hi[u]
+        if b1 < b0:
+            continue
+        out[b0] = max(out[b0], v)
+        out[b1] = max(out[b1], v)
+
+
 @njit(cache=True, fastmath=_FM, nogil=True, boundscheck=False)
 def free_separable(depth, rows, inv_scale, height_m, lo_h, hi_h, ax, ay, az, bx, by, bz,
-                   own_lo, own_hi, rmax2, out):
+                   own_lo, own_hi, rmax2, out, buf):
     """Per-bin squared free distance, exact projection, undistorted camera (``out`` starts
     at 0; pixel (i, u)'s own bins are ``own_lo[i, u] .. own_hi[i, u]``, empty for an unused
-    pixel)."""
+    pixel).  Pass 1 computes the row's values with selects only (vectorised, into ``buf``,
+    ``W`` slots); pass 2 takes the per-bin maxima."""
     width = depth.shape[1]
     for i in range(rows.shape[0]):
         row = depth[rows[i]]
         cx, cy, cz = bx[i], by[i], bz[i]
         for u in range(width):
             z = np.float32(row[u]) * inv_scale
-            f2 = _pixel_free_sq(z, ax[u] + cx, ay[u] + cy, az[u] + cz, height_m, lo_h, hi_h,
-                                rmax2)
-            for b in range(own_lo[i, u], own_hi[i, u] + 1):
-                out[b] = max(out[b], f2)
+            buf[u] = _pixel_free_sq(z, ax[u] + cx, ay[u] + cy, az[u] + cz, height_m, lo_h,
+                                    hi_h, rmax2)
+        _scatter_max(buf, own_lo[i], own_hi[i], out)
 
 
 @njit(cache=True, fastmath=_FM, nogil=True, boundscheck=False)
 def free_rays(depth, rows, inv_scale, height_m, lo_h, hi_h, rays, own_lo, own_hi, rmax2,
-              out):
+              out, buf):
     """:func:`free_separable` with a per-pixel ray table (distorted cameras)."""
     width = depth.shape[1]
     for i in range(rows.shape[0]):
         row = depth[rows[i]]
         for u in range(width):
             z = np.float32(row[u]) * inv_scale
-            f2 = _pixel_free_sq(z, rays[i, u, 0], rays[i, u, 1], rays[i, u, 2], height_m,
-                                lo_h, hi_h, rmax2)
-            for b in range(own_lo[i, u], own_hi[i, u] + 1):
-                out[b] = max(out[b], f2)
+            buf[u] = _pixel_free_sq(z, rays[i, u, 0], rays[i, u, 1], rays[i, u, 2], height_m,
+                                    lo_h, hi_h, rmax2)
+        _scatter_max(buf, own_lo[i], own_hi[i], out)
 
 
 @njit(cache=True, fastmath=_FM, nogil=True, boundscheck=False)
@@ -378,7 +389,7 @@ def free_columns(depth, rows, inv_scale, zlo, zhi, rowf, colf, xmax, own_lo, own
 
     A valid pixel that is not an obstacle within range shows its column free up to its
     compensated forward distance ``x = z rowf[i]`` (capped at ``xmax[u]``); the column's
-    maximum times ``colf[u]`` goes to the column's own bins ``own_lo[u] .. own_hi[u]``.
+    maximum times ``colf[u]`` goes to the column's own bins ``own_lo[u]``, ``own_hi[u]``.
     """
     width = depth.shape[1]
     for u in range(width):

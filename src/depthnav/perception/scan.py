@@ -117,7 +117,7 @@ class ScanConfig:
         ``range_max`` (its free range, :meth:`DepthToScan.free_ranges`, reaches it), else NaN
         (no valid reading: a tilted camera's outer bins see only the floor to ~1 m, and a
         mapper or costmap taking their +Inf as free space would clear through walls it never
-        saw).  ``"inf"``: +Inf for every such bin (the behaviour before 0.x and of
+        saw).  ``"inf"``: +Inf for every such bin (depthnav 0.1.0's behaviour and that of
         laserscan_kinect / depthimage_to_laserscan).
 
     The names without units (``range_min``, ``range_max``, ``ground_margin``,
@@ -226,8 +226,8 @@ class ScanTables:
         Column: range per unit forward distance, and the forward-distance limits that
         correspond to range_min / range_max, per column.
     own_lo, own_hi : ndarray or None, int32
-        First and last bin whose centre lies within one bin of each pixel's (exact,
-        (R, W)) or column's (column, (W,)) centre bearing (``own_lo > own_hi`` for an
+        The two bins whose centres bracket each pixel's (exact, (R, W)) or column's
+        (column, (W,)) centre bearing (equal at the scan's ends; ``own_lo > own_hi`` for an
         unused one): where its free-space evidence goes
         (:meth:`DepthToScan.free_ranges`).
     """
@@ -374,17 +374,15 @@ def _footprint_bins(th_lo, th_hi, th_c, angle_min, inc, n):
 
 def _own_bins(bearing: np.ndarray, used: np.ndarray, angle_min: float, inc: float,
               n: int) -> dict[str, np.ndarray]:
-    """``own_lo`` / ``own_hi``: the bins whose centre lies within one bin of each centre
-    bearing (two bins, three when it falls on a bin centre), clipped to the scan; an empty
-    span (1, 0) where not ``used``.  Within one bin, so that rows whose pixels are up to two
-    bins apart (the lower rows of a tilted camera) leave no bin without evidence."""
+    """``own_lo`` / ``own_hi``: the two bins whose centres bracket each centre bearing (both
+    within one bin of it; clipped to the scan), an empty span (1, 0) where not ``used``.
+    Two bins, so that rows whose pixels are up to two bins apart (the lower rows of a tilted
+    camera) leave no bin without evidence."""
     with np.errstate(invalid="ignore"):
         pos = (bearing - angle_min) / inc
-        lo = np.ceil(pos - 1.0 - 1e-9)
-        hi = np.floor(pos + 1.0 + 1e-9)
     ok = used & np.isfinite(pos)
-    lo = np.clip(np.nan_to_num(lo), 0, n - 1)
-    hi = np.clip(np.nan_to_num(hi), 0, n - 1)
+    lo = np.clip(np.floor(np.nan_to_num(pos)), 0, n - 1)
+    hi = np.clip(np.floor(np.nan_to_num(pos)) + 1, 0, n - 1)
     return {"own_lo": np.where(ok, lo, 1).astype(np.int32),
             "own_hi": np.where(ok, hi, 0).astype(np.int32)}
 
@@ -584,6 +582,8 @@ class DepthToScan:
         depth_scale : float, optional
             Units per metre of integer depth (TUM PNGs: 5000).
         """
+        if self.config.floor_only == "inf":  # no free ranges needed
+            return self._make_scan(decode_keys(self.keys(depth, encoding, depth_scale)), stamp)
         return self.convert_with_free_range(depth, encoding, stamp, depth_scale)[0]
 
     def convert_with_free_range(
@@ -608,11 +608,12 @@ class DepthToScan:
     ) -> np.ndarray:
         """Per bin, the farthest horizontal distance (m) up to which its band was seen free.
 
-        A valid band pixel that is not an obstacle within range - floor, below the floor, an
-        obstacle beyond ``range_max``, a point above the band (up to where its ray leaves the
-        band) - shows its bearing free out to its horizontal distance from the camera's foot,
-        capped at ``range_max``; a bin's free range is the maximum over the pixels whose
-        centre bearing lies within one bin of its centre (``ScanTables.own_lo`` /
+        A valid band pixel on the floor (or below it) or an obstacle beyond ``range_max``
+        shows its bearing free out to its horizontal distance from the camera's foot, capped
+        at ``range_max`` (a point above the band counts for nothing: its ray crossed the band
+        only part of the way); a bin's free range is the maximum over the pixels whose
+        centre bearing lies within one bin of its centre, between it and a neighbour
+        (``ScanTables.own_lo`` /
         ``own_hi``; not the whole footprint: a wide pixel's floor point says nothing about the
         bearings beside its ray), 0 for none.
         Exact projection: the floor-frame geometry of :mod:`depthnav.perception.scan`;
@@ -635,10 +636,11 @@ class DepthToScan:
                 a, b = t.ray_a, t.ray_b
                 assert a is not None and b is not None
                 K.free_separable(depth, t.rows, inv_scale, h, lo, hi, a[0], a[1], a[2],
-                                 b[0], b[1], b[2], t.own_lo, t.own_hi, rmax * rmax, out)
+                                 b[0], b[1], b[2], t.own_lo, t.own_hi, rmax * rmax, out,
+                                 np.empty(self.camera.width, np.float32))
             else:
                 K.free_rays(depth, t.rows, inv_scale, h, lo, hi, t.rays, t.own_lo, t.own_hi,
-                            rmax * rmax, out)
+                            rmax * rmax, out, np.empty(self.camera.width, np.float32))
             np.sqrt(out, out=out)
         else:
             K.free_columns(depth, t.rows, inv_scale, t.zlo, t.zhi, t.rowf, t.colf, t.xmax,
@@ -664,11 +666,8 @@ class DepthToScan:
                 rh = zc * np.sqrt(rays[..., 0] ** 2 + rays[..., 1] ** 2)
                 hi = np.float32(t.height_hi_m)
                 obst = (hz > np.float32(t.height_lo_m)) & (hz < hi)
-                above = hz >= hi
-                frac = np.where(above & (hz > h), (hi - h) / (hz - h), np.float32(1.0))
-                frac = np.where(above & (hz <= h), 0.0, np.maximum(frac, 0.0))
-                f = np.minimum(rh * frac, rmax)
-                f = np.where(obst & (rh > rmax), rmax, f)
+                f = np.minimum(rh, rmax)
+                f = np.where(hz >= hi, 0.0, f)  # above the band: no evidence
                 f = np.where(obst & (rh <= rmax), 0.0, f)
                 f = np.where(valid, f, 0.0).astype(np.float32)
                 olo, ohi = t.own_lo, t.own_hi
@@ -683,9 +682,9 @@ class DepthToScan:
                 ohi = np.broadcast_to(t.own_hi, f.shape)
         assert olo is not None and ohi is not None
         out = np.zeros(t.n_bins, np.float32)
-        for extra in range(int((ohi - olo).max(initial=0)) + 1):  # 2 or 3 bins per pixel
-            use = olo + extra <= ohi
-            np.maximum.at(out, (olo + extra)[use], f[use])
+        use = olo <= ohi
+        np.maximum.at(out, olo[use], f[use])
+        np.maximum.at(out, ohi[use], f[use])
         return np.minimum(out, rmax)
 
     def _apply_floor_only(self, ranges: np.ndarray, free: np.ndarray) -> np.ndarray:
