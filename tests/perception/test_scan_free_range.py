@@ -10,6 +10,7 @@ column ``u_e`` first, where ``-d sin theta = m (d cos theta cos t + h sin t)`` w
 """
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -188,7 +189,42 @@ def test_free_range_kernels_match_the_reference_and_bound_the_policy(camera, mou
     if config.floor_only == "nan":
         # +inf only where the band was seen free out to range_max
         assert np.all(free[np.isposinf(scan.ranges)] >= rmax * (1 - 1e-5))
-    # the reference conversion applies the same policy
-    ref_scan, _ = conv.convert_reference(frame)
-    np.testing.assert_array_equal(np.isnan(scan.ranges), np.isnan(ref_scan.ranges))
-    np.testing.assert_array_equal(np.isposinf(scan.ranges), np.isposinf(ref_scan.ranges))
+    # the policy on top of the legacy ranges, for the kernels and for the reference
+    legacy = DepthToScan(camera, replace(config, floor_only="inf"), mount)
+    for got, old, fr in ((scan, legacy.convert(frame), free),
+                         (conv.convert_reference(frame)[0], legacy.convert_reference(frame)[0],
+                          ref)):
+        want = old.ranges.copy()
+        if config.floor_only == "nan":
+            want[np.isposinf(want) & (fr < rmax * (1 - 1e-5))] = np.nan
+        np.testing.assert_array_equal(got.ranges, want)
+
+
+def test_a_mapper_no_longer_clears_through_a_wall_the_camera_never_saw():
+    # the bug of issue 12: a wall along the right side 1 m away (y = -1), camera 0.8 m high,
+    # 30 deg down; the outer right bearings see the floor only to ~0.8 m, short of the wall
+    # (1 / sin 40 deg = 1.56 m along the outermost one)
+    from depthnav.mapping.occupancy import OccupancyConfig, OccupancyMapper, ScanSource
+    from tests._helpers.render import render_m, to_u16
+
+    cam = CameraModel(160, 120, 140.0, 140.0, 79.5, 59.5)
+    mount = SensorMount(0.8, math.radians(30.0))
+    depth = to_u16(render_m(cam, mount, [(0.0, 10.0, -1.2, -1.0, 0.0, 2.0)]))
+
+    def behind_the_wall_touched(floor_only):
+        conv = DepthToScan(cam, ScanConfig(range_max_m=5.0, floor_only=floor_only), mount)
+        scan, free = conv.convert_with_free_range(depth)
+        m = OccupancyMapper(OccupancyConfig(resolution=0.05, max_laser_range=5.0),
+                            (-1.0, -6.0), (240, 240))
+        m.integrate(ScanSource(np.zeros((1, 3)), scan.ranges[None, :], scan.angles(),
+                               scan.range_min, scan.range_max, free_ranges=free[None, :]))
+        iy_wall = int((-1.2 - -6.0) / 0.05)  # rows below y = -1.2 m: behind the wall
+        return scan, free, int(m.touched[:iy_wall].sum())
+
+    scan, free, n_new = behind_the_wall_touched("nan")
+    right = scan.angles() < -math.radians(35.0)
+    assert np.isnan(scan.ranges[right]).all() and (free[right] < 1.5).all()
+    assert n_new == 0  # nothing behind the wall was cleared
+    old_scan, _, n_old = behind_the_wall_touched("inf")
+    assert np.isposinf(old_scan.ranges[right][1:]).all()  # (the outermost bin: no pixel)
+    assert n_old > 100  # the legacy +inf cleared fans of cells behind the wall

@@ -50,7 +50,7 @@ from depthnav.perception.scan import DepthToScan, ScanConfig
 from depthnav.sim import DepthCamera, Laser, LaserConfig, RobotSim, rasterize_scene, robot_preset
 from depthnav.sim.map_scene import scene_from_grid
 
-__all__ = ["WAYS", "MappingExperimentRun", "WayResult", "building_grid",
+__all__ = ["SCAN_BUFFER_SIZE", "WAYS", "MappingExperimentRun", "WayResult", "building_grid",
            "building_waypoints", "experiment_slam_config", "format_mapping_table",
            "map_agreement", "run_mapping_experiment", "summarize_mapping"]
 
@@ -123,13 +123,23 @@ def building_waypoints(width_m: float = 18.0, height_m: float = 13.0) -> NDArray
     return np.array([[a, a], [bx, a], [bx, by], [a, by], [a, a]])
 
 
-def experiment_slam_config(sensor_range_m: float, do_loop_closing: bool) -> SlamConfig:
+#: keyframes in the running scan-matching map per sensor: the laser's 4 m scans match
+#: against 20 keyframes (10 m of corridor, so that a door niche or a pillar is usually in it;
+#: 3 + 3 seeds: 92.1 -> 93.9 % matched, APE 0.054 -> 0.047 m), the depth scan keeps
+#: slam_toolbox's 10 (20 made it worse: 40.9 -> 37.0 % on seeds 0-2)
+SCAN_BUFFER_SIZE = {"laser": 20, "depth": 10}
+
+
+def experiment_slam_config(sensor_range_m: float, do_loop_closing: bool,
+                           scan_buffer_size: int = 10) -> SlamConfig:
     """The SLAM parameters of the experiment: defaults with the sensor's range and the small
     motion penalty (0.01) that keeps a short-range scan from drifting along corridors (see
-    docs/mapping.md, simulated runs); loop search within 3 m."""
+    docs/mapping.md, simulated runs); loop search within 3 m; ``scan_buffer_size`` keyframes
+    in the running map (:data:`SCAN_BUFFER_SIZE`)."""
     return replace(SlamConfig(), max_laser_range=sensor_range_m,
                    distance_variance_penalty=0.01, angle_variance_penalty=0.01,
-                   loop_search_maximum_distance=3.0, do_loop_closing=do_loop_closing)
+                   loop_search_maximum_distance=3.0, do_loop_closing=do_loop_closing,
+                   scan_buffer_size=scan_buffer_size)
 
 
 @dataclass(frozen=True)
@@ -347,14 +357,14 @@ def align_poses(poses: NDArray[np.float64], truth: NDArray[np.float64]) -> NDArr
 
 
 def evaluate_way(way: str, log: SensorLog, loop: bool | None, true_map: OccupancyGrid,
-                 observable: NDArray[np.bool_]) -> WayResult:
+                 observable: NDArray[np.bool_], scan_buffer_size: int = 10) -> WayResult:
     """Map ``log`` one way (SLAM with / without loop closure, or the odometry poses) and
     compare the map and the trajectory with the truth."""
     if loop is None:
         poses = log.true_poses if way.endswith("@truth") else log.odom_poses
         closures = 0
     else:
-        cfg = experiment_slam_config(log.range_max, loop)
+        cfg = experiment_slam_config(log.range_max, loop, scan_buffer_size)
         res = run_slam(ScanLog(log.stamps_s, log.ranges, log.angles_rad, log.range_min,
                                log.range_max, log.odom_poses, log.base_to_sensor), cfg)
         poses, closures = res.poses, res.loop_closures
@@ -390,7 +400,8 @@ def run_mapping_experiment(seed: int = 0, *, ways: Sequence[str] | None = None,
         src, loop = spec[w]
         if progress is not None:
             progress(w)
-        run.ways[w] = evaluate_way(w, logs[src], loop, true_map, observable)
+        run.ways[w] = evaluate_way(w, logs[src], loop, true_map, observable,
+                                   SCAN_BUFFER_SIZE[src])
     return run
 
 
