@@ -445,3 +445,41 @@ def test_view_of_a_tum_frame_writes_metres(shared_data, tmp_path):
     assert np.isnan(img[raw == 0]).all()
     scan = out["/scan_depth"][0][1]
     assert np.isfinite(scan.ranges).sum() > 50  # the desk and the office in front
+
+
+def test_free_range_topic_and_depthnav_map_clearing_up_to_it(tmp_path):
+    # a wall 3 m ahead on the left half, floor only on the right: the right's outer bins saw
+    # the floor only near the camera (NaN + free range), its centre bins out to range_max
+    from depthnav.apps.mapping import map_log
+    from depthnav.mapping.slam import SlamConfig
+    from tests._helpers.render import render_m, to_u16
+
+    frames = [to_u16(render_m(CAM, MOUNT, [(3.0, 3.2, 0.0, 3.0, 0.0, 2.0)]))] * 6
+    src = _bag(tmp_path / "in.bag", frames=frames, extra=False)
+    out = tmp_path / "out.bag"
+    rep = convert_source(src, out, scan_config=CFG, mount=MOUNT, progress=False,
+                         free_range_topic="/scan_depth_free_range")
+    assert rep.messages == {"/scan_depth": 6, "/scan_depth_free_range": 6}
+    got = _read(out)
+    conv = DepthToScan(CAM, CFG, MOUNT)
+    scan, free = conv.convert_with_free_range(frames[0])
+    for (_, s, _), (_, f, _) in zip(got["/scan_depth"], got["/scan_depth_free_range"],
+                                    strict=True):
+        np.testing.assert_array_equal(s.ranges, scan.ranges)
+        np.testing.assert_array_equal(f.ranges, free)
+        assert f.header.stamp == s.header.stamp and f.angle_min == s.angle_min
+    nan_free = np.isnan(scan.ranges) & (free > 0.3)
+    assert nan_free.sum() >= 3  # the case the free ranges are for
+    cfg = SlamConfig(max_laser_range=6.0)
+    plain = map_log(out, cfg, scan_topic="/scan_depth", no_odometry=True)
+    with_free = map_log(out, cfg, scan_topic="/scan_depth", no_odometry=True,
+                        free_range_topic="/scan_depth_free_range")
+    n_plain = int((np.asarray(plain.grid.data) == 0).sum())
+    n_free = int((np.asarray(with_free.grid.data) == 0).sum())
+    assert n_free > n_plain  # the floor the camera saw in the NaN bins is now free
+    # the wall's occupied cells are the same (the grids' windows differ by the free ranges)
+    assert (np.asarray(plain.grid.data) == 100).sum() == \
+        (np.asarray(with_free.grid.data) == 100).sum() > 20
+    with pytest.raises(InputError):
+        map_log(out, cfg, scan_topic="/scan_depth", no_odometry=True,
+                free_range_topic="/no_such_topic")

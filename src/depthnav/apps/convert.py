@@ -31,7 +31,7 @@ import sys
 import time
 from collections import OrderedDict
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -350,6 +350,7 @@ def convert_source(
     topic: str | None = None,
     depth_scale: float | None = None,
     view_debug_period_s: float = 0.2,
+    free_range_topic: str | None = None,
 ) -> ConvertReport:
     """Convert every frame of ``source`` and write the scans to ``output_path``.
 
@@ -387,6 +388,12 @@ def convert_source(
         Skip and count bad frames (also passed to the source when opening it here).
     progress : bool
         Show a tqdm progress bar on stderr (only when stderr is a terminal).
+    free_range_topic : str, optional
+        Also write each scan's per-bin free range
+        (:meth:`~depthnav.perception.scan.DepthToScan.free_ranges`) as a LaserScan on this
+        topic: same header, bins and limits, ``ranges`` = how far each bin's band was seen
+        free (m, 0 = nothing). ``depthnav map --free-range-topic`` clears the scan's NaN bins
+        up to it.
 
     Returns
     -------
@@ -413,7 +420,8 @@ def convert_source(
         return _run(src, out, fmt, scan_config=scan_config, mount=mount, calibrator=calibrator,
                     out_topic=out_topic, copy_topics=copy_topics, cliff=cliff, view=view,
                     force=force, progress=progress, writer_cls=BagWriter,
-                    debug_period_ns=int(view_debug_period_s * 1e9))
+                    debug_period_ns=int(view_debug_period_s * 1e9),
+                    free_range_topic=free_range_topic)
     finally:
         if own:
             src.close()
@@ -422,7 +430,7 @@ def convert_source(
 def _run(src: Any, out: Path, fmt: Any, *, scan_config: ScanConfig,
          mount: SensorMount | None, calibrator: Any, out_topic: str, copy_topics: bool,
          cliff: Any, view: bool, force: bool, progress: bool, writer_cls: Any,
-         debug_period_ns: int = 0) -> ConvertReport:
+         debug_period_ns: int = 0, free_range_topic: str | None = None) -> ConvertReport:
 
     report = ConvertReport(source=src.describe(), output=str(out),
                            output_format=fmt.describe(), frames_total=src.count)
@@ -445,7 +453,7 @@ def _run(src: Any, out: Path, fmt: Any, *, scan_config: ScanConfig,
                            converters=converters, out_topic=out_topic,
                            copy_topics=copy_topics, view=view, calibrating=calibrator is not None,
                            scan_frame=scan_frame, dt_ns=dt_ns, bar=bar,
-                           debug_period_ns=debug_period_ns)
+                           debug_period_ns=debug_period_ns, free_range_topic=free_range_topic)
     finally:
         if bar is not None:
             bar.close()
@@ -467,7 +475,7 @@ def _loop(src: Any, out: Path, report: ConvertReport, *, writer_cls: Any, force:
           events: Any, mount: SensorMount | None, calibrators: Any, cliffs: Any,
           converters: _Converters, out_topic: str, copy_topics: bool, view: bool,
           calibrating: bool, scan_frame: str, dt_ns: int, bar: Any,
-          debug_period_ns: int) -> SensorMount | None:
+          debug_period_ns: int, free_range_topic: str | None = None) -> SensorMount | None:
     """The per-message loop of :func:`convert_source`; returns the last mount used."""
     copy_map: dict[int, Any] = {}
     bad_copy: set[str] = set()
@@ -480,6 +488,8 @@ def _loop(src: Any, out: Path, report: ConvertReport, *, writer_cls: Any, force:
         for x in w.stale_parts:
             report.warnings.append(f"{x} is the leftover of an interrupted run; delete it")
         scan_conn = w.add_topic(out_topic, LASER_SCAN)
+        free_conn = (w.add_topic(free_range_topic, LASER_SCAN) if free_range_topic is not None
+                     else None)
         for frame, conn, log_t, raw in events:
             if frame is None:
                 if copy_topics:
@@ -522,8 +532,13 @@ def _loop(src: Any, out: Path, report: ConvertReport, *, writer_cls: Any, force:
                 continue
             conv = converters.get(camera, m)
             try:
-                scan = conv.convert(frame.depth, frame.encoding, stamp=frame.stamp_ns,
-                                    depth_scale=frame.depth_scale)
+                if free_conn is None:
+                    scan = conv.convert(frame.depth, frame.encoding, stamp=frame.stamp_ns,
+                                        depth_scale=frame.depth_scale)
+                else:
+                    scan, free = conv.convert_with_free_range(
+                        frame.depth, frame.encoding, stamp=frame.stamp_ns,
+                        depth_scale=frame.depth_scale)
             except InputError as err:
                 where = (f"{frame.topic} message {frame.index}" if frame.topic
                          else frame.source_name)
@@ -534,6 +549,9 @@ def _loop(src: Any, out: Path, report: ConvertReport, *, writer_cls: Any, force:
                 _tick(bar)
                 continue
             w.write(scan_conn, t_log, f.serialize(f.laser_scan(scan), LASER_SCAN))
+            if free_conn is not None:
+                w.write(free_conn, t_log, f.serialize(
+                    f.laser_scan(replace(scan, ranges=free)), LASER_SCAN))
             report.frames_converted += 1
             if cliffs is not None:
                 res = cliffs.detect(frame, camera, conv.mount)

@@ -89,8 +89,13 @@ def map_log(bag: str | Path, config: SlamConfig, *, scan_topic: str | None = Non
             odom_topic: str | None = None, use_tf: bool = False, no_odometry: bool = False,
             first_scans: int | None = None,
             progress: Callable[[str, int, int], None] | None = None,
-            measure_memory: bool = False) -> MappingRun:
-    """Read ``bag``, run the SLAM and build the map of every scan at its optimised pose."""
+            measure_memory: bool = False, free_range_topic: str | None = None) -> MappingRun:
+    """Read ``bag``, run the SLAM and build the map of every scan at its optimised pose.
+
+    ``free_range_topic``: LaserScans of per-bin free ranges (``depthnav scan
+    --free-range-topic``), matched to the scans by header stamp; the map clears a scan's NaN
+    bins up to them (:class:`~depthnav.mapping.occupancy.ScanSource`).
+    """
     if measure_memory:
         tracemalloc.start()
     try:
@@ -102,6 +107,8 @@ def map_log(bag: str | Path, config: SlamConfig, *, scan_topic: str | None = Non
         if first_scans is not None:
             laser = _head(laser, first_scans)
         scans = scan_log_from(laser, use_odometry=not no_odometry)
+        free = (None if free_range_topic is None
+                else _free_ranges(bag, free_range_topic, laser))
         t1 = time.perf_counter()
         n = len(scans)
         result = run_slam(scans, config,
@@ -111,7 +118,8 @@ def map_log(bag: str | Path, config: SlamConfig, *, scan_topic: str | None = Non
                               max_laser_range=config.max_laser_range)
         sensor = compose(result.poses, np.asarray(laser.base_to_sensor)[None, :])
         grid = map_from_poses(occ, [ScanSource(sensor, scans.ranges, scans.angles_rad,
-                                               scans.range_min, scans.range_max)])
+                                               scans.range_min, scans.range_max,
+                                               free_ranges=free)])
         t3 = time.perf_counter()
         peak = None
         if measure_memory:
@@ -122,6 +130,24 @@ def map_log(bag: str | Path, config: SlamConfig, *, scan_topic: str | None = Non
     duration = float(scans.stamps_s[-1] - scans.stamps_s[0]) if n > 1 else 0.0
     return MappingRun(grid, result, n, duration, t1 - t0, t2 - t1, t3 - t2, peak,
                       laser.odom_source)
+
+
+def _free_ranges(bag: str | Path, topic: str, laser: LaserLog) -> NDArray[np.float32]:
+    """The free ranges of ``topic`` per scan of ``laser`` (same header stamp, within 1 us;
+    NaN for a scan without one); its bins must be the scans'."""
+    fr = read_laser_log(bag, scan_topic=topic, no_odometry=True)
+    if fr.ranges.shape[1] != laser.ranges.shape[1] or not np.allclose(
+            fr.angles_rad, laser.angles_rad, atol=1e-6):
+        raise InputError(f"{topic}: its bins ({fr.ranges.shape[1]}) are not the scans' "
+                         f"({laser.ranges.shape[1]} on {laser.scan_topic})")
+    out = np.full(laser.ranges.shape, np.nan, np.float32)
+    k = np.clip(np.searchsorted(fr.stamps_s, laser.stamps_s), 0, len(fr.stamps_s) - 1)
+    for cand in (k, np.maximum(k - 1, 0)):
+        hit = np.abs(fr.stamps_s[cand] - laser.stamps_s) <= 1e-6
+        out[hit] = fr.ranges[cand[hit]]
+    if np.isnan(out).all():
+        raise InputError(f"{topic}: no message has the stamp of a scan on {laser.scan_topic}")
+    return out
 
 
 def _head(laser: LaserLog, n: int) -> LaserLog:

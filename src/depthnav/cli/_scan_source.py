@@ -163,6 +163,7 @@ def _convert(args: argparse.Namespace, inputs: list[str], scan_config: ScanConfi
             view=bool(getattr(args, "view", False)), force=bool(getattr(args, "force", False)),
             skip_bad=bool(getattr(args, "skip_bad", False)),
             progress=not getattr(args, "quiet", False),
+            free_range_topic=getattr(args, "free_range_topic", None),
         )
     print(report.format())
     if report.frames_converted == 0:

@@ -47,6 +47,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     odo.add_argument("--odom-tf", action="store_true",
                      help="take odometry from /tf (odom -> base_link) instead")
     odo.add_argument("--no-odometry", action="store_true", help="scan matching only")
+    p.add_argument("--free-range-topic", default=None, metavar="TOPIC",
+                   help="per-bin free ranges of a depth scan (depthnav scan "
+                        "--free-range-topic): its NaN bins clear up to them")
     p.add_argument("--no-loop-closing", action="store_true",
                    help="same as do_loop_closing: false")
     p.add_argument("--no-picture", action="store_true", help="do not write <stem>.png")
@@ -118,7 +121,8 @@ def run(args: argparse.Namespace) -> int:
         bar.update(done - bar.n)
 
     kw = dict(scan_topic=args.scan_topic, odom_topic=args.odom_topic, use_tf=args.odom_tf,
-              no_odometry=args.no_odometry, progress=progress)
+              no_odometry=args.no_odometry, progress=progress,
+              free_range_topic=args.free_range_topic)
     try:
         result = map_input(src, cfg, **kw)
     finally:

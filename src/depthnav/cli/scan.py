@@ -70,6 +70,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     b = p.add_argument_group("bags and folders")
     b.add_argument("--topic", help="depth image topic (default: the only depth stream)")
     b.add_argument("--out-topic", default="/scan_depth", help="LaserScan topic (/scan_depth)")
+    b.add_argument("--free-range-topic", metavar="TOPIC",
+                   help="also write each bin's free range (how far its band was seen free, m) "
+                        "as a LaserScan on TOPIC, for depthnav map --free-range-topic")
     b.add_argument("--copy-topics", action="store_true", help="copy the other topics through")
     b.add_argument("--cliff", action="store_true", help="also write cliff points")
     b.add_argument("--view", action="store_true", help="write a Foxglove-ready MCAP")
