@@ -384,12 +384,14 @@ def free_rays(depth, rows, inv_scale, height_m, lo_h, hi_h, rays, own_lo, own_hi
 
 
 @njit(cache=True, fastmath=_FM, nogil=True, boundscheck=False)
-def free_columns(depth, rows, inv_scale, zlo, zhi, rowf, colf, xmax, own_lo, own_hi, out):
+def free_columns(depth, rows, inv_scale, zlo, zhi, rowf, colf, xmax, row_rz, height_m, hi_h,
+                 own_lo, own_hi, out):
     """Column projection: per-bin free distance (m, not squared).
 
-    A valid pixel that is not an obstacle within range shows its column free up to its
-    compensated forward distance ``x = z rowf[i]`` (capped at ``xmax[u]``); the column's
-    maximum times ``colf[u]`` goes to the column's own bins ``own_lo[u]``, ``own_hi[u]``.
+    A valid pixel that is neither an obstacle within range nor above the band (height
+    ``height_m + z row_rz[i] >= hi_h``) shows its column free up to its compensated forward
+    distance ``x = z rowf[i]`` (capped at ``xmax[u]``); the column's maximum times
+    ``colf[u]`` goes to the column's own bins ``own_lo[u]``, ``own_hi[u]``.
     """
     width = depth.shape[1]
     for u in range(width):
@@ -402,8 +404,11 @@ def free_columns(depth, rows, inv_scale, zlo, zhi, rowf, colf, xmax, own_lo, own
             if not z > 0.0:  # NaN, 0, negatives, -Inf
                 continue
             obst = (z > zlo[i]) & (z < zhi[i])
-            x = min(z, FAR_DEPTH_M) * rowf[i]
+            zc = min(z, FAR_DEPTH_M)
+            x = zc * rowf[i]
             if obst & (x <= xmx):
+                continue
+            if (not obst) and height_m + zc * row_rz[i] >= hi_h:  # above the band
                 continue
             best = max(best, min(x, xmx))
         for b in range(own_lo[u], own_hi[u] + 1):

@@ -219,9 +219,13 @@ class ScanTables:
         pixel of bin ``first_bin[i] + k`` (``W``: none); further pixels of a bin are the CSR
         list ``extra_ptr`` (per row) / ``extra_bin`` / ``extra_px``.
     height_lo_m, height_hi_m : float
-        Exact: a pixel is an obstacle when its height lies in (lo, hi).
+        Exact: a pixel is an obstacle when its height lies in (lo, hi).  Column: ``hi`` is
+        the band's top (a point above it gives no free range).
     zlo, zhi, rowf : ndarray or None
         Column: per-row open depth interval of obstacles (m) and tilt-compensation factor.
+    row_rz : ndarray or None
+        Column: per-row height gain per metre of depth (a point at depth ``z`` of row ``i``
+        lies ``height_m + z row_rz[i]`` above the floor).
     colf, xmin, xmax : ndarray or None
         Column: range per unit forward distance, and the forward-distance limits that
         correspond to range_min / range_max, per column.
@@ -258,6 +262,7 @@ class ScanTables:
     xmax: np.ndarray | None = None
     own_lo: np.ndarray | None = None
     own_hi: np.ndarray | None = None
+    row_rz: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         self.check_indices()
@@ -517,7 +522,8 @@ def build_tables(camera: CameraModel, config: ScanConfig, mount: SensorMount) ->
         rows=rows, b0=b0, b1=b1, bearing=bearing, angle_min=amin_c, angle_increment=inc,
         n_bins=n, zlo=_f32(zlo), zhi=_f32(zhi), rowf=rowf.astype(np.float32),
         colf=colf.astype(np.float32), xmin=_f32(xmin), xmax=_f32(xmax),
-        own_lo=own["own_lo"], own_hi=own["own_hi"],
+        own_lo=own["own_lo"], own_hi=own["own_hi"], row_rz=rz.astype(np.float32),
+        height_hi_m=float(hi_h),
     )
 
 
@@ -618,8 +624,8 @@ class DepthToScan:
         bearings beside its ray), 0 for none.
         Exact projection: the floor-frame geometry of :mod:`depthnav.perception.scan`;
         column projection: the tilt-compensated forward distance times the column's range
-        factor (as its ranges).  Compiled kernels; :meth:`free_ranges_reference` is the
-        NumPy reference.
+        factor (as its ranges), a point above the band counting for nothing too.
+        Compiled kernels; :meth:`free_ranges_reference` is the NumPy reference.
         """
         from depthnav.perception import _scan_kernels as K  # numba: compiled on first use
 
@@ -644,7 +650,8 @@ class DepthToScan:
             np.sqrt(out, out=out)
         else:
             K.free_columns(depth, t.rows, inv_scale, t.zlo, t.zhi, t.rowf, t.colf, t.xmax,
-                           t.own_lo, t.own_hi, out)
+                           t.row_rz, np.float32(self.mount.height_m),
+                           np.float32(t.height_hi_m), t.own_lo, t.own_hi, out)
         return np.minimum(out, rmax)
 
     def free_ranges_reference(
@@ -673,9 +680,12 @@ class DepthToScan:
                 olo, ohi = t.own_lo, t.own_hi
             else:
                 assert t.rowf is not None and t.xmax is not None and t.colf is not None
+                assert t.row_rz is not None
                 x = zc * t.rowf[:, None]
                 xmax = t.xmax[None, :]
                 f = np.where(obst & (x <= xmax), 0.0, np.minimum(x, xmax) * t.colf[None, :])
+                hzc = np.float32(self.mount.height_m) + zc * t.row_rz[:, None]
+                f = np.where(~obst & (hzc >= np.float32(t.height_hi_m)), 0.0, f)
                 f = np.where(valid, f, 0.0).astype(np.float32)
                 assert t.own_lo is not None and t.own_hi is not None
                 olo = np.broadcast_to(t.own_lo, f.shape)
