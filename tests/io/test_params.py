@@ -205,3 +205,17 @@ def test_reader_matches_the_last_component_of_slash_and_dot_names():
     assert read.warnings == ["f.yaml: unknown parameter ns/nope ignored"]
     with pytest.raises(ConfigError, match=r"local_costmap/width in f.yaml must be in \[0, inf\] m"):
         read_ros_params({"local_costmap/width": -1}, table, source="f.yaml", flat=True)
+
+
+def test_floor_only_key_reaches_scan_config(tmp_path):
+    from depthnav.core.errors import ConfigError
+    from depthnav.perception.scan import ScanConfig
+
+    p = tmp_path / "p.yaml"
+    p.write_text("floor_only: inf\nrange_max: 4.0\n")
+    params = load_scan_params(p)
+    assert params.scan == {"floor_only": "inf", "range_max_m": 4.0}
+    assert ScanConfig(**params.scan).floor_only == "inf"
+    p.write_text("floor_only: observed\n")
+    with pytest.raises(ConfigError, match="floor_only"):
+        ScanConfig(**load_scan_params(p).scan)

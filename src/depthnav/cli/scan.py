@@ -60,6 +60,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--obstacle-height-max", type=float, metavar="M")
     c.add_argument("--angle-increment", type=float, metavar="DEG", help="bin width, degrees")
     c.add_argument("--frame-id", metavar="ID", help="output_frame_id of the scans")
+    c.add_argument("--floor-only", choices=("nan", "inf"),
+                   help="a bin that saw only floor nearer than range_max: nan (default, no "
+                        "reading) or inf (depthnav 0.1.0, laserscan_kinect: nothing in range)")
     o = p.add_argument_group("outputs")
     o.add_argument("--debug-image", metavar="PNG", help="RGB debug picture (one frame)")
     o.add_argument("--plot", metavar="PNG", help="top-down plot of the scan (one frame)")
@@ -67,6 +70,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     b = p.add_argument_group("bags and folders")
     b.add_argument("--topic", help="depth image topic (default: the only depth stream)")
     b.add_argument("--out-topic", default="/scan_depth", help="LaserScan topic (/scan_depth)")
+    b.add_argument("--free-range-topic", metavar="TOPIC",
+                   help="also write each bin's free range (how far its band was seen free, m) "
+                        "as a LaserScan on TOPIC, for depthnav map --free-range-topic")
     b.add_argument("--copy-topics", action="store_true", help="copy the other topics through")
     b.add_argument("--cliff", action="store_true", help="also write cliff points")
     b.add_argument("--view", action="store_true", help="write a Foxglove-ready MCAP")
@@ -93,6 +99,7 @@ def build_scan_config(args: argparse.Namespace):
         "ground_margin_m": args.ground_margin,
         "obstacle_height_max_m": args.obstacle_height_max,
         "output_frame_id": args.frame_id,
+        "floor_only": getattr(args, "floor_only", None),
     }
     fields.update({k: v for k, v in overrides.items() if v is not None})
     if args.angle_increment is not None:
