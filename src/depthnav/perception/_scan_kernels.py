@@ -133,7 +133,7 @@ def _drop_unsupported(depth, v, buf, inv_scale, tol, min_n):
              + np.int64(_supports(np.float32(dn[u + 1]), z, dz)))
         close = z == -np.inf
         n_close += np.int64(close)
-        drop = (buf[u] <= KEY_CLOSE) & (n < min_n) & (~close)
+        drop = (buf[u] <= KEY_CLOSE) & (n < min_n) & (not close)
         buf[u] = KEY_NONE if drop else buf[u]
     for u in (0, w - 1):
         if buf[u] <= KEY_CLOSE and not _supported(depth, v, u, inv_scale, tol, min_n):
@@ -206,10 +206,63 @@ def _accumulate(i, buf, acc, accrow, width, track):
             acc[u] = min(acc[u], buf[u])
 
 
+@njit(fastmath=_FM, inline="always", nogil=True)
+def _pixel_free_sq(z, rx, ry, rz, lo_rel, hi_rel, rmax2, far):
+    """Squared free distance of one pixel in raw units (see the free-range section below);
+    0 for none.  Thresholds as :func:`_pixel_key_sq`; ``far`` is FAR_DEPTH_M in raw units
+    (a +Inf reading saw nothing out to there).  Selects only, so that the loop vectorises.
+    """
+    zc = z if z < far else far  # (a NaN z is dropped at the end)
+    hz = zc * rz
+    r2 = (zc * zc) * (rx * rx + ry * ry)
+    obst = (hz > lo_rel) & (hz < hi_rel)
+    f2 = r2 if r2 < rmax2 else rmax2
+    f2 = np.float32(0.0) if hz >= hi_rel else f2  # above the band: no evidence
+    f2 = np.float32(0.0) if obst & (r2 <= rmax2) else f2
+    # z > 0 is false for NaN, 0, negatives and -Inf; abs: never a -0.0, whose bits would
+    # win the unsigned maximum
+    return abs(f2) if z > 0.0 else np.float32(0.0)
+
+
+@njit(fastmath=_FM, inline="always", nogil=True)
+def _flush_max(i, ptr, pair, acc, out):
+    """:func:`_flush` for the free distances into the two own bins ``b - 1`` and ``b`` of
+    each pair, ``out`` holding a guard slot at each end (index ``b`` is bin ``b - 1``):
+    ``out[b] = max(out[b], acc[u])`` and the same for ``b + 1`` (unsigned integers: the
+    distances are non-negative floats)."""
+    for f in range(ptr[i], ptr[i + 1]):
+        pk = pair[f]
+        b = pk & PAIR_BIN_MASK
+        a = acc[pk >> PAIR_SHIFT]
+        out[b] = max(out[b], a)
+        out[b + 1] = max(out[b + 1], a)
+
+
+@njit(fastmath=_FM, inline="always", nogil=True)
+def _fold_row(i, depth, rows, buf, acc, accrow, reset_ptr, reset_col, track, min_n, inv_scale,
+              tol, want_free, fbuf, facc, own_reset_ptr, own_reset_col):
+    """Row ``i``'s keys (``buf``) into the column minima and its free distances (``fbuf``)
+    into the column maxima; the columns whose span changes here restart from this row."""
+    width = buf.shape[0] - 1
+    if min_n > 0:
+        _drop_unsupported(depth, rows[i], buf, inv_scale, tol, min_n)
+    bufu = buf.view(np.uint32)
+    _accumulate(i, bufu, acc, accrow, width, track)
+    _restart(i, reset_ptr, reset_col, bufu, acc, accrow, track)
+    if want_free:
+        fb = fbuf.view(np.uint32)
+        for u in range(width):
+            facc[u] = max(facc[u], fb[u])
+        for r in range(own_reset_ptr[i], own_reset_ptr[i + 1]):
+            facc[own_reset_col[r]] = fb[own_reset_col[r]]
+
+
 @njit(cache=True, fastmath=_FM, nogil=True, boundscheck=False)
 def exact_separable(depth, rows, inv_scale, lo_rel, hi_rel, ax, ay, az, bx, by, bz,
                     flush_ptr, flush_pair, reset_ptr, reset_col,
-                    rmin2, rmax2, keys, buf, acc, accrow, win, min_n, tol, float_input):
+                    rmin2, rmax2, keys, buf, acc, accrow, win, min_n, tol, float_input,
+                    want_free, far, own_ptr, own_pair, own_reset_ptr, own_reset_col, free,
+                    fbuf, facc):
     """Exact projection, undistorted camera; finite keys are squared ranges in raw units.
 
     The floor-frame ray of pixel (i, u) is ``a[u] + b[i]``.  Thresholds are in raw depth
@@ -224,54 +277,81 @@ def exact_separable(depth, rows, inv_scale, lo_rel, hi_rel, ax, ay, az, bx, by, 
     does not vectorise; a stray -0.0 would sort after every key: harmless).  A non-empty
     ``win`` (int32, one per bin) receives each bin's winning pixel as ``i * (W + 1) + u``.
     ``min_n > 0`` drops every obstacle / too-close pixel without minimum support.
+
+    ``want_free``: the same pass also gives each bin's squared free distance in raw units
+    (``free``, float32, n + 2 with a guard slot at each end, zeroed by the caller): per
+    pixel :func:`_pixel_free_sq`, a running maximum per column (``facc``, ``fbuf``: W
+    float32 scratch), handed to the pixel's two own bins where the column's own bins change
+    (``own_*``, one pair per run: :func:`_flush_max`).
     """
     width = depth.shape[1]
     track = win.shape[0] > 0
     stride = width + 1
-    bufu = buf.view(np.uint32)
     accu = acc.view(np.uint32)
     keysu = keys.view(np.uint32)
+    faccu = facc.view(np.uint32)
+    freeu = free.view(np.uint32)
     accu[:] = KEY_NONE_BITS
+    faccu[:] = 0
     n_rows = rows.shape[0]
     for i in range(n_rows):
         _flush(i, flush_ptr, flush_pair, accu, accrow, keysu, win, stride, track)
+        if want_free:
+            _flush_max(i, own_ptr, own_pair, faccu, freeu)
         row = depth[rows[i]]
         cx, cy, cz = bx[i], by[i], bz[i]
-        for u in range(width):
-            buf[u] = _pixel_key_sq(np.float32(row[u]), ax[u] + cx, ay[u] + cy, az[u] + cz,
-                                   lo_rel, hi_rel, rmin2, rmax2, float_input)
-        if min_n > 0:
-            _drop_unsupported(depth, rows[i], buf, inv_scale, tol, min_n)
-        _accumulate(i, bufu, accu, accrow, width, track)
-        _restart(i, reset_ptr, reset_col, bufu, accu, accrow, track)
+        if want_free:
+            for u in range(width):
+                z = np.float32(row[u])
+                rx, ry, rz = ax[u] + cx, ay[u] + cy, az[u] + cz
+                buf[u] = _pixel_key_sq(z, rx, ry, rz, lo_rel, hi_rel, rmin2, rmax2,
+                                       float_input)
+                fbuf[u] = _pixel_free_sq(z, rx, ry, rz, lo_rel, hi_rel, rmax2, far)
+        else:
+            for u in range(width):
+                buf[u] = _pixel_key_sq(np.float32(row[u]), ax[u] + cx, ay[u] + cy,
+                                       az[u] + cz, lo_rel, hi_rel, rmin2, rmax2, float_input)
+        _fold_row(i, depth, rows, buf, accu, accrow, reset_ptr, reset_col, track, min_n,
+                  inv_scale, tol, want_free, fbuf, faccu, own_reset_ptr, own_reset_col)
     _flush(n_rows, flush_ptr, flush_pair, accu, accrow, keysu, win, stride, track)
+    if want_free:
+        _flush_max(n_rows, own_ptr, own_pair, faccu, freeu)
 
 
 @njit(cache=True, fastmath=_FM, nogil=True, boundscheck=False)
 def exact_rays(depth, rows, inv_scale, lo_rel, hi_rel, rays,
                flush_ptr, flush_pair, reset_ptr, reset_col,
-               rmin2, rmax2, keys, buf, acc, accrow, win, min_n, tol, float_input):
+               rmin2, rmax2, keys, buf, acc, accrow, win, min_n, tol, float_input,
+               want_free, far, own_ptr, own_pair, own_reset_ptr, own_reset_col, free,
+               fbuf, facc):
     """Exact projection with a per-pixel ray table ``rays[i, u, :]`` (distorted cameras);
     arguments as :func:`exact_separable`."""
     width = depth.shape[1]
     track = win.shape[0] > 0
     stride = width + 1
-    bufu = buf.view(np.uint32)
     accu = acc.view(np.uint32)
     keysu = keys.view(np.uint32)
+    faccu = facc.view(np.uint32)
+    freeu = free.view(np.uint32)
     accu[:] = KEY_NONE_BITS
+    faccu[:] = 0
     n_rows = rows.shape[0]
     for i in range(n_rows):
         _flush(i, flush_ptr, flush_pair, accu, accrow, keysu, win, stride, track)
+        if want_free:
+            _flush_max(i, own_ptr, own_pair, faccu, freeu)
         row = depth[rows[i]]
         for u in range(width):
-            buf[u] = _pixel_key_sq(np.float32(row[u]), rays[i, u, 0], rays[i, u, 1],
-                                   rays[i, u, 2], lo_rel, hi_rel, rmin2, rmax2, float_input)
-        if min_n > 0:
-            _drop_unsupported(depth, rows[i], buf, inv_scale, tol, min_n)
-        _accumulate(i, bufu, accu, accrow, width, track)
-        _restart(i, reset_ptr, reset_col, bufu, accu, accrow, track)
+            z = np.float32(row[u])
+            rx, ry, rz = rays[i, u, 0], rays[i, u, 1], rays[i, u, 2]
+            buf[u] = _pixel_key_sq(z, rx, ry, rz, lo_rel, hi_rel, rmin2, rmax2, float_input)
+            if want_free:
+                fbuf[u] = _pixel_free_sq(z, rx, ry, rz, lo_rel, hi_rel, rmax2, far)
+        _fold_row(i, depth, rows, buf, accu, accrow, reset_ptr, reset_col, track, min_n,
+                  inv_scale, tol, want_free, fbuf, faccu, own_reset_ptr, own_reset_col)
     _flush(n_rows, flush_ptr, flush_pair, accu, accrow, keysu, win, stride, track)
+    if want_free:
+        _flush_max(n_rows, own_ptr, own_pair, faccu, freeu)
 
 
 @njit(fastmath=_FM, inline="always", nogil=True)
@@ -424,96 +504,39 @@ def scatter_columns(colkeys, colf, cb0, cb1, keys):
 FAR_DEPTH_M = np.float32(1.0e6)
 
 
-@njit(fastmath=_FM, inline="always", nogil=True)
-def _pixel_free_sq(z, rx, ry, rz, height_m, lo_h, hi_h, rmax2):
-    """Squared free distance of one pixel (see the section comment); 0 for none.
-
-    Written with selects only, so that the row loop vectorises.
-    """
-    zc = z if z < FAR_DEPTH_M else FAR_DEPTH_M  # (a NaN z is dropped at the end)
-    hz = height_m + zc * rz
-    r2 = (zc * zc) * (rx * rx + ry * ry)
-    obst = (hz > lo_h) & (hz < hi_h)
-    f2 = r2 if r2 < rmax2 else rmax2
-    f2 = np.float32(0.0) if hz >= hi_h else f2  # above the band: no evidence
-    f2 = np.float32(0.0) if obst & (r2 <= rmax2) else f2
-    # z > 0 is false for NaN, 0, negatives and -Inf
-    return f2 if z > 0.0 else np.float32(0.0)
-
-
-@njit(fastmath=_FM, inline="always", nogil=True)
-def _scatter_max(buf, lo, hi, out):
-    """``out[b] = max(out[b], buf[u])`` for the bins ``lo[u]`` and ``hi[u]`` (at most two,
-    ``lo <= hi <= lo + 1``; none when ``lo > hi``) of every pixel u."""
-    for u in range(buf.shape[0]):
-        v = buf[u]
-        b0 = lo[u]
-        b1 = hi[u]
-        if b1 < b0:
-            continue
-        out[b0] = max(out[b0], v)
-        out[b1] = max(out[b1], v)
-
-
-@njit(cache=True, fastmath=_FM, nogil=True, boundscheck=False)
-def free_separable(depth, rows, inv_scale, height_m, lo_h, hi_h, ax, ay, az, bx, by, bz,
-                   own_lo, own_hi, rmax2, out, buf):
-    """Per-bin squared free distance, exact projection, undistorted camera (``out`` starts
-    at 0; pixel (i, u)'s own bins are ``own_lo[i, u] .. own_hi[i, u]``, empty for an unused
-    pixel).  Pass 1 computes the row's values with selects only (vectorised, into ``buf``,
-    ``W`` slots); pass 2 takes the per-bin maxima."""
-    width = depth.shape[1]
-    for i in range(rows.shape[0]):
-        row = depth[rows[i]]
-        cx, cy, cz = bx[i], by[i], bz[i]
-        for u in range(width):
-            z = np.float32(row[u]) * inv_scale
-            buf[u] = _pixel_free_sq(z, ax[u] + cx, ay[u] + cy, az[u] + cz, height_m, lo_h,
-                                    hi_h, rmax2)
-        _scatter_max(buf, own_lo[i], own_hi[i], out)
-
-
-@njit(cache=True, fastmath=_FM, nogil=True, boundscheck=False)
-def free_rays(depth, rows, inv_scale, height_m, lo_h, hi_h, rays, own_lo, own_hi, rmax2,
-              out, buf):
-    """:func:`free_separable` with a per-pixel ray table (distorted cameras)."""
-    width = depth.shape[1]
-    for i in range(rows.shape[0]):
-        row = depth[rows[i]]
-        for u in range(width):
-            z = np.float32(row[u]) * inv_scale
-            buf[u] = _pixel_free_sq(z, rays[i, u, 0], rays[i, u, 1], rays[i, u, 2], height_m,
-                                    lo_h, hi_h, rmax2)
-        _scatter_max(buf, own_lo[i], own_hi[i], out)
-
-
 @njit(cache=True, fastmath=_FM, nogil=True, boundscheck=False)
 def free_columns(depth, rows, inv_scale, zlo, zhi, rowf, colf, xmax, row_rz, height_m, hi_h,
-                 own_lo, own_hi, out):
+                 own_lo, own_hi, out, best):
     """Column projection: per-bin free distance (m, not squared).
 
     A valid pixel that is neither an obstacle within range nor above the band (height
     ``height_m + z row_rz[i] >= hi_h``) shows its column free up to its compensated forward
     distance ``x = z rowf[i]`` (capped at ``xmax[u]``); the column's maximum times
-    ``colf[u]`` goes to the column's own bins ``own_lo[u]``, ``own_hi[u]``.
+    ``colf[u]`` goes to the column's own bins ``own_lo[u]``, ``own_hi[u]``.  Row by row
+    (selects, vectorised; ``best``: 2 W float32 scratch), then the columns into their bins.
     """
     width = depth.shape[1]
+    acc = best[:width]
+    fb = best[width:]
+    accu = acc.view(np.uint32)
+    fbu = fb.view(np.uint32)
+    accu[:] = 0
+    for i in range(rows.shape[0]):
+        row = depth[rows[i]]
+        zl, zh, rf, rz = zlo[i], zhi[i], rowf[i], row_rz[i]
+        for u in range(width):
+            z = np.float32(row[u]) * inv_scale
+            obst = (z > zl) & (z < zh)
+            zc = z if z < FAR_DEPTH_M else FAR_DEPTH_M
+            x = zc * rf
+            xmx = xmax[u]
+            f = x if x < xmx else xmx
+            f = np.float32(0.0) if obst & (x <= xmx) else f
+            f = np.float32(0.0) if (not obst) & (height_m + zc * rz >= hi_h) else f
+            f = f if (z > 0.0) & (f > 0.0) else np.float32(0.0)  # NaN, 0, -Inf; backward
+            fb[u] = abs(f)  # no -0.0: its bits would win the unsigned maximum
+        for u in range(width):  # non-negative floats: the unsigned maximum vectorises
+            accu[u] = max(accu[u], fbu[u])
     for u in range(width):
-        if own_hi[u] < own_lo[u]:
-            continue
-        best = np.float32(0.0)
-        xmx = xmax[u]
-        for i in range(rows.shape[0]):
-            z = np.float32(depth[rows[i], u]) * inv_scale
-            if not z > 0.0:  # NaN, 0, negatives, -Inf
-                continue
-            obst = (z > zlo[i]) & (z < zhi[i])
-            zc = min(z, FAR_DEPTH_M)
-            x = zc * rowf[i]
-            if obst & (x <= xmx):
-                continue
-            if (not obst) and height_m + zc * row_rz[i] >= hi_h:  # above the band
-                continue
-            best = max(best, min(x, xmx))
         for b in range(own_lo[u], own_hi[u] + 1):
-            out[b] = max(out[b], best * colf[u])
+            out[b] = max(out[b], acc[u] * colf[u])

@@ -216,6 +216,10 @@ class ScanTables:
         ``ray_a[:, u] + ray_b[:, i]``, shapes (3, W) and (3, R), float32 (C-contiguous rows).
     rays : ndarray or None
         Exact, distorted camera: per-pixel rays, shape (R, W, 3), float32.
+    own_ptr, own_pair, own_reset_ptr, own_reset_col : ndarray or None
+        Exact: flush lists of the own bins (``own_lo`` / ``own_hi``; one pair per run, see
+        :func:`_own_flush_tables`), where the kernel hands each column's free distance to
+        the bins.
     flush_ptr, flush_pair, reset_ptr, reset_col : ndarray or None
         Exact: where each column's bin span changes from one band row to the next (CSR per
         row, see :func:`_flush_tables`): the kernel's running per-column minima are handed
@@ -250,6 +254,10 @@ class ScanTables:
     rays: np.ndarray | None = None
     flush_ptr: np.ndarray | None = None
     flush_pair: np.ndarray | None = None
+    own_ptr: np.ndarray | None = None
+    own_pair: np.ndarray | None = None
+    own_reset_ptr: np.ndarray | None = None
+    own_reset_col: np.ndarray | None = None
     reset_ptr: np.ndarray | None = None
     reset_col: np.ndarray | None = None
     height_lo_m: float = 0.0
@@ -278,9 +286,9 @@ class ScanTables:
         if n < 1 or (used & ((self.b0 < 0) | (self.b1 >= n))).any():
             raise ConfigError(f"scan tables: a pixel's bin span leaves [0, {n}) (internal error)")
         if self.own_lo is not None and self.own_hi is not None:
-            ok = self.own_lo <= self.own_hi
+            own_used = self.own_lo <= self.own_hi
             if self.own_lo.shape != self.b0.shape or self.own_hi.shape != self.b0.shape or (
-                    ok & ((self.own_lo < 0) | (self.own_hi >= n))).any():
+                    own_used & ((self.own_lo < 0) | (self.own_hi >= n))).any():
                 raise ConfigError(f"scan tables: a pixel's own bins leave [0, {n}) "
                                   "(internal error)")
         if self.flush_ptr is not None:
@@ -299,10 +307,20 @@ class ScanTables:
             def within(a: np.ndarray, hi: int) -> bool:
                 return not a.size or (0 <= int(a.min()) and int(a.max()) < hi)
 
-            if not (csr_ok(self.flush_ptr, self.flush_pair.size)
-                    and csr_ok(self.reset_ptr, self.reset_col.size)
-                    and within(pair_col, width) and within(self.reset_col, width)
-                    and within(pair_bin, n)):
+            ok: bool = (csr_ok(self.flush_ptr, self.flush_pair.size)
+                        and csr_ok(self.reset_ptr, self.reset_col.size)
+                        and within(pair_col, width) and within(self.reset_col, width)
+                        and within(pair_bin, n))
+            if self.own_pair is not None:
+                assert self.own_ptr is not None and self.own_reset_ptr is not None
+                assert self.own_reset_col is not None
+                own_col = self.own_pair >> np.uint32(PAIR_SHIFT)
+                own_bin = self.own_pair & np.uint32((1 << PAIR_SHIFT) - 1)
+                ok = ok and (csr_ok(self.own_ptr, self.own_pair.size)
+                             and csr_ok(self.own_reset_ptr, self.own_reset_col.size)
+                             and within(own_col, width) and within(self.own_reset_col, width)
+                             and within(own_bin, n + 1))  # (first bin + 1 of two)
+            if not ok:
                 raise ConfigError("scan tables: a flush index is out of bounds (internal error)")
 
     def band_rays(self) -> np.ndarray:
@@ -439,6 +457,26 @@ def _flush_tables(b0: np.ndarray, b1: np.ndarray) -> dict[str, np.ndarray]:
     }
 
 
+def _own_flush_tables(bearing: np.ndarray, used: np.ndarray, angle_min: float, inc: float,
+                      n: int) -> dict[str, np.ndarray]:
+    """The kernel's flush lists of the own bins (see :func:`_own_bins`), one pair per run.
+
+    A pixel's own bins are always ``floor(pos)`` and the next one, clipped to the scan; the
+    kernel writes both into a free-distance array with a guard slot at each end, so a run
+    needs one pair (its first bin + 1, in ``[0, n]``) instead of two: ``floor(pos)`` clipped
+    to ``[-1, n - 1]`` puts the clipped ends' second bin on a guard slot, exactly as
+    :func:`_own_bins` clips them.
+    """
+    with np.errstate(invalid="ignore"):
+        pos = (bearing - angle_min) / inc
+    ok = used & np.isfinite(pos)
+    start = np.clip(np.floor(np.nan_to_num(pos)), -1, n - 1).astype(np.int64) + 1
+    f = _flush_tables(np.where(ok, start, 1).astype(np.int32),
+                      np.where(ok, start, 0).astype(np.int32))
+    return {"own_ptr": f["flush_ptr"], "own_pair": f["flush_pair"],
+            "own_reset_ptr": f["reset_ptr"], "own_reset_col": f["reset_col"]}
+
+
 def build_tables(camera: CameraModel, config: ScanConfig, mount: SensorMount) -> ScanTables:
     """Compute the conversion tables for one camera, mount and config."""
     rows = band_rows(camera, config)
@@ -469,10 +507,12 @@ def build_tables(camera: CameraModel, config: ScanConfig, mount: SensorMount) ->
         b0, b1 = _footprint_bins(th_lo, th_hi, bearing, amin, inc, n)
         b0 = np.where(forward, b0, 1).astype(np.int32)
         b1 = np.where(forward, b1, 0).astype(np.int32)
+        own = _own_bins(bearing, b0 <= b1, amin, inc, n)
         common: dict[str, Any] = dict(
             rows=rows, b0=b0, b1=b1, bearing=bearing, angle_min=amin, angle_increment=inc,
             n_bins=n, height_lo_m=float(lo_h), height_hi_m=float(hi_h),
-            **_own_bins(bearing, b0 <= b1, amin, inc, n), **_flush_tables(b0, b1))
+            **own, **_flush_tables(b0, b1),
+            **_own_flush_tables(bearing, b0 <= b1, amin, inc, n))
         if camera.distortion is None:
             xn = (np.arange(w, dtype=np.float64) - camera.cx) / camera.fx
             yn = (rv - camera.cy) / camera.fy
@@ -615,8 +655,8 @@ class DepthToScan:
         clear a bin that reports NaN because it saw only the floor: up to there, not to
         ``range_max``.
         """
-        keys = self.keys(depth, encoding, depth_scale)
-        free = self.free_ranges(depth, encoding, depth_scale)
+        keys, free = self._keys_and_free(depth, encoding, depth_scale, want_free=True)
+        assert free is not None
         return self._make_scan(self._apply_floor_only(decode_keys(keys), free), stamp), free
 
     def free_ranges(
@@ -637,32 +677,12 @@ class DepthToScan:
         factor (as its ranges), a point above the band counting for nothing too.
         Compiled kernels; :meth:`free_ranges_reference` is the NumPy reference.
         """
-        from depthnav.perception import _scan_kernels as K  # numba: compiled on first use
-
         enc, inv_scale = self._check(depth, encoding, depth_scale)
         if enc == "32FC1":
             inv_scale = np.float32(1.0)
-        t = self.tables
-        out = np.zeros(t.n_bins, np.float32)
-        rmax = np.float32(self.config.range_max_m)
-        if self.config.projection == "exact":
-            h = np.float32(self.mount.height_m)
-            lo, hi = np.float32(t.height_lo_m), np.float32(t.height_hi_m)
-            if t.rays is None:
-                a, b = t.ray_a, t.ray_b
-                assert a is not None and b is not None
-                K.free_separable(depth, t.rows, inv_scale, h, lo, hi, a[0], a[1], a[2],
-                                 b[0], b[1], b[2], t.own_lo, t.own_hi, rmax * rmax, out,
-                                 np.empty(self.camera.width, np.float32))
-            else:
-                K.free_rays(depth, t.rows, inv_scale, h, lo, hi, t.rays, t.own_lo, t.own_hi,
-                            rmax * rmax, out, np.empty(self.camera.width, np.float32))
-            np.sqrt(out, out=out)
-        else:
-            K.free_columns(depth, t.rows, inv_scale, t.zlo, t.zhi, t.rowf, t.colf, t.xmax,
-                           t.row_rz, np.float32(self.mount.height_m),
-                           np.float32(t.height_hi_m), t.own_lo, t.own_hi, out)
-        return np.minimum(out, rmax)
+        free = self._run_kernels(depth, inv_scale, None, want_free=True)[2]
+        assert free is not None
+        return free
 
     def free_ranges_reference(
         self, depth: np.ndarray, encoding: str | None = None, depth_scale: float | None = None
@@ -719,6 +739,15 @@ class DepthToScan:
         self, depth: np.ndarray, encoding: str | None = None, depth_scale: float | None = None
     ) -> np.ndarray:
         """Per-bin keys (see ``_scan_kernels``) of one frame via the compiled kernels."""
+        return self._keys_and_free(depth, encoding, depth_scale)[0]
+
+    def _keys_and_free(
+        self, depth: np.ndarray, encoding: str | None = None,
+        depth_scale: float | None = None, *, want_free: bool = False
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """Keys and (``want_free``) free ranges of one frame.  The free ranges come from the
+        first pass over the frame as given: the minimum-support rounds only remove obstacle
+        pixels, which are no free-space evidence either."""
         from depthnav.perception import _scan_kernels as K  # numba: compiled on first use
 
         enc, inv_scale = self._check(depth, encoding, depth_scale)
@@ -727,7 +756,8 @@ class DepthToScan:
         cfg = self.config
         t = self.tables
         if cfg.min_neighbors == 0:
-            return self._run_kernels(depth, inv_scale, None)
+            keys, _, free = self._run_kernels(depth, inv_scale, None, want_free=want_free)
+            return keys, free
         # minimum support, checked on the winners only: a bin won by an unsupported pixel is
         # recomputed without it (on a copy), until every winner is supported.  The result is
         # the minimum over the supported pixels, as convert_reference computes it.
@@ -738,25 +768,32 @@ class DepthToScan:
         out_v = np.empty(win.size, np.int64)
         out_u = np.empty(win.size, np.int64)
         work = depth
+        free = None
         for _ in range(_SUPPORT_ROUNDS):
             win.fill(-1)
-            keys, wkeys = self._run_kernels(work, inv_scale, win)
+            keys, wkeys, f = self._run_kernels(work, inv_scale, win,
+                                               want_free=want_free and free is None)
+            free = f if free is None else free
+            assert wkeys is not None
             n = K.unsupported_winners(depth, t.rows, wkeys, win, stride, inv_scale, tol,
                                       cfg.min_neighbors, out_v, out_u)
             if n == 0:
-                return keys
+                return keys, free
             if n > _SUPPORT_RECHECK_MAX:
                 break  # many stray winners (a speckled frame): one filtered pass is cheaper
             if work is depth:
                 work = depth.copy()
             work[out_v[:n], out_u[:n]] = 0
         # many unsupported winners (a very noisy frame): check every candidate pixel
-        return self._run_kernels(depth, inv_scale, None, filter_support=True)
+        return self._run_kernels(depth, inv_scale, None, filter_support=True)[0], free
 
     def _run_kernels(self, depth: np.ndarray, inv_scale: np.float32,
-                     win: np.ndarray | None, *, filter_support: bool = False) -> Any:
-        """Keys of one frame; with ``win`` also the per-bin (exact) or per-column (column)
-        keys the winners were recorded for: returns ``(keys, keys_of_win)``.
+                     win: np.ndarray | None, *, filter_support: bool = False,
+                     want_free: bool = False
+                     ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+        """``(keys, keys_of_win, free)`` of one frame: with ``win`` the per-bin (exact) or
+        per-column (column) keys the winners were recorded for, else None; with
+        ``want_free`` the per-bin free ranges (m, capped at range_max), else None.
         ``filter_support`` checks the minimum support of every candidate pixel."""
         from depthnav.perception import _scan_kernels as K  # numba: compiled on first use
 
@@ -776,21 +813,31 @@ class DepthToScan:
             rmax2 = np.float32((self.config.range_max_m / s) ** 2)
             float_input = depth.dtype.kind == "f"
             g = (t.flush_ptr, t.flush_pair, t.reset_ptr, t.reset_col)
-            acc = np.empty(self.camera.width, np.float32)
-            accrow = np.zeros(self.camera.width, np.int32)
+            w = self.camera.width
+            acc = np.empty(w, np.float32)
+            accrow = np.zeros(w, np.int32)
+            free = np.zeros(t.n_bins + 2 if want_free else 0, np.float32)  # + guard slots
+            fscratch = np.empty((2, w if want_free else 1), np.float32)
+            f = (want_free, np.float32(K.FAR_DEPTH_M / s), t.own_ptr, t.own_pair,
+                 t.own_reset_ptr, t.own_reset_col, free, fscratch[0], fscratch[1])
             if t.rays is None:
                 a, b = t.ray_a, t.ray_b
                 assert a is not None and b is not None
                 K.exact_separable(depth, t.rows, inv_scale, lo, hi, a[0], a[1], a[2],
                                   b[0], b[1], b[2], *g, rmin2, rmax2, keys, buf, acc, accrow,
-                                  track, min_n, tol, float_input)
+                                  track, min_n, tol, float_input, *f)
             else:
                 K.exact_rays(depth, t.rows, inv_scale, lo, hi, t.rays, *g,
                              rmin2, rmax2, keys, buf, acc, accrow, track, min_n, tol,
-                             float_input)
-            wkeys = keys.copy() if win is not None else keys
+                             float_input, *f)
+            wkeys = keys.copy() if win is not None else None
             fin = keys < K.KEY_CLOSE
             keys[fin] = np.sqrt(keys[fin]) * np.float32(inv_scale)
+            if want_free:
+                fr = np.sqrt(free[1:-1]) * np.float32(inv_scale)
+                np.minimum(fr, np.float32(self.config.range_max_m), out=fr)
+                return keys, wkeys, fr
+            return keys, wkeys, None
         else:
             colkeys = np.full(self.camera.width, K.KEY_NONE, dtype=np.float32)
             if filter_support:
@@ -803,8 +850,15 @@ class DepthToScan:
                 K.column_band_win(depth, t.rows, inv_scale, t.zlo, t.zhi, t.rowf, t.xmin,
                                   t.xmax, colkeys, win)
             K.scatter_columns(colkeys, t.colf, t.b0, t.b1, keys)
-            wkeys = colkeys
-        return keys if win is None else (keys, wkeys)
+            free_c = None
+            if want_free:
+                free_c = np.zeros(t.n_bins, np.float32)
+                K.free_columns(depth, t.rows, inv_scale, t.zlo, t.zhi, t.rowf, t.colf, t.xmax,
+                               t.row_rz, np.float32(self.mount.height_m),
+                               np.float32(t.height_hi_m), t.own_lo, t.own_hi, free_c,
+                               np.empty(2 * self.camera.width, np.float32))
+                np.minimum(free_c, np.float32(self.config.range_max_m), out=free_c)
+            return keys, (colkeys if win is not None else None), free_c
 
     def convert_reference(
         self,
