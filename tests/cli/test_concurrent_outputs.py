@@ -290,16 +290,26 @@ def test_sigterm_to_sim_drive_into_a_bag_leaves_no_hidden_temp(tmp_path):
     p = subprocess.Popen([sys.executable, "-m", "depthnav.cli.main", "sim", "drive",
                           "--teleop-script", str(tmp_path / "cmds.yaml"), "--duration", "3000",
                           "--quiet", "-o", str(out)], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True, env=ENV)
+                         stderr=subprocess.PIPE, text=True,
+                         env={**ENV, "PYTHONFAULTHANDLER": "1"})
+
+    def recording() -> bool:  # the drive is under way: a depth frame is on disk
+        return any(True for _ in tmp_path.glob(".r.mcap.*.run/*/depth/*.png"))
+
     try:
-        for _ in range(1200):  # bounded wait for the temporary run folder to appear
-            if any(q.name.endswith(".run") for q in tmp_path.iterdir()) or p.poll() is not None:
+        for _ in range(2400):  # bounded wait (a hang guard) for the recording to start
+            if recording() or p.poll() is not None:
                 break
             time.sleep(0.05)
         assert p.poll() is None, p.communicate(timeout=60)
         assert any(q.name.startswith(".r.mcap.") for q in tmp_path.iterdir())  # named after it
         p.send_signal(signal.SIGTERM)
-        _, err = p.communicate(timeout=120)
+        try:
+            _, err = p.communicate(timeout=120)
+        except subprocess.TimeoutExpired:  # say where it hangs (faulthandler on SIGABRT)
+            p.send_signal(signal.SIGABRT)
+            _, err = p.communicate(timeout=60)
+            pytest.fail(f"no exit 120 s after SIGTERM; where it was:\n{err[-3000:]}")
     finally:
         if p.poll() is None:
             p.kill()

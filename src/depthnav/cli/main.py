@@ -103,6 +103,18 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     return parser
 
 
+def _numba_busy() -> bool:
+    """Whether this thread is inside numba's compiler (compiling, or loading a cached kernel:
+    both hold its global compiler lock)."""
+    lock_module = sys.modules.get("numba.core.compiler_lock")
+    if lock_module is None:
+        return False
+    try:
+        return bool(lock_module.global_compiler_lock.is_locked())
+    except Exception:  # noqa: BLE001 - a numba without this internal: do not defer
+        return False
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser(argv)
@@ -121,16 +133,35 @@ def main(argv: Sequence[str] | None = None) -> int:
     from depthnav.io.atomic import cleanup_pending, release_outputs
 
     terminated: list[int] = []
+    deferred: list[int] = []
     main_thread = threading.current_thread() is threading.main_thread()
-    old_handlers = ((signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM))
-                    if main_thread else None)
+    old_handlers = ((signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM),
+                     signal.getsignal(signal.SIGALRM)) if main_thread else None)
     if main_thread:
-        def _on_sigterm(signum: int, frame: Any) -> None:
-            # SIGTERM unwinds like Ctrl-C, so every atomic writer removes its temporary
-            terminated.append(signum)
+        def _on_interrupt(signum: int, frame: Any) -> None:
+            # SIGTERM unwinds like Ctrl-C, so every atomic writer removes its temporary;
+            # not while numba compiles or loads a kernel, where an exception has left the
+            # process hanging: then as soon as it is done (re-checked every 50 ms)
+            if signum == signal.SIGTERM and not terminated:
+                terminated.append(signum)
+            if _numba_busy():
+                deferred.append(signum)
+                signal.setitimer(signal.ITIMER_REAL, 0.05)
+                return
             raise KeyboardInterrupt
 
-        signal.signal(signal.SIGTERM, _on_sigterm)
+        def _on_alarm(signum: int, frame: Any) -> None:
+            if not deferred:
+                return
+            if _numba_busy():
+                signal.setitimer(signal.ITIMER_REAL, 0.05)
+                return
+            deferred.clear()
+            raise KeyboardInterrupt
+
+        signal.signal(signal.SIGINT, _on_interrupt)
+        signal.signal(signal.SIGTERM, _on_interrupt)
+        signal.signal(signal.SIGALRM, _on_alarm)
     try:
         return int(args.func(args) or 0)
     except DepthnavError as err:
@@ -163,6 +194,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         with contextlib.suppress(ValueError):  # ValueError: not the main thread
             signal.signal(signal.SIGINT, signal.SIG_IGN)
             signal.signal(signal.SIGTERM, signal.SIG_IGN)
+            signal.setitimer(signal.ITIMER_REAL, 0.0)
         left = cleanup_pending()
         what = "terminated" if terminated else "interrupted"
         if left:
@@ -175,8 +207,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         release_outputs()
         if old_handlers is not None:
+            signal.setitimer(signal.ITIMER_REAL, 0.0)
             signal.signal(signal.SIGINT, old_handlers[0])
             signal.signal(signal.SIGTERM, old_handlers[1])
+            signal.signal(signal.SIGALRM, old_handlers[2])
 
 
 if __name__ == "__main__":  # pragma: no cover
