@@ -13,7 +13,9 @@ Cases (Willow Garage map, ``../shared/data/maps/willow/willow-full.yaml``, 0.1 m
 * global localization from 5000 uniform particles and recovery from a kidnapping
   (``recovery_alpha_slow`` 0.001 / ``_fast`` 0.1) on the experiment's corridor loop, the robot
   driving along it, with nav2's defaults and with depthnav's tempered global localization
-  (:data:`TEMPERED`); the time column is the wall time per trial;
+  (:data:`TEMPERED`), and tempered with 2000 alternative hypotheses
+  (``hypothesis_particles``); the time column is the wall time per trial
+  (``--kidnap-only`` runs only these);
 * covariance robustness: random predict / update steps with robot_localization's default
   alpha 1e-3, counting non-finite or non-positive-definite covariances.
 
@@ -47,6 +49,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="random UKF steps of the robustness check (20000)")
     p.add_argument("--trials", type=int, default=4,
                    help="global-localization / kidnapping trials (4; 0 skips them)")
+    p.add_argument("--kidnap-only", action="store_true",
+                   help="run only the global-localization / kidnapping trials (no map needed)")
 
 
 def _default_map() -> Path:
@@ -122,15 +126,23 @@ TEMPERED: dict[str, Any] = {
     "laser_model_type": "likelihood_field_prob", "resample_method": "systematic",
     "selective_resampling": True, "global_temperature": 100.0, "temperature_decay": 0.95,
     "divergence_reset": 0.1}
+#: the trials' variants: (label, tempered, overrides)
+TRIAL_VARIANTS: tuple[tuple[str, bool, dict[str, Any]], ...] = (
+    ("nav2 defaults", False, {}),
+    ("tempered, likelihood_field_prob", True, {}),
+    ("tempered + 2000 hypotheses", True, {"hypothesis_particles": 2000}),
+)
 
 
-def _trials(n: int, seed: int = 0, tempered: bool = False
-            ) -> tuple[int, int, list[int], list[int]]:
+def _trials(n: int, seed: int = 0, tempered: bool = False,
+            overrides: dict[str, Any] | None = None
+            ) -> tuple[int, int, list[int | None], list[int | None]]:
     """Global localization from uniform particles (5000) and recovery from a kidnapping on
     the corridor loop of ``depthnav experiment localization``: the robot drives along the
     loop, 0.25 m per update, exact odometry, scans ray cast on the map; converged = estimate
     within 0.5 m and 0.3 rad within 100 updates.  ``tempered``: with :data:`TEMPERED`
-    (else nav2's defaults with recovery 0.001 / 0.1)."""
+    (else nav2's defaults with recovery 0.001 / 0.1), then ``overrides``.  Returns the
+    converged counts and, per trial, the updates it took (None: not within 100)."""
     from depthnav.apps.localization_experiment import corridor_loop_grid, loop_waypoints
     from depthnav.geometry.se2 import between, compose
     from depthnav.localization.amcl import Amcl, AmclConfig
@@ -160,22 +172,35 @@ def _trials(n: int, seed: int = 0, tempered: bool = False
         cfg = AmclConfig(min_particles=500, max_particles=5000, max_beams=60,
                          laser_max_range_m=-1.0, update_min_d_m=0.2, update_min_a_rad=0.2,
                          recovery_alpha_slow=0.001, recovery_alpha_fast=0.1, seed=seed + i,
-                         **(TEMPERED if tempered else {}))
+                         **{**(TEMPERED if tempered else {}), **(overrides or {})})
         am = Amcl(cfg, amap, global_localization=True)
         r, odom = run(am, float(rng.uniform(0, 96)), np.zeros(3))
-        if r is not None:
-            g_ok += 1
-            g_n.append(r)
+        g_ok += r is not None
+        g_n.append(r)
         # kidnapping: a filter that tracks the robot (started on its pose, 20 updates), then
         # the robot is teleported to a random place of the loop, the odometry unaware
         s0 = float(rng.uniform(0, 96))
         am = Amcl(cfg, amap, initial_pose=_loop_pose(path, s0))
         _, odom = run(am, s0, np.zeros(3), 20, stop=False)
         r2, _ = run(am, float(rng.uniform(0, 96)), odom)
-        if r2 is not None:
-            k_ok += 1
-            k_n.append(r2)
+        k_ok += r2 is not None
+        k_n.append(r2)
     return g_ok, k_ok, g_n, k_n
+
+
+def trial_rows(trials: int) -> list[tuple[str, float, float, str]]:
+    """The global-localization and kidnapping rows of every :data:`TRIAL_VARIANTS` entry
+    (the time column: wall time per trial)."""
+    rows: list[tuple[str, float, float, str]] = []
+    for how, tempered, over in TRIAL_VARIANTS if trials > 0 else ():
+        t0 = time.perf_counter()
+        g_ok, k_ok, g_n, k_n = _trials(trials, tempered=tempered, overrides=over)
+        el = (time.perf_counter() - t0) / trials
+        rows.append((f"global localization ({how}), 5000 particles: {g_ok} of {trials} "
+                     f"converged (updates {g_n})", el, el, "target 4 of 4"))
+        rows.append((f"kidnapped robot ({how}): {k_ok} of {trials} recovered within 100 "
+                     f"updates (updates {k_n})", el, el, "target 4 of 4"))
+    return rows
 
 
 def measure(map_path: Path, repeats: int, pd_steps: int, trials: int = 4
@@ -246,15 +271,7 @@ def measure(map_path: Path, repeats: int, pd_steps: int, trials: int = 4
         ts.append(time.perf_counter() - t0)
     rows.append(("AMCL first global update, 20000 particles", float(np.median(ts)),
                  float(np.percentile(ts, 10)), "target <= 50 ms"))
-    for tempered in (False, True) if trials > 0 else ():
-        t0 = time.perf_counter()
-        g_ok, k_ok, g_n, k_n = _trials(trials, tempered=tempered)
-        el = (time.perf_counter() - t0) / trials
-        how = "tempered, likelihood_field_prob" if tempered else "nav2 defaults"
-        rows.append((f"global localization ({how}), 5000 particles: {g_ok} of {trials} "
-                     f"converged (updates {g_n})", el, el, "target 4 of 4"))
-        rows.append((f"kidnapped robot ({how}): {k_ok} of {trials} recovered within 100 "
-                     f"updates (updates {k_n})", el, el, "target 4 of 4"))
+    rows += trial_rows(trials)
     # Kalman filters
     R = np.eye(3) * 0.01
     idx = np.array([6, 7, 11])
@@ -314,6 +331,11 @@ def measure(map_path: Path, repeats: int, pd_steps: int, trials: int = 4
 def run(args: argparse.Namespace) -> int:
     import numba
 
+    if getattr(args, "kidnap_only", False):
+        print(f"depthnav bench localization --kidnap-only: {args.trials} trials per variant "
+              "on the experiment's corridor loop")
+        _print_rows(trial_rows(args.trials))
+        return 0
     map_path = args.map or _default_map()
     if not Path(map_path).is_file():
         print(f"map not found: {map_path} (give --map)")
@@ -322,9 +344,12 @@ def run(args: argparse.Namespace) -> int:
     print(f"machine: {platform.platform()}, {platform.processor() or platform.machine()}, "
           f"python {platform.python_version()}, numpy {np.__version__}, numba {numba.__version__}")
     print("note: wall-clock on a shared 2-core machine; figures are slower than idle")
-    rows = measure(Path(map_path), args.repeats, args.pd_steps, args.trials)
+    _print_rows(measure(Path(map_path), args.repeats, args.pd_steps, args.trials))
+    return 0
+
+
+def _print_rows(rows: list[tuple[str, float, float, str]]) -> None:
     print(f"{'case':58s} {'median':>10s} {'p10':>10s}  note")
     for name, med, p10, note in rows:
         unit, k = ("us", 1e6) if med < 1e-3 else ("ms", 1e3)
         print(f"{name:58s} {med * k:8.2f}{unit} {p10 * k:8.2f}{unit}  {note}")
-    return 0

@@ -64,6 +64,10 @@ MAX_BIN_CELLS = 8_000_000
 BIN_XY_M = 0.5
 BIN_TH_RAD = math.radians(10.0)
 N_YAW_BINS = 36
+HYP_FAR_M = 1.0  # an alternative hypothesis is this far from the estimate, or
+HYP_FAR_RAD = 0.5  # turned this much
+HYP_CANDIDATES = 5  # uniform candidates scored per hypothesis refreshed
+HYP_ROUGHEN = np.array([0.05, 0.05, 0.02])  # the hypotheses' jitter after resampling
 
 
 @dataclass(frozen=True)
@@ -90,6 +94,21 @@ class AmclConfig:
     to place; both make ``w_fast / w_slow`` useless as a detector), and when
     ``1 - fast / slow`` exceeds ``divergence_reset`` (after 10 updates at T = 1) it restarts
     global localization, tempered again (:attr:`Amcl.resets` counts it).
+
+    ``hypothesis_particles`` (depthnav's own; 0 = off): alternative hypotheses kept alive
+    while tracking — a second, tempered particle set of this size moved with the same
+    odometry and motion model, weighted by ``p^(1 / hypothesis_temperature)``, resampled
+    systematically with a small roughening (0.05 m, 0.02 rad) and refreshed every update
+    with a share ``hypothesis_random`` of uniform free-space poses (sensor-resetting /
+    mixture MCL in the form of a shadow filter: it never weights the main filter).  At each
+    update (at T = 1) the best per-beam likelihood ``p^(1/beams)`` of a hypothesis farther
+    than 1 m or 0.5 rad from the predicted estimate is compared with the best of the main
+    particles (the uniform candidates included: ``5 x`` the refreshed share, the best of them
+    refresh the hypotheses); when it is ``hypothesis_ratio`` times higher for
+    ``hypothesis_updates`` updates in a row, the main filter takes the hypotheses
+    (weights by their untempered ``p``) — :attr:`Amcl.switches` counts it.  A kidnapping
+    into a look-alike corridor is seen at the first niche that disagrees, and
+    re-localizing takes no search.
     """
 
     min_particles: int = 500
@@ -127,6 +146,11 @@ class AmclConfig:
     global_temperature: float = 1.0
     temperature_decay: float = 0.95
     divergence_reset: float = 0.0
+    hypothesis_particles: int = 0
+    hypothesis_temperature: float = 60.0
+    hypothesis_random: float = 0.1
+    hypothesis_ratio: float = 1.05
+    hypothesis_updates: int = 2
     initial_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
     initial_cov: tuple[float, float, float] = (0.5 * 0.5, 0.5 * 0.5, (math.pi / 12) ** 2)
     set_initial_pose: bool = False
@@ -162,6 +186,13 @@ class AmclConfig:
         num("global_temperature", 1.0)
         num("temperature_decay", 0.0, 1.0, lo_open=True)
         num("divergence_reset", 0.0, 1.0)
+        for n, lo in (("hypothesis_particles", 0), ("hypothesis_updates", 1)):
+            v = getattr(self, n)
+            if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+                raise ConfigError(f"{n} must be an integer >= {lo}, got {v!r}")
+        num("hypothesis_temperature", 1.0)
+        num("hypothesis_random", 0.0, 1.0)
+        num("hypothesis_ratio", 1.0)
         num("laser_likelihood_max_dist_m", 0.0, lo_open=True)
         num("jump_distance_m", 0.0, lo_open=True)
         num("jump_angle_rad", 0.0, lo_open=True)
@@ -212,10 +243,13 @@ class AmclConfig:
         60 beams.  The thesis' alphas (2.5 on the legacy model, or even 0.05 here) spread the
         cloud far beyond the odometry's real error, and amcl's ``1 + sum pz^3`` weighs the
         few along-corridor features too weakly to pull it back; in the simulated loop this
-        preset reaches 0.03 m mean / 0.11 m max error (docs/localization.md)."""
+        preset reaches 0.03 m mean / 0.11 m max error (docs/localization.md).  With 2000
+        alternative hypotheses (``hypothesis_particles``: they draw from their own random
+        stream, so the filter is the same as without them until they win; in the loop they
+        never switched)."""
         base = cls.thesis(robot_model_type="diff-corrected", alpha1=0.01, alpha2=0.01,
                           alpha3=0.01, alpha4=0.01, alpha5=0.01, max_beams=60,
-                          laser_model_type="likelihood_field_prob")
+                          laser_model_type="likelihood_field_prob", hypothesis_particles=2000)
         return replace(base, **overrides)
 
     @classmethod
@@ -395,6 +429,20 @@ class Amcl:
         self.w_fast = 0.0
         self.temperature = 1.0
         self.resets = 0
+        self.switches = 0
+        self._hyp: F64 | None = None  # the alternative hypotheses (shadow particles)
+        self._hyp_normals = np.empty((3, 0))
+        self._hyp_count = 0
+        self._hyp_lp = np.empty(0)
+        self._hyp_nb = 0
+        self._main_lp = np.empty(0)
+        self._cand = np.empty((0, 3))
+        self._cand_lp = np.empty(0)
+        # the hypotheses draw from their own stream: the main filter's particles are those
+        # of a filter without them until a switch
+        self._hyp_rng = np.random.default_rng([cfg.seed, 1])
+        if cfg.hypothesis_particles > 0:
+            self._hyp = self._random_poses(cfg.hypothesis_particles, self._hyp_rng)
         self._div = [0.0, 0.0, 0]  # divergence averages: slow, fast (uncorrected), count
         self.updates = 0
         self._resample_count = 0
@@ -434,15 +482,17 @@ class Amcl:
     def _reset_filter(self) -> None:
         self.w_slow = self.w_fast = 0.0
         self._div = [0.0, 0.0, 0]
+        self._hyp_count = 0
         self.temperature = 1.0
         self._force = True
         self._estimate()
 
-    def _random_poses(self, n: int) -> F64:
+    def _random_poses(self, n: int, rng: np.random.Generator | None = None) -> F64:
+        rng = self.rng if rng is None else rng
         free = self.map.free_xy
-        idx = self.rng.integers(0, free.shape[0], n)
-        jitter = (self.rng.random((n, 2)) - 0.5) * self.map.resolution_m
-        yaw = self.rng.uniform(-math.pi, math.pi, n)
+        idx = rng.integers(0, free.shape[0], n)
+        jitter = (rng.random((n, 2)) - 0.5) * self.map.resolution_m
+        yaw = rng.uniform(-math.pi, math.pi, n)
         return np.column_stack([free[idx] + jitter, yaw])
 
     def request_nomotion_update(self) -> None:
@@ -486,20 +536,31 @@ class Amcl:
                  or abs(delta[2]) > cfg.update_min_a_rad)
         if not (moved or self._force):
             return False
+        hyp = self._hyp is not None
+        if hyp:  # the estimate predicted by the odometry, before this update moves it
+            pred = self.pose_at(odo)
+            self._main_lp = np.zeros(self.particles.shape[0])
+            self._hyp_lp = np.zeros(self.cfg.hypothesis_particles)
+            self._hyp_nb = 0
         if moved:
             self._move(odo, delta)
+        if hyp:  # sensor-resetting candidates: uniform poses scored with this update's scans
+            m = int(round(self.cfg.hypothesis_random * self.cfg.hypothesis_particles))
+            self._cand = self._random_poses(HYP_CANDIDATES * m, self._hyp_rng)
+            self._cand_lp = np.zeros(self._cand.shape[0])
         self._last_odom = odo.copy()
         self._force = False
         weighted = False
         for scan, laser_pose in scans:
             lx, ly, lth = laser_pose
             weighted |= self._sensor_update(scan, (float(lx), float(ly), float(lth)))
+        switched = weighted and hyp and self._hypotheses(pred)
         if weighted and self.temperature > 1.0:
             self.temperature = max(1.0, self.temperature * cfg.temperature_decay)
             if self.temperature == 1.0:  # the recovery averages start now
                 self.w_slow = self.w_fast = 0.0
                 self._div = [0.0, 0.0, 0]
-        elif weighted and self._diverged():
+        elif weighted and not switched and self._diverged():
             log.info("AMCL: likelihood fell below %.2f of its average; restarting global "
                      "localization", 1.0 - cfg.divergence_reset)
             self.resets += 1
@@ -554,6 +615,71 @@ class Amcl:
             K.diff_motion_fast_kernel(p, *prm, g)
         else:
             K.omni_motion_kernel(p, *prm, g)
+        h = self._hyp
+        if h is not None:
+            gh = self._hyp_normals
+            if gh.shape[1] != h.shape[0]:
+                gh = self._hyp_normals = np.empty((3, h.shape[0]))
+            self._hyp_rng.standard_normal(out=gh)
+            if kind == "diff":
+                K.diff_motion_fast_kernel(h, *prm, gh)
+            else:
+                K.omni_motion_kernel(h, *prm, gh)
+
+    def _hypotheses(self, pred: F64) -> bool:
+        """The alternative-hypothesis check and the shadow particles' resampling (see
+        ``hypothesis_particles``); True when the main filter took the hypotheses."""
+        cfg = self.cfg
+        h0, lp0, nb = self._hyp, self._hyp_lp, self._hyp_nb
+        assert h0 is not None
+        n = h0.shape[0]
+        m = int(round(cfg.hypothesis_random * n))
+        # the candidates' best m join the hypotheses (Lenser & Veloso's sensor resetting)
+        best = np.argsort(-self._cand_lp, kind="stable")[:m] if m else np.empty(0, np.int64)
+        h = np.vstack([h0, self._cand[best]])
+        lp = np.concatenate([lp0, self._cand_lp[best]])
+        switched = False
+        top = float(lp.max()) if lp.size else -math.inf
+        if self.temperature == 1.0 and nb > 0 and math.isfinite(top):
+            far = (np.hypot(h[:, 0] - pred[0], h[:, 1] - pred[1]) > HYP_FAR_M) | (
+                np.abs(wrap_angle(h[:, 2] - pred[2])) > HYP_FAR_RAD)
+            alt = float(lp[far].max()) if far.any() else -math.inf
+            main = float(self._main_lp.max()) if self._main_lp.size else -math.inf
+            if alt > -math.inf and alt - main > nb * math.log(cfg.hypothesis_ratio):
+                self._hyp_count += 1
+            else:
+                self._hyp_count = 0
+            if self._hyp_count >= cfg.hypothesis_updates:
+                log.info("AMCL: a hypothesis %.1f m away explains the scans %.2f times "
+                         "better per beam; switching", float(np.hypot(
+                             *(h[int(np.argmax(np.where(far, lp, -np.inf))), :2]
+                               - pred[:2]))), math.exp((alt - main) / nb))
+                w = np.exp(lp - top)
+                self.particles = h.copy()
+                self.weights = w / w.sum()
+                self.w_slow = self.w_fast = 0.0
+                self._div = [0.0, 0.0, 0]
+                self._hyp_count = 0
+                self.switches += 1
+                switched = True
+        # the shadow's own resampling: tempered weights, systematic, roughened; the best
+        # candidates added untouched
+        keep = n - m
+        if keep > 0:
+            if math.isfinite(top):
+                w = np.exp((lp0 - top) / cfg.hypothesis_temperature)
+                cum = np.cumsum(w)
+                cum /= cum[-1]
+                pos = (float(self._hyp_rng.random()) + np.arange(keep)) / keep
+                kept = h0[np.minimum(np.searchsorted(cum, pos, side="right"), n - 1)]
+            else:
+                kept = h0[self._hyp_rng.integers(0, n, keep)]
+            kept = kept + self._hyp_rng.standard_normal((keep, 3)) * HYP_ROUGHEN
+            kept[:, 2] = wrap_angle(kept[:, 2])
+            self._hyp = np.ascontiguousarray(np.vstack([kept, self._cand[best]]))
+        else:
+            self._hyp = np.ascontiguousarray(self._cand[best])
+        return switched
 
     def likelihoods(self, scan: Any, laser_pose: Sequence[float],
                     particles: ArrayLike | None = None) -> F64:
@@ -620,6 +746,14 @@ class Amcl:
     def _sensor_update(self, scan: Any, laser_pose: tuple[float, float, float]) -> bool:
         p, beams = self._likelihoods(scan, laser_pose)
         cfg = self.cfg
+        if self._hyp is not None:
+            with np.errstate(divide="ignore"):
+                self._main_lp += np.log(p)
+                self._hyp_lp += np.log(self._likelihoods(scan, laser_pose, self._hyp)[0])
+                if self._cand.shape[0]:
+                    self._cand_lp += np.log(self._likelihoods(scan, laser_pose,
+                                                              self._cand)[0])
+            self._hyp_nb += beams
         if cfg.divergence_reset > 0 and self.temperature == 1.0 and beams > 0:
             x = float(np.dot(self.weights, p ** (1.0 / beams)))
             if math.isfinite(x):

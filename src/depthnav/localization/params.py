@@ -259,6 +259,11 @@ AMCL_PARAM_MAP: dict[str, tuple[str, type]] = {
     "global_temperature": ("global_temperature", float),
     "temperature_decay": ("temperature_decay", float),
     "divergence_reset": ("divergence_reset", float),
+    "hypothesis_particles": ("hypothesis_particles", int),
+    "hypothesis_temperature": ("hypothesis_temperature", float),
+    "hypothesis_random": ("hypothesis_random", float),
+    "hypothesis_ratio": ("hypothesis_ratio", float),
+    "hypothesis_updates": ("hypothesis_updates", int),
     "set_initial_pose": ("set_initial_pose", bool),
 }
 for _i in range(1, 6):
