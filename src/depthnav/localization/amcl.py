@@ -244,12 +244,14 @@ class AmclConfig:
         cloud far beyond the odometry's real error, and amcl's ``1 + sum pz^3`` weighs the
         few along-corridor features too weakly to pull it back; in the simulated loop this
         preset reaches 0.03 m mean / 0.11 m max error (docs/localization.md).  With 2000
-        alternative hypotheses (``hypothesis_particles``: they draw from their own random
-        stream, so the filter is the same as without them until they win; in the loop they
-        never switched)."""
+        alternative hypotheses (``hypothesis_particles``; they draw from their own random
+        stream, so the filter is the same as without them until they win) that must win
+        3 updates in a row (``hypothesis_updates``: on the depth scan a far pose was 1.05x
+        better for single updates, never for two, in the simulated loop)."""
         base = cls.thesis(robot_model_type="diff-corrected", alpha1=0.01, alpha2=0.01,
                           alpha3=0.01, alpha4=0.01, alpha5=0.01, max_beams=60,
-                          laser_model_type="likelihood_field_prob", hypothesis_particles=2000)
+                          laser_model_type="likelihood_field_prob", hypothesis_particles=2000,
+                          hypothesis_updates=3)
         return replace(base, **overrides)
 
     @classmethod
