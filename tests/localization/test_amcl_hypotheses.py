@@ -121,3 +121,19 @@ def test_hypotheses_leave_tracking_untouched():
 def test_hypothesis_fields_are_validated(field, value):
     with pytest.raises(ConfigError, match=field):
         AmclConfig(**{field: value})
+
+
+def test_hypothesis_keys_are_read_from_an_amcl_parameter_file(tmp_path):
+    from depthnav.localization.params import load_amcl_params
+
+    f = tmp_path / "amcl.yaml"
+    f.write_text("amcl:\n  ros__parameters:\n    max_particles: 2000\n"
+                 "    hypothesis_particles: 1500\n    hypothesis_ratio: 1.2\n"
+                 "    hypothesis_updates: 4\n    hypothesis_temperature: 30.0\n"
+                 "    hypothesis_random: 0.2\n")
+    c = load_amcl_params(f).config
+    assert (c.hypothesis_particles, c.hypothesis_ratio, c.hypothesis_updates,
+            c.hypothesis_temperature, c.hypothesis_random) == (1500, 1.2, 4, 30.0, 0.2)
+    f.write_text("amcl:\n  max_particles: 2000\n  hypothesis_particles: -5\n")
+    with pytest.raises(ConfigError, match="hypothesis_particles"):
+        load_amcl_params(f)
