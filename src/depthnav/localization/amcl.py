@@ -440,6 +440,8 @@ class Amcl:
         self._main_lp = np.empty(0)
         self._cand = np.empty((0, 3))
         self._cand_lp = np.empty(0)
+        self._hc = np.empty((0, 3))
+        self._hc_lp = np.empty(0)
         # the hypotheses draw from their own stream: the main filter's particles are those
         # of a filter without them until a switch
         self._hyp_rng = np.random.default_rng([cfg.seed, 1])
@@ -542,14 +544,18 @@ class Amcl:
         if hyp:  # the estimate predicted by the odometry, before this update moves it
             pred = self.pose_at(odo)
             self._main_lp = np.zeros(self.particles.shape[0])
-            self._hyp_lp = np.zeros(self.cfg.hypothesis_particles)
             self._hyp_nb = 0
         if moved:
             self._move(odo, delta)
         if hyp:  # sensor-resetting candidates: uniform poses scored with this update's scans
             m = int(round(self.cfg.hypothesis_random * self.cfg.hypothesis_particles))
-            self._cand = self._random_poses(HYP_CANDIDATES * m, self._hyp_rng)
-            self._cand_lp = np.zeros(self._cand.shape[0])
+            n = self.cfg.hypothesis_particles
+            # hypotheses and candidates scored in one call: the parts are views
+            self._hc = np.concatenate([self._hyp, self._random_poses(HYP_CANDIDATES * m,
+                                                                     self._hyp_rng)])
+            self._hc_lp = np.zeros(self._hc.shape[0])
+            self._hyp_lp, self._cand_lp = self._hc_lp[:n], self._hc_lp[n:]
+            self._cand = self._hc[n:]
         self._last_odom = odo.copy()
         self._force = False
         weighted = False
@@ -637,7 +643,7 @@ class Amcl:
         n = h0.shape[0]
         m = int(round(cfg.hypothesis_random * n))
         # the candidates' best m join the hypotheses (Lenser & Veloso's sensor resetting)
-        best = np.argsort(-self._cand_lp, kind="stable")[:m] if m else np.empty(0, np.int64)
+        best = np.argsort(-self._cand_lp, kind="stable")[:m]
         h = np.vstack([h0, self._cand[best]])
         lp = np.concatenate([lp0, self._cand_lp[best]])
         switched = False
@@ -751,10 +757,7 @@ class Amcl:
         if self._hyp is not None:
             with np.errstate(divide="ignore"):
                 self._main_lp += np.log(p)
-                self._hyp_lp += np.log(self._likelihoods(scan, laser_pose, self._hyp)[0])
-                if self._cand.shape[0]:
-                    self._cand_lp += np.log(self._likelihoods(scan, laser_pose,
-                                                              self._cand)[0])
+                self._hc_lp += np.log(self._likelihoods(scan, laser_pose, self._hc)[0])
             self._hyp_nb += beams
         if cfg.divergence_reset > 0 and self.temperature == 1.0 and beams > 0:
             x = float(np.dot(self.weights, p ** (1.0 / beams)))
