@@ -6,6 +6,7 @@ tracking they change nothing (their own random stream)."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -137,3 +138,15 @@ def test_hypothesis_keys_are_read_from_an_amcl_parameter_file(tmp_path):
     f.write_text("amcl:\n  max_particles: 2000\n  hypothesis_particles: -5\n")
     with pytest.raises(ConfigError, match="hypothesis_particles"):
         load_amcl_params(f)
+
+
+@pytest.mark.parametrize("share,n_cand", [(0.0, 0), (1.0, 5 * 400)])
+def test_hypothesis_refresh_share_edges(share, n_cand):
+    # no refresh: the shadow keeps its own 400; all refreshed: the best 400 of 2000 candidates
+    am = Amcl(replace(_cfg(400), hypothesis_random=share), _grid(),
+              initial_pose=(1.5, 4.25, 0.0))
+    for k in range(3):
+        am.update(np.array([0.25 * k, 0.0, 0.0]),
+                  [(_scan((1.5 + 0.25 * k, 4.25, 0.0)), (0.0, 0.0, 0.0))])
+        assert am._hyp.shape == (400, 3) and am._cand.shape == (n_cand, 3)
+    assert np.all(np.isfinite(am._hyp))
