@@ -64,6 +64,10 @@ ALLOWED: dict[str, str] = {
         "factor on the temperature per update, dimensionless",
     "depthnav.localization.amcl.AmclConfig.divergence_reset":
         "ratio of short- to long-term per-beam likelihood that restarts, dimensionless",
+    "depthnav.localization.amcl.AmclConfig.hypothesis_temperature":
+        "the alternative hypotheses' likelihood exponent temperature, dimensionless",
+    "depthnav.localization.amcl.AmclConfig.hypothesis_random":
+        "share of the hypotheses refreshed from free space per update, 0-1",
     "depthnav.localization.amcl.AmclConfig.lambda_short":
         "amcl's laser_lambda_short, 1/m (the exponential rate of the short-reading model)",
     **{f"depthnav.localization.fusion.FilterConfig.{f}": _UKF for f in ("alpha", "kappa", "beta")},
