@@ -157,6 +157,9 @@ def run(args: argparse.Namespace) -> int:
     first_b = time.perf_counter() - t0
     conv_b0 = DepthToScan(camera, replace(cfg_b, min_neighbors=0), mount)
     conv_a0 = DepthToScan(camera, replace(cfg_a, min_neighbors=0), mount)
+    # floor_only="inf": no free ranges (the work the issue-15 limit was stated for)
+    conv_bi = DepthToScan(camera, replace(cfg_b, floor_only="inf"), mount)
+    conv_ai = DepthToScan(camera, replace(cfg_a, floor_only="inf"), mount)
     speckled = _with_speckle(frames, args.seed)
     ref = NumpyColumnReference(camera, cfg_a, mount)
     read = _time(lambda f: f[39:439].sum(dtype=np.uint64), frames)
@@ -170,6 +173,8 @@ def run(args: argparse.Namespace) -> int:
         ("(a) without minimum support (min_neighbors 0)", _time(conv_a0.convert, frames)),
         ("(b) without minimum support (min_neighbors 0)", _time(conv_b0.convert, frames)),
         ("(b) frames with 200 stray pixels each", _time(conv_b.convert, speckled)),
+        ("(a) floor_only='inf' (no free ranges)", _time(conv_ai.convert, frames)),
+        ("(b) floor_only='inf' (no free ranges)", _time(conv_bi.convert, frames)),
     ]
     print(f"depthnav bench scan: {args.frames} frames 640x480 16UC1, Kinect at 1.25 m, "
           f"30 deg down; {platform.processor() or platform.machine()}, "
@@ -187,9 +192,12 @@ def run(args: argparse.Namespace) -> int:
     band = med["reading the 400-row band once (sum)"]
     print("cost as multiples of reading the frame once (the limit; same run):")
     print(f"  (a) column / band read: {med[cases[0][0]] / band:.2f}x "
-          f"(without minimum support {med[cases[5][0]] / band:.2f}x)")
+          f"(without minimum support {med[cases[5][0]] / band:.2f}x; without free ranges "
+          f"{med[cases[8][0]] / band:.2f}x)")
     print(f"  (b) exact / full-frame read: {med[cases[2][0]] / full:.2f}x "
-          f"(without minimum support {med[cases[6][0]] / full:.2f}x; issue 15's target <= 2x)")
+          f"(without minimum support {med[cases[6][0]] / full:.2f}x; without free ranges "
+          f"{med[cases[9][0]] / full:.2f}x; issue 15's target <= 2x)")
+    print("  (the defaults include minimum support and, floor_only='nan', the free ranges)")
     print(f"set-up incl. tables and first call (JIT or cache load): (a) {first_a * 1e3:.0f} ms, "
           f"(b) {first_b * 1e3:.0f} ms")
     import tempfile

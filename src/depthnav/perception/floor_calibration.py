@@ -666,6 +666,9 @@ class FloorCalibration:
 
 
 # ---------------------------------------------------------------------- stage results
+_NO_MASK = np.empty(0, dtype=np.bool_)  # the kernels' "no allowed mask"
+
+
 @dataclass(frozen=True)
 class _Candidates:
     """Stage 1: the frame's floor candidates (grid pixels with a floor-like depth)."""
@@ -968,7 +971,25 @@ class FloorCalibrator:
 
     def _score(self, c: _Candidates, fit: _Fit) -> _Score:
         """Stage 6: every candidate against the final plane (counts, the debug mask) and
-        the valid grid pixels clearly below it."""
+        the valid grid pixels clearly below it (compiled; :meth:`_score_reference`)."""
+        from depthnav.perception import _calib_kernels as K  # numba: compiled on first use
+
+        cfg, n, d = self.config, np.ascontiguousarray(fit.normal, np.float64), float(fit.d)
+        is_inl = np.empty(c.sel.size, dtype=np.bool_)
+        allowed = fit.allowed if fit.allowed is not None else _NO_MASK
+        n_inl = K.score_inliers(c.z, c.sel, self._cand_rays, n, d, cfg.noise_sigma0_m,
+                                cfg.noise_quad_per_m, cfg.noise_z0_m, c.quantum**2 / 12.0,
+                                cfg.ransac_dist_m, cfg.ransac_sigmas, cfg.refit_dist_m,
+                                cfg.refit_sigmas, allowed, is_inl)
+        inl_mask = np.zeros(c.flat.size, dtype=bool)
+        inl_mask[self._cand_flat[c.sel[is_inl]]] = True
+        below = K.count_below(fit.grid_z, self._grid_rays, n, d, cfg.noise_sigma0_m,
+                              cfg.noise_quad_per_m, cfg.noise_z0_m, cfg.below_margin_m,
+                              cfg.below_sigmas)
+        return _Score(int(n_inl), inl_mask.reshape(self.camera.shape), int(below))
+
+    def _score_reference(self, c: _Candidates, fit: _Fit) -> _Score:
+        """Plain-NumPy :meth:`_score` (the kernels' reference)."""
         cfg, n, d = self.config, fit.normal, fit.d
         z_all = c.z[c.sel].astype(np.float64)
         nr_all = self._cand_rays[c.sel] @ n
@@ -1045,7 +1066,10 @@ class FloorCalibrator:
         """Noise-weighted TLS refit on the inliers, inliers re-selected between rounds
         (among ``allowed`` points only, when given); stops early once the plane moves less
         than 0.1 mm and 1e-4 rad."""
+        from depthnav.perception import _calib_kernels as K  # numba: compiled on first use
+
         cfg = self.config
+        idx = np.empty(pts.shape[0], dtype=np.int64)
         for _ in range(rounds):
             use = inl
             if use.size > cfg.ground_max_points:  # an even, deterministic subset
@@ -1057,12 +1081,10 @@ class FloorCalibrator:
                 break  # the refit left the prior (degenerate inlier set): keep the plane
             # re-select the inliers with the refitted plane and the noise expected along its
             # normal: keeps the bottom of vertical faces (chair legs, cabinet fronts) out
-            res = np.abs(pts @ n_new + d_new)
-            tight = cfg.refit_dist_m + cfg.refit_sigmas * np.abs(rays @ n_new) * sig
-            keep = res <= np.minimum(thr, tight)
-            if allowed is not None:
-                keep &= allowed
-            inl_new = np.flatnonzero(keep)
+            m = K.reselect(pts, rays, sig, thr, np.ascontiguousarray(n_new, np.float64),
+                           float(d_new), cfg.refit_dist_m, cfg.refit_sigmas,
+                           allowed if allowed is not None else _NO_MASK, idx)
+            inl_new = idx[:m].copy()
             if inl_new.size < 3:
                 break
             moved = abs(d_new - d) < 1e-4 and float(np.linalg.norm(n_new - n)) < 1e-4
@@ -1074,7 +1096,23 @@ class FloorCalibrator:
     def _below_objects(self, zg: np.ndarray, n: np.ndarray, d: float, quantum: float
                        ) -> np.ndarray:
         """Grid pixels (flat grid index) with a reading above the plane (beyond its inlier
-        band) within ``foot_px`` image rows above them, bool (G,)."""
+        band) within ``foot_px`` image rows above them, bool (G,) (compiled;
+        :meth:`_below_objects_reference`)."""
+        from depthnav.perception import _calib_kernels as K  # numba: compiled on first use
+
+        cfg = self.config
+        gh, gw = self._grid_shape
+        blocked = np.empty(gh * gw, dtype=np.bool_)
+        K.objects_above(zg, self._grid_rays, np.ascontiguousarray(n, np.float64), float(d),
+                        cfg.noise_sigma0_m, cfg.noise_quad_per_m, cfg.noise_z0_m,
+                        quantum**2 / 12.0, cfg.ransac_dist_m, cfg.ransac_sigmas,
+                        cfg.refit_dist_m, cfg.refit_sigmas, gh, gw,
+                        max(1, math.ceil(cfg.foot_px / cfg.row_step)), blocked)
+        return blocked
+
+    def _below_objects_reference(self, zg: np.ndarray, n: np.ndarray, d: float,
+                                 quantum: float) -> np.ndarray:
+        """Plain-NumPy :meth:`_below_objects` (the kernel's reference)."""
         cfg = self.config
         gh, gw = self._grid_shape
         z = zg.astype(np.float64)

@@ -1,0 +1,72 @@
+"""The floor calibration's compiled scoring kernels equal their NumPy references."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from depthnav.geometry.camera import CameraModel
+from depthnav.geometry.mount import SensorMount
+from depthnav.perception.floor_calibration import FloorCalibrator, FloorPrior
+
+CAM = CameraModel(64, 48, 57.0, 57.0, 31.5, 23.5)
+
+
+def _calibrator_and_stages(height_m, tilt_deg, noise_m, holes, seed):
+    """A calibrator and the (candidates, fit) its scoring stage received on a floor frame."""
+    from depthnav.geometry.rays import floor_rays
+
+    mount = SensorMount.from_degrees(height_m, tilt_deg)
+    rays = floor_rays(CAM, mount)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(rays[..., 2] < 0, height_m / -rays[..., 2], 0.0)
+    rng = np.random.default_rng(seed)
+    z = np.where((t > 0.5) & (t < 6.0), t + noise_m * rng.standard_normal(t.shape), 0.0)
+    z[rng.random(z.shape) < holes] = 0.0
+    depth = np.clip(np.rint(z * 1000), 0, 65535).astype(np.uint16)
+    calib = FloorCalibrator(CAM, FloorPrior.none())
+    seen = []
+    real = calib._score
+
+    def spy(c, fit):
+        seen.append((c, fit))
+        return real(c, fit)
+
+    calib._score = spy  # type: ignore[method-assign]
+    calib.calibrate(depth, seed=seed)
+    return calib, seen
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.floats(0.4, 1.6), st.floats(10.0, 50.0), st.floats(0.0, 0.02), st.floats(0.0, 0.5),
+       st.integers(0, 1000), st.floats(-0.05, 0.05), st.floats(-0.05, 0.05))
+def test_scoring_kernels_match_the_numpy_reference(height_m, tilt_deg, noise_m, holes, seed,
+                                                   dd, dn):
+    calib, seen = _calibrator_and_stages(height_m, tilt_deg, noise_m, holes, seed)
+    if not seen:
+        return  # too few candidates: no scoring stage
+    c, fit = seen[0]
+    # the fitted plane, and one moved off it (other points fall in and out of the bands)
+    n2 = fit.normal + np.array([dn, 0.0, -dn])
+    n2 /= np.linalg.norm(n2)
+    for n, d in ((fit.normal, fit.d), (n2, fit.d + dd)):
+        f = type(fit)(n, d, fit.inliers, fit.allowed, fit.grid_z)
+        got, ref = calib._score(c, f), calib._score_reference(c, f)
+        assert got.inliers == ref.inliers and got.below == ref.below
+        assert np.array_equal(got.inlier_mask, ref.inlier_mask)
+        for q in (0.0, 0.001):
+            assert np.array_equal(calib._below_objects(fit.grid_z, n, d, q),
+                                  calib._below_objects_reference(fit.grid_z, n, d, q))
+
+
+def test_scoring_counts_a_hand_made_plane():
+    """Closed form: points on the plane z = 1 (optical frame) are all inliers of n = (0, 0,
+    -1), d = 1; moved 0.2 m off it, none is; a grid reading 0.5 m above the plane blocks the
+    pixels below it."""
+    calib, seen = _calibrator_and_stages(1.0, 30.0, 0.0, 0.0, 0)
+    c, fit = seen[0]
+    assert calib._score(c, fit).inliers == c.sel.size  # a noise-free floor: all inliers
+    far = type(fit)(fit.normal, fit.d + 0.2, fit.inliers, None, fit.grid_z)
+    assert calib._score(c, far).inliers == 0
+    assert not calib._below_objects(fit.grid_z, fit.normal, fit.d, 0.001).any()
