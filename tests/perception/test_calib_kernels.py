@@ -70,3 +70,25 @@ def test_scoring_counts_a_hand_made_plane():
     far = type(fit)(fit.normal, fit.d + 0.2, fit.inliers, None, fit.grid_z)
     assert calib._score(c, far).inliers == 0
     assert not calib._below_objects(fit.grid_z, fit.normal, fit.d, 0.001).any()
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(3, 400), st.integers(0, 10_000))
+def test_weighted_moments_give_the_numpy_weighted_fit(n_pts, seed):
+    from depthnav.perception import _calib_kernels as K
+    from depthnav.perception import _ransac
+
+    rng = np.random.default_rng(seed)
+    pts = rng.normal(size=(n_pts + 10, 3)) * [1.0, 0.2, 1.0] + [0.0, 1.0, 2.0]
+    rays = rng.normal(size=pts.shape)
+    sig = rng.uniform(0.001, 0.02, pts.shape[0])
+    use = np.sort(rng.choice(pts.shape[0], n_pts, replace=False))
+    n = rng.normal(size=3)
+    n /= np.linalg.norm(n)
+    c, s = np.empty(3), np.empty((3, 3))
+    K.weighted_moments(pts, rays, sig, use, n, c, s)
+    w = 1.0 / np.maximum(np.abs(rays[use] @ n) * sig[use], 1e-6) ** 2
+    n_ref, d_ref = _ransac.weighted_plane_fit(pts[use], w)
+    n_got, d_got = _ransac.plane_from_moments(c, s)
+    assert abs(d_got - d_ref) < 1e-9 * max(1.0, abs(d_ref))
+    assert min(np.abs(n_got - n_ref).max(), np.abs(n_got + n_ref).max()) < 1e-7

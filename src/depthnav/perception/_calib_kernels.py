@@ -103,3 +103,42 @@ def reselect(pts, rays, sig, thr, n, d, refit_dist_m, refit_sigmas, allowed, out
             out[m] = j
             m += 1
     return m
+
+
+@njit(cache=True, nogil=True, boundscheck=False)
+def weighted_moments(pts, rays, sig, use, n, centroid, scatter):
+    """The weighted centroid (3,) and scatter matrix (3, 3) of ``pts[use]`` with weights
+    ``1 / max(|n . rays[j]| sig[j], 1e-6)^2`` (the refit's noise weights along the current
+    normal ``n``), normalised weights as :func:`depthnav.perception._ransac.
+    weighted_plane_fit`; two passes (centroid, then the scatter about it)."""
+    sw = 0.0
+    cx = cy = cz = 0.0
+    for k in range(use.shape[0]):
+        j = use[k]
+        nr = abs(rays[j, 0] * n[0] + rays[j, 1] * n[1] + rays[j, 2] * n[2])
+        w = 1.0 / max(nr * sig[j], 1e-6) ** 2
+        sw += w
+        cx += w * pts[j, 0]
+        cy += w * pts[j, 1]
+        cz += w * pts[j, 2]
+    cx /= sw
+    cy /= sw
+    cz /= sw
+    sxx = sxy = sxz = syy = syz = szz = 0.0
+    for k in range(use.shape[0]):
+        j = use[k]
+        nr = abs(rays[j, 0] * n[0] + rays[j, 1] * n[1] + rays[j, 2] * n[2])
+        w = 1.0 / max(nr * sig[j], 1e-6) ** 2 / sw
+        qx = pts[j, 0] - cx
+        qy = pts[j, 1] - cy
+        qz = pts[j, 2] - cz
+        sxx += w * qx * qx
+        sxy += w * qx * qy
+        sxz += w * qx * qz
+        syy += w * qy * qy
+        syz += w * qy * qz
+        szz += w * qz * qz
+    centroid[0], centroid[1], centroid[2] = cx, cy, cz
+    scatter[0, 0], scatter[0, 1], scatter[0, 2] = sxx, sxy, sxz
+    scatter[1, 0], scatter[1, 1], scatter[1, 2] = sxy, syy, syz
+    scatter[2, 0], scatter[2, 1], scatter[2, 2] = sxz, syz, szz

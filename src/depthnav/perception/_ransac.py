@@ -14,6 +14,7 @@ from collections.abc import Callable
 import numpy as np
 
 __all__ = [
+    "plane_from_moments",
     "plane_hypotheses",
     "ransac_iterations",
     "ransac_plane",
@@ -127,10 +128,15 @@ def weighted_plane_fit(points: np.ndarray, weights: np.ndarray) -> tuple[np.ndar
     w = weights / weights.sum()
     c = w @ points
     q = points - c
-    scatter = (q * w[:, None]).T @ q
+    return plane_from_moments(c, (q * w[:, None]).T @ q)
+
+
+def plane_from_moments(centroid: np.ndarray, scatter: np.ndarray) -> tuple[np.ndarray, float]:
+    """The plane through ``centroid`` whose normal is the smallest-eigenvalue eigenvector of
+    the (weighted) ``scatter`` matrix, oriented so that ``d >= 0``."""
     _, vecs = np.linalg.eigh(scatter)
     n = vecs[:, 0]
-    d = -float(n @ c)
+    d = -float(n @ centroid)
     if d < 0:
         n, d = -n, -d
     return n, d

@@ -1070,13 +1070,15 @@ class FloorCalibrator:
 
         cfg = self.config
         idx = np.empty(pts.shape[0], dtype=np.int64)
+        centroid = np.empty(3)
+        scatter = np.empty((3, 3))
         for _ in range(rounds):
             use = inl
             if use.size > cfg.ground_max_points:  # an even, deterministic subset
                 use = use[:: math.ceil(use.size / cfg.ground_max_points)]
-            nr = np.abs(rays[use] @ n)
-            wts = 1.0 / np.maximum(nr * sig[use], 1e-6) ** 2
-            n_new, d_new = _ransac.weighted_plane_fit(pts[use], wts)
+            K.weighted_moments(pts, rays, sig, use, np.ascontiguousarray(n, np.float64),
+                               centroid, scatter)
+            n_new, d_new = _ransac.plane_from_moments(centroid, scatter)
             if not self._accept(n_new[None, :], np.array([d_new]))[0]:
                 break  # the refit left the prior (degenerate inlier set): keep the plane
             # re-select the inliers with the refitted plane and the noise expected along its
