@@ -20,8 +20,6 @@ perception, sim, nav), where it was checked and the gaps fixed.  The layers abov
 (localization, mapping, viz, apps, batch, ros, bench, cli) are not yet held to it:
 :func:`test_rule_report_upper_layers` prints how many callables there lack parameter
 documentation, and does not fail.
-``depthnav.perception.scan`` (ScanConfig and the converter) is checked once the work on it
-that runs in parallel has landed: :data:`EXCLUDED_MODULES`.
 """
 
 from __future__ import annotations
@@ -35,11 +33,7 @@ import warnings
 import pytest
 
 LAYERS = ("core", "geometry", "io", "perception", "sim", "nav")
-EXCLUDED_MODULES = {
-    "depthnav.perception.scan": "ScanConfig and the converter are being reworked in parallel "
-                                "(three methods without parameter entries: keys, "
-                                "convert_reference, classify)",
-}
+EXCLUDED_MODULES: dict[str, str] = {}  # module -> why it is not checked (none now)
 
 
 def documented(doc: str, name: str) -> bool:
@@ -171,7 +165,3 @@ def test_rule_on_hand_made_docstrings():
     assert not documented("Write the scan.", "scan")
     assert not documented("Uses ``scan_time``.", "scan")
 
-
-@pytest.mark.parametrize("module", sorted(EXCLUDED_MODULES))
-def test_excluded_modules_exist(module):
-    importlib.import_module(module)

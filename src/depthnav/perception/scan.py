@@ -653,7 +653,8 @@ class DepthToScan:
 
         The free range of a bin (see :meth:`free_ranges`) tells a mapper how far it may
         clear a bin that reports NaN because it saw only the floor: up to there, not to
-        ``range_max``.
+        ``range_max``.  ``depth``, ``encoding``, ``stamp``, ``depth_scale``: as
+        :meth:`convert`.
         """
         keys, free = self._keys_and_free(depth, encoding, depth_scale, want_free=True)
         assert free is not None
@@ -676,6 +677,7 @@ class DepthToScan:
         column projection: the tilt-compensated forward distance times the column's range
         factor (as its ranges), a point above the band counting for nothing too.
         Compiled kernels; :meth:`free_ranges_reference` is the NumPy reference.
+        ``depth``, ``encoding``, ``depth_scale``: as :meth:`convert`.
         """
         enc, inv_scale = self._check(depth, encoding, depth_scale)
         if enc == "32FC1":
@@ -687,7 +689,8 @@ class DepthToScan:
     def free_ranges_reference(
         self, depth: np.ndarray, encoding: str | None = None, depth_scale: float | None = None
     ) -> np.ndarray:
-        """Plain-NumPy :meth:`free_ranges` (the kernels' reference)."""
+        """Plain-NumPy :meth:`free_ranges` (the kernels' reference); ``depth``,
+        ``encoding``, ``depth_scale`` as :meth:`convert`."""
         enc, inv_scale = self._check(depth, encoding, depth_scale)
         z, obst, in_range, _, r, hz = self._band_terms(depth, enc, inv_scale)
         cfg = self.config
@@ -738,7 +741,8 @@ class DepthToScan:
     def keys(
         self, depth: np.ndarray, encoding: str | None = None, depth_scale: float | None = None
     ) -> np.ndarray:
-        """Per-bin keys (see ``_scan_kernels``) of one frame via the compiled kernels."""
+        """Per-bin keys (see ``_scan_kernels``) of one frame via the compiled kernels;
+        ``depth``, ``encoding``, ``depth_scale`` as :meth:`convert`."""
         return self._keys_and_free(depth, encoding, depth_scale)[0]
 
     def _keys_and_free(
@@ -870,7 +874,8 @@ class DepthToScan:
         """Plain-NumPy conversion (the kernels' reference), also returning the winning pixel.
 
         Returns the scan and ``pixel``: shape (N, 2) int64, the ``(row, col)`` of the pixel
-        that set each bin's range (-1 where the bin holds no finite range).
+        that set each bin's range (-1 where the bin holds no finite range).  ``depth``,
+        ``encoding``, ``stamp``, ``depth_scale``: as :meth:`convert`.
         """
         from depthnav.perception import _scan_kernels as K  # numba: compiled on first use
 
@@ -914,6 +919,7 @@ class DepthToScan:
 
         0 invalid / outside the band, 1 floor, 2 obstacle (within range), 3 above the height
         band, 4 obstacle out of range, 5 below the floor (cliff evidence, exact projection).
+        ``depth``, ``encoding``, ``depth_scale``: as :meth:`convert`.
         """
         enc, inv_scale = self._check(depth, encoding, depth_scale)
         z, obst, in_range, close, _, hz = self._band_terms(depth, enc, inv_scale)
