@@ -30,8 +30,6 @@ import pkgutil
 import re
 import warnings
 
-import pytest
-
 LAYERS = ("core", "geometry", "io", "perception", "sim", "nav")
 EXCLUDED_MODULES: dict[str, str] = {}  # module -> why it is not checked (none now)
 
