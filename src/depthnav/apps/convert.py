@@ -585,7 +585,8 @@ def _loop(src: Any, out: Path, report: ConvertReport, *, writer_cls: Any, force:
 
 
 def check_not_input(inputs: Sequence[Path], out: Path) -> None:
-    """InputError when writing ``out`` could replace or land inside an input."""
+    """InputError when writing ``out`` could replace or land inside one of the ``inputs``
+    (the same path, a parent folder of it or a path inside it)."""
     o = out.resolve()
     for p in inputs:
         q = Path(p).resolve()

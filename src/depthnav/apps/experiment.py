@@ -115,7 +115,26 @@ def run_experiment(name: str, seeds: Sequence[int] = range(10), *,
                    sensors: Sequence[str] | None = None,
                    progress: Callable[[str, int, NavRunResult], None] | None = None,
                    **run_overrides: Any) -> dict[str, list[NavRunResult]]:
-    """Run experiment ``name`` for every sensor set and seed; results by sensor set."""
+    """Run experiment ``name`` for every sensor set and seed; results by sensor set.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`EXPERIMENTS`.
+    seeds : sequence of int
+        The random seeds, one run per seed and sensor set (start jitter 5 cm, 3 deg).
+    sensors : sequence of str, optional
+        The sensor sets to run (keys of ``SENSOR_TOPICS``); None: the experiment's own.
+    progress : callable, optional
+        Called after every run with the sensor set, the seed and the run's result.
+    **run_overrides
+        :class:`NavRunConfig` fields that replace the experiment's.
+
+    Raises
+    ------
+    ConfigError
+        ``name`` is not a known experiment.
+    """
     if name not in EXPERIMENTS:
         raise ConfigError(f"unknown experiment {name!r}; known: {', '.join(EXPERIMENTS)}")
     spec = EXPERIMENTS[name]
@@ -145,7 +164,8 @@ def _median(v: list[float]) -> float:
 def summarize(results: Mapping[str, Sequence[Any]], focus: str) -> list[ExperimentSummary]:
     """Per sensor set: goals reached, runs with a collision, clearance to ``focus``.
 
-    A run is a :class:`NavRunResult` or anything with its ``reached``, ``collisions``,
+    ``results`` maps a sensor set to its runs (:func:`run_experiment`'s output).  A run is
+    a :class:`NavRunResult` or anything with its ``reached``, ``collisions``,
     ``clearance_m`` and ``plan_clearance_m`` (``depthnav.batch``'s run records)."""
     rows = []
     for s, runs in results.items():
@@ -164,7 +184,8 @@ def summarize(results: Mapping[str, Sequence[Any]], focus: str) -> list[Experime
 
 
 def format_table(rows: Sequence[ExperimentSummary], focus: str) -> str:
-    """A plain-text (Markdown) table of :func:`summarize` rows."""
+    """A plain-text (Markdown) table of :func:`summarize` ``rows``, one line per sensor set;
+    ``focus`` is the object named in the clearance column headers."""
     head = (f"| sensors | runs | goal reached | runs with a collision | min clearance to "
             f"{focus} [m] (median / worst) | plan clearance to {focus} [m] (median) | "
             f"time [s] (median) | path [m] (median) | sim / real time |")

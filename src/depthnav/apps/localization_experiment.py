@@ -160,7 +160,35 @@ def run_localization(robot: str = "remedi", seed: int = 0, laps: int = 2,
                      physics_hz: float = 50.0, camera_scale: int = 4,
                      depth_rate_hz: float = 5.0,
                      progress: Callable[[float], None] | None = None) -> LocalizationRun:
-    """Drive ``laps`` laps with ``robot`` and localize with every method at once."""
+    """Drive ``laps`` laps with ``robot`` and localize with every method at once.
+
+    Parameters
+    ----------
+    robot : str
+        A robot preset (:func:`~depthnav.sim.robot_preset`).
+    seed : int
+        Seed of the simulator's noise and of the particle filters.
+    laps : int
+        Laps of the corridor loop (>= 1).
+    methods : sequence of str
+        Localizers to run, from :data:`METHODS`; the AMCL ones on the laser need a robot
+        with a laser.
+    speed_mps : float
+        Forward speed of the pure-pursuit drive, m/s.
+    physics_hz : float
+        Simulator step rate, Hz.
+    camera_scale : int
+        Divisor of the depth camera's resolution for ``amcl2`` (intrinsics scaled alike).
+    depth_rate_hz : float
+        Rate of the depth scans ``amcl2`` updates on, Hz.
+    progress : callable, optional
+        Called with the share of the drive done, 0 to 1.
+
+    Raises
+    ------
+    ConfigError
+        An unknown method or ``laps`` < 1.
+    """
 
     bad = [m for m in methods if m not in METHODS]
     if bad:
@@ -272,6 +300,8 @@ def summarize_localization(runs: Sequence[LocalizationRun]) -> list[dict[str, An
 
 
 def format_localization_table(rows: Sequence[dict[str, Any]]) -> str:
+    """A plain-text table of :func:`summarize_localization` rows, one line per robot and
+    method (position errors in m, heading errors in deg; ``-`` where not finite)."""
     head = (f"{'robot':11s} {'method':9s} {'runs':>4s} {'mean m':>7s} {'max m':>7s} "
             f"{'final m':>7s} {'head deg':>8s} {'max deg':>7s} {'>0.5 m':>6s} {'jumps':>5s}")
     lines = [head]

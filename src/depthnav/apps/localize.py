@@ -111,7 +111,27 @@ def _check_bag_path(p: Path) -> None:
 
 def find_topics(reader: BagReader, msgtype: str, chosen: Sequence[str] | str | None,
                 required: bool, what: str) -> list[str]:
-    """Topics of ``msgtype``: the chosen ones (checked), else the preferred / only one."""
+    """Topics of ``msgtype``: the chosen ones (checked), else the preferred / only one.
+
+    Parameters
+    ----------
+    reader : BagReader
+        The open bag.
+    msgtype : str
+        The ROS message type (``sensor_msgs/msg/LaserScan``).
+    chosen : str or sequence of str or None
+        Topics given by the user; each must exist in the bag with type ``msgtype``.
+    required : bool
+        Raise when the bag has no topic of the type (else return an empty list).
+    what : str
+        What the topics carry, for the messages ("scan", "odometry").
+
+    Raises
+    ------
+    InputError
+        A chosen topic is missing or of another type, a required topic is missing, or
+        several candidates and none preferred.
+    """
     have = [t for t, i in reader.topics.items() if i.msgtype == msgtype and i.count > 0]
     if chosen:
         names = [chosen] if isinstance(chosen, str) else list(chosen)
@@ -412,7 +432,9 @@ def write_localization_bag(path: Path, res: LocalizeResult, force: bool = False)
     """Write ``res`` as a bag (format by extension): nav_msgs/Odometry on
     ``/localization/odometry`` (``frame_id`` the filter's world frame, child ``base_link``),
     geometry_msgs/PoseWithCovarianceStamped on ``/localization/pose`` and, for AMCL, the
-    ``map -> odom`` transform on ``/tf`` (REP 105).  Returns the message counts."""
+    ``map -> odom`` transform on ``/tf`` (REP 105).  Returns the message counts.
+
+    ``path``: the bag to write; ``force``: replace an existing one."""
 
     tr = res.trajectory
     n = len(tr)

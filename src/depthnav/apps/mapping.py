@@ -41,7 +41,10 @@ log = logging.getLogger(__name__)
 def interpolate_poses(stamps_s: NDArray[np.float64], poses: NDArray[np.float64],
                       query_s: NDArray[np.float64]) -> NDArray[np.float64]:
     """Planar poses linearly interpolated at ``query_s`` (yaw along the shorter arc);
-    held constant beyond the ends."""
+    held constant beyond the ends.
+
+    ``poses`` (N, 3) ``(x m, y m, yaw rad)`` at increasing ``stamps_s`` (N,) seconds;
+    InputError when there is none."""
     t = np.asarray(stamps_s, np.float64)
     p = np.asarray(poses, np.float64).reshape(-1, 3)
     if len(t) == 0:
@@ -54,7 +57,8 @@ def interpolate_poses(stamps_s: NDArray[np.float64], poses: NDArray[np.float64],
 
 
 def scan_log_from(laser: LaserLog, use_odometry: bool = True) -> ScanLog:
-    """The SLAM's input from a laser log (odometry at the scan stamps)."""
+    """The SLAM's input from the ``laser`` log: its scans and, with ``use_odometry`` and
+    odometry in the log, the odometry poses interpolated at the scan stamps."""
     odom = None
     if use_odometry and laser.odom_poses is not None and laser.odom_stamps_s is not None:
         odom = interpolate_poses(laser.odom_stamps_s, laser.odom_poses, laser.stamps_s)
@@ -92,9 +96,28 @@ def map_log(bag: str | Path, config: SlamConfig, *, scan_topic: str | None = Non
             measure_memory: bool = False, free_range_topic: str | None = None) -> MappingRun:
     """Read ``bag``, run the SLAM and build the map of every scan at its optimised pose.
 
-    ``free_range_topic``: LaserScans of per-bin free ranges (``depthnav scan
-    --free-range-topic``), matched to the scans by header stamp; the map clears a scan's NaN
-    bins up to them (:class:`~depthnav.mapping.occupancy.ScanSource`).
+    Parameters
+    ----------
+    bag : str or Path
+        The recorded log (rosbag1, rosbag2 or MCAP).
+    config : SlamConfig
+        The SLAM parameters; its resolution and laser range also make the map.
+    scan_topic, odom_topic : str, optional
+        The LaserScan and Odometry topics; None: the bag's only / preferred one.
+    use_tf : bool
+        Take the odometry from ``/tf`` (``odom -> base_link``) instead of an odometry topic.
+    no_odometry : bool
+        Map from the scans alone (scan matching only, no odometry prior).
+    first_scans : int, optional
+        Use only the first that many scans.
+    progress : callable, optional
+        Called with the stage (``"read"``, ``"slam"``), the items done and the total.
+    measure_memory : bool
+        Record the peak traced memory (tracemalloc, MB) in the result.
+    free_range_topic : str, optional
+        LaserScans of per-bin free ranges (``depthnav scan --free-range-topic``), matched to
+        the scans by header stamp; the map clears a scan's NaN bins up to them
+        (:class:`~depthnav.mapping.occupancy.ScanSource`).
     """
     if measure_memory:
         tracemalloc.start()
@@ -162,8 +185,10 @@ def write_outputs(run: MappingRun, map_yaml: Path, *, trajectory: Path | None = 
                   picture: Path | None = None, force: bool = False) -> None:
     """Write the map (map_server), the trajectory (TUM, a pose per scan) and the picture.
 
-    Everything is computed before the first file is written; each file is written
-    atomically.
+    ``run``: the :func:`map_log` result; ``map_yaml``: the map's YAML (the image beside it);
+    ``trajectory``: the TUM file, None to skip; ``picture``: the map picture (PNG), None to
+    skip; ``force``: replace existing files.  Everything is computed before the first file
+    is written; each file is written atomically.
     """
 
     tum_text = None

@@ -70,7 +70,9 @@ WAYS: tuple[tuple[str, str, bool | None], ...] = (
 
 def building_grid(width_m: float = 18.0, height_m: float = 13.0) -> OccupancyGrid:
     """The experiment's building: outer walls, a hollow core leaving 1.8 m corridors, door
-    niches into the core, pillars and boxes on the outer walls (5 cm, origin (0, 0))."""
+    niches into the core, pillars and boxes on the outer walls (5 cm, origin (0, 0)).
+
+    ``width_m`` x ``height_m``: the outer size, m (at least 8 x 7 m, else ConfigError)."""
     if width_m < 8.0 or height_m < 7.0:
         raise ConfigError(f"building must be >= 8 x 7 m, got {width_m:g} x {height_m:g}")
     w, h = int(round(width_m / RES_M)), int(round(height_m / RES_M))
@@ -118,7 +120,8 @@ def building_grid(width_m: float = 18.0, height_m: float = 13.0) -> OccupancyGri
 
 
 def building_waypoints(width_m: float = 18.0, height_m: float = 13.0) -> NDArray[np.float64]:
-    """The corridor centre line (counter-clockwise, closed), (K, 2) metres."""
+    """The corridor centre line (counter-clockwise, closed), (K, 2) metres, of the
+    ``width_m`` x ``height_m`` building (:func:`building_grid`): 1 m in from the walls."""
     a, bx, by = 1.0, width_m - 1.0, height_m - 1.0
     return np.array([[a, a], [bx, a], [bx, by], [a, by], [a, a]])
 
@@ -132,7 +135,8 @@ SCAN_BUFFER_SIZE = {"laser": 20, "depth": 10}
 
 def experiment_slam_config(sensor_range_m: float, do_loop_closing: bool,
                            scan_buffer_size: int = 10) -> SlamConfig:
-    """The SLAM parameters of the experiment: defaults with the sensor's range and the small
+    """The SLAM parameters of the experiment: defaults with the sensor's range
+    (``sensor_range_m``, m), loop closing on or off (``do_loop_closing``) and the small
     motion penalty (0.01) that keeps a short-range scan from drifting along corridors (see
     docs/mapping.md, simulated runs); loop search within 3 m; ``scan_buffer_size`` keyframes
     in the running map (:data:`SCAN_BUFFER_SIZE`)."""
@@ -218,10 +222,11 @@ def map_agreement(truth: OccupancyGrid, estimate: OccupancyGrid, *,
     """``(recall, precision)`` of an estimated map against the true one (both unrotated
     grids of the same resolution, compared in the world frame).
 
-    recall: share of the true occupied cells (or of ``truth_cells``, a mask over ``truth``)
-    with an estimated occupied cell within ``tolerance_cells`` (Chebyshev); precision: share
-    of the estimated occupied cells with a true occupied cell within that distance.  NaN when
-    a side has no occupied cell.
+    ``estimate``: the map under test; a cell is occupied at a value >= ``occupied_min``
+    (0-100 scale) in either grid.  recall: share of the true occupied cells (or of
+    ``truth_cells``, a mask over ``truth``) with an estimated occupied cell within
+    ``tolerance_cells`` (Chebyshev); precision: share of the estimated occupied cells with a
+    true occupied cell within that distance.  NaN when a side has no occupied cell.
     """
     if not math.isclose(truth.resolution_m, estimate.resolution_m, rel_tol=1e-9):
         raise InputError(f"resolutions differ: {truth.resolution_m} vs {estimate.resolution_m}")
@@ -385,7 +390,28 @@ def run_mapping_experiment(seed: int = 0, *, ways: Sequence[str] | None = None,
                            laps: float = 1.15, width_m: float = 18.0, height_m: float = 13.0,
                            progress: Callable[[str], None] | None = None,
                            **drive_kw: Any) -> MappingExperimentRun:
-    """One drive of the building and every requested way of mapping it."""
+    """One drive of the building and every requested way of mapping it.
+
+    Parameters
+    ----------
+    seed : int
+        Seed of the drive's simulator noise.
+    ways : sequence of str, optional
+        Ways of mapping, names of :data:`WAYS`; None: all of them.
+    laps : float
+        Laps of the corridor loop to drive.
+    width_m, height_m : float
+        The building's outer size, m (:func:`building_grid`).
+    progress : callable, optional
+        Called with the name of each way before it is evaluated.
+    **drive_kw
+        Passed on to :func:`drive_building`.
+
+    Raises
+    ------
+    ConfigError
+        An unknown way.
+    """
     known = [w[0] for w in WAYS]
     chosen = known if ways is None else list(ways)
     bad = [w for w in chosen if w not in known]
@@ -424,6 +450,8 @@ def summarize_mapping(runs: Sequence[MappingExperimentRun]) -> list[dict[str, An
 
 
 def format_mapping_table(rows: Sequence[dict[str, Any]]) -> str:
+    """A plain-text table of :func:`summarize_mapping` rows, one line per way of mapping
+    (matched and precision in %, APE in m, loop closures per run)."""
     lines = [f"{'way':11s} {'runs':>4s} {'matched %':>9s} {'precision %':>11s} "
              f"{'APE rmse m':>10s} {'APE max m':>9s} {'loops':>5s}"]
     for r in rows:

@@ -58,8 +58,9 @@ def _point_polygon_distance(poly: np.ndarray, c: np.ndarray) -> np.ndarray:
 
 def clearance_to_objects(scene: Any, footprint: np.ndarray, poses: np.ndarray,
                          z_lo: float, z_hi: float) -> dict[str, float]:
-    """Minimum distance (m) from the footprint at ``poses`` (T, 3) to every scene object
-    with a part reaching into the height band ``(z_lo, z_hi)``; 0 means contact."""
+    """Minimum distance (m) from the ``footprint`` polygon (base frame, m) at ``poses``
+    (T, 3) to every ``scene`` object with a part reaching into the height band
+    ``(z_lo, z_hi)`` (m above the floor); 0 means contact.  By object name."""
 
     if len(poses) == 0:
         return {}
@@ -80,7 +81,8 @@ def clearance_to_objects(scene: Any, footprint: np.ndarray, poses: np.ndarray,
 
 def path_clearance(scene: Any, xy: np.ndarray, obj: str, z_lo: float, z_hi: float) -> float:
     """Minimum distance (m) of the points ``xy`` (a plan's centre line) to object ``obj``'s
-    parts in the height band; 0 when a point lies inside a part (under the table top)."""
+    parts in ``scene`` reaching into the height band ``(z_lo, z_hi)`` (m above the floor);
+    0 when a point lies inside a part (under the table top); inf when no part is in it."""
 
     best = math.inf
     pts = np.asarray(xy, float)

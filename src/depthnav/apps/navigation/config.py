@@ -153,8 +153,8 @@ def _nav_config(cfg: NavRunConfig) -> NavConfig:
 
 
 def with_footprint(nav_cfg: NavConfig, footprint: Sequence[Sequence[float]]) -> NavConfig:
-    """The configuration with another footprint polygon (costmaps, local planner, padded as
-    costmap_2d pads it)."""
+    """``nav_cfg`` with another ``footprint`` polygon ((x, y) vertices in the base frame, m)
+    in both costmaps and in the local planner (padded there as costmap_2d pads it)."""
     fp = tuple((float(x), float(y)) for x, y in footprint)
     gc = replace(nav_cfg.global_costmap, footprint=fp)
     lc = replace(nav_cfg.local_costmap, footprint=fp)

@@ -32,7 +32,9 @@ log = logging.getLogger(__name__)
 def build_costmap(params: CostmapConfig, grid: Any, topics: Sequence[str]) -> Any:
     """A part-A :class:`~depthnav.nav.costmap.LayeredCostmap` from ROS costmap parameters.
 
-    Only observation sources whose topic is in ``topics`` are configured.  A static layer
+    ``params``: the costmap's parameters (its plugins, sources, inflation); ``grid``: the
+    static map (an OccupancyGrid) or None.  Only observation sources whose topic is in
+    ``topics`` are configured.  A static layer
     without a map and the cliff layer (no cliff detector in the loop) are skipped.
     """
 
@@ -127,8 +129,9 @@ class _PlannerAdapter:
 
 
 def laser_plane_map(scene: Any, robot: Any, resolution_m: float = 0.05) -> Any:
-    """The map gmapping would build: the scene cut at the laser's height (the whole height
-    band of the robot for a robot without a laser)."""
+    """The map gmapping would build: the ``scene`` cut at the laser's height of ``robot``
+    (a robot spec; the whole height band of the robot for a robot without a laser), an
+    OccupancyGrid of cell size ``resolution_m`` (m)."""
 
     if robot.laser is not None:
         z = robot.laser.z_m

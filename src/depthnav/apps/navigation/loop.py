@@ -66,6 +66,9 @@ def run_navigation(cfg: NavRunConfig, *, progress: Callable[[float], None] | Non
                    ) -> NavRunResult:
     """Run one goal in the simulator (see the module docstring); returns the record.
 
+    ``cfg``: the run (scene, robot, goal, sensors, seed...); ``progress``: called with the
+    simulated time (s) after every navigator step.
+
     ``localizer`` plugs in another pose source (AMCL, a UKF...): a factory called with the
     :class:`~depthnav.sim.RobotSim` (its ``odom_pose``, ``ticks``, ``pose``...) and the start
     pose, returning a :class:`~depthnav.nav.navigator.Localizer` (``pose(t)``; optionally

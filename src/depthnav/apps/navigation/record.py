@@ -28,6 +28,9 @@ def write_run(result: NavRunResult, out_dir: str | Path, *, force: bool = False,
               picture: bool = True) -> Path:
     """Write the run folder (the simulator's layout, docs/sim.md, plus the navigation files).
 
+    ``result``: the :func:`run_navigation` record; ``out_dir``: the folder to create;
+    ``force``: replace an existing one; ``picture``: also draw ``navigation.png``.
+
     Simulator files: ``meta.yaml``, ``scene.yaml``, ``camera_info.yaml``, ``depth/*.png`` +
     ``depth.csv`` (when depth frames were recorded), ``laser.npz``, ``odom.csv``,
     ``imu.csv``, ``ground_truth.csv``, ``cmd_vel.csv``, ``collisions.csv``.  Navigation:
