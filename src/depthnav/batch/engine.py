@@ -175,7 +175,8 @@ class Engine:
         """Yield ``(index, result, error)`` for ``fn(*calls[index])`` as calls finish.
 
         Serially, an exception of ``fn`` propagates; on a cluster it is returned as ``error``
-        (a worker that died ``allowed-failures`` times gives ``KilledWorker``).
+        (a worker that died ``allowed-failures`` times gives ``KilledWorker``).  ``label``
+        prefixes the Dask task keys (as the dashboard shows them).
         """
         if self.client is None:
             for i, args in enumerate(calls):
@@ -251,8 +252,9 @@ def execute_item(task_name: str, input_path: str, out_dir: str, name: str,
                  options: Any) -> ItemOutcome:
     """Run task ``task_name`` on one input (on a worker); never raises for a task error.
 
-    The outputs appear in ``out_dir`` only complete, each by one rename, after the task
-    returned; on error none appear.
+    ``input_path``: the input file or folder; ``name``: its output stem (the outputs'
+    file-name prefix); ``options``: the task's options.  The outputs appear in ``out_dir``
+    only complete, each by one rename, after the task returned; on error none appear.
     """
     from depthnav.batch.tasks import get_task  # lazy: worker-side, keeps the driver light
 
@@ -313,6 +315,11 @@ def run_batch(task_name: str, items: Sequence[BatchItem], out_dir: str | Path, o
         Serial or Dask (entered).
     force : bool
         Replace outputs that this batch's manifest does not list (files of someone else).
+    progress : bool
+        Show a progress bar (tqdm, on standard error, only when it is a terminal).
+    on_outcome : callable, optional
+        Called with each :class:`ItemOutcome` of a run input as it finishes (skipped inputs
+        aside).
 
     Raises
     ------

@@ -129,6 +129,22 @@ def run_experiment_grid(name: str, seeds: Sequence[int], sensors: Sequence[str] 
                         ) -> list[tuple[SweepPoint, dict[str, list[RunRecord]]]]:
     """Every sweep point x sensor set x seed of experiment ``name`` on ``engine``.
 
+    Parameters
+    ----------
+    name : str
+        A key of :data:`~depthnav.apps.experiment.EXPERIMENTS`.
+    seeds : sequence of int
+        The random seeds, one run per seed, sensor set and sweep point.
+    sensors : sequence of str or None
+        The sensor sets; None: the experiment's own.
+    sweep : sequence of (str, sequence)
+        Run parameters and the values to try for each (:func:`parse_sweep`); ``[]``: the
+        experiment as defined.
+    engine : Engine
+        Serial or Dask (entered); the runs go through :meth:`Engine.map_unordered`.
+    progress : callable, optional
+        Called with each :class:`RunRecord` as its run finishes (completion order).
+
     Returns, per sweep point (the Cartesian product of ``sweep``, in order), the records by
     sensor set in seed order: what :func:`~depthnav.apps.experiment.run_experiment` gives for
     that point, reduced to :class:`RunRecord`.

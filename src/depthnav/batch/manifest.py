@@ -56,14 +56,19 @@ class Manifest:
                         self.entries[key] = e
 
     def owned_outputs(self, task: str, name: str) -> set[str]:
-        """Output file names an earlier run of this batch wrote for ``name``."""
+        """Output file names an earlier run of this batch wrote (or was about to write) for
+        input ``name`` of task ``task``."""
         e = self.entries.get((task, name))
         owned = set(e.get("outputs", {})) if e else set()
         return owned | self.intents.get((task, name), set())
 
     def complete(self, task: str, name: str, input_path: str, fingerprint: str,
                  options_key: str) -> dict[str, Any] | None:
-        """The entry when ``name``'s outputs are complete for these inputs, else None."""
+        """The entry when ``name``'s outputs are complete for these inputs, else None.
+
+        Complete: an entry of ``task`` for ``name`` with the same ``input_path``,
+        ``fingerprint`` (:func:`~depthnav.batch.inputs.input_fingerprint`) and
+        ``options_key``, whose output files all exist with their recorded SHA-256."""
         e = self.entries.get((task, name))
         if (e is None or e.get("input") != input_path or e.get("fingerprint") != fingerprint
                 or e.get("options") != options_key):
@@ -77,7 +82,10 @@ class Manifest:
 
     def record_intents(self, task: str, names: Mapping[str, Sequence[str]]) -> None:
         """Before running: the output names each input may write (so that outputs a run
-        interrupted between their rename and their record count as this batch's own)."""
+        interrupted between their rename and their record count as this batch's own).
+
+        ``task``: the task's name; ``names``: input name -> the output file names it may
+        write.  Appended to the manifest and flushed to disk."""
         lines = []
         for name, outs in names.items():
             self.intents.setdefault((task, name), set()).update(outs)
@@ -106,7 +114,23 @@ class Manifest:
 
     def record(self, task: str, name: str, input_path: str, fingerprint: str,
                options_key: str, outputs: Mapping[str, str], row: Mapping[str, Any]) -> None:
-        """Append a completion entry and flush it to disk."""
+        """Append a completion entry and flush it to disk.
+
+        Parameters
+        ----------
+        task, name : str
+            The task and the input's output stem (the entry's key).
+        input_path : str
+            The input's resolved path.
+        fingerprint : str
+            The input's :func:`~depthnav.batch.inputs.input_fingerprint`.
+        options_key : str
+            The options' stable text (a change redoes the input).
+        outputs : mapping of str to str
+            Output file name -> its SHA-256 (hex).
+        row : mapping
+            The input's summary row.
+        """
         e = {"task": task, "name": name, "input": input_path, "fingerprint": fingerprint,
              "options": options_key, "outputs": dict(outputs), "row": dict(row)}
         self.entries[(task, name)] = e

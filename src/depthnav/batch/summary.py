@@ -55,7 +55,10 @@ def _cell(v: Any) -> str:
 
 
 def write_summary(out_dir: Path, rows: Sequence[dict[str, Any]]) -> list[Path]:
-    """Write ``batch-summary.csv`` / ``.json`` (/ ``.parquet``) atomically; return the paths."""
+    """Write ``batch-summary.csv`` / ``.json`` (/ ``.parquet``) atomically; return the paths.
+
+    ``rows``: one dict per input (the :data:`COLUMNS`; missing ones empty, non-finite floats
+    null in JSON), written into ``out_dir``.  Parquet only when pyarrow is installed."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(COLUMNS)
@@ -83,6 +86,9 @@ def write_summary(out_dir: Path, rows: Sequence[dict[str, Any]]) -> list[Path]:
 def load_calibration_series(out_dir: Path, rows: Sequence[dict[str, Any]]
                             ) -> list[dict[str, Any]]:
     """Per calibrated input: its tracked estimate per frame (``NAME.calib.csv``) and final value.
+
+    ``out_dir``: the batch's output folder; ``rows``: the summary rows (an input counts when
+    its status is ``ok`` or ``skipped`` and it has a tilt).
 
     Returns dicts with ``name``, ``t_ns`` (int64 stamps; the frame index when a frame has
     none), ``height_m``, ``tilt_deg``, ``roll_deg`` (float arrays, NaN before the first
