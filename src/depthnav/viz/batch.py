@@ -25,10 +25,14 @@ def save_calibration_overview(path: str | Path, series: Sequence[dict[str, Any]]
 
     Parameters
     ----------
+    path : str or Path
+        The picture to write (format from the suffix).
     series : sequence of dict
         Per input: ``name``, ``t_ns`` (int64 stamps, ns since the epoch), ``height_m``,
         ``tilt_deg``, ``roll_deg`` (arrays, NaN where not tracked yet) and ``final`` (a
         mapping with ``height_m``, ``tilt_deg``, ``roll_deg`` and their ``*_std_*``).
+    title : str
+        The figure's title ("": none).
     """
     import matplotlib
 

@@ -59,7 +59,9 @@ def calibration_debug_image(depth: np.ndarray, result: Any, depth_scale: float |
 
     Depth in grey (near bright, far dark, no reading black); floor candidates light blue,
     inliers of the fitted floor green (grid pixels grown into ``dilate``-pixel squares).
-    ``result`` is a :class:`~depthnav.perception.floor_calibration.FloorCalibration`.
+    ``result`` is a :class:`~depthnav.perception.floor_calibration.FloorCalibration` of the
+    frame ``depth`` (uint16 raw units or float metres); ``depth_scale``: raw units per metre
+    of a uint16 frame (None: 1000); ``alpha``: the tints' opacity, 0 to 1.
     """
     rgb = _grey(depth, depth_scale)
     if result.candidate_mask is not None:
@@ -76,7 +78,8 @@ def cliff_debug_image(depth: np.ndarray, result: Any, depth_scale: float | None 
                       alpha: float = 0.6) -> np.ndarray:
     """RGB picture of a cliff detection: cliff pixels red, evidence dropped by the vote
     orange, over the grey depth.  ``result`` is a :class:`~depthnav.perception.cliff.
-    CliffResult`."""
+    CliffResult` of the frame ``depth`` (uint16 raw units or float metres); ``depth_scale``:
+    raw units per metre of a uint16 frame (None: 1000); ``alpha``: the tints' opacity."""
     rgb = _grey(depth, depth_scale)
     _tint(rgb, result.evidence & ~result.mask, EVIDENCE_TINT, alpha, 1)
     _tint(rgb, result.mask, CLIFF_TINT, alpha, 1)
@@ -88,7 +91,8 @@ def save_tracker_plot(path: str | Path, estimates: Sequence[Any], title: str = "
     frames marked grey on the axis) and the tracker's smoothed estimate (line).
 
     ``estimates`` are :class:`~depthnav.perception.floor_tracker.FloorEstimate`; written
-    atomically (PNG, or any format matplotlib knows from the suffix).
+    atomically to ``path`` (PNG, or any format matplotlib knows from the suffix), under
+    ``title`` ("": none).
     """
     import matplotlib
 
@@ -130,7 +134,10 @@ def save_tracker_plot(path: str | Path, estimates: Sequence[Any], title: str = "
 def save_cliff_plot(path: str | Path, depth: np.ndarray, result: Any,
                     depth_scale: float | None = None, title: str = "") -> None:
     """Two panels: the cliff debug image, and a top view (floor frame, x forward, y left) of the
-    cliff points and the nearest-cliff-edge scan.  Written atomically."""
+    cliff points and the nearest-cliff-edge scan.  Written atomically.
+
+    ``path``: the picture (format from the suffix); ``depth``, ``result``, ``depth_scale``:
+    as :func:`cliff_debug_image` takes them; ``title``: the figure's title ("": none)."""
     import matplotlib
 
     matplotlib.use("Agg")

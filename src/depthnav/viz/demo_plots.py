@@ -79,7 +79,8 @@ def _topdown(ax, result: DemoResult, which: dict[str, tuple[str, str]]) -> None:
 
 
 def save_demo_figures(result: DemoResult, out_dir: Path) -> list[Path]:
-    """Draw the demo's pictures into ``out_dir`` (needs matplotlib); returns the paths.
+    """Draw the pictures of the demo ``result`` into ``out_dir`` (needs matplotlib); returns
+    the paths.
 
     ``demo.png`` (overview: top-down laser in black and depth scan in blue over the scene
     outline, the depth image and the converter's debug image), ``topdown.png``,

@@ -24,6 +24,7 @@ __all__ = ["LiveView", "require_foxglove"]
 
 
 def require_foxglove() -> Any:
+    """The ``foxglove`` module (foxglove-sdk); DepthnavError naming the extra when missing."""
     try:
         import foxglove  # optional: the view extra
     except ImportError as err:
@@ -84,7 +85,26 @@ class LiveView:
                 depth: np.ndarray | None = None, encoding: str = "16UC1",
                 debug_image: np.ndarray | None = None, mount: SensorMount | None = None,
                 mount_info: dict[str, Any] | None = None) -> None:
-        """Stream one frame's results (each optional)."""
+        """Stream one frame's results (each optional).
+
+        Parameters
+        ----------
+        stamp_ns : int
+            The frame's stamp, ns since the epoch (every message's timestamp and log time).
+        scan : LaserScan, optional
+            Logged on ``/scan`` in its own frame (``scan`` when it has none).
+        depth : ndarray, optional
+            The depth frame, logged on ``/depth``.
+        encoding : str
+            ``depth``'s ROS encoding (``16UC1`` mm, ``32FC1`` m).
+        debug_image : ndarray, optional
+            The converter's debug picture, logged on ``/debug_image``.
+        mount : SensorMount, optional
+            The camera's pose over the floor: the ``floor -> camera`` transform on ``/tf``
+            and its height / tilt / roll on ``/mount``.
+        mount_info : dict, optional
+            Extra fields of the ``/mount`` message (with ``mount`` only).
+        """
         m = self._m
         t = int(stamp_ns)
         if scan is not None:
@@ -111,6 +131,7 @@ class LiveView:
             self._mount.log(json.dumps(doc).encode(), log_time=t)
 
     def close(self) -> None:
+        """Stop the WebSocket server."""
         self.server.stop()
 
 

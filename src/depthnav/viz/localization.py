@@ -21,7 +21,8 @@ COLORS = {"odom": "tab:blue", "madgwick": "tab:olive", "ukf": "tab:orange",
 
 def plot_localization_errors(runs: Sequence[Any], path: str | Path) -> Path:
     """``runs``: objects with ``robot``, ``seed``, ``t_s`` (T,) and ``errors`` {method: (T, 2)
-    position m, heading rad}; the first seed of each robot is drawn.  Written atomically."""
+    position m, heading rad}; the first seed of each robot is drawn.  Written atomically to
+    ``path`` (format from the suffix), which is returned."""
     import matplotlib
 
     matplotlib.use("Agg")

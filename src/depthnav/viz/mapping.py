@@ -16,7 +16,11 @@ __all__ = ["plot_mapping_experiment", "plot_slam_map", "plot_trajectory_errors"]
 def plot_slam_map(grid: Any, poses: np.ndarray, path: str | Path, *,
                   keyframes: np.ndarray | None = None, title: str | None = None,
                   dpi: int = 120) -> Path:
-    """Save the occupancy map with the trajectory ``poses (N, 3)`` (map frame, m)."""
+    """Save the occupancy map with the trajectory ``poses (N, 3)`` (map frame, m).
+
+    ``grid``: the OccupancyGrid; ``path``: the picture (format from the suffix), saved
+    atomically at ``dpi`` and returned; ``keyframes``: indices into ``poses`` marked as dots;
+    ``title``: the axes' title (None: none)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -40,7 +44,10 @@ def plot_slam_map(grid: Any, poses: np.ndarray, path: str | Path, *,
 
 def plot_trajectory_errors(stamps_s: np.ndarray, ape_m: np.ndarray, rpe_m: np.ndarray,
                            path: str | Path, dpi: int = 110) -> Path:
-    """Save APE (m) over time and the RPE (m) histogram side by side."""
+    """Save APE (m) over time and the RPE (m) histogram side by side.
+
+    ``ape_m`` (N,) at ``stamps_s`` (N,) seconds (drawn from the first stamp); ``rpe_m``: the
+    relative errors, any length; saved atomically to ``path`` at ``dpi``, returned."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -64,9 +71,10 @@ def plot_trajectory_errors(stamps_s: np.ndarray, ape_m: np.ndarray, rpe_m: np.nd
 
 
 def plot_mapping_experiment(run: Any, path: str | Path, dpi: int = 110) -> Path:
-    """One panel per way of a :class:`~depthnav.apps.mapping_experiment.MappingExperimentRun`:
-    the estimated map, the true walls the laser can see (red), the true path (green) and the
-    estimated one (blue); world frame, m."""
+    """One panel per way of ``run``, a
+    :class:`~depthnav.apps.mapping_experiment.MappingExperimentRun`: the estimated map, the
+    true walls the laser can see (red), the true path (green) and the estimated one (blue);
+    world frame, m.  Saved atomically to ``path`` at ``dpi``; returns the path."""
     import matplotlib
 
     matplotlib.use("Agg")

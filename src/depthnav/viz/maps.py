@@ -56,7 +56,10 @@ def _imshow_grid(ax: Any, img: np.ndarray, geometry: Any, **kw: Any) -> Any:
 
 def plot_map(grid: Any, ax: Any = None, *, title: str | None = None, show_origin: bool = True,
              ) -> Any:
-    """Draw an OccupancyGrid (grey: white free, black occupied, grey unknown); returns ax."""
+    """Draw an OccupancyGrid (grey: white free, black occupied, grey unknown); returns ax.
+
+    ``grid``: the map (world frame, m); ``ax``: the matplotlib axes (None: a new figure);
+    ``title``: the axes' title; ``show_origin``: mark the map origin and its yaw (arrow)."""
     import matplotlib.pyplot as plt
 
     if ax is None:
@@ -78,7 +81,9 @@ def plot_map(grid: Any, ax: Any = None, *, title: str | None = None, show_origin
 
 def plot_costmap(costmap: Any, ax: Any = None, *, grid: Any = None,
                  title: str | None = None) -> Any:
-    """Draw a Costmap2D over an optional OccupancyGrid; returns ax."""
+    """Draw ``costmap`` (a Costmap2D) over an optional OccupancyGrid ``grid``; returns ax.
+
+    ``ax``: the matplotlib axes (None: a new figure); ``title``: the axes' title."""
     import matplotlib.pyplot as plt
 
     if ax is None:
@@ -96,7 +101,9 @@ def plot_costmap(costmap: Any, ax: Any = None, *, grid: Any = None,
 
 def plot_path(path: Any, ax: Any, *, color: str = "tab:green", label: str | None = "plan",
               arrows: int = 0) -> Any:
-    """Draw a planner Path (poses (N, 3)); ``arrows`` > 0 draws that many headings."""
+    """Draw ``path``, a planner Path (poses (N, 3), world frame, m), on the axes ``ax``:
+    start dot, goal star, in ``color`` with legend ``label``; ``arrows`` > 0 draws that many
+    headings."""
     xy = path.poses[:, :2]
     ax.plot(xy[:, 0], xy[:, 1], "-", color=color, lw=1.5, label=label)
     ax.plot(xy[:1, 0], xy[:1, 1], "o", color=color, ms=5)
@@ -109,7 +116,8 @@ def plot_path(path: Any, ax: Any, *, color: str = "tab:green", label: str | None
 
 
 def save_figure(fig: Any, path: str | Path, dpi: int = 100) -> Path:
-    """Save a figure atomically (the format from the suffix)."""
+    """Save the figure ``fig`` to ``path`` at ``dpi``, atomically (the format from the
+    suffix, PNG without one); returns the path."""
 
     p = Path(path)
     with atomic_path(p) as tmp:

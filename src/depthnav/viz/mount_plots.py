@@ -22,7 +22,12 @@ def save_side_view(
     min_depth_m: float = 0.5,
     max_depth_m: float = 4.0,
 ) -> None:
-    """Write a PNG side view (x forward, z up, metres), atomically."""
+    """Write a PNG side view (x forward, z up, metres), atomically, to ``path``.
+
+    The ``camera``'s vertical field of view at the ``mount`` (height, tilt), its rays cut at
+    the floor or at ``max_depth_m`` (m), the floor dead zone, and the minimum range
+    ``min_depth_m`` (m) as an arc.
+    """
     import matplotlib
 
     matplotlib.use("Agg")

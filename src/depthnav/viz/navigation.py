@@ -97,7 +97,8 @@ def _draw(ax: Any, result: Any, *, costmap: bool = True, legend: bool = True,
 
 
 def plot_navigation(result: Any, path: str | Path | None = None, *, dpi: int = 90) -> Any:
-    """One run's picture; saved (atomically) to ``path`` when given.  Returns the figure."""
+    """The picture of one run ``result`` (a NavRunResult); saved (atomically) to ``path`` at
+    ``dpi`` when given.  Returns the figure."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -115,7 +116,8 @@ def plot_navigation(result: Any, path: str | Path | None = None, *, dpi: int = 9
 def plot_experiment(results: Sequence[Sequence[Any]], titles: Sequence[str],
                     path: str | Path | None = None, *, dpi: int = 80) -> Any:
     """Panels of runs: ``results[i]`` are the runs drawn in panel ``i`` (the first one with
-    its costmap, the others' paths on top)."""
+    its costmap, the others' paths on top) under ``titles[i]``.  Saved (atomically) to
+    ``path`` at ``dpi`` when given.  Returns the figure."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)

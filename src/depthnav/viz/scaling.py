@@ -12,7 +12,11 @@ __all__ = ["save_scaling_plot"]
 
 
 def save_scaling_plot(path: str | Path, studies: Sequence[dict[str, Any]]) -> None:
-    """One log-log panel per study: time (ms) against size, with the fitted exponent."""
+    """One log-log panel per study: time (ms) against size, with the fitted exponent.
+
+    ``studies``: dicts with ``name``, ``unit`` (the size's), ``rows`` ((size, ms[, limit ms])
+    tuples), optionally ``exponent`` and ``limit`` (the label of the third column); the PNG
+    is written atomically to ``path``."""
     import matplotlib
 
     matplotlib.use("Agg")

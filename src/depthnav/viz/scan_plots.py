@@ -42,6 +42,11 @@ def debug_image(
     Depth in grey (near bright, far dark, no reading black), pixel classes tinted
     (:data:`CLASS_TINT`), the band's first and last rows as yellow lines, and the pixel that
     set each bin's range marked red.
+
+    ``depth``: the frame; ``converter``: the DepthToScan that converts it; ``encoding`` and
+    ``depth_scale`` (raw units per metre of 16UC1) as
+    :func:`~depthnav.io.depth_image.depth_to_metres` takes them; ``alpha``: the tints'
+    opacity, 0 to 1.
     """
     labels = converter.classify(depth, encoding, depth_scale)
     scan, pixel = converter.convert_reference(depth, encoding, depth_scale=depth_scale)
@@ -71,7 +76,8 @@ def debug_image(
 
 
 def save_rgb_png(path: str | Path, rgb: np.ndarray) -> None:
-    """Write an RGB uint8 array as PNG, atomically."""
+    """Write ``rgb``, an (H, W, 3) uint8 array, as PNG to ``path``, atomically (InputError for
+    another shape or type)."""
     from PIL import Image
 
 
@@ -92,7 +98,9 @@ def plot_scan_topdown(
 ) -> None:
     """Draw a scan's finite returns top-down (x right, y up, metres) on a matplotlib axes.
 
-    ``pose = (x, y, yaw)`` places the scan frame in a world frame (default: scan frame).
+    ``scan``'s points go on ``ax`` as dots of ``color`` and size ``marker_size`` (points^2)
+    with legend ``label``; ``show_rays`` also draws a faint ray to each.  ``pose = (x, y,
+    yaw)`` places the scan frame in a world frame (default: scan frame).
     """
     pts = scan.to_points()
     x0, y0, yaw = pose if pose is not None else (0.0, 0.0, 0.0)
@@ -110,7 +118,8 @@ def plot_scan_topdown(
 
 
 def save_scan_plot(path: str | Path, scans: dict[str, LaserScan], title: str = "") -> None:
-    """Top-down plot of one or more scans (label -> scan), written atomically as PNG."""
+    """Top-down plot of one or more ``scans`` (label -> scan, scan frame), written atomically
+    as PNG to ``path`` under ``title`` ("": a default one)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -134,7 +143,9 @@ def save_scan_plot(path: str | Path, scans: dict[str, LaserScan], title: str = "
 
 
 def depth_view_rgb(depth: np.ndarray, zmax_m: float = 6.0) -> np.ndarray:
-    """A uint16 (mm) depth frame as grey RGB, near bright, no reading black, (H, W, 3) uint8."""
+    """A uint16 (mm) depth frame as grey RGB, near bright, no reading black, (H, W, 3) uint8.
+
+    ``depth``: the frame; ``zmax_m``: the depth (m) drawn darkest, farther clipped to it."""
     z = depth.astype(np.float32) / 1000.0
     g = np.clip(1.0 - z / zmax_m, 0, 1)
     grey = (40 + 215 * g).astype(np.uint8)
