@@ -34,6 +34,7 @@ START_NS = 1_700_000_000_000_000_000
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Add the options of this bench to ``p`` (its ``depthnav bench`` subcommand parser)."""
     p.add_argument("--seconds", type=float, default=60.0, help="recording length (60 s)")
     p.add_argument("--rate", type=float, default=30.0, help="frame rate, Hz (30)")
     p.add_argument("--formats", nargs="+", default=["bag", "mcap", "db3"],
@@ -46,7 +47,24 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def synthetic_depth_frames(camera: CameraModel, mount: SensorMount, n: int = 8,
                            seed: int = 0) -> list[np.ndarray]:
-    """``n`` distinct uint16 (mm) frames of the bench scene (floor, wall, boxes, noise)."""
+    """``n`` distinct uint16 (mm) frames of the bench scene (floor, wall, boxes, noise).
+
+    Parameters
+    ----------
+    camera : CameraModel
+        The depth camera whose image size and intrinsics the frames have.
+    mount : SensorMount
+        The camera's height (m) and tilt / roll (rad) over the floor.
+    n : int
+        Number of frames.
+    seed : int
+        Seed of the noise and holes.
+
+    Returns
+    -------
+    list of numpy.ndarray
+        ``n`` (H, W) uint16 depth images in millimetres (0: no reading).
+    """
     from depthnav.bench.scan import synthetic_frames
 
     return synthetic_frames(camera, mount, n, seed=seed)
@@ -60,6 +78,36 @@ def write_synthetic_bag(path: str | Path, n_frames: int, *, rate_hz: float = 30.
 
     Frame ``i`` is ``frames[i % len(frames)]`` (default: 8 synthetic frames), stamped
     ``START_NS + i / rate_hz``; the output format follows ``path``'s extension.
+
+    Parameters
+    ----------
+    path : str or Path
+        The bag to write (``.bag``: ROS 1, ``.mcap`` / ``.db3``: ROS 2).
+    n_frames : int
+        Number of depth frames (each with its CameraInfo).
+    rate_hz : float
+        Frame rate, Hz.
+    camera : CameraModel, optional
+        The depth camera (default: Kinect v1, 640 x 480).
+    mount : SensorMount
+        The camera's height (m) and tilt / roll (rad), written as the ``/tf_static``
+        transform ``base_footprint`` -> ``camera_depth_optical_frame`` (REP 103 / 105).
+    compressed : bool
+        Write the depth as ``compressedDepth`` PNG (CompressedImage) instead of a raw 16UC1
+        Image.
+    frames : list of numpy.ndarray, optional
+        The uint16 (mm) frames to cycle (default: :func:`synthetic_depth_frames`).
+    extra_topic : bool
+        Also write a ``/chatter`` Float64 topic (a topic the conversion copies or drops).
+    seed : int
+        Seed of the synthetic frames.
+    force : bool
+        Overwrite an existing ``path``.
+
+    Returns
+    -------
+    Path
+        ``path``.
     """
     from depthnav.io.bags import BagWriter
     from depthnav.io.ros.messages import encode_compressed_depth, quaternion_from_matrix
@@ -145,6 +193,14 @@ def _convert_child(src: Path, dst: Path, copy_topics: bool) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run the conversion throughput bench with the parsed options ``args`` (those of
+    :func:`add_arguments`); prints the figures.
+
+    Returns
+    -------
+    int
+        The exit status: 0.
+    """
     n = max(1, int(round(args.seconds * args.rate)))
     print(f"bench bags: {n} frames 640x480 16UC1 ({args.seconds:g} s at {args.rate:g} Hz)"
           f"{', compressedDepth' if args.compressed else ''}; "

@@ -28,6 +28,7 @@ __all__ = ["add_arguments", "make_sim_bags", "run"]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Add the options of this bench to ``p`` (its ``depthnav bench`` subcommand parser)."""
     p.add_argument("--bags", type=int, default=20, help="number of bags (20)")
     p.add_argument("--seconds", type=float, default=0.34,
                    help="simulated drive per bag, s (0.34: 11 frames at 30 Hz)")
@@ -41,7 +42,23 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def make_sim_bags(folder: Path, n: int, seconds: float) -> tuple[list[Path], Any]:
-    """``n`` ROS 1 bags of seeded simulated drives; returns the bags and the camera mount."""
+    """``n`` ROS 1 bags of seeded simulated drives; returns the bags and the camera mount.
+
+    Parameters
+    ----------
+    folder : Path
+        Working folder: the bags go to ``folder/bags/driveNNN.bag`` (the simulator's run
+        folders, under ``folder/runs``, are removed once converted).
+    n : int
+        Number of bags (drive ``i`` is seeded with ``i``).
+    seconds : float
+        Length of each simulated drive (ReMeDi at 0.2 m/s in ``table_room``), s.
+
+    Returns
+    -------
+    tuple of (list of Path, SensorMount)
+        The bags and the robot's depth camera mount.
+    """
     from depthnav.apps.sim_bag import run_folder_to_bag
     from depthnav.sim.recorder import DriveConfig, TeleopScript, record_run
     from depthnav.sim.robots import robot_preset
@@ -91,6 +108,14 @@ def _pass(task: str, items: list, out: Path, options: Any, engine: Any) -> dict[
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run the batch throughput bench (needs the ``batch`` extra) with the parsed options ``args``
+    (those of :func:`add_arguments`); prints the figures.
+
+    Returns
+    -------
+    int
+        The exit status: 0.
+    """
     import distributed  # noqa: F401  (extra 'batch'; imported first so its loggers exist)
 
     from depthnav.batch.engine import Engine, quiet_dask_logs

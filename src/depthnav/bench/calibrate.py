@@ -65,6 +65,7 @@ _DISPARITY_M = 348.0
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Add the options of this bench to ``p`` (its ``depthnav bench`` subcommand parser)."""
     p.add_argument("--seed", type=int, default=0, help="noise and RANSAC seed (0)")
     p.add_argument("--prior", choices=("ranges", "none"), default="ranges",
                    help="ranges: height 0.2-2 m, tilt -5..60 deg, |roll| <= 10 deg (default); "
@@ -123,6 +124,20 @@ def kinect_noise(z_m: np.ndarray, cos_incidence: np.ndarray, rng: np.random.Gene
     Axial noise sigma(z) = 0.0012 + 0.0019 (z - 0.4)^2, disparity quantisation
     ``348 / round(348 / z)``, no reading (0) outside 0.5-8 m, where |cos incidence| < 0.06,
     and at 1% of the pixels.
+
+    Parameters
+    ----------
+    z_m : numpy.ndarray
+        True depths along the optical axis, m (inf: no surface).
+    cos_incidence : numpy.ndarray
+        Cosine of the angle between each pixel's ray and the surface normal (same shape).
+    rng : numpy.random.Generator
+        Source of the noise and of the random dropouts.
+
+    Returns
+    -------
+    numpy.ndarray
+        uint16 depth in millimetres, 0 where there is no reading.
     """
     z = np.where(np.isfinite(z_m), z_m, 0.0)
     sigma = 0.0012 + 0.0019 * (z - 0.4) ** 2
@@ -146,6 +161,29 @@ def render_case(camera: CameraModel, mount: SensorMount, scene: str,
     quantisation, lateral jitter, edge and grazing dropouts); when that module is not
     importable, :func:`kinect_noise` stands in.  Without noise: float32 metres exactly as ray
     cast (no reading: NaN).
+
+    Parameters
+    ----------
+    camera : CameraModel
+        The depth camera.
+    mount : SensorMount
+        The true mount of the case: height (m), tilt and roll (rad).
+    scene : str
+        The bench scene: ``"open"``, ``"furniture"`` or ``"table"``.
+    rng : numpy.random.Generator or None
+        Source of the noise (needed when ``noise`` is true).
+    noise : bool
+        Add the Kinect noise and return uint16 mm; false: float32 m, noise-free.
+
+    Returns
+    -------
+    tuple of (numpy.ndarray, float)
+        The depth frame and the share (0-1) of pixels that see floor at 0.5-4 m.
+
+    Raises
+    ------
+    ValueError
+        For an unknown ``scene``.
     """
     from depthnav.sim.raycast import FLOOR, render_hits
 
@@ -235,7 +273,40 @@ def run_sweep(*, heights=HEIGHTS_M, tilts=TILTS_DEG, rolls=ROLLS_DEG, scenes=SCE
               seed: int = 0, prior: FloorPrior | None = None,
               config: FloorCalibrationConfig | None = None, open3d: bool = False,
               progress: bool = False, repeat: int = 3) -> list[SweepCase]:
-    """Run the calibration over every case; returns one :class:`SweepCase` per frame."""
+    """Run the calibration over every case; returns one :class:`SweepCase` per frame.
+
+    The cases are every combination of ``heights`` x ``tilts`` x ``rolls`` x ``scenes``, one
+    rendered Kinect v1 frame each (:func:`render_case`).
+
+    Parameters
+    ----------
+    heights : sequence of float
+        Camera heights over the floor, m.
+    tilts : sequence of float
+        Downward tilts, degrees.
+    rolls : sequence of float
+        Rolls, degrees.
+    scenes : sequence of str
+        Bench scenes (``"open"``, ``"furniture"``, ``"table"``).
+    seed : int
+        Seed of the frames' noise and of the calibration's RANSAC.
+    prior : FloorPrior, optional
+        The calibration's prior (default: :func:`bench_prior`, the user ranges).
+    config : FloorCalibrationConfig, optional
+        The calibration's settings (default: the defaults).
+    open3d : bool
+        Also fit each frame's floor candidates with Open3D's ``segment_plane`` (when it is
+        installed), for comparison.
+    progress : bool
+        Show a progress bar on stderr (when it is a terminal).
+    repeat : int
+        Calibration calls per frame; the time reported is the best of them.
+
+    Returns
+    -------
+    list of SweepCase
+        One per case, with the errors (m, deg), the status and the time (ms).
+    """
     camera = CameraModel.kinect_v1()
     calib = FloorCalibrator(camera, prior or bench_prior(), config)
     rng = np.random.default_rng(seed)
@@ -430,6 +501,14 @@ def format_table(cases: list[SweepCase]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run the calibration sweep with the parsed options ``args`` (those of :func:`add_arguments`);
+    prints the figures (summary tables, optionally a CSV of every case).
+
+    Returns
+    -------
+    int
+        The exit status: 0.
+    """
     kw: dict[str, Any] = {}
     if args.quick:
         kw = {"heights": (0.4, 1.0, 1.5), "tilts": (10.0, 30.0), "rolls": (0.0, 3.0)}

@@ -45,6 +45,7 @@ DEFAULT_MAP = "maps/willow/willow-full.yaml"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Add the options of this bench to ``p`` (its ``depthnav bench`` subcommand parser)."""
     p.add_argument("--map", type=Path, default=None,
                    help=f"map YAML (default: ../shared/data/{DEFAULT_MAP})")
     p.add_argument("--repeats", type=int, default=30, help="timed runs per case (30)")
@@ -405,6 +406,14 @@ def pd_rows(pd_steps: int, progress: bool = False) -> list[tuple[str, float, flo
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run the localization bench with the parsed options ``args`` (those of :func:`add_arguments`);
+    prints the figures.
+
+    Returns
+    -------
+    int
+        The exit status: 0, or 2 when the map is missing.
+    """
     import numba
 
     if getattr(args, "kidnap_only", False):

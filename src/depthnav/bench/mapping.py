@@ -26,6 +26,7 @@ _DEFAULT_DATA = Path(__file__).resolve().parents[3] / ".." / "shared" / "data" /
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Add the options of this bench to ``p`` (its ``depthnav bench`` subcommand parser)."""
     p.add_argument("--data", default=str(_DEFAULT_DATA.resolve()),
                    help="folder of <log>.orig.bag + <log>.relations (default: ../shared/data/"
                         "slam/freiburg)")
@@ -38,7 +39,28 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run_one(bag: str, relations: str, params: str | None, no_loop_closing: bool,
             first_scans: int | None) -> dict:
-    """Map one log and evaluate it (meant to run in its own process)."""
+    """Map one log and evaluate it (meant to run in its own process).
+
+    Parameters
+    ----------
+    bag : str
+        The log's ROS 1 bag (``<name>.orig.bag``).
+    relations : str
+        Its Freiburg ``.relations`` file (the ground-truth relative poses).
+    params : str or None
+        SLAM parameter YAML (slam_toolbox names); None: the defaults.
+    no_loop_closing : bool
+        Turn loop closing off.
+    first_scans : int or None
+        Map only the first this many scans (None: all).
+
+    Returns
+    -------
+    dict
+        JSON-ready figures: scans, the times (s) and real-time factor, keyframes and loop
+        closures, the relations errors (``trans_*`` m, ``rot_*`` deg), map cells and the
+        peak RSS (MB).
+    """
     import resource
 
     from depthnav.apps.mapping import load_slam_config, map_log
@@ -63,6 +85,19 @@ def run_one(bag: str, relations: str, params: str | None, no_loop_closing: bool,
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run the SLAM bench (one process per log) with the parsed options ``args`` (those of
+    :func:`add_arguments`); prints the figures (and writes them to ``--json`` if given).
+
+    Returns
+    -------
+    int
+        The exit status: 0.
+
+    Raises
+    ------
+    InputError
+        When a log's ``.orig.bag`` or ``.relations`` is not in ``--data``.
+    """
     from depthnav.core.errors import InputError
 
     data = Path(args.data)

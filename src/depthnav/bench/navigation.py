@@ -32,6 +32,7 @@ __all__ = ["add_arguments", "dwa_fixture", "run", "time_dwa"]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Add the options of this bench to ``p`` (its ``depthnav bench`` subcommand parser)."""
     p.add_argument("--cycles", type=int, default=500, help="DWA cycles timed per case (500)")
     p.add_argument("--updates", type=int, default=200, help="local costmap updates timed (200)")
     p.add_argument("--runs", type=int, default=3, help="navigation loop runs (3)")
@@ -75,7 +76,21 @@ def dwa_fixture(discretize_by_time: bool = False):
 
 
 def time_dwa(n: int, discretize_by_time: bool = False) -> tuple[list[float], int]:
-    """Wall time of ``n`` DWA cycles (after two warm-up cycles) and the rollouts per cycle."""
+    """Wall time of ``n`` DWA cycles (after two warm-up cycles) and the rollouts per cycle.
+
+    Parameters
+    ----------
+    n : int
+        Timed cycles.
+    discretize_by_time : bool
+        Read ``sim_granularity`` as seconds between rollout points instead of metres (as ROS
+        does by default).
+
+    Returns
+    -------
+    tuple of (list of float, int)
+        Each cycle's wall time, s, and the number of sampled trajectories per cycle.
+    """
     planner, pose, vel, plan, costmap = dwa_fixture(discretize_by_time)
     for _ in range(2):
         r = planner.compute_command(pose, vel, plan, costmap)
@@ -140,6 +155,14 @@ def _time_local_costmap(n: int, seed: int) -> list[float]:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run the navigation bench with the parsed options ``args`` (those of :func:`add_arguments`);
+    prints the figures.
+
+    Returns
+    -------
+    int
+        The exit status: 0.
+    """
     import numba
 
     from depthnav.apps.experiment import EXPERIMENTS

@@ -41,6 +41,7 @@ SQUARE = ((0.28, 0.28), (0.28, -0.28), (-0.28, -0.28), (-0.28, 0.28))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Add the options of this bench to ``p`` (its ``depthnav bench`` subcommand parser)."""
     p.add_argument("--map", type=Path, default=None,
                    help=f"map YAML (default: ../shared/data/{DEFAULT_MAP})")
     p.add_argument("--repeats", type=int, default=15, help="timed runs per fast case (15)")
@@ -93,7 +94,28 @@ def _ratio(mine: np.ndarray, theirs: np.ndarray, name: str) -> str:
 
 def ray_cast_scan(blocked: np.ndarray, geometry, pose: tuple[float, float, float],
                   angle_min: float, angle_max: float, n: int, range_max: float):
-    """A LaserScan of a boolean occupancy grid (nearest hit per beam, 1/4-cell steps)."""
+    """A LaserScan of a boolean occupancy grid (nearest hit per beam, 1/4-cell steps).
+
+    Parameters
+    ----------
+    blocked : numpy.ndarray
+        (rows, cols) bool, true where a cell is an obstacle (row = y index).
+    geometry
+        The grid's geometry (``resolution_m``, ``world_to_cell``, ``in_bounds``).
+    pose : tuple of float
+        The laser's pose ``(x, y, yaw)`` in the map frame, m and rad.
+    angle_min, angle_max : float
+        First and last beam angle relative to the laser's heading, rad.
+    n : int
+        Number of beams.
+    range_max : float
+        Maximum range, m; beams without a hit read inf.
+
+    Returns
+    -------
+    LaserScan
+        float32 ranges, m (``range_min`` 0.05 m).
+    """
     from depthnav.core.laserscan import LaserScan
 
     a = pose[2] + np.linspace(angle_min, angle_max, n)
@@ -118,6 +140,19 @@ def _row(name: str, ms: np.ndarray | None, note: str = "") -> tuple[str, str, st
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run the planners bench with the parsed options ``args`` (those of :func:`add_arguments`);
+    prints the figures (and writes the table to ``--output`` if given).
+
+    Returns
+    -------
+    int
+        The exit status: 0.
+
+    Raises
+    ------
+    InputError
+        When the benchmark map is not found.
+    """
     from depthnav.core.errors import InputError
     from depthnav.io.map_server import load_map
     from depthnav.nav.costmap import (

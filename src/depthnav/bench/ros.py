@@ -42,6 +42,7 @@ MOUNT = SensorMount.from_degrees(1.25, 30.0)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Add the options of this bench to ``p`` (its ``depthnav bench`` subcommand parser)."""
     p.add_argument("--frames", type=int, default=300, help="frames measured (300)")
     p.add_argument("--rate", type=float, default=30.0, help="publish rate, Hz (30)")
     p.add_argument("--middleware", nargs="+", default=["ros2", "ros1"],
@@ -124,6 +125,19 @@ def _convert_ms(cam: CameraModel, frames: np.ndarray) -> float:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run the live-node bench for each ``--middleware`` with the parsed options ``args`` (those of
+    :func:`add_arguments`); prints the figures (and writes them to ``--json`` if given).
+
+    Returns
+    -------
+    int
+        The exit status: 0.
+
+    Raises
+    ------
+    InputError
+        When the ``--json`` file exists and ``--force`` is not given.
+    """
     from depthnav.bench.bags import synthetic_depth_frames
     from depthnav.core.errors import InputError
     from depthnav.io.atomic import atomic_write_text

@@ -32,6 +32,7 @@ __all__ = ["add_arguments", "fit_exponent", "run"]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Add the options of this bench to ``p`` (its ``depthnav bench`` subcommand parser)."""
     p.add_argument("--repeats", type=int, default=15, help="timed calls per point (15)")
     p.add_argument("--max-map", type=int, default=4000,
                    help="largest square map for the planners, cells (4000)")
@@ -42,7 +43,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def fit_exponent(sizes: np.ndarray, times: np.ndarray) -> float:
-    """Least-squares slope of log(time) over log(size): the cost's power of the size."""
+    """Least-squares slope of log(time) over log(size): the cost's power of the size.
+
+    Parameters
+    ----------
+    sizes : numpy.ndarray
+        The work sizes (positive, any unit: pixels, rows, cells).
+    times : numpy.ndarray
+        The time at each size (positive, any unit).
+
+    Returns
+    -------
+    float
+        The exponent ``k`` of ``t = a * size^k``.
+    """
     x, y = np.log(np.asarray(sizes, float)), np.log(np.asarray(times, float))
     return float(np.polyfit(x, y, 1)[0])
 
@@ -209,6 +223,19 @@ def _costmap_study(repeats: int) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run the scaling studies with the parsed options ``args`` (those of :func:`add_arguments`);
+    prints the figures and fitted exponents (and the plot with ``--plot``).
+
+    Returns
+    -------
+    int
+        The exit status: 0.
+
+    Raises
+    ------
+    ConfigError
+        When ``--repeats`` is below 3.
+    """
     import platform
 
     from depthnav.core.errors import ConfigError

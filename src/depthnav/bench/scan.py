@@ -26,12 +26,30 @@ __all__ = ["add_arguments", "run", "synthetic_frames"]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Add the options of this bench to ``p`` (its ``depthnav bench`` subcommand parser)."""
     p.add_argument("--frames", type=int, default=300, help="frames timed per case (300)")
     p.add_argument("--seed", type=int, default=0)
 
 
 def synthetic_frames(camera: CameraModel, mount: SensorMount, n: int, seed: int = 0):
-    """``n`` uint16 (mm) frames: floor, a wall at 3.5 m, two boxes; ~1% noise, 3% holes."""
+    """``n`` uint16 (mm) frames: floor, a wall at 3.5 m, two boxes; ~1% noise, 3% holes.
+
+    Parameters
+    ----------
+    camera : CameraModel
+        The depth camera (image size and intrinsics).
+    mount : SensorMount
+        The camera's height (m) and tilt / roll (rad) over the floor.
+    n : int
+        Number of frames.
+    seed : int
+        Seed of the noise and holes.
+
+    Returns
+    -------
+    list of numpy.ndarray
+        (H, W) uint16 depth in millimetres (0: no reading, also beyond 8 m).
+    """
     rays = floor_rays(camera, mount)
     h = mount.height_m
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -138,6 +156,14 @@ def first_scan_in_new_process(projection: str, cache_dir: str | None = None
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run the depth-to-scan conversion bench with the parsed options ``args`` (those of
+    :func:`add_arguments`); prints the figures.
+
+    Returns
+    -------
+    int
+        The exit status: 0, or 2 when ``--frames`` is below 10.
+    """
     if args.frames < 10:
         print("depthnav bench scan: --frames must be >= 10")
         return 2

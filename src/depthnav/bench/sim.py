@@ -20,6 +20,7 @@ __all__ = ["add_arguments", "run", "measure"]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Add the options of this bench to ``p`` (its ``depthnav bench`` subcommand parser)."""
     p.add_argument("--frames", type=int, default=100, help="frames / scans timed per case (100)")
     p.add_argument("--scene", default="table_room", help="scene (table_room)")
     p.add_argument("--seed", type=int, default=0)
@@ -32,7 +33,17 @@ def _stats(ts: list[float]) -> tuple[float, float]:
 
 def measure(scene_name: str = "table_room", n: int = 100, seed: int = 0) -> dict[str, object]:
     """Run the timings; returns ``{case: (median_ms, p10_ms)}`` plus ``first_call_s`` and
-    ``primitives``."""
+    ``primitives``.
+
+    Parameters
+    ----------
+    scene_name : str
+        The simulator scene (:func:`depthnav.sim.scene.load_scene`).
+    n : int
+        Poses (frames, scans, steps) timed per case, along a 360 deg turn.
+    seed : int
+        Seed of the noise.
+    """
     from depthnav.sim.depth_camera import DepthCamera
     from depthnav.sim.laser import Laser
     from depthnav.sim.robots import RobotSim, robot_preset
@@ -96,6 +107,14 @@ def measure(scene_name: str = "table_room", n: int = 100, seed: int = 0) -> dict
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run the simulator bench with the parsed options ``args`` (those of :func:`add_arguments`);
+    prints the figures.
+
+    Returns
+    -------
+    int
+        The exit status: 0.
+    """
     import numba
 
     res = measure(args.scene, args.frames, args.seed)
