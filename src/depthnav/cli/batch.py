@@ -179,7 +179,22 @@ def add_engine_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def engine_from_args(args: argparse.Namespace, n_tasks: int) -> Any:
-    """The Engine the options ask for (a local cluster of min(CPUs, tasks) by default)."""
+    """The Engine the options ask for (a local cluster of min(CPUs, tasks) by default).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options with the engine's arguments (``workers``, ``scheduler``,
+        ``connect_timeout``; ``--workers 0``: serial, in this process).
+    n_tasks : int
+        Number of tasks, the cap of the local cluster's workers.
+
+    Returns
+    -------
+    Engine
+        A :class:`depthnav.batch.engine.Engine`; serial when Dask is not installed and no
+        worker count or scheduler was asked for (a note on stderr says so).
+    """
     from depthnav.batch.engine import Engine, quiet_dask_logs
 
     workers = args.workers
@@ -205,6 +220,13 @@ def engine_from_args(args: argparse.Namespace, n_tasks: int) -> Any:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``depthnav batch`` and its tasks (``scan``, ``calibrate``, ``cliff``, ``localize``,
+    ``map``) to ``sub`` (the subparsers of the ``depthnav`` parser).
+
+    Each task's parser holds the batch options (inputs, ``--out-dir``, ``--force``, ``--quiet``,
+    the engine's) and the options of the single command it runs, copied from that command's
+    parser minus the input and output arguments; its handler is :func:`run`.
+    """
     p = sub.add_parser(
         "batch",
         help="run scan / calibrate / cliff / localize / map over many recordings (Dask), "
@@ -279,6 +301,19 @@ def _fmt(v: Any, spec: str) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run the batch task ``args.batch_task`` over every input of the parsed options ``args``;
+    prints a summary table and writes the summary files under ``--out-dir``.
+
+    Returns
+    -------
+    int
+        The exit status: 0, or 1 when any input failed or was not run.
+
+    Raises
+    ------
+    BatchError
+        When no input is left (every input lies inside ``--out-dir``).
+    """
     from depthnav.batch.engine import run_batch
     from depthnav.batch.inputs import expand_inputs, name_items
     from depthnav.batch.summary import summary_rows, write_summary

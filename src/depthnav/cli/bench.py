@@ -32,6 +32,8 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``depthnav bench`` and one subcommand per benchmark (its module's ``add_arguments``
+    options, its ``run`` as handler) to ``sub`` (the subparsers of the ``depthnav`` parser)."""
     p = sub.add_parser(
         "bench",
         help="run a benchmark and print its figures",

@@ -17,6 +17,8 @@ _LIST_MAX = 60
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``depthnav calibrate`` subcommand, with its options and :func:`run` as its handler,
+    to ``sub`` (the subparsers of the ``depthnav`` parser)."""
     p = sub.add_parser(
         "calibrate",
         help="estimate the camera's height, tilt and roll from the floor",
@@ -132,6 +134,20 @@ def _check_outputs(args: argparse.Namespace) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Estimate the camera's height (m), tilt and roll from the floor in one frame or, over a
+    stream, tracked, with the parsed options ``args``; prints the estimate (and writes the
+    outputs asked for).
+
+    Returns
+    -------
+    int
+        The exit status: 0, or 1 when there is no estimate (no usable floor).
+
+    Raises
+    ------
+    ConfigError
+        When ``--window`` is below 1 (and for other invalid options).
+    """
     from depthnav.io.camera_info import load_camera_info_yaml
     from depthnav.io.sources import open_depth_source
 

@@ -9,6 +9,8 @@ __all__ = ["register", "run"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``depthnav calibrate-odometry`` subcommand, with its options and :func:`run` as
+    its handler, to ``sub`` (the subparsers of the ``depthnav`` parser)."""
     p = sub.add_parser(
         "calibrate-odometry",
         help="fit wheel-radius / track-width corrections from odometry vs a reference",
@@ -31,6 +33,19 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Fit the wheel-radius and track-width factors of the odometry against the reference
+    trajectory of the parsed options ``args``; prints the factors.
+
+    Returns
+    -------
+    int
+        The exit status: 0.
+
+    Raises
+    ------
+    ConfigError
+        When ``--track-width`` (m) or ``--segment`` (s) is not positive.
+    """
     from depthnav.core.errors import ConfigError
     from depthnav.io.trajectory import read_tum
     from depthnav.localization.calibration import calibrate_odometry

@@ -14,6 +14,8 @@ __all__ = ["build_cliff_settings", "register", "run", "write_cliff_points"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``depthnav cliff`` subcommand, with its options and :func:`run` as its handler,
+    to ``sub`` (the subparsers of the ``depthnav`` parser)."""
     p = sub.add_parser(
         "cliff",
         help="find cliffs (stairs down, holes) in a depth frame with a known mount",
@@ -91,6 +93,19 @@ def build_cliff_settings(args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace) -> int:
+    """Detect the negative obstacles (stairs down, holes) in the depth frame of the parsed
+    options ``args``; prints a summary (and writes the points, scan and picture asked for).
+
+    Returns
+    -------
+    int
+        The exit status: 0.
+
+    Raises
+    ------
+    InputError
+        When ``-o`` does not end in ``.json`` or ``.csv``.
+    """
     from depthnav.io.atomic import atomic_group, check_outputs
     from depthnav.io.depth_image import read_depth_file
     from depthnav.perception.cliff import CliffDetector

@@ -19,6 +19,8 @@ __all__ = ["register", "run"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``depthnav demo`` subcommand, with its options and :func:`run` as its handler,
+    to ``sub`` (the subparsers of the ``depthnav`` parser)."""
     p = sub.add_parser(
         "demo",
         help="built-in scene: laser vs converted depth scan, floor removal, projections",
@@ -41,6 +43,15 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run the obstacle-detection experiment (:func:`depthnav.sim.demo.run_demo`) with the
+    parsed options ``args``; prints the comparison and writes its files (and figures, with
+    matplotlib) to ``--output``.
+
+    Returns
+    -------
+    int
+        The exit status: 0.
+    """
     from depthnav.sim.demo import run_demo, save_demo_files
 
     t0 = time.perf_counter()

@@ -19,6 +19,8 @@ __all__ = ["register"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``depthnav evaluate`` subcommand, with its options and :func:`run` as its handler,
+    to ``sub`` (the subparsers of the ``depthnav`` parser)."""
     p = sub.add_parser(
         "evaluate",
         help="trajectory error: Freiburg relations metric, or APE / RPE against a reference",

@@ -9,6 +9,8 @@ __all__ = ["register", "run"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``depthnav experiment`` subcommand, with its options and :func:`run` as its handler,
+    to ``sub`` (the subparsers of the ``depthnav`` parser)."""
     from depthnav.apps.experiment import EXPERIMENTS
     from depthnav.localization.protocol import POSE_SOURCES
 
@@ -57,6 +59,19 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run the experiment of the parsed options ``args`` (a navigation experiment over seeds
+    or a ``--sweep`` grid, or the localization / mapping experiments); prints the results.
+
+    Returns
+    -------
+    int
+        The exit status: 0, or that of the localization / mapping experiment.
+
+    Raises
+    ------
+    ConfigError
+        When ``--seeds`` is below 1.
+    """
     from depthnav.apps.experiment import EXPERIMENTS, format_table, run_experiment, summarize
     from depthnav.core.errors import ConfigError
 

@@ -9,6 +9,8 @@ __all__ = ["register", "run"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``depthnav info`` subcommand, with its options and :func:`run` as its handler,
+    to ``sub`` (the subparsers of the ``depthnav`` parser)."""
     p = sub.add_parser(
         "info",
         help="list a bag's topics, types, counts, rates and depth/camera pairs",
@@ -25,6 +27,19 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Print what the source of the parsed options ``args`` (a ROS bag or a depth folder)
+    holds and what depthnav would use from it.
+
+    Returns
+    -------
+    int
+        The exit status: 0.
+
+    Raises
+    ------
+    InputError
+        When the source is not found or is not a kind depthnav reads.
+    """
     from pathlib import Path
 
     from depthnav.io.bags import is_bag_path, summarize_bag

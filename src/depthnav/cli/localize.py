@@ -13,6 +13,8 @@ __all__ = ["register", "run"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``depthnav localize`` subcommand, with its options and :func:`run` as its handler,
+    to ``sub`` (the subparsers of the ``depthnav`` parser)."""
     p = sub.add_parser(
         "localize",
         help="localize a recorded bag (odom, madgwick, ekf, ukf, amcl) -> TUM trajectory",
@@ -71,6 +73,19 @@ def request_from_args(args: argparse.Namespace, bag: Path) -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run the estimator of the parsed options ``args`` (odometry, Madgwick, EKF / UKF or AMCL)
+    over the bag and write the trajectory (TUM file or bag).
+
+    Returns
+    -------
+    int
+        The exit status: 0.
+
+    Raises
+    ------
+    InputError
+        When the output is neither a TUM file (``.tum``, ``.txt``) nor a bag.
+    """
     from depthnav.apps.localize import localize_bag, write_localization_bag
     from depthnav.cli._common import check_command_outputs
     from depthnav.core.errors import InputError

@@ -116,6 +116,22 @@ def _numba_busy() -> bool:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """The ``depthnav`` command: parse ``argv`` and run the chosen subcommand.
+
+    Errors of depthnav and of the file system are printed as one ``depthnav: error:`` line
+    instead of a traceback; Ctrl-C and SIGTERM remove the partial outputs before exiting.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments after the program name (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit status: the subcommand's (0: success), 2 for no subcommand or an error, 1 when
+        stdout was closed early, 130 after Ctrl-C, 143 after SIGTERM.
+    """
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser(argv)
     args = parser.parse_args(argv)

@@ -22,6 +22,8 @@ log = logging.getLogger(__name__)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``depthnav map`` subcommand, with its options and :func:`run` as its handler,
+    to ``sub`` (the subparsers of the ``depthnav`` parser)."""
     p = sub.add_parser(
         "map",
         help="build an occupancy map and trajectory from a bag (loop-closing 2D SLAM)",

@@ -11,6 +11,8 @@ __all__ = ["register", "run"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``depthnav mount`` subcommand, with its options and :func:`run` as its handler,
+    to ``sub`` (the subparsers of the ``depthnav`` parser)."""
     p = sub.add_parser(
         "mount",
         help="where to mount the camera: dead zone, highest point seen, Table 4.1, search",
@@ -50,6 +52,20 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Print the dead zones and detection heights of the mount of the parsed options ``args``
+    (or the thesis' Table 4.1, or the recommended mount with ``--recommend``).
+
+    Returns
+    -------
+    int
+        The exit status: 0, or 1 when no mount meets every need of ``--recommend``.
+
+    Raises
+    ------
+    ConfigError
+        When the field of view is not in (0, 180) deg, or the mount or the needs of
+        ``--recommend`` are missing.
+    """
     from depthnav.geometry import placement as pl
     from depthnav.geometry.camera import CameraModel
     from depthnav.geometry.mount import SensorMount

@@ -13,6 +13,8 @@ BAG_SUFFIXES = (".bag", ".mcap", ".db3")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``depthnav navigate`` subcommand, with its options and :func:`run` as its handler,
+    to ``sub`` (the subparsers of the ``depthnav`` parser)."""
     from depthnav.localization.protocol import POSE_SOURCES
 
     p = sub.add_parser(
@@ -79,6 +81,22 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Drive the simulated robot to the goal of the parsed options ``args`` and record the run
+    to a run folder.
+
+    Returns
+    -------
+    int
+        The exit status: 0 when the goal was reached, 1 otherwise.
+
+    Raises
+    ------
+    ConfigError
+        When ``--goal`` is not ``X Y [YAW_DEG]`` (m, m, deg) or a pose lies outside the
+        scene's map.
+    InputError
+        When a bag output is asked for and the bag writer is unavailable.
+    """
     from depthnav.apps.navigation import NavRunConfig, run_navigation, write_run
     from depthnav.core.errors import ConfigError
 

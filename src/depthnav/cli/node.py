@@ -19,6 +19,8 @@ NODE_NAMES = ("scan", "calibrate", "cliff")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``depthnav node`` subcommand, with its options and :func:`run` as its handler,
+    to ``sub`` (the subparsers of the ``depthnav`` parser)."""
     p = sub.add_parser(
         "node",
         help="run a live ROS 1 / ROS 2 node (scan, calibrate, cliff)",
@@ -50,7 +52,31 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run_node(name: str, ros: int, ros_args: list[str],
              profile: str = "laserscan_kinect") -> int:
-    """Start node ``name`` on ROS ``ros`` (1 or 2) with the middleware's arguments."""
+    """Start node ``name`` on ROS ``ros`` (1 or 2) with the middleware's arguments.
+
+    Parameters
+    ----------
+    name : str
+        The node: one of :data:`NODE_NAMES` (``scan``, ``calibrate``, ``cliff``).
+    ros : int
+        1: rospy, 2: rclpy (imported only now).
+    ros_args : list of str
+        The middleware's arguments, as given (ROS 1 remaps and ``_param:=value``; ROS 2
+        ``--ros-args ...``).
+    profile : str
+        Scan node: whose defaults and input topic names, ``"laserscan_kinect"`` or
+        ``"depthimage_to_laserscan"``.
+
+    Returns
+    -------
+    int
+        The node's exit status.
+
+    Raises
+    ------
+    InputError
+        For an unknown ``name``.
+    """
     if name not in NODE_NAMES:
         raise InputError(f"node must be one of {', '.join(NODE_NAMES)}, got {name!r}")
     if ros == 1:
@@ -63,6 +89,8 @@ def run_node(name: str, ros: int, ros_args: list[str],
 
 
 def run(args: argparse.Namespace) -> int:
+    """Start the node of the parsed options ``args`` on ROS 1 or ROS 2 (:func:`run_node`);
+    returns its exit status."""
     if args.ros1_args is not None:
         return run_node(args.name, 1, list(args.ros1_args), args.profile)
     return run_node(args.name, 2, list(args.ros2_args), args.profile)

@@ -18,6 +18,8 @@ IMAGE_SUFFIXES = (".png", ".npy", ".pgm", ".tif", ".tiff")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``depthnav scan`` subcommand, with its options and :func:`run` as its handler,
+    to ``sub`` (the subparsers of the ``depthnav`` parser)."""
     p = sub.add_parser(
         "scan",
         help="convert a depth frame, a folder or a ROS bag into LaserScans",
@@ -126,6 +128,14 @@ def _mount(args: argparse.Namespace, params, required: bool):
 
 
 def run(args: argparse.Namespace) -> int:
+    """Convert the depth input of the parsed options ``args`` (frames, a bag or a folder) to
+    LaserScan and write it.
+
+    Returns
+    -------
+    int
+        The exit status: 0, or 2 when no frame of a bag / folder was converted.
+    """
     config, params = build_scan_config(args)
     single = len(args.inputs) == 1 and Path(args.inputs[0]).suffix.lower() in IMAGE_SUFFIXES
     mount = _mount(args, params, required=not args.auto_calibrate and single)

@@ -16,6 +16,8 @@ BAG_SUFFIXES = (".bag", ".mcap", ".db3")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``depthnav sim`` and its subcommands (``list``, ``render``, ``drive``, ``map``) to
+    ``sub`` (the subparsers of the ``depthnav`` parser)."""
     p = sub.add_parser(
         "sim",
         help="simulated world: render a pose, record a run, rasterise a scene map",
@@ -274,4 +276,6 @@ def run_map(args: argparse.Namespace) -> int:
 
 
 def run(args: argparse.Namespace) -> int:  # pragma: no cover - dispatch via set_defaults
+    """Run the ``depthnav sim`` subcommand chosen in ``args`` (its ``func``); returns its exit
+    status."""
     return int(args.func(args))

@@ -28,6 +28,8 @@ log = logging.getLogger(__name__)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``depthnav view`` subcommand, with its options and :func:`run` as its handler,
+    to ``sub`` (the subparsers of the ``depthnav`` parser)."""
     p = sub.add_parser(
         "view",
         help="stream scans, depth, debug images and the floor fit to the Foxglove app",
@@ -146,6 +148,22 @@ def _sim_frames(args: argparse.Namespace, mount, period_s: float):
 
 
 def run(args: argparse.Namespace) -> int:
+    """Stream the scans, depth, debug images and floor fit of the source (or ``--sim`` scene)
+    of the parsed options ``args`` to Foxglove, until interrupted (or, with ``--exit-at-end``,
+    until the source ends).
+
+    Returns
+    -------
+    int
+        The exit status: 0.
+
+    Raises
+    ------
+    InputError
+        When both a SOURCE and ``--sim`` are given, or neither.
+    ConfigError
+        When ``--rate`` is not positive or ``--port`` is outside 0..65535.
+    """
     from depthnav.geometry.camera import CameraModel
     from depthnav.viz.live_view import LiveView
 
