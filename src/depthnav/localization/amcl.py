@@ -256,12 +256,25 @@ class AmclConfig:
 
     @classmethod
     def field_names(cls) -> tuple[str, ...]:
+        """The names of the configuration's fields, in declaration order."""
         return tuple(f.name for f in fields(cls))
 
 
 def kld_limit(k: int, pf_err: float, pf_z: float, min_particles: int,
               max_particles: int) -> int:
-    """amcl's ``pf_resample_limit``: particles needed for ``k`` occupied bins (Fox 2003)."""
+    """amcl's ``pf_resample_limit``: particles needed for ``k`` occupied bins (Fox 2003).
+
+    Parameters
+    ----------
+    k : int
+        Number of histogram bins occupied.
+    pf_err : float
+        Maximum error between the true and the estimated distribution (amcl's ``kld_err``).
+    pf_z : float
+        Upper standard-normal quantile for ``1 - p`` (amcl's ``kld_z``).
+    min_particles, max_particles : int
+        Bounds of the returned count.
+    """
     if k <= 1:
         return max_particles
     b = 2.0 / (9.0 * (k - 1))
@@ -313,7 +326,35 @@ def kld_resample_numpy(particles: F64, cum: F64, u_pick: F64, w_diff: float, u_i
     particle ``searchsorted(cum, u_pick[i], 'right')``; kept are the first ``n`` draws,
     ``n`` the first count above the KLD limit of the bins occupied so far (amcl).  With
     ``systematic`` the non-random slots are refilled by systematic resampling at
-    ``(u_sys + j) / slots``."""
+    ``(u_sys + j) / slots``.
+
+    Parameters
+    ----------
+    particles : ndarray (M, 3)
+        The current particles (x_m, y_m, yaw_rad) in the map frame.
+    cum : ndarray (M,)
+        Cumulative normalised weights.
+    u_pick : ndarray (nmax,)
+        Uniform draws in [0, 1) picking particles.
+    w_diff : float
+        Probability of a random (injected) particle, amcl's ``1 - w_fast / w_slow``.
+    u_inj : ndarray (nmax,)
+        Uniform draws compared with ``w_diff``.
+    free_xy : ndarray (F, 2)
+        Free cell centres in the map frame, m.
+    res_m : float
+        Map resolution, m (the jitter's span around a cell centre).
+    u_rand : ndarray (nmax, 4)
+        Uniform draws of the random poses.
+    pf_err, pf_z : float
+        KLD parameters, as in :func:`kld_limit`.
+    nmin, nmax : int
+        Bounds of the particle count.
+    systematic : bool
+        Refill the non-random slots by systematic resampling.
+    u_sys : float
+        The systematic resampler's offset in [0, 1).
+    """
     m = particles.shape[0]
     picks = np.minimum(np.searchsorted(cum, u_pick[:nmax], side="right"), m - 1)
     new = particles[picks].copy()
@@ -375,6 +416,23 @@ class JumpDetector:
     _prev: tuple[F64, F64] | None = None
 
     def check(self, t_s: float, estimate: ArrayLike, odom_pose: ArrayLike) -> JumpEvent | None:
+        """Compare the estimate's change with the odometry's since the previous call.
+
+        Parameters
+        ----------
+        t_s : float
+            Time of the estimate, s (recorded in the event).
+        estimate : (x_m, y_m, yaw_rad)
+            The pose estimate of base_link in the map frame.
+        odom_pose : (x_m, y_m, yaw_rad)
+            base_link in the odom frame at the same time.
+
+        Returns
+        -------
+        JumpEvent or None
+            The event when the discrepancy exceeds ``distance_m`` or ``angle_rad`` (the first
+            call only records and returns None).
+        """
         est = np.asarray(estimate, dtype=np.float64).reshape(3)
         odo = np.asarray(odom_pose, dtype=np.float64).reshape(3)
         prev = self._prev
@@ -525,8 +583,8 @@ class Amcl:
     def update(self, odom_pose: ArrayLike, scans: Sequence[tuple[Any, Sequence[float]]],
                t_s: float = 0.0) -> bool:
         """One laser callback: ``odom_pose`` (base_link in odom), ``scans`` a list of
-        ``(LaserScan, laser pose (x, y, yaw) in base_link)``.  Returns True when the filter
-        updated (moved far enough, or forced)."""
+        ``(LaserScan, laser pose (x, y, yaw) in base_link)``, ``t_s`` the time of the
+        callback, s.  Returns True when the filter updated (moved far enough, or forced)."""
         odo = np.asarray(odom_pose, dtype=np.float64).reshape(3)
         if not np.all(np.isfinite(odo)):
             raise InputError(f"odometry pose must be finite, got {odo.tolist()}")
@@ -691,7 +749,9 @@ class Amcl:
 
     def likelihoods(self, scan: Any, laser_pose: Sequence[float],
                     particles: ArrayLike | None = None) -> F64:
-        """The laser model's per-particle ``p`` for ``scan`` (no state change)."""
+        """The laser model's per-particle ``p`` for ``scan`` (no state change), the laser at
+        ``laser_pose`` (x_m, y_m, yaw_rad) in base_link, for ``particles`` (N, 3) in the map
+        frame (default: the filter's own)."""
         return self._likelihoods(scan, laser_pose, particles)[0]
 
     def _likelihoods(self, scan: Any, laser_pose: Sequence[float],

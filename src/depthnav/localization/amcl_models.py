@@ -107,7 +107,26 @@ class AmclMap:
     def from_grid(cls, grid: Any, max_dist_m: float = 2.0, occupied_min: int = 65,
                   free_max: int = 25) -> AmclMap:
         """From an OccupancyGrid-like object (``data[iy, ix]`` int8, ``resolution_m``,
-        ``origin``)."""
+        ``origin``).
+
+        Parameters
+        ----------
+        grid : OccupancyGrid-like
+            ``data[iy, ix]`` (int8, -1 unknown, 0..100 occupancy), ``resolution_m`` (m per
+            cell) and ``origin`` (x_m, y_m, yaw_rad) of cell (0, 0)'s corner in the map frame.
+        max_dist_m : float
+            Cap of the obstacle distance field, m (amcl's ``laser_likelihood_max_dist``);
+            must be finite and > 0.
+        occupied_min : int
+            Cells with a value ``>= occupied_min`` are occupied.
+        free_max : int
+            Cells with a value in ``0 .. free_max`` are free; the rest are unknown.
+
+        Raises
+        ------
+        ConfigError
+            ``max_dist_m`` not finite and positive.
+        """
         from scipy.ndimage import distance_transform_edt  # scipy: a core dependency
 
         if not (math.isfinite(max_dist_m) and max_dist_m > 0):
@@ -137,7 +156,17 @@ class AmclMap:
 
 def sensor_poses_in_grid(particles: F64, laser_pose_base: tuple[float, float, float],
                          amap: AmclMap) -> F64:
-    """Laser poses ``(N, 3)`` in the grid frame (metres from cell (0, 0)'s corner)."""
+    """Laser poses ``(N, 3)`` in the grid frame (metres from cell (0, 0)'s corner).
+
+    Parameters
+    ----------
+    particles : ndarray (N, 3)
+        Poses (x_m, y_m, yaw_rad) of base_link in the map frame.
+    laser_pose_base : (x_m, y_m, yaw_rad)
+        The laser's pose in base_link.
+    amap : AmclMap
+        The map whose origin pose defines the grid frame.
+    """
     p = np.asarray(particles, dtype=np.float64).reshape(-1, 3)
     lx, ly, lth = laser_pose_base
     c, s = np.cos(p[:, 2]), np.sin(p[:, 2])
@@ -156,6 +185,26 @@ def beam_select(ranges: F64, angles: F64, max_beams: int, range_max: float,
     ``step``-th beam; NaN readings dropped, readings ``>= range_max`` dropped when
     ``skip_max`` (the likelihood-field models) and kept as ``range_max`` otherwise; +inf
     (REP 117: nothing within range) counts as ``range_max``, -inf (too close) is dropped.
+
+    Parameters
+    ----------
+    ranges : ndarray (n,)
+        The scan's ranges, m.
+    angles : ndarray (n,)
+        The beams' bearings in the laser frame, rad.
+    max_beams : int
+        How many beams to keep at most (amcl's ``laser_max_beams``).
+    range_max : float
+        The sensor's maximum range, m.
+    skip_max : bool
+        Drop readings at or beyond ``range_max`` (else clip them to it).
+    range_min : float
+        Readings below it are dropped, m (0: none).
+
+    Returns
+    -------
+    ranges, angles : ndarray
+        The selected beams.
     """
     r = np.asarray(ranges, dtype=np.float64)
     a = np.asarray(angles, dtype=np.float64)
@@ -198,7 +247,24 @@ def _endpoint_dist(poses_g: F64, ranges: F64, angles: F64, amap: AmclMap) -> F64
 def likelihood_field_numpy(poses_g: F64, ranges: F64, angles: F64, amap: AmclMap,
                            z_hit: float, z_rand: float, sigma_hit: float,
                            range_max: float) -> F64:
-    """Per-particle ``p`` of amcl's likelihood-field model (see the module docstring)."""
+    """Per-particle ``p`` of amcl's likelihood-field model (see the module docstring).
+
+    Parameters
+    ----------
+    poses_g : ndarray (N, 3)
+        Laser poses in the grid frame (:func:`sensor_poses_in_grid`), m and rad.
+    ranges, angles : ndarray (B,)
+        The selected beams (:func:`beam_select`): ranges in m, bearings in the laser frame
+        in rad.
+    amap : AmclMap
+        The map and its distance field.
+    z_hit, z_rand : float
+        Mixture weights of the Gaussian hit and uniform random components.
+    sigma_hit : float
+        Standard deviation of the hit component, m.
+    range_max : float
+        Maximum range, m (the random component's ``1 / range_max`` density).
+    """
     d = _endpoint_dist(poses_g, ranges, angles, amap)
     pz = z_hit * np.exp(-(d * d) / (2 * sigma_hit * sigma_hit)) + z_rand / range_max
     return 1.0 + np.sum(pz ** 3, axis=1)
@@ -210,7 +276,21 @@ def likelihood_field_prob_numpy(poses_g: F64, ranges: F64, angles: F64, amap: Am
                                 beam_skip_distance: float = 0.5,
                                 beam_skip_threshold: float = 0.3,
                                 beam_skip_error_threshold: float = 0.9) -> F64:
-    """Per-particle ``p = exp(sum log pz)`` of amcl's ``likelihood_field_prob`` model."""
+    """Per-particle ``p = exp(sum log pz)`` of amcl's ``likelihood_field_prob`` model.
+
+    Parameters
+    ----------
+    poses_g, ranges, angles, amap, z_hit, z_rand, sigma_hit, range_max
+        As in :func:`likelihood_field_numpy`.
+    do_beamskip : bool
+        Skip the beams few particles agree on (see the module docstring).
+    beam_skip_distance : float
+        End point within this distance of an obstacle counts as agreeing, m.
+    beam_skip_threshold : float
+        A beam is used when more than this fraction of the particles agree on it.
+    beam_skip_error_threshold : float
+        When more than this fraction of the beams would be skipped, all are used.
+    """
     d = _endpoint_dist(poses_g, ranges, angles, amap)
     pz = z_hit * np.exp(-(d * d) / (2 * sigma_hit * sigma_hit)) + z_rand / range_max
     use = np.ones(ranges.size, dtype=bool)
@@ -245,7 +325,25 @@ def expected_ranges_numpy(poses_g: F64, angles: F64, amap: AmclMap, range_max: f
 def beam_model_numpy(poses_g: F64, ranges: F64, angles: F64, amap: AmclMap, z_hit: float,
                      z_short: float, z_max: float, z_rand: float, sigma_hit: float,
                      lambda_short: float, range_max: float) -> F64:
-    """Per-particle ``p`` of amcl's beam model (``ranges`` already clipped to range_max)."""
+    """Per-particle ``p`` of amcl's beam model (``ranges`` already clipped to range_max).
+
+    Parameters
+    ----------
+    poses_g : ndarray (N, 3)
+        Laser poses in the grid frame (:func:`sensor_poses_in_grid`), m and rad.
+    ranges, angles : ndarray (B,)
+        Observed ranges (m) and bearings in the laser frame (rad).
+    amap : AmclMap
+        The map the expected ranges are ray cast through.
+    z_hit, z_short, z_max, z_rand : float
+        Mixture weights: Gaussian hit, exponential short reading, max-range, uniform.
+    sigma_hit : float
+        Standard deviation of the hit component, m.
+    lambda_short : float
+        Rate of the short-reading exponential, 1/m.
+    range_max : float
+        Maximum range, m.
+    """
     mr = expected_ranges_numpy(poses_g, angles, amap, range_max)
     obs = ranges[None, :]
     z = obs - mr
@@ -261,7 +359,24 @@ def motion_parameters(odom_pose: F64, delta: F64, model: str,
                       ) -> tuple[str, tuple[float, float, float, float, float, float]]:
     """The per-update numbers of a motion model: ``("diff", (rot1, trans, rot2, sd_rot1,
     sd_trans, sd_rot2))`` or ``("omni", (bearing0, trans, rot, sd_trans, sd_rot,
-    sd_strafe))`` (bearing0: the odometry's bearing of motion relative to its old heading)."""
+    sd_strafe))`` (bearing0: the odometry's bearing of motion relative to its old heading).
+
+    Parameters
+    ----------
+    odom_pose : ndarray (3,)
+        The new odometry pose (x_m, y_m, yaw_rad) of base_link in the odom frame.
+    delta : ndarray (3,)
+        ``odom_pose`` minus the previous odometry pose, yaw as a wrapped angle difference.
+    model : str
+        The motion model, a key of ``MOTION_MODELS`` (amcl's ``robot_model_type``).
+    alphas : (alpha1, .., alpha5)
+        amcl's odometry noise parameters.
+
+    Raises
+    ------
+    ConfigError
+        ``model`` unknown.
+    """
     kind = MOTION_MODELS.get(model)
     if kind is None:
         raise ConfigError(f"robot_model_type {model!r} unknown; one of {', '.join(MOTION_MODELS)}")
@@ -297,7 +412,26 @@ def sample_motion(particles: F64, odom_pose: F64, delta: F64, model: str,
                   rng: np.random.Generator, normals: F64 | None = None) -> F64:
     """Move particles ``(N, 3)`` by the odometry ``delta = odom_pose - old_odom_pose``
     (odom frame, yaw as an angle difference) under ``model`` (see MOTION_MODELS); NumPy
-    reference.  ``normals`` (3, N): the standard-normal draws (else drawn from ``rng``)."""
+    reference.  ``normals`` (3, N): the standard-normal draws (else drawn from ``rng``).
+
+    Parameters
+    ----------
+    particles : ndarray (N, 3)
+        Poses (x_m, y_m, yaw_rad) of base_link in the map frame.
+    odom_pose, delta, model
+        As in :func:`motion_parameters`.
+    alphas : (alpha1, .., alpha5)
+        amcl's odometry noise parameters.
+    rng : numpy.random.Generator
+        Source of the normal draws when ``normals`` is None.
+    normals : ndarray (3, N), optional
+        Pre-drawn standard-normal samples.
+
+    Returns
+    -------
+    ndarray (N, 3)
+        The moved particles, yaw wrapped to [-pi, pi).
+    """
     kind, prm = motion_parameters(odom_pose, delta, model, alphas)
     p = np.array(particles, dtype=np.float64, copy=True).reshape(-1, 3)
     n = p.shape[0]
