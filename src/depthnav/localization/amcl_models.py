@@ -430,7 +430,7 @@ def sample_motion(particles: F64, odom_pose: F64, delta: F64, model: str,
     Returns
     -------
     ndarray (N, 3)
-        The moved particles, yaw wrapped to [-pi, pi).
+        The moved particles, yaw wrapped to [-pi, pi].
     """
     kind, prm = motion_parameters(odom_pose, delta, model, alphas)
     p = np.array(particles, dtype=np.float64, copy=True).reshape(-1, 3)

@@ -55,6 +55,8 @@ class OdometryCalibration:
         return self.track_scale
 
     def format(self, track_width_m: float | None = None) -> str:
+        """A text report of the fit, one value a line; with the nominal track width (m)
+        ``track_width_m`` also the calibrated one."""
         lines = [
             f"segments                 {self.segments}",
             f"wheel_radius_left_scale  {self.left_scale:.6f}",
@@ -72,7 +74,22 @@ class OdometryCalibration:
 
 def interpolate_poses(stamps_s: ArrayLike, poses: ArrayLike, at_s: ArrayLike) -> F64:
     """Linear interpolation of planar poses ``(N, 3)`` at ``at_s`` (yaw unwrapped first);
-    times outside the stamps are clamped to the ends."""
+    times outside the stamps are clamped to the ends.
+
+    Parameters
+    ----------
+    stamps_s : array (N,)
+        Times of the poses, s, increasing.
+    poses : array (N, 3)
+        Planar poses (x_m, y_m, yaw_rad).
+    at_s : array (M,)
+        Query times, s.
+
+    Returns
+    -------
+    ndarray (M, 3)
+        The interpolated poses, yaw wrapped to [-pi, pi).
+    """
     t = np.asarray(stamps_s, dtype=np.float64)
     p = np.asarray(poses, dtype=np.float64).reshape(-1, 3)
     q = np.asarray(at_s, dtype=np.float64)
@@ -83,7 +100,20 @@ def interpolate_poses(stamps_s: ArrayLike, poses: ArrayLike, at_s: ArrayLike) ->
 
 def wheel_travel_from_poses(poses: ArrayLike, track_width_m: float) -> tuple[F64, F64]:
     """Per-step wheel travels ``(N-1,)`` that a differential drive with track ``b`` needs to
-    produce the odometry poses ``(N, 3)`` (mid-point integration inverted)."""
+    produce the odometry poses ``(N, 3)`` (mid-point integration inverted).
+
+    Parameters
+    ----------
+    poses : array (N, 3)
+        Odometry poses (x_m, y_m, yaw_rad) of base_link in the odom frame.
+    track_width_m : float
+        The track width ``b`` (distance between the wheels), m.
+
+    Returns
+    -------
+    left, right : ndarray (N-1,)
+        Signed travel of each wheel per step, m.
+    """
     p = np.asarray(poses, dtype=np.float64).reshape(-1, 3)
     d = np.diff(p[:, :2], axis=0)
     dth = wrap_angle(np.diff(p[:, 2]))
@@ -108,8 +138,25 @@ def calibrate_odometry(odom_stamps_s: ArrayLike, odom_poses: ArrayLike,
                        segment_s: float = 10.0) -> OdometryCalibration:
     """Fit left / right wheel-radius scales and the track scale (see the module docstring).
 
-    Raises InputError when the run is too short, does not turn or does not overlap the
-    reference in time.
+    Parameters
+    ----------
+    odom_stamps_s : array (N,)
+        Times of the odometry poses, s.
+    odom_poses : array (N, 3)
+        Wheel-odometry poses (x_m, y_m, yaw_rad) of base_link in the odom frame.
+    ref_stamps_s : array (M,)
+        Times of the reference poses, s, increasing.
+    ref_poses : array (M, 3)
+        Reference (ground-truth) poses (x_m, y_m, yaw_rad), any fixed frame.
+    track_width_m : float
+        The nominal track width the odometry was computed with, m.
+    segment_s : float
+        Length of the segments whose relative motions are compared, s.
+
+    Raises
+    ------
+    InputError
+        The run is too short, does not turn or does not overlap the reference in time.
     """
     from scipy.optimize import least_squares  # scipy: a core dependency
 

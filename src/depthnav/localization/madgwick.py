@@ -84,8 +84,22 @@ def _q_mul(a: F64, b: F64) -> F64:
 
 def madgwick_step(q: ArrayLike, gyro: ArrayLike, acc: ArrayLike, dt: float,
                   beta: float) -> F64:
-    """One Madgwick IMU update (plain NumPy reference): quaternion ``(w, x, y, z)``, body
-    rates (rad/s), specific force (m/s^2), step (s)."""
+    """One Madgwick IMU update (plain NumPy reference); returns the new unit quaternion.
+
+    Parameters
+    ----------
+    q : array (4,)
+        The orientation quaternion ``(w, x, y, z)``, body in world.
+    gyro : array (3,)
+        Body rates, rad/s (REP 103 body frame).
+    acc : array (3,)
+        Specific force, m/s^2 (about ``+9.81`` on z when level); a zero vector skips the
+        correction.
+    dt : float
+        Step, s.
+    beta : float
+        The filter gain (imu_filter_madgwick's ``gain``).
+    """
     q = np.asarray(q, dtype=np.float64)
     g = np.asarray(gyro, dtype=np.float64)
     a = np.asarray(acc, dtype=np.float64)
@@ -133,9 +147,30 @@ def marg_step(q: ArrayLike, gyro: ArrayLike, acc: ArrayLike, mag: ArrayLike, dt:
               beta: float, zeta: float = 0.0, world_frame: str = "enu",
               drift: ArrayLike | None = None) -> tuple[F64, F64]:
     """One MARG update (plain NumPy reference of imu_filter_madgwick's
-    ``madgwickAHRSupdate``): quaternion ``(w, x, y, z)``, body rates (rad/s), specific force
-    (m/s^2), magnetic field (any unit), step (s); ``drift`` the gyro drift estimate (rad/s,
-    zeta's integral).  Returns the new quaternion and drift."""
+    ``madgwickAHRSupdate``).  Returns the new quaternion and drift.
+
+    Parameters
+    ----------
+    q : array (4,)
+        The orientation quaternion ``(w, x, y, z)``, body in world.
+    gyro : array (3,)
+        Body rates, rad/s.
+    acc : array (3,)
+        Specific force, m/s^2.
+    mag : array (3,)
+        Magnetic field in the body frame, any unit (only its direction is used); a zero
+        ``mag`` or ``acc`` falls back to :func:`madgwick_step`.
+    dt : float
+        Step, s.
+    beta : float
+        The filter gain.
+    zeta : float
+        The gyro drift gain, 1/s.
+    world_frame : str
+        ``"enu"`` (magnetic north along +y) or ``"nwu"`` (along +x).
+    drift : array (3,), optional
+        The gyro drift estimate, rad/s (zeta's integral); default zero.
+    """
     q = np.asarray(q, dtype=np.float64)
     wb = np.zeros(3) if drift is None else np.asarray(drift, dtype=np.float64).copy()
     a = np.asarray(acc, dtype=np.float64)
@@ -160,7 +195,31 @@ def marg_step(q: ArrayLike, gyro: ArrayLike, acc: ArrayLike, mag: ArrayLike, dt:
 
 def madgwick_batch(q0: ArrayLike, gyro: ArrayLike, acc: ArrayLike, dt: ArrayLike,
                    beta: float) -> F64:
-    """Compiled batch of :func:`madgwick_step` over (M, 3) samples; returns (M, 4)."""
+    """Compiled batch of :func:`madgwick_step` over (M, 3) samples; returns (M, 4).
+
+    Parameters
+    ----------
+    q0 : array (4,)
+        The start orientation ``(w, x, y, z)``.
+    gyro : array (M, 3)
+        Body rates, rad/s.
+    acc : array (M, 3)
+        Specific force, m/s^2.
+    dt : float or array (M,)
+        Step before each sample, s.
+    beta : float
+        The filter gain.
+
+    Returns
+    -------
+    ndarray (M, 4)
+        The orientation ``(w, x, y, z)`` after each sample.
+
+    Raises
+    ------
+    InputError
+        ``gyro`` and ``acc`` differ in shape, or a value is not finite.
+    """
     from depthnav.localization._madgwick_kernels import (  # numba: compiled on first use
         madgwick_batch as kernel,  # numba: compiled on first use
     )
@@ -191,7 +250,17 @@ def orientation_from_acc_mag(acc: ArrayLike, mag: ArrayLike, world_frame: str = 
                              ) -> F64:
     """Quaternion ``(w, x, y, z)`` of a still body from one accelerometer and magnetometer
     sample: roll and pitch from gravity, yaw from the field's horizontal part (magnetic
-    north +y in ``enu``, +x in ``nwu``); the stateless MARG estimate."""
+    north +y in ``enu``, +x in ``nwu``); the stateless MARG estimate.
+
+    Parameters
+    ----------
+    acc : array (3,)
+        Specific force in the body frame, m/s^2.
+    mag : array (3,)
+        Magnetic field in the body frame, any unit.
+    world_frame : str
+        ``"enu"`` or ``"nwu"``.
+    """
     from depthnav.localization._madgwick_kernels import (  # numba: compiled on first use
         orientation_from_acc_mag as kernel,
     )
@@ -220,7 +289,17 @@ def _rotate(q: F64, v: F64) -> F64:
 
 def remove_gravity(q: ArrayLike, acc: ArrayLike, g_mps2: float = GRAVITY_MPS2) -> F64:
     """Linear acceleration in the world frame ``(M, 3)``: the specific force rotated into
-    the world minus gravity's reading ``(0, 0, g)``."""
+    the world minus gravity's reading ``(0, 0, g)``.
+
+    Parameters
+    ----------
+    q : array (M, 4)
+        Orientations ``(w, x, y, z)``, body in world.
+    acc : array (M, 3)
+        Specific force in the body frame, m/s^2.
+    g_mps2 : float
+        Gravity, m/s^2.
+    """
     qq = np.asarray(q, dtype=np.float64).reshape(-1, 4)
     a = np.asarray(acc, dtype=np.float64).reshape(-1, 3)
     return _rotate(qq, a) - np.array([0.0, 0.0, g_mps2])
@@ -272,7 +351,8 @@ class MadgwickFilter:
         return self._s[b:b + 3].copy()
 
     def estimate_bias(self, stamps_s: F64, gyro: F64) -> F64:
-        """Mean gyro rate over the first ``bias_calibration_s`` seconds."""
+        """Mean gyro rate over the first ``bias_calibration_s`` seconds (zero when it is 0
+        or there are no samples) of ``gyro`` (M, 3) rad/s stamped ``stamps_s`` (M,) s."""
         c = self.cfg.bias_calibration_s
         if c <= 0 or len(stamps_s) == 0:
             return np.zeros(3)
@@ -281,8 +361,25 @@ class MadgwickFilter:
 
     def run(self, stamps_s: ArrayLike, gyro: ArrayLike, acc: ArrayLike,
             mag: ArrayLike | None = None) -> F64:
-        """Orientations ``(M, 4)`` in ROS order ``(x, y, z, w)`` for samples (M, 3);
-        ``mag`` (M, 3) the magnetometer (required with ``use_mag``, ignored without)."""
+        """Orientations ``(M, 4)`` in ROS order ``(x, y, z, w)`` for samples (M, 3).
+
+        Parameters
+        ----------
+        stamps_s : array (M,)
+            Sample times, s, not decreasing.
+        gyro : array (M, 3)
+            Body rates, rad/s (the static bias is subtracted).
+        acc : array (M, 3)
+            Specific force, m/s^2.
+        mag : array (M, 3), optional
+            The magnetometer, any unit (required with ``use_mag``, ignored without).
+
+        Raises
+        ------
+        InputError
+            Lengths differ, stamps decrease, ``mag`` is missing with ``use_mag``, or a value
+            is not finite.
+        """
         K = self._K
         t = np.asarray(stamps_s, dtype=np.float64).reshape(-1)
         g = np.asarray(gyro, dtype=np.float64).reshape(-1, 3)
@@ -334,8 +431,9 @@ class MadgwickFilter:
 
     def update(self, t_s: float, gyro: Iterable[float], acc: Iterable[float],
                mag: Iterable[float] = (0.0, 0.0, 0.0)) -> F64:
-        """One sample (gyro rad/s, specific force m/s^2, magnetometer with ``use_mag``);
-        returns the orientation ``(x, y, z, w)`` (a new array)."""
+        """One sample at ``t_s`` (s): ``gyro`` body rates (rad/s), ``acc`` specific force
+        (m/s^2), ``mag`` the magnetometer (any unit, used with ``use_mag``); returns the
+        orientation ``(x, y, z, w)`` (a new array)."""
         gx, gy, gz = gyro
         ax, ay, az = acc
         mx, my, mz = mag
@@ -344,5 +442,7 @@ class MadgwickFilter:
 
     def step(self, t_s: float, gx: float, gy: float, gz: float, ax: float, ay: float,
              az: float, mx: float = 0.0, my: float = 0.0, mz: float = 0.0) -> None:
-        """:meth:`update` on scalars, without returning the orientation (read ``q``)."""
+        """:meth:`update` on scalars, without returning the orientation (read ``q``):
+        time ``t_s`` (s), body rates ``gx``, ``gy``, ``gz`` (rad/s), specific force ``ax``,
+        ``ay``, ``az`` (m/s^2), magnetometer ``mx``, ``my``, ``mz`` (any unit)."""
         self._step(self._s, t_s, gx, gy, gz, ax, ay, az, mx, my, mz)
