@@ -105,6 +105,9 @@ class SensorConfig:
         return self.name.rstrip("0123456789")
 
     def indices(self, two_d_mode: bool) -> np.ndarray:
+        """State indices this sensor fuses: those its kind provides and its ``config``
+        enables, without the out-of-plane ones (z, roll, pitch, vz, vroll, vpitch, az)
+        when ``two_d_mode``."""
         idx = [i for i in PROVIDES.get(self.kind, ()) if self.config[i]]
         if two_d_mode:
             idx = [i for i in idx if i not in TWO_D_INDICES]
@@ -152,6 +155,8 @@ class FilterConfig:
         return 1.0 / self.frequency_hz
 
     def build(self) -> EKF | UKF:
+        """The :class:`EKF` or :class:`UKF` (``filter_type``) with these noises and this
+        initial state."""
         Q = np.asarray(self.process_noise_covariance, dtype=np.float64).reshape(15, 15)
         P0 = np.asarray(self.initial_estimate_covariance, dtype=np.float64).reshape(15, 15)
         if self.filter_type == "ukf":
@@ -178,6 +183,25 @@ class Measurement:
     def from_odometry(cls, t_s: float, sensor: str, xyz: ArrayLike, q_xyzw: ArrayLike,
                       lin: ArrayLike, ang: ArrayLike, pose_cov: ArrayLike | None = None,
                       twist_cov: ArrayLike | None = None) -> Measurement:
+        """From a nav_msgs/Odometry's fields.
+
+        Parameters
+        ----------
+        t_s : float
+            The header stamp, s.
+        sensor : str
+            The input name (``odom0``...).
+        xyz : array (3,)
+            Position, m, in the message's world frame (REP 105: odom or map).
+        q_xyzw : array (4,)
+            Orientation quaternion ``(x, y, z, w)``, converted to roll, pitch, yaw.
+        lin : array (3,)
+            Linear velocity, m/s, body frame (child_frame_id).
+        ang : array (3,)
+            Angular velocity, rad/s, body frame.
+        pose_cov, twist_cov : array (36,) or (6, 6), optional
+            The pose and twist covariances (row-major, ROS order); zero when absent.
+        """
         v = np.full(STATE_SIZE, np.nan)
         v[0:3] = np.asarray(xyz, dtype=np.float64)
         v[3:6] = rpy_from_quaternion(q_xyzw)
@@ -195,6 +219,24 @@ class Measurement:
                  acc: ArrayLike, orientation_cov: ArrayLike | None = None,
                  ang_cov: ArrayLike | None = None, acc_cov: ArrayLike | None = None
                  ) -> Measurement:
+        """From a sensor_msgs/Imu's fields.
+
+        Parameters
+        ----------
+        t_s : float
+            The header stamp, s.
+        sensor : str
+            The input name (``imu0``...).
+        q_xyzw : array (4,) or None
+            Orientation quaternion ``(x, y, z, w)`` in the world frame; None when the IMU
+            gives none.
+        ang : array (3,)
+            Angular velocity, rad/s, body frame.
+        acc : array (3,)
+            Linear acceleration, m/s^2, body frame.
+        orientation_cov, ang_cov, acc_cov : array (9,) or (3, 3), optional
+            The three covariances (row-major); zero when absent.
+        """
         v = np.full(STATE_SIZE, np.nan)
         C = np.zeros((STATE_SIZE, STATE_SIZE))
         if q_xyzw is not None:
@@ -260,6 +302,8 @@ class FusionFilter:
 
     # ------------------------------------------------------------------ time
     def predict_to(self, t_s: float) -> None:
+        """Advance the filter to ``t_s`` (s); the first call only sets the time, an earlier
+        time is a no-op."""
         if self.t_s is None:
             self.t_s = float(t_s)
             return
@@ -341,8 +385,9 @@ class FusionFilter:
     # ------------------------------------------------------------------ batch
     def run(self, measurements: Iterable[Measurement], start_s: float | None = None,
             end_s: float | None = None) -> Iterator[FilterOutput]:
-        """Fuse time-ordered measurements; yield the output at every ``frequency`` tick
-        between the first measurement (or ``start_s``) and the last (or ``end_s``)."""
+        """Fuse time-ordered ``measurements`` (:class:`Measurement`); yield the output at
+        every ``frequency`` tick between the first measurement (or ``start_s``, s) and the
+        last (or ``end_s``, s)."""
         period = 1.0 / self.cfg.frequency_hz
         next_tick: float | None = start_s
         for m in measurements:

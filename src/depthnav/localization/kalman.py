@@ -114,7 +114,8 @@ def _wrap(a: F64) -> F64:
 
 
 def transfer(X: F64, dt: float) -> F64:
-    """The motion model applied to states ``(M, 15)`` over ``dt`` seconds (vectorised)."""
+    """The motion model applied to states ``X`` ``(M, 15)`` (or one (15,) state) over
+    ``dt`` seconds (vectorised); returns ``(M, 15)``."""
     X = np.atleast_2d(X)
     out = X.copy()
     r, p, y = X[:, 3], X[:, 4], X[:, 5]
@@ -266,6 +267,7 @@ class EKF(_Base):
     jacobian_step: float = 1e-6
 
     def jacobian(self, dt: float) -> F64:
+        """The motion model's (15, 15) Jacobian at the current state over ``dt`` s."""
         h = self.jacobian_step
         E = np.eye(STATE_SIZE) * h
         X = np.vstack([self.x + E, self.x - E])
@@ -273,6 +275,7 @@ class EKF(_Base):
         return (_diff(Y[:STATE_SIZE], Y[STATE_SIZE:]) / (2 * h)).T
 
     def predict(self, dt: float) -> None:
+        """Propagate the state and covariance over ``dt`` s (no-op when ``dt <= 0``)."""
         if dt <= 0:
             return
         if self.compiled:
@@ -314,6 +317,8 @@ class UKF(_Base):
         self._wm = max(self.beta - self.alpha ** 2, 0.0)
 
     def predict(self, dt: float) -> None:
+        """Propagate the sigma points over ``dt`` s, robustly (see the module docstring);
+        no-op when ``dt <= 0``."""
         if dt <= 0:
             return
         if self.compiled:
