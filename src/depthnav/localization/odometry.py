@@ -104,7 +104,20 @@ class OdometryConfig:
 def ticks_to_travel(ticks_left: ArrayLike, ticks_right: ArrayLike, cfg: OdometryConfig
                     ) -> tuple[F64, F64]:
     """Cumulative encoder counts ``(N,)`` (a skid steer: each side's mean) -> per-step
-    wheel travels ``(N-1,)`` in metres.  Counter wrap-around is not undone here."""
+    wheel travels ``(N-1,)`` in metres.  Counter wrap-around is not undone here.
+
+    Parameters
+    ----------
+    ticks_left, ticks_right : array (N,)
+        Cumulative encoder counts of the left and right wheel (side).
+    cfg : OdometryConfig
+        Gives the metres per tick of each side.
+
+    Raises
+    ------
+    InputError
+        The two arrays differ in shape.
+    """
     tl = np.asarray(ticks_left, dtype=np.float64).reshape(-1)
     tr = np.asarray(ticks_right, dtype=np.float64).reshape(-1)
     if tl.shape != tr.shape:
@@ -116,7 +129,22 @@ def wheel_speeds_to_travel(stamps_s: ArrayLike, omega_left_radps: ArrayLike,
                            omega_right_radps: ArrayLike, cfg: OdometryConfig
                            ) -> tuple[F64, F64]:
     """Wheel angular speeds ``(N,)`` (rad/s) at ``stamps_s`` -> per-step travels ``(N-1,)``
-    (trapezoidal rule over each interval)."""
+    (trapezoidal rule over each interval).
+
+    Parameters
+    ----------
+    stamps_s : array (N,)
+        Sample times, s, not decreasing.
+    omega_left_radps, omega_right_radps : array (N,)
+        Angular speeds of the left and right wheel, rad/s (positive: forward).
+    cfg : OdometryConfig
+        Gives the (scaled) wheel radii.
+
+    Raises
+    ------
+    InputError
+        Lengths differ or the stamps decrease.
+    """
     t = np.asarray(stamps_s, dtype=np.float64).reshape(-1)
     wl = np.asarray(omega_left_radps, dtype=np.float64).reshape(-1)
     wr = np.asarray(omega_right_radps, dtype=np.float64).reshape(-1)
@@ -137,6 +165,22 @@ def integrate_wheel_travel(ds_left_m: ArrayLike, ds_right_m: ArrayLike, cfg: Odo
 
     With ``with_covariance`` also returns the pose covariances ``(N+1, 3, 3)`` (start: 0).
     The headings are a cumulative sum (vectorised); positions follow in one pass.
+
+    Parameters
+    ----------
+    ds_left_m, ds_right_m : array (N,)
+        Per-step travel of the left and right wheel, m.
+    cfg : OdometryConfig
+        Track width, arc model and the wheel error coefficients.
+    start : (x_m, y_m, yaw_rad)
+        The start pose of base_link in odom.
+    with_covariance : bool
+        Also propagate the pose covariance.
+
+    Raises
+    ------
+    InputError
+        The arrays differ in shape or hold non-finite values.
     """
     dl = np.asarray(ds_left_m, dtype=np.float64).reshape(-1)
     dr = np.asarray(ds_right_m, dtype=np.float64).reshape(-1)
@@ -197,7 +241,8 @@ class WheelOdometry:
         self._vel = np.zeros(3)
 
     def update_travel(self, t_s: float, ds_left_m: float, ds_right_m: float) -> np.ndarray:
-        """Advance by one step of wheel travels (m); returns the new pose."""
+        """Advance by one step of wheel travels ``ds_left_m``, ``ds_right_m`` (m) at time
+        ``t_s`` (s, for the velocity); returns the new pose."""
         poses, cov = integrate_wheel_travel([ds_left_m], [ds_right_m], self.cfg, self._pose,
                                             with_covariance=True)
         th = self._pose[2]
@@ -216,7 +261,8 @@ class WheelOdometry:
         return self._pose.copy()
 
     def update_ticks(self, t_s: float, ticks_left: int, ticks_right: int) -> np.ndarray:
-        """Cumulative encoder counts at ``t_s``; the first call only sets the reference."""
+        """Cumulative encoder counts ``ticks_left``, ``ticks_right`` at ``t_s`` (s); the first
+        call only sets the reference.  Returns the new pose."""
         if self._ticks is None:
             self._ticks = (float(ticks_left), float(ticks_right))
             self._t = float(t_s)
@@ -227,7 +273,9 @@ class WheelOdometry:
         return self.update_travel(t_s, dl, dr)
 
     def pose(self, t_s: float | None = None) -> np.ndarray:
+        """The latest pose ``(x_m, y_m, yaw_rad)`` of base_link in odom (``t_s`` unused)."""
         return self._pose.copy()
 
     def velocity(self, t_s: float | None = None) -> np.ndarray:
+        """The last step's body twist ``(vx_mps, vy_mps, wz_radps)`` (``t_s`` unused)."""
         return self._vel.copy()

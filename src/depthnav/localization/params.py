@@ -115,7 +115,26 @@ def ros_nodes(data: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
 
 def select_node(nodes: Mapping[str, Mapping[str, Any]], markers: tuple[str, ...],
                 node: str | None, what: str, source: str) -> tuple[str, Mapping[str, Any]]:
-    """The node named ``node``, else the only one holding one of ``markers``."""
+    """The node named ``node``, else the only one holding one of ``markers``.
+
+    Parameters
+    ----------
+    nodes : mapping
+        Node name -> its flattened parameters (:func:`ros_nodes`).
+    markers : tuple of str
+        Parameter names that identify the wanted kind of node.
+    node : str or None
+        The node to take (``--node``); None: find it by ``markers``.
+    what : str
+        The kind of node, for the messages (``"amcl"``...).
+    source : str
+        The file the nodes come from, for the messages.
+
+    Raises
+    ------
+    ConfigError
+        ``node`` is absent, or no node or several nodes hold a marker.
+    """
     if node is not None:
         if node not in nodes:
             raise ConfigError(f"node {node!r} not in {source}; it has: "
@@ -143,7 +162,22 @@ def _matrix(key: str, value: Any, source: str) -> tuple[float, ...]:
 
 def filter_config_from_mapping(params: Mapping[str, Any], filter_type: str = "ekf",
                                source: str = "") -> tuple[FilterConfig, list[str]]:
-    """One node's robot_localization parameters -> :class:`FilterConfig` and warnings."""
+    """One node's robot_localization parameters -> :class:`FilterConfig` and warnings.
+
+    Parameters
+    ----------
+    params : mapping
+        The node's parameters, flattened (``odom0_config``, ``frequency``...).
+    filter_type : str
+        ``"ekf"`` or ``"ukf"``; a different ``filter_type`` in ``params`` only warns.
+    source : str
+        Where the parameters come from, for the messages.
+
+    Raises
+    ------
+    ConfigError
+        A parameter has the wrong type or shape.
+    """
     warnings: list[str] = []
     kw: dict[str, Any] = {"filter_type": filter_type}
     sensors: dict[str, dict[str, Any]] = {}
@@ -217,7 +251,9 @@ def filter_config_from_mapping(params: Mapping[str, Any], filter_type: str = "ek
 
 def load_filter_params(path: str | Path, filter_type: str = "ekf",
                        node: str | None = None) -> LoadedParams:
-    """Read a robot_localization YAML file (see the module docstring)."""
+    """Read a robot_localization YAML file (see the module docstring): ``path`` the file,
+    ``filter_type`` ``"ekf"`` or ``"ukf"``, ``node`` the node to take (None: the only
+    robot_localization node in the file)."""
     data = read_param_file(path)
     nodes = ros_nodes(data)
     name, params = select_node(nodes, FILTER_MARKERS, node, "robot_localization", str(path))
@@ -289,6 +325,18 @@ def amcl_config_from_mapping(params: Mapping[str, Any], source: str = ""
 
     ROS 1 ``initial_pose_x/_y/_a`` and ``initial_cov_xx/_yy/_aa``, nav2's
     ``initial_pose: {x, y, yaw}`` (flattened to ``initial_pose.x``...) are both read.
+
+    Parameters
+    ----------
+    params : mapping
+        The node's parameters, flattened.
+    source : str
+        Where the parameters come from, for the messages.
+
+    Raises
+    ------
+    ConfigError
+        A parameter has the wrong type.
     """
     from depthnav.localization.amcl import AmclConfig  # numba kernels: only for amcl files
 
@@ -321,7 +369,8 @@ def amcl_config_from_mapping(params: Mapping[str, Any], source: str = ""
 
 
 def load_amcl_params(path: str | Path, node: str | None = None) -> LoadedParams:
-    """Read an amcl (ROS 1) or nav2_amcl (ROS 2) YAML file."""
+    """Read an amcl (ROS 1) or nav2_amcl (ROS 2) YAML file ``path``; ``node`` the node to
+    take (None: the only amcl node in the file)."""
     data = read_param_file(path)
     nodes = ros_nodes(data)
     name, params = select_node(nodes, AMCL_MARKERS, node, "amcl", str(path))
