@@ -53,7 +53,8 @@ def _wrap(a: F64 | float) -> F64:
 
 
 def planar_transfer(X: ArrayLike, dt: float) -> F64:
-    """The motion model on states ``(M, n)`` over ``dt`` s (NumPy, vectorised)."""
+    """The motion model on states ``X`` ``(M, n)`` (or one ``(n,)`` state) over ``dt`` s
+    (NumPy, vectorised); returns ``(M, n)``."""
     X = np.atleast_2d(np.asarray(X, dtype=np.float64))
     out = X.copy()
     a = X[:, 2] + 0.5 * X[:, 4] * dt
@@ -185,8 +186,8 @@ class PlanarUKF:
     def update(self, indices: ArrayLike, z: ArrayLike, R: ArrayLike,
                rejection_threshold: float = math.inf) -> bool:
         """Fuse a direct measurement of the entries ``indices`` (values ``z``, covariance
-        ``R``); False (state unchanged) when its Mahalanobis distance exceeds the
-        threshold."""
+        ``R``); False (state unchanged) when its Mahalanobis distance exceeds
+        ``rejection_threshold`` (in standard deviations; inf: never)."""
         idx = np.asarray(indices, dtype=np.int64).reshape(-1)
         if idx.size == 0:
             return True
@@ -226,8 +227,9 @@ class PlanarUKF:
 
     def update_gyro(self, gyro_z_radps: float, variance: float,
                     rejection_threshold: float = math.inf) -> bool:
-        """Fuse a gyro z rate (rad/s; ``variance`` rad^2/s^2): ``w`` alone in the 5-state
-        filter, ``w + b_g`` in the 8-state one."""
+        """Fuse a gyro z rate ``gyro_z_radps`` (rad/s; ``variance`` rad^2/s^2): ``w`` alone
+        in the 5-state filter, ``w + b_g`` in the 8-state one; ``rejection_threshold`` as in
+        :meth:`update`.  False when rejected."""
         z, R = self._z1, self._R1
         z[0] = gyro_z_radps
         R[0, 0] = variance
@@ -237,8 +239,9 @@ class PlanarUKF:
 
     def update_lateral_acceleration(self, acc_y_mps2: float, variance: float,
                                     rejection_threshold: float = math.inf) -> bool:
-        """Fuse the accelerometer's lateral specific force (m/s^2, body y): the centripetal
-        ``v w`` of a robot on a level floor."""
+        """Fuse the accelerometer's lateral specific force ``acc_y_mps2`` (m/s^2, body y;
+        ``variance`` m^2/s^4): the centripetal ``v w`` of a robot on a level floor;
+        ``rejection_threshold`` as in :meth:`update`.  False when rejected."""
         z, R = self._z1, self._R1
         z[0] = acc_y_mps2
         R[0, 0] = variance
@@ -246,8 +249,10 @@ class PlanarUKF:
 
     def update_odometry(self, v_mps: float, w_radps: float, R: ArrayLike,
                         rejection_threshold: float = math.inf) -> bool:
-        """Fuse the wheel odometry's twist (forward m/s, yaw rad/s; ``R`` 2 x 2): ``(v, w)``
-        in the 5-state filter, ``(v, k_w w + k_d v)`` in the 8-state one."""
+        """Fuse the wheel odometry's twist (``v_mps`` forward m/s, ``w_radps`` yaw rad/s;
+        ``R`` its 2 x 2 covariance): ``(v, w)`` in the 5-state filter, ``(v, k_w w + k_d v)``
+        in the 8-state one; ``rejection_threshold`` as in :meth:`update`.  False when
+        rejected."""
         z = self._z2
         z[0] = v_mps
         z[1] = w_radps

@@ -13,7 +13,9 @@ __all__ = ["POSE_SOURCES", "Localizer"]
 class Localizer(Protocol):
     """A pose source: ``pose(t_s) -> (x, y, yaw)`` in the map frame (m, rad)."""
 
-    def pose(self, t_s: float) -> np.ndarray: ...
+    def pose(self, t_s: float) -> np.ndarray:
+        """The pose ``(x_m, y_m, yaw_rad)`` of base_link in the map frame at ``t_s`` (s)."""
+        ...
 
 
 #: the navigator's pose sources in the simulator (``NavRunConfig.pose_source``,

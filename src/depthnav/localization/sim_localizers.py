@@ -70,10 +70,13 @@ class WheelOdometryLocalizer:
         self.odometry.update_ticks(sim.t_s, *sim.ticks)
 
     def pose(self, t_s: float) -> np.ndarray:
+        """Read the simulator's ticks at ``t_s`` (s) and return the odometry composed onto
+        the start: ``(x_m, y_m, yaw_rad)`` in the map frame."""
         self.odometry.update_ticks(t_s, *self.sim.ticks)
         return compose(self.start, self.odometry.pose())
 
     def velocity(self, t_s: float) -> np.ndarray:
+        """The odometry's last body twist ``(vx_mps, vy_mps, wz_radps)`` (``t_s`` unused)."""
         return self.odometry.velocity()
 
 
@@ -156,8 +159,9 @@ class FusionLocalizer:
         return PlanarUKF(Q, P0)
 
     def imu(self, t_s: float, gyro_z_radps: float, acc_y_mps2: float | None = None) -> None:
-        """Feed one IMU sample at ``t_s``: yaw rate (rad/s) and, used with
-        ``lateral_acceleration``, the body-y specific force (m/s^2)."""
+        """Feed one IMU sample at ``t_s`` (s): ``gyro_z_radps`` the yaw rate (rad/s) and,
+        used with ``lateral_acceleration``, ``acc_y_mps2`` the body-y specific force
+        (m/s^2)."""
         if self.planar is not None:
             self._imu_queue.append((t_s, gyro_z_radps, acc_y_mps2))
             return
@@ -239,6 +243,8 @@ class FusionLocalizer:
         self.filter.process(Measurement(t_s, "odom0", v, C))
 
     def pose(self, t_s: float) -> np.ndarray:
+        """The filtered pose at ``t_s`` (s) composed onto the start: ``(x_m, y_m, yaw_rad)``
+        in the map frame (the odometry up to ``t_s`` fused first)."""
         self._odometry(t_s)
         if self.planar is not None:
             # the filter runs half an odometry period behind: IMU samples newer than that
@@ -253,6 +259,7 @@ class FusionLocalizer:
         return compose(self.start, out.pose_2d)
 
     def velocity(self, t_s: float) -> np.ndarray:
+        """The filter's body velocity ``(vx_mps, vy_mps, wz_radps)`` (``t_s`` unused)."""
         if self.planar is not None:
             return np.array([self.planar.x[3], 0.0, self.planar.x[4]])
         x = self.filter.filter.x
@@ -319,6 +326,8 @@ class AmclLocalizer:
         return out
 
     def pose(self, t_s: float) -> np.ndarray:
+        """AMCL's pose at ``t_s`` (s): ``T_map_odom`` composed with the current odometry,
+        ``(x_m, y_m, yaw_rad)`` in the map frame; the filter updates when a scan is due."""
         odo = self._odom_pose()
         self._odom.update(t_s, odo)
         if t_s - self._t_last >= self.period_s - 1e-9:
@@ -327,6 +336,7 @@ class AmclLocalizer:
         return self.amcl.pose_at(odo)
 
     def velocity(self, t_s: float) -> np.ndarray:
+        """The odometry's body velocity ``(vx_mps, vy_mps, wz_radps)`` (``t_s`` unused)."""
         return self._odom.vel.copy()
 
     @property
@@ -341,7 +351,17 @@ LOCALIZER_NAMES = ("odometry", "ekf", "ukf", "ukf_dn", "amcl", "amcl2")
 
 def gmapping_like_map(scene: Any, spec: Any, resolution_m: float = 0.05) -> Any:
     """The map AMCL gets in the simulator: the scene cut at the laser's height (the robot's
-    whole height band without a laser), as a gmapping map of the laser would be."""
+    whole height band without a laser), as a gmapping map of the laser would be.
+
+    Parameters
+    ----------
+    scene : Scene
+        The simulator's scene.
+    spec : RobotSpec
+        The robot (its laser's height, else its clearance and height), m.
+    resolution_m : float
+        Cell size, m.
+    """
 
     if spec.laser is not None:
         return rasterize_scene(scene, resolution_m, spec.laser.z_m, spec.laser.z_m)
@@ -355,7 +375,24 @@ def localizer_factory(name: str, grid: Any = None, amcl: AmclConfig | None = Non
     tapping ``sim.step``), ``ukf_dn`` (depthnav's planar UKF on the same inputs), ``amcl``
     (laser, thesis preset with depthnav's motion noise) or ``amcl2`` (converted depth
     scan).  ``grid``: AMCL's map (default
-    :func:`gmapping_like_map` of the simulator's scene)."""
+    :func:`gmapping_like_map` of the simulator's scene).
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`LOCALIZER_NAMES`.
+    grid : OccupancyGrid, optional
+        AMCL's map.
+    amcl : AmclConfig, optional
+        AMCL's configuration (default ``AmclConfig.depthnav(seed=seed)``).
+    seed : int
+        Seed of AMCL's random draws and of the rendered sensor noise.
+
+    Raises
+    ------
+    ConfigError
+        ``name`` unknown.
+    """
     if name not in LOCALIZER_NAMES:
         raise ConfigError(f"localizer must be one of {', '.join(LOCALIZER_NAMES)}, got {name!r}")
 

@@ -24,9 +24,11 @@ class GroundTruthLocalizer:
         self.sim = sim
 
     def pose(self, t_s: float) -> np.ndarray:
+        """The true pose ``(x_m, y_m, yaw_rad)`` in the map frame (``t_s`` unused)."""
         return np.array(self.sim.pose, dtype=float)
 
     def velocity(self, t_s: float) -> np.ndarray:
+        """The true body velocity ``(vx_mps, 0, wz_radps)`` (``t_s`` unused)."""
         return np.array([self.sim.v, 0.0, self.sim.w], dtype=float)
 
 
@@ -40,6 +42,8 @@ class OdometryLocalizer:
         self._vel = np.zeros(3)
 
     def pose(self, t_s: float) -> np.ndarray:
+        """The odometry pose composed onto ``start``: ``(x_m, y_m, yaw_rad)`` in the map
+        frame (``t_s`` unused)."""
         ox, oy, oth = self.sim.odom_pose
         x0, y0, th0 = self.start
         c, s = math.cos(th0), math.sin(th0)
