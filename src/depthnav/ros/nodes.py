@@ -190,7 +190,17 @@ class ScanNode(NodeBase):
 
     def on_image(self, depth: np.ndarray, encoding: str | None, stamp_ns: int
                  ) -> LaserScan | None:
-        """Convert one frame (stamp copied); None while no camera_info has arrived."""
+        """Convert one frame (stamp copied); None while no camera_info has arrived.
+
+        Parameters
+        ----------
+        depth : ndarray (H, W), uint16 or float32
+            The depth image (uint16 in millimetres, 0 = no reading; float32 in metres).
+        encoding : str or None
+            The image's encoding (``16UC1``, ``mono16``, ``32FC1``); None: from the dtype.
+        stamp_ns : int
+            The image's header stamp, ns, copied into the scan.
+        """
         if self.camera is None:
             return None
         if self.values["auto_calibrate"]:
@@ -213,7 +223,8 @@ class ScanNode(NodeBase):
 
     def debug_image(self, depth: np.ndarray, encoding: str | None) -> np.ndarray | None:
         """mono8 picture of the pixel classes (floor 60, obstacle 255, above band 120, out
-        of range 180, below the floor 30, unused 0)."""
+        of range 180, below the floor 30, unused 0) of ``depth`` (encoded as ``encoding``,
+        as in :meth:`on_image`); None before the first camera_info."""
         conv = self.converter
         if conv is None:
             return None
@@ -262,6 +273,19 @@ class CalibrateNode(NodeBase):
 
     def on_image(self, depth: np.ndarray, encoding: str | None, stamp_ns: int
                  ) -> CalibrateOutput | None:
+        """Estimate the mount from one frame (the tracker with ``track``, else a one-frame
+        calibration); None while no camera_info has arrived, for frames skipped by ``rate``
+        or without a floor estimate.
+
+        Parameters
+        ----------
+        depth : ndarray (H, W), uint16 or float32
+            The depth image.
+        encoding : str or None
+            The image's encoding; None: from the dtype.
+        stamp_ns : int
+            The image's header stamp, ns (the ``rate`` limit is applied on it).
+        """
         if self.camera is None:
             return None
         rate = float(self.values["rate"])
@@ -319,6 +343,17 @@ class CliffNode(NodeBase):
 
     def on_image(self, depth: np.ndarray, encoding: str | None, stamp_ns: int
                  ) -> CliffResult | None:
+        """Detect cliffs in one frame; None while no camera_info has arrived.
+
+        Parameters
+        ----------
+        depth : ndarray (H, W), uint16 or float32
+            The depth image.
+        encoding : str or None
+            The image's encoding; None: from the dtype.
+        stamp_ns : int
+            The image's header stamp, ns, copied into the result.
+        """
         if self.camera is None:
             return None
         if self._detector is None:

@@ -287,6 +287,18 @@ def scan_configs(values: Mapping[str, Any], image_height: int | None = None
 
     ``scan_height`` larger than ``image_height`` is clipped to it (laserscan_kinect's 440
     default on a 240-row image), with a warning.
+
+    Parameters
+    ----------
+    values : mapping
+        The scan node's parameter values by ROS name (every entry of the table set).
+    image_height : int, optional
+        Rows of the depth image, when known.
+
+    Raises
+    ------
+    ConfigError
+        A value is out of range (the message uses the ROS parameter names).
     """
     mount, warnings = _mount(values)
     h = int(values["scan_height"])

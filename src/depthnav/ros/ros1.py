@@ -269,7 +269,9 @@ class Ros1Node:
 
 
 def run(name: str, argv: Sequence[str], profile: str = "laserscan_kinect") -> int:
-    """Run node ``name`` with ROS 1 arguments ``argv`` (remaps, ``_param:=value``)."""
+    """Run node ``name`` with ROS 1 arguments ``argv`` (remaps, ``_param:=value``); the scan
+    node's defaults and topics follow ``profile`` (``laserscan_kinect`` or
+    ``depthimage_to_laserscan``).  Returns 0 once the node is shut down."""
     node = Ros1Node(name, argv, profile)
     node.spin()
     return 0

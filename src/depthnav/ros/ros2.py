@@ -300,7 +300,9 @@ class Ros2Node:
 
 
 def run(name: str, argv: Sequence[str], profile: str = "laserscan_kinect") -> int:
-    """Run node ``name`` with ROS 2 arguments ``argv`` (``--ros-args -r ... -p ...``)."""
+    """Run node ``name`` with ROS 2 arguments ``argv`` (``--ros-args -r ... -p ...``); the
+    scan node's defaults and topics follow ``profile`` (``laserscan_kinect`` or
+    ``depthimage_to_laserscan``).  Returns 0 once the node is shut down."""
     rclpy = _import_rclpy()
     importlib.import_module("rclpy.executors")  # ExternalShutdownException
 
