@@ -15,11 +15,8 @@ public classes, inherited docstrings count):
    the parameter is), and a docstring starting "See :..." (it documents by reference to a
    documented callable).
 
-Scope, honestly: the rule holds for the layers :data:`LAYERS` (core, geometry, io,
-perception, sim, nav), where it was checked and the gaps fixed.  The layers above
-(localization, mapping, viz, apps, batch, ros, bench, cli) are not yet held to it:
-:func:`test_rule_report_upper_layers` prints how many callables there lack parameter
-documentation, and does not fail.
+Scope: every layer of the package (:data:`LAYERS`); :data:`EXCLUDED_MODULES` would name a
+module not held to it, with the reason (none is).
 """
 
 from __future__ import annotations
@@ -30,7 +27,8 @@ import pkgutil
 import re
 import warnings
 
-LAYERS = ("core", "geometry", "io", "perception", "sim", "nav")
+LAYERS = ("core", "geometry", "io", "perception", "sim", "localization", "mapping", "nav",
+          "viz", "apps", "batch", "ros", "bench", "cli")
 EXCLUDED_MODULES: dict[str, str] = {}  # module -> why it is not checked (none now)
 
 
@@ -106,18 +104,11 @@ def _callables(layers):
                         yield f"{name}.{n}.{mn}", getattr(obj, mn)
 
 
-def test_public_api_of_the_lower_layers_documents_every_parameter():
+def test_public_api_documents_every_parameter():
     found = list(_callables(LAYERS))
-    assert len(found) > 350  # the walk reached the API (386 callables when written)
+    assert len(found) > 600  # the walk reached the API (666 callables of every layer)
     bad = [f"{q}: {p}" for q, fn in found if (p := problems(fn))]
     assert not bad, "numpydoc gaps (see this file's docstring for the rule):\n" + "\n".join(bad)
-
-
-def test_rule_report_upper_layers(capsys):
-    upper = ("localization", "mapping", "viz", "apps", "batch", "ros", "bench", "cli")
-    bad = [q for q, fn in _callables(upper) if problems(fn)]
-    with capsys.disabled():
-        print(f"\nnumpydoc rule not yet held by {len(bad)} callables of {', '.join(upper)}")
 
 
 def test_rule_on_hand_made_docstrings():
