@@ -176,6 +176,29 @@ def _find(parent, i):
     return i
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _merge_neighbour_bins(grid, bx, by, bz, nb, nx, ny, n_yaw):
+    """Union-find over the occupied histogram bins: bins ``j`` (at ``bx, by, bz``) that touch
+    (26-neighbourhood, yaw wrapping) share a root; returns the parent array."""
+    parent = np.arange(nb)
+    for j in range(nb):
+        for dx in range(-1, 2):
+            ax = bx[j] + dx
+            if ax < 0 or ax >= nx:
+                continue
+            for dy in range(-1, 2):
+                ay = by[j] + dy
+                if ay < 0 or ay >= ny:
+                    continue
+                for dz in range(-1, 2):
+                    m = grid[ax, ay, (bz[j] + dz) % n_yaw]
+                    if m >= 0 and m != j:
+                        ri, rj = _find(parent, j), _find(parent, m)
+                        if ri != rj:
+                            parent[max(ri, rj)] = min(ri, rj)
+    return parent
+
+
 @njit(cache=True)
 def _compact_labels(parent, k, out):
     """Cluster labels 0..n-1 of the union-find forest ``parent`` into ``out``; returns n."""
@@ -300,22 +323,7 @@ def cluster_estimate_kernel(poses, weights, keys, lo_x, lo_y, nx, ny, n_yaw, out
             bx[j], by[j], bz[j] = a, b, c
             nb += 1
         pbin[i] = j
-    parent = np.arange(nb)
-    for j in range(nb):
-        for dx in range(-1, 2):
-            ax = bx[j] + dx
-            if ax < 0 or ax >= nx:
-                continue
-            for dy in range(-1, 2):
-                ay = by[j] + dy
-                if ay < 0 or ay >= ny:
-                    continue
-                for dz in range(-1, 2):
-                    m = grid[ax, ay, (bz[j] + dz) % n_yaw]
-                    if m >= 0 and m != j:
-                        ri, rj = _find(parent, j), _find(parent, m)
-                        if ri != rj:
-                            parent[max(ri, rj)] = min(ri, rj)
+    parent = _merge_neighbour_bins(grid, bx, by, bz, nb, nx, ny, n_yaw)
     cw = np.zeros(nb)
     root = np.empty(n, dtype=np.int64)
     for i in range(n):
@@ -568,22 +576,7 @@ def cluster_estimate_poses_kernel(poses, weights, bin_xy, bin_th, n_yaw, out):
         acc[j, 2] += w * poses[i, 1]
         acc[j, 3] += w * ct
         acc[j, 4] += w * st
-    parent = np.arange(nb)
-    for j in range(nb):
-        for dx in range(-1, 2):
-            ax = bx[j] + dx
-            if ax < 0 or ax >= nx:
-                continue
-            for dy in range(-1, 2):
-                ay = by[j] + dy
-                if ay < 0 or ay >= ny:
-                    continue
-                for dz in range(-1, 2):
-                    m = grid[ax, ay, (bz[j] + dz) % n_yaw]
-                    if m >= 0 and m != j:
-                        ri, rj = _find(parent, j), _find(parent, m)
-                        if ri != rj:
-                            parent[max(ri, rj)] = min(ri, rj)
+    parent = _merge_neighbour_bins(grid, bx, by, bz, nb, nx, ny, n_yaw)
     root = np.empty(nb, dtype=np.int64)
     cw = np.zeros(nb)
     for j in range(nb):
