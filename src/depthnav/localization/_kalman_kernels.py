@@ -48,6 +48,23 @@ def chol(A, L):
     return True
 
 
+@njit(cache=True, nogil=True)
+def mahalanobis2(Ls, y):
+    """``y^T S^-1 y`` from the Cholesky factor ``Ls`` of ``S`` (lower): ``|Ls^-1 y|^2`` by
+    forward substitution."""
+    k = y.shape[0]
+    u = np.empty(k)
+    for i in range(k):
+        s = y[i]
+        for j in range(i):
+            s -= Ls[i, j] * u[j]
+        u[i] = s / Ls[i, i]
+    d2 = 0.0
+    for i in range(k):
+        d2 += u[i] * u[i]
+    return d2
+
+
 @njit(cache=True)
 def transfer_rows(X, dt, out):
     """robot_localization's motion model on every row of ``X`` (M, 15)."""
@@ -196,16 +213,7 @@ def joseph_update(x, P, idx, z, R, threshold2, two_d, out_x, out_P):
         if 3 <= idx[j] <= 5:
             v = _wrap(v)
         y[j] = v
-    # u = Ls^-1 y (forward substitution)
-    u = np.empty(k)
-    for i in range(k):
-        s = y[i]
-        for j in range(i):
-            s -= Ls[i, j] * u[j]
-        u[i] = s / Ls[i, i]
-    d2 = 0.0
-    for i in range(k):
-        d2 += u[i] * u[i]
+    d2 = mahalanobis2(Ls, y)
     if d2 >= threshold2:
         return 1
     # K = PHt S^-1: solve S K^T = PHt^T with the factor

@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numba import njit
 
-from depthnav.localization._kalman_kernels import chol
+from depthnav.localization._kalman_kernels import chol, mahalanobis2
 
 __all__ = ["H_GYRO", "H_ODOM", "joseph_select", "planar_transfer", "ukf_predict",
            "ukf_update"]
@@ -137,15 +137,7 @@ def _joseph(x, P, PHt, S, y, H, Reff, thr2, out_x, out_P):
     Ls = np.empty((k, k))
     if not chol(S, Ls):
         return 2
-    u = np.empty(k)
-    for i in range(k):
-        s = y[i]
-        for j in range(i):
-            s -= Ls[i, j] * u[j]
-        u[i] = s / Ls[i, i]
-    d2 = 0.0
-    for i in range(k):
-        d2 += u[i] * u[i]
+    d2 = mahalanobis2(Ls, y)
     if d2 >= thr2:
         return 1
     Kt = np.empty((k, n))
