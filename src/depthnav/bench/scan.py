@@ -186,6 +186,7 @@ def run(args: argparse.Namespace) -> int:
     # floor_only="inf": no free ranges (the work the issue-15 limit was stated for)
     conv_bi = DepthToScan(camera, replace(cfg_b, floor_only="inf"), mount)
     conv_ai = DepthToScan(camera, replace(cfg_a, floor_only="inf"), mount)
+    conv_bn = DepthToScan(camera, replace(cfg_b, floor_only="inf", min_neighbors=0), mount)
     speckled = _with_speckle(frames, args.seed)
     ref = NumpyColumnReference(camera, cfg_a, mount)
     read = _time(lambda f: f[39:439].sum(dtype=np.uint64), frames)
@@ -201,6 +202,7 @@ def run(args: argparse.Namespace) -> int:
         ("(b) frames with 200 stray pixels each", _time(conv_b.convert, speckled)),
         ("(a) floor_only='inf' (no free ranges)", _time(conv_ai.convert, frames)),
         ("(b) floor_only='inf' (no free ranges)", _time(conv_bi.convert, frames)),
+        ("(b) neither minimum support nor free ranges", _time(conv_bn.convert, frames)),
     ]
     print(f"depthnav bench scan: {args.frames} frames 640x480 16UC1, Kinect at 1.25 m, "
           f"30 deg down; {platform.processor() or platform.machine()}, "
@@ -222,7 +224,8 @@ def run(args: argparse.Namespace) -> int:
           f"{med[cases[8][0]] / band:.2f}x)")
     print(f"  (b) exact / full-frame read: {med[cases[2][0]] / full:.2f}x "
           f"(without minimum support {med[cases[6][0]] / full:.2f}x; without free ranges "
-          f"{med[cases[9][0]] / full:.2f}x; issue 15's target <= 2x)")
+          f"{med[cases[9][0]] / full:.2f}x; without both {med[cases[10][0]] / full:.2f}x; "
+          "issue 15's target <= 2x)")
     print("  (the defaults include minimum support and, floor_only='nan', the free ranges)")
     print(f"set-up incl. tables and first call (JIT or cache load): (a) {first_a * 1e3:.0f} ms, "
           f"(b) {first_b * 1e3:.0f} ms")
