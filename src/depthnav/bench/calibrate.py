@@ -384,25 +384,37 @@ def numpy_segment_plane_ms(camera: CameraModel, depth: np.ndarray, mask: np.ndar
     return (time.perf_counter() - t0) * 1000.0
 
 
+#: the loads :func:`speed_pair` times under: (name, other processes spinning; -1: one per CPU)
+LOADS = (("alone", 0), ("beside a busy process", 1), ("with every core busy", -1))
+
+
 class _BusyProcess:
-    """A second process spinning on one core while the block runs (the "loaded" case)."""
+    """``n`` other processes spinning, one core each, while the block runs (the loaded
+    cases)."""
+
+    def __init__(self, n: int = 1) -> None:
+        self.n = n
+        self.procs: list[Any] = []
 
     def __enter__(self) -> _BusyProcess:
         import subprocess
 
-        self.proc = subprocess.Popen([sys.executable, "-c", "while True: pass"])
-        time.sleep(0.3)  # let it start spinning
+        self.procs = [subprocess.Popen([sys.executable, "-c", "while True: pass"])
+                      for _ in range(self.n)]
+        time.sleep(0.3)  # let them start spinning
         return self
 
     def __exit__(self, *exc: object) -> None:
-        self.proc.kill()
-        self.proc.wait()
+        for p in self.procs:
+            p.kill()
+            p.wait()
 
 
 def speed_pair(calls: int = 30, seed: int = 0) -> list[tuple[str, dict[str, float]]]:
-    """Median / p90 ms per calibration of three frames, alone and beside a busy process, with
+    """Median / p90 ms per calibration of three frames under each of :data:`LOADS`, with
     the BLAS pool as numpy leaves it (a thread per core: the old behaviour), with depthnav's
-    default (``threads=None``: the free CPUs) and with one thread; plus the NumPy RANSAC peer.
+    default (one thread) and with ``threads=None`` (the CPUs the load average leaves); plus
+    the NumPy RANSAC peer.
     """
     camera = CameraModel.kinect_v1()
     rng = np.random.default_rng(seed)
@@ -411,8 +423,8 @@ def speed_pair(calls: int = 30, seed: int = 0) -> list[tuple[str, dict[str, floa
                               (1.5, 30.0, SCENES[2]))]
     prior = bench_prior()
     unlimited = FloorCalibrator(camera, prior, FloorCalibrationConfig(threads=usable_cpus()))
-    default = FloorCalibrator(camera, prior, FloorCalibrationConfig())
-    single = FloorCalibrator(camera, prior, FloorCalibrationConfig(threads=1))
+    default = FloorCalibrator(camera, prior, FloorCalibrationConfig())  # one thread
+    free = FloorCalibrator(camera, prior, FloorCalibrationConfig(threads=None))
     masks = [default.calibrate(f, seed=seed).candidate_mask for f in frames]
 
     def timed(fn) -> dict[str, float]:
@@ -432,13 +444,15 @@ def speed_pair(calls: int = 30, seed: int = 0) -> list[tuple[str, dict[str, floa
         return {"median_ms": float(np.median(ms)), "p90_ms": float(np.percentile(ms, 90))}
 
     rows: list[tuple[str, dict[str, float]]] = []
-    for load in ("alone", "beside a busy process"):
-        with _BusyProcess() if load != "alone" else contextlib.nullcontext():
+    for load, n_busy in LOADS:
+        n = usable_cpus() if n_busy < 0 else n_busy
+        with _BusyProcess(n) if n else contextlib.nullcontext():
             rows.append((f"{load}: BLAS a thread per core ({usable_cpus()})",
                          timed(lambda f: unlimited.calibrate(f, seed=seed))))
-            rows.append((f"{load}: depthnav default (free CPUs)",
+            rows.append((f"{load}: depthnav default (threads=1)",
                          timed(lambda f: default.calibrate(f, seed=seed))))
-            rows.append((f"{load}: threads=1", timed(lambda f: single.calibrate(f, seed=seed))))
+            rows.append((f"{load}: threads=None (the CPUs the load average leaves)",
+                         timed(lambda f: free.calibrate(f, seed=seed))))
             rows.append((f"{load}: peer, NumPy RANSAC 200 it. (no candidate selection)",
                          peer()))
     return rows
@@ -544,8 +558,8 @@ def run(args: argparse.Namespace) -> int:
     for name, r in pair:
         print(f"  {name:62s} median {r['median_ms']:6.2f}  p90 {r['p90_ms']:6.2f}")
     base = dict(pair)
-    for load in ("alone", "beside a busy process"):
-        ours = base[f"{load}: depthnav default (free CPUs)"]["median_ms"]
+    for load, _ in LOADS:
+        ours = base[f"{load}: depthnav default (threads=1)"]["median_ms"]
         peer = base[f"{load}: peer, NumPy RANSAC 200 it. (no candidate selection)"]["median_ms"]
         print(f"  {load}: depthnav / NumPy RANSAC peer = {ours / peer:.2f}")
     statuses: dict[str, int] = {}

@@ -72,7 +72,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="estimate over the frames (stream) or the debug image (one frame)")
     p.add_argument("--seed", type=int, default=0, help="RANSAC seed (0)")
     p.add_argument("--threads", type=int, metavar="N",
-                   help="threads numpy's BLAS may use per frame (default: the free CPUs)")
+                   help="threads numpy's BLAS may use per frame (default 1)")
     p.set_defaults(func=run)
 
 

@@ -399,10 +399,12 @@ class FloorCalibrationConfig:
     noise_sigma0_m, noise_quad_per_m, noise_z0_m : float
         Depth noise model ``sigma(z) = sigma0 + quad (z - z0)^2`` (see :func:`depth_sigma_m`).
     threads : int or None
-        Threads numpy's BLAS may use during one calibration; ``None`` (default): the CPUs
-        that are free (:func:`depthnav.core.threads.free_cpus`), so that the calibration does
-        not fight other work for the cores (the per-frame products are small: one thread is
-        as fast on an idle machine).
+        Threads numpy's BLAS may use during one calibration [1]; ``None``: the CPUs that look
+        free (:func:`depthnav.core.threads.free_cpus`, from the 1-minute load average, which
+        lags a change of load).  One thread is the default because the per-frame products
+        are small: it is as fast on an idle machine (3.6 against 3.9 ms) and keeps its speed
+        when every core is busy (4.4 against 7.9 ms with the pool numpy starts), where a
+        thread per core waits for cores (``depthnav bench calibrate``).
     """
 
     min_depth_m: float = 0.4
@@ -446,7 +448,7 @@ class FloorCalibrationConfig:
     noise_sigma0_m: float = 0.0012
     noise_quad_per_m: float = 0.0019
     noise_z0_m: float = 0.4
-    threads: int | None = None
+    threads: int | None = 1
 
     def __post_init__(self) -> None:
         if self.threads is not None:
