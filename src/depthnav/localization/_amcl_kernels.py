@@ -277,6 +277,18 @@ def bin_clusters_dense_kernel(keys, lo_x, lo_y, nx, ny, n_yaw, out):
     return _compact_labels(parent, k, out)
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _kld_limit(k, pf_err, pf_z, nmin, nmax):
+    """KLD-sampling's particle count for ``k`` occupied bins (see
+    :func:`depthnav.localization.amcl.kld_limit`, the reference)."""
+    if k <= 1:
+        return nmax
+    bb = 2.0 / (9.0 * (k - 1))
+    x = 1.0 - bb + math.sqrt(bb) * pf_z
+    lim = int(math.ceil((k - 1) / (2.0 * pf_err) * x * x * x))
+    return min(max(lim, nmin), nmax)
+
+
 @njit(cache=True)
 def kld_stop_kernel(keys, lo_x, lo_y, nx, ny, n_yaw, pf_err, pf_z, nmin, nmax):
     """Number of particles KLD sampling keeps: the first count ``n`` with
@@ -289,14 +301,7 @@ def kld_stop_kernel(keys, lo_x, lo_y, nx, ny, n_yaw, pf_err, pf_z, nmin, nmax):
         if not occ[a, b, c]:
             occ[a, b, c] = True
             k += 1
-        if k <= 1:
-            lim = nmax
-        else:
-            bb = 2.0 / (9.0 * (k - 1))
-            x = 1.0 - bb + math.sqrt(bb) * pf_z
-            lim = int(math.ceil((k - 1) / (2.0 * pf_err) * x * x * x))
-            lim = min(max(lim, nmin), nmax)
-        if i + 1 > lim:
+        if i + 1 > _kld_limit(k, pf_err, pf_z, nmin, nmax):
             return i + 1
     return keys.shape[0]
 
@@ -500,14 +505,7 @@ def kld_resample_kernel(particles, cum, u_pick, w_diff, u_inj, free_xy, res, u_r
         if not occ[a, b, c]:
             occ[a, b, c] = True
             k += 1
-        if k <= 1:
-            lim = nmax
-        else:
-            bb = 2.0 / (9.0 * (k - 1))
-            xx = 1.0 - bb + math.sqrt(bb) * pf_z
-            lim = int(math.ceil((k - 1) / (2.0 * pf_err) * xx * xx * xx))
-            lim = min(max(lim, nmin), nmax)
-        if i + 1 > lim:
+        if i + 1 > _kld_limit(k, pf_err, pf_z, nmin, nmax):
             n = i + 1
             break
     if systematic:
