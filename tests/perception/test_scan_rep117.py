@@ -11,22 +11,8 @@ from hypothesis.extra import numpy as hnp
 
 from depthnav import CameraModel, DepthToScan, ScanConfig, SensorMount
 from depthnav.core.errors import DepthnavError
+from tests._helpers.strategies import cameras, mounts
 
-
-@st.composite
-def cameras(draw):
-    w = draw(st.integers(4, 40))
-    h = draw(st.integers(3, 30))
-    fx = draw(st.floats(0.3 * w, 3.0 * w))
-    fy = fx * draw(st.floats(0.9, 1.1))
-    cx = draw(st.floats(0.0, w - 1.0))
-    cy = draw(st.floats(0.0, h - 1.0))
-    dist = draw(st.one_of(st.none(), st.tuples(*[st.floats(-0.15, 0.15)] * 5)))
-    return CameraModel(w, h, fx, fy, cx, cy, dist)
-
-
-mounts = st.builds(SensorMount, height_m=st.floats(0.1, 2.5),
-                   tilt_rad=st.floats(-0.4, 1.3), roll_rad=st.floats(-0.3, 0.3))
 configs = st.builds(ScanConfig, range_min_m=st.floats(0.0, 1.0), range_max_m=st.floats(1.5, 10.0),
                     projection=st.sampled_from(["exact", "column"]),
                     min_neighbors=st.integers(0, 4),
