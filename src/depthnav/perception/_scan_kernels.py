@@ -257,6 +257,27 @@ def _fold_row(i, depth, rows, buf, acc, accrow, reset_ptr, reset_col, track, min
             facc[own_reset_col[r]] = fb[own_reset_col[r]]
 
 
+@njit(fastmath=_FM, inline="always", nogil=True)
+def _uint_views(acc, keys, facc, free):
+    """The running minima / maxima and the bins as ``uint32`` (see :func:`exact_separable`),
+    the minima started at KEY_NONE and the maxima at 0."""
+    accu = acc.view(np.uint32)
+    faccu = facc.view(np.uint32)
+    accu[:] = KEY_NONE_BITS
+    faccu[:] = 0
+    return accu, keys.view(np.uint32), faccu, free.view(np.uint32)
+
+
+@njit(fastmath=_FM, inline="always", nogil=True)
+def _flush_both(i, flush_ptr, flush_pair, accu, accrow, keysu, win, stride, track, want_free,
+                own_ptr, own_pair, faccu, freeu):
+    """:func:`_flush` of the keys and (``want_free``) :func:`_flush_max` of the free
+    distances before band row ``i`` (``i = R``: the end)."""
+    _flush(i, flush_ptr, flush_pair, accu, accrow, keysu, win, stride, track)
+    if want_free:
+        _flush_max(i, own_ptr, own_pair, faccu, freeu)
+
+
 @njit(cache=True, fastmath=_FM, nogil=True, boundscheck=False)
 def exact_separable(depth, rows, inv_scale, lo_rel, hi_rel, ax, ay, az, bx, by, bz,
                     flush_ptr, flush_pair, reset_ptr, reset_col,
@@ -287,17 +308,11 @@ def exact_separable(depth, rows, inv_scale, lo_rel, hi_rel, ax, ay, az, bx, by, 
     width = depth.shape[1]
     track = win.shape[0] > 0
     stride = width + 1
-    accu = acc.view(np.uint32)
-    keysu = keys.view(np.uint32)
-    faccu = facc.view(np.uint32)
-    freeu = free.view(np.uint32)
-    accu[:] = KEY_NONE_BITS
-    faccu[:] = 0
+    accu, keysu, faccu, freeu = _uint_views(acc, keys, facc, free)
     n_rows = rows.shape[0]
     for i in range(n_rows):
-        _flush(i, flush_ptr, flush_pair, accu, accrow, keysu, win, stride, track)
-        if want_free:
-            _flush_max(i, own_ptr, own_pair, faccu, freeu)
+        _flush_both(i, flush_ptr, flush_pair, accu, accrow, keysu, win, stride, track,
+                    want_free, own_ptr, own_pair, faccu, freeu)
         row = depth[rows[i]]
         cx, cy, cz = bx[i], by[i], bz[i]
         if want_free:
@@ -313,9 +328,8 @@ def exact_separable(depth, rows, inv_scale, lo_rel, hi_rel, ax, ay, az, bx, by, 
                                        az[u] + cz, lo_rel, hi_rel, rmin2, rmax2, float_input)
         _fold_row(i, depth, rows, buf, accu, accrow, reset_ptr, reset_col, track, min_n,
                   inv_scale, tol, want_free, fbuf, faccu, own_reset_ptr, own_reset_col)
-    _flush(n_rows, flush_ptr, flush_pair, accu, accrow, keysu, win, stride, track)
-    if want_free:
-        _flush_max(n_rows, own_ptr, own_pair, faccu, freeu)
+    _flush_both(n_rows, flush_ptr, flush_pair, accu, accrow, keysu, win, stride, track,
+                want_free, own_ptr, own_pair, faccu, freeu)
 
 
 @njit(cache=True, fastmath=_FM, nogil=True, boundscheck=False)
@@ -329,17 +343,11 @@ def exact_rays(depth, rows, inv_scale, lo_rel, hi_rel, rays,
     width = depth.shape[1]
     track = win.shape[0] > 0
     stride = width + 1
-    accu = acc.view(np.uint32)
-    keysu = keys.view(np.uint32)
-    faccu = facc.view(np.uint32)
-    freeu = free.view(np.uint32)
-    accu[:] = KEY_NONE_BITS
-    faccu[:] = 0
+    accu, keysu, faccu, freeu = _uint_views(acc, keys, facc, free)
     n_rows = rows.shape[0]
     for i in range(n_rows):
-        _flush(i, flush_ptr, flush_pair, accu, accrow, keysu, win, stride, track)
-        if want_free:
-            _flush_max(i, own_ptr, own_pair, faccu, freeu)
+        _flush_both(i, flush_ptr, flush_pair, accu, accrow, keysu, win, stride, track,
+                    want_free, own_ptr, own_pair, faccu, freeu)
         row = depth[rows[i]]
         for u in range(width):
             z = np.float32(row[u])
@@ -349,9 +357,8 @@ def exact_rays(depth, rows, inv_scale, lo_rel, hi_rel, rays,
                 fbuf[u] = _pixel_free_sq(z, rx, ry, rz, lo_rel, hi_rel, rmax2, far)
         _fold_row(i, depth, rows, buf, accu, accrow, reset_ptr, reset_col, track, min_n,
                   inv_scale, tol, want_free, fbuf, faccu, own_reset_ptr, own_reset_col)
-    _flush(n_rows, flush_ptr, flush_pair, accu, accrow, keysu, win, stride, track)
-    if want_free:
-        _flush_max(n_rows, own_ptr, own_pair, faccu, freeu)
+    _flush_both(n_rows, flush_ptr, flush_pair, accu, accrow, keysu, win, stride, track,
+                want_free, own_ptr, own_pair, faccu, freeu)
 
 
 @njit(fastmath=_FM, inline="always", nogil=True)
