@@ -66,6 +66,24 @@ def mahalanobis2(Ls, y):
 
 
 @njit(cache=True)
+def solve_chol(L, B, out):
+    """``out = (L L^T)^-1 B`` for ``B`` (k, m)."""
+    k, m = B.shape
+    t = np.empty(k)
+    for col in range(m):
+        for i in range(k):
+            s = B[i, col]
+            for j in range(i):
+                s -= L[i, j] * t[j]
+            t[i] = s / L[i, i]
+        for i in range(k - 1, -1, -1):
+            s = t[i]
+            for j in range(i + 1, k):
+                s -= L[j, i] * out[j, col]
+            out[i, col] = s / L[i, i]
+
+
+@njit(cache=True)
 def transfer_rows(X, dt, out):
     """robot_localization's motion model on every row of ``X`` (M, 15)."""
     for m in range(X.shape[0]):
@@ -218,18 +236,7 @@ def joseph_update(x, P, idx, z, R, threshold2, two_d, out_x, out_P):
         return 1
     # K = PHt S^-1: solve S K^T = PHt^T with the factor
     Kt = np.empty((k, N))
-    for col in range(N):
-        t = np.empty(k)
-        for i in range(k):
-            s = PHt[col, i]
-            for j in range(i):
-                s -= Ls[i, j] * t[j]
-            t[i] = s / Ls[i, i]
-        for i in range(k - 1, -1, -1):
-            s = t[i]
-            for j in range(i + 1, k):
-                s -= Ls[j, i] * Kt[j, col]
-            Kt[i, col] = s / Ls[i, i]
+    solve_chol(Ls, PHt.T.copy(), Kt)
     xn = x.copy()
     for i in range(N):
         s = 0.0

@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numba import njit
 
-from depthnav.localization._kalman_kernels import chol, mahalanobis2
+from depthnav.localization._kalman_kernels import chol, mahalanobis2, solve_chol
 
 __all__ = ["H_GYRO", "H_ODOM", "joseph_select", "planar_transfer", "ukf_predict",
            "ukf_update"]
@@ -112,24 +112,6 @@ def ukf_predict(x, P, Q, dt, c, w, wm, out_x, out_P):
 
 
 @njit(cache=True)
-def _solve_chol(L, B, out):
-    """``out = (L L^T)^-1 B`` for ``B`` (k, m)."""
-    k, m = B.shape
-    t = np.empty(k)
-    for col in range(m):
-        for i in range(k):
-            s = B[i, col]
-            for j in range(i):
-                s -= L[i, j] * t[j]
-            t[i] = s / L[i, i]
-        for i in range(k - 1, -1, -1):
-            s = t[i]
-            for j in range(i + 1, k):
-                s -= L[j, i] * out[j, col]
-            out[i, col] = s / L[i, i]
-
-
-@njit(cache=True)
 def _joseph(x, P, PHt, S, y, H, Reff, thr2, out_x, out_P):
     """Gain ``K = PHt S^-1``, Mahalanobis test, ``P' = (I - KH) P (I - KH)^T + K Reff K^T``.
     Status 0 fused, 1 rejected, 2 a factorisation failed."""
@@ -141,7 +123,7 @@ def _joseph(x, P, PHt, S, y, H, Reff, thr2, out_x, out_P):
     if d2 >= thr2:
         return 1
     Kt = np.empty((k, n))
-    _solve_chol(Ls, PHt.T.copy(), Kt)
+    solve_chol(Ls, PHt.T.copy(), Kt)
     xn = x.copy()
     for i in range(n):
         s = 0.0
@@ -264,7 +246,7 @@ def ukf_update(x, P, kind, z, R, c, w, wm, thr2, out_x, out_P):
                 s += dZ[i, a] * dZ[i, b]
             Pzz[a, b] = w * s + wm * mz[a] * mz[b]
     Ht = np.empty((n, k))
-    _solve_chol(L, Pxz, Ht)
+    solve_chol(L, Pxz, Ht)
     H = Ht.T.copy()
     HPHt = Pxz.T @ Ht
     Reff = np.empty((k, k))
