@@ -98,7 +98,7 @@ def test_depthnav_fusion_with_perfect_sensors_is_exact_and_learns_a_gyro_bias():
         # late) and v, w are held over each 20 ms prediction; while the robot accelerates
         # that costs millimetres and milliradians
         assert e[k][:, 0].max() < 0.03 and e[k][:, 1].max() < math.radians(0.5)
-    spec = replace(robot_preset("remedi"), imu=ImuSpec(gyro_sigma_radps=0.0,
+    spec = replace(robot_preset("remedi"), imu=ImuSpec(gyro_noise_density_radps_sqrt_hz=0.0,
                                                        gyro_bias_radps=0.02,
                                                        gyro_bias_walk_radps_sqrt_s=0.0),
                    odometry=replace(robot_preset("remedi").odometry, slip_per_m=0.0,

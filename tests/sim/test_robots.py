@@ -98,9 +98,10 @@ def test_gyro_bias_drift_and_noise():
     spec = robot_preset("remedi")
     sim = RobotSim(spec, seed=3, pose=(0, 0, 0))
     g = np.array([sim.step(0.0, 0.0, 0.01).imu.gyro_z for _ in range(3000)])
-    assert abs(g.mean() - spec.imu.gyro_bias_radps) < 0.003  # bias random walk over 30 s
+    assert abs(g.mean() - spec.imu.gyro_bias_radps) < 5e-4  # bias random walk over 30 s
     hi = np.diff(g)  # white part dominates the sample-to-sample difference
-    assert np.std(hi) / math.sqrt(2) == pytest.approx(spec.imu.gyro_sigma_radps, rel=0.1)
+    assert np.std(hi) / math.sqrt(2) == pytest.approx(spec.imu.gyro_sample_sigma_radps(0.01),
+                                                       rel=0.1)
 
 
 def test_collision_with_a_wall_stops_the_robot():

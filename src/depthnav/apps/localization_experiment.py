@@ -42,7 +42,14 @@ from depthnav.localization.sim_localizers import (
     WheelOdometryLocalizer,
 )
 from depthnav.perception.scan import DepthToScan, ScanConfig
-from depthnav.sim import DepthCamera, DepthCameraConfig, RobotSim, robot_preset
+from depthnav.sim import (
+    DepthCamera,
+    DepthCameraConfig,
+    ImuSpec,
+    RobotSim,
+    imu_preset,
+    robot_preset,
+)
 from depthnav.sim.map_scene import scene_from_grid
 
 __all__ = ["LocalizationRun", "corridor_loop_grid", "format_localization_table",
@@ -159,7 +166,8 @@ def run_localization(robot: str = "remedi", seed: int = 0, laps: int = 2,
                      methods: Sequence[str] = METHODS, speed_mps: float = 0.4,
                      physics_hz: float = 50.0, camera_scale: int = 4,
                      depth_rate_hz: float = 5.0,
-                     progress: Callable[[float], None] | None = None) -> LocalizationRun:
+                     progress: Callable[[float], None] | None = None,
+                     imu: str | ImuSpec = "adis16448") -> LocalizationRun:
     """Drive ``laps`` laps with ``robot`` and localize with every method at once.
 
     Parameters
@@ -183,6 +191,9 @@ def run_localization(robot: str = "remedi", seed: int = 0, laps: int = 2,
         Rate of the depth scans ``amcl2`` updates on, Hz.
     progress : callable, optional
         Called with the share of the drive done, 0 to 1.
+    imu : str or ImuSpec
+        The robot's IMU: a name of :data:`~depthnav.sim.IMU_PRESETS` (``"adis16448"``, the
+        default; ``"poor_gyro"``, depthnav's former default) or an :class:`ImuSpec`.
 
     Raises
     ------
@@ -197,7 +208,7 @@ def run_localization(robot: str = "remedi", seed: int = 0, laps: int = 2,
         raise ConfigError(f"laps must be >= 1, got {laps}")
     grid = corridor_loop_grid()
     scene = scene_from_grid(grid, wall_height_m=2.0, name="corridor_loop")
-    spec = robot_preset(robot)
+    spec = replace(robot_preset(robot), imu=imu_preset(imu) if isinstance(imu, str) else imu)
     path = loop_waypoints()
     start = (1.0, 1.0, 0.0)
     sim = RobotSim(spec, scene, start, seed=seed)

@@ -118,7 +118,11 @@ class FusionLocalizer:
         self._prev_odom: tuple[float, np.ndarray] | None = None
         self.planar: PlanarUKF | None = None
         self.lateral_acceleration = bool(lateral_acceleration) and model == "depthnav"
-        self._acc_var = max(imu.acc_sigma_mps2, 1e-4) ** 2
+        # per-sample variances from the IMU's noise densities at the simulator's sample
+        # interval (measured between samples; the part's nominal rate before the second)
+        self._imu_dt = 1.0 / imu.rate_hz
+        self._t_imu: float | None = None
+        self._gyro_var_given = gyro_var
         if model == "robot_localization":
             if cfg is None:
                 cfg = FilterConfig(filter_type=filter_type, two_d_mode=True,
@@ -126,12 +130,9 @@ class FusionLocalizer:
                     SensorConfig("odom0", "odom", tuple(i in (6, 7, 11) for i in range(15))),
                     SensorConfig("imu0", "imu", tuple(i == 11 for i in range(15)))))
             self.filter = FusionFilter(cfg)
-            self._gyro_var = gyro_var if gyro_var is not None else (
-                imu.gyro_sigma_radps ** 2 + imu.gyro_bias_radps ** 2)
             self._period = 1.0 / cfg.frequency_hz
         else:
             self.planar = self._planar_filter(sim.spec)
-            self._gyro_var = gyro_var if gyro_var is not None else imu.gyro_sigma_radps ** 2
             self._period = 1.0 / frequency_hz
             self._t_filter: float | None = None
             self._imu_queue: list[tuple[float, float, float | None]] = []
@@ -155,13 +156,31 @@ class FusionLocalizer:
         Q = np.diag([1e-6, 1e-6, 1e-8, acc_v ** 2, acc_w ** 2,
                      max(imu.gyro_bias_walk_radps_sqrt_s, 1e-6) ** 2, 1e-10, 1e-10])
         P0 = np.diag([1e-9, 1e-9, 1e-9, 1e-4, 1e-4,
-                      max(3 * imu.gyro_bias_radps, 1e-3) ** 2, 0.1 ** 2, 0.02 ** 2])
+                      max(3 * abs(imu.gyro_bias_radps), 1e-6) ** 2, 0.1 ** 2, 0.02 ** 2])
         return PlanarUKF(Q, P0)
+
+    @property
+    def _gyro_var(self) -> float:
+        """The gyro sample's variance: the white noise at the sample interval; for
+        robot_localization's node plus the (calibrated) initial bias, as a driver's
+        ``angular_velocity_covariance`` would state it (rad^2/s^2)."""
+        if self._gyro_var_given is not None:
+            return self._gyro_var_given
+        imu = self.sim.spec.imu
+        var = imu.gyro_sample_sigma_radps(self._imu_dt) ** 2
+        return var if self.planar is not None else var + imu.gyro_bias_radps ** 2
+
+    @property
+    def _acc_var(self) -> float:
+        return max(self.sim.spec.imu.acc_sample_sigma_mps2(self._imu_dt), 1e-4) ** 2
 
     def imu(self, t_s: float, gyro_z_radps: float, acc_y_mps2: float | None = None) -> None:
         """Feed one IMU sample at ``t_s`` (s): ``gyro_z_radps`` the yaw rate (rad/s) and,
         used with ``lateral_acceleration``, ``acc_y_mps2`` the body-y specific force
         (m/s^2)."""
+        if self._t_imu is not None and t_s > self._t_imu:
+            self._imu_dt = t_s - self._t_imu
+        self._t_imu = t_s
         if self.planar is not None:
             self._imu_queue.append((t_s, gyro_z_radps, acc_y_mps2))
             return

@@ -35,14 +35,17 @@ from depthnav.sim.recorder import (
     record_run,
 )
 from depthnav.sim.robots import (
+    IMU_PRESETS,
     ROBOT_PRESETS,
     CameraMountSpec,
     Collision,
+    ImuSpec,
     LaserMountSpec,
     RobotSim,
     RobotSpec,
     StepResult,
     footprint_collisions,
+    imu_preset,
     robot_preset,
 )
 from depthnav.sim.scene import (
@@ -67,6 +70,8 @@ __all__ = [
     "DriveConfig",
     "Hits",
     "Hole",
+    "IMU_PRESETS",
+    "ImuSpec",
     "Laser",
     "LaserConfig",
     "LaserMountSpec",
@@ -82,6 +87,7 @@ __all__ = [
     "axial_sigma_m",
     "cast_rays",
     "footprint_collisions",
+    "imu_preset",
     "list_scenes",
     "load_commands",
     "load_scene",

@@ -29,7 +29,7 @@ from functools import cached_property
 import numpy as np
 
 from depthnav.core.errors import ConfigError
-from depthnav.core.validate import require_int_range, require_positive
+from depthnav.core.validate import require_finite, require_int_range, require_positive
 from depthnav.geometry.mount import SensorMount
 from depthnav.sim import _raycast_kernels as K  # numba (sim.raycast loads it too)
 from depthnav.sim.raycast import kernel_prims
@@ -39,6 +39,7 @@ __all__ = [
     "CameraMountSpec",
     "Collision",
     "ImuSample",
+    "IMU_PRESETS",
     "ImuSpec",
     "LaserMountSpec",
     "OdometryErrors",
@@ -47,6 +48,7 @@ __all__ = [
     "RobotSpec",
     "StepResult",
     "footprint_collisions",
+    "imu_preset",
     "robot_preset",
 ]
 
@@ -97,15 +99,84 @@ class OdometryErrors:
     slip_per_rad: float = 0.0  # wheel slip variance per radian turned, m^2/rad
 
 
+#: ADIS16448 (the EuRoC MAV dataset's IMU), its published Kalibr figures (imu0/sensor.yaml)
+_ADIS16448_GYRO_ND = 1.6968e-04  # gyroscope_noise_density, rad/s/sqrt(Hz)
+_ADIS16448_GYRO_RW = 1.9393e-05  # gyroscope_random_walk, rad/s^2/sqrt(Hz) = rad/s/sqrt(s)
+_ADIS16448_ACC_ND = 2.0e-3  # accelerometer_noise_density, m/s^2/sqrt(Hz)
+#: the IMU driver averages the gyro over this long at rest at start-up (its turn-on bias)
+STARTUP_CALIBRATION_S = 10.0
+
+
+def _calibration_residual(noise_density: float, bias_walk: float, t_s: float) -> float:
+    """1-sigma error of a bias taken as the mean of ``t_s`` seconds at rest, against the bias
+    at the end of that window: the white noise's ``nd / sqrt(T)`` and the walk's
+    ``rw sqrt(T / 3)`` (rad/s)."""
+    return math.hypot(noise_density / math.sqrt(t_s), bias_walk * math.sqrt(t_s / 3.0))
+
+
 @dataclass(frozen=True)
 class ImuSpec:
-    """IMU noise: white gyro noise per sample, bias (initial, random walk), accelerometer."""
+    """IMU noise, Kalibr's model (ethz-asl/kalibr wiki, "IMU Noise Model") on the yaw axis.
 
-    rate_hz: float = 100.0
-    gyro_sigma_radps: float = 0.002
-    gyro_bias_radps: float = 0.001
-    gyro_bias_walk_radps_sqrt_s: float = 0.0005
-    acc_sigma_mps2: float = 0.02
+    The gyro reads ``w + b + n``: white noise ``n`` of ``gyro_noise_density_radps_sqrt_hz``
+    (rad/s/sqrt(Hz); per sample of ``dt`` s its sigma is ``density / sqrt(dt)``) and a bias
+    ``b`` that starts at ``gyro_bias_radps`` and random-walks with
+    ``gyro_bias_walk_radps_sqrt_s`` (rad/s/sqrt(s), Kalibr's ``gyroscope_random_walk`` in
+    rad/s^2/sqrt(Hz)).  The accelerometer reads the specific force plus white noise of
+    ``acc_noise_density_mps2_sqrt_hz``, no bias.  The simulator samples once per step;
+    ``rate_hz`` is the part's nominal output rate (informative).
+
+    The default is the ADIS16448 of the EuRoC MAV dataset, with ``gyro_bias_radps`` the
+    residual a start-up calibration leaves (the driver's mean over
+    :data:`STARTUP_CALIBRATION_S` at rest, as ``imu_filter_madgwick``'s users or an IMU
+    driver do; the raw turn-on bias does not reach the filter).  :func:`imu_preset` names
+    it ``"adis16448"``; ``"poor_gyro"`` is depthnav's earlier default (a bias walk ~26 times
+    the ADIS16448's), kept for what-ifs.
+    """
+
+    rate_hz: float = 200.0
+    gyro_noise_density_radps_sqrt_hz: float = _ADIS16448_GYRO_ND
+    gyro_bias_radps: float = _calibration_residual(_ADIS16448_GYRO_ND, _ADIS16448_GYRO_RW,
+                                                   STARTUP_CALIBRATION_S)
+    gyro_bias_walk_radps_sqrt_s: float = _ADIS16448_GYRO_RW
+    acc_noise_density_mps2_sqrt_hz: float = _ADIS16448_ACC_ND
+
+    def __post_init__(self) -> None:
+        require_positive("rate_hz", self.rate_hz)
+        for n in ("gyro_noise_density_radps_sqrt_hz", "gyro_bias_walk_radps_sqrt_s",
+                  "acc_noise_density_mps2_sqrt_hz"):
+            require_positive(n, getattr(self, n), allow_zero=True)
+        require_finite("gyro_bias_radps", self.gyro_bias_radps)
+
+    def gyro_sample_sigma_radps(self, dt_s: float) -> float:
+        """Sigma of the gyro's white noise in one sample over ``dt_s`` s (rad/s)."""
+        return self.gyro_noise_density_radps_sqrt_hz / math.sqrt(dt_s)
+
+    def acc_sample_sigma_mps2(self, dt_s: float) -> float:
+        """Sigma of the accelerometer's white noise in one sample over ``dt_s`` s (m/s^2)."""
+        return self.acc_noise_density_mps2_sqrt_hz / math.sqrt(dt_s)
+
+
+#: named IMUs: ``adis16448`` (the default, EuRoC's published figures, start-up calibrated)
+#: and ``poor_gyro`` (depthnav's former default: 0.002 rad/s and 0.02 m/s^2 per sample at
+#: 50 Hz, an initial bias of 0.001 rad/s, a bias walk of 0.0005 rad/s/sqrt(s))
+IMU_PRESETS: dict[str, ImuSpec] = {
+    "adis16448": ImuSpec(),
+    "poor_gyro": ImuSpec(rate_hz=100.0,
+                         gyro_noise_density_radps_sqrt_hz=0.002 * math.sqrt(1 / 50.0),
+                         gyro_bias_radps=0.001, gyro_bias_walk_radps_sqrt_s=0.0005,
+                         acc_noise_density_mps2_sqrt_hz=0.02 * math.sqrt(1 / 50.0)),
+}
+
+
+def imu_preset(name: str) -> ImuSpec:
+    """The IMU ``"adis16448"`` (the default) or ``"poor_gyro"`` (see :data:`IMU_PRESETS`)."""
+    try:
+        return IMU_PRESETS[name]
+    except KeyError:
+        raise ConfigError(
+            f"unknown IMU {name!r}; presets: {', '.join(IMU_PRESETS)}"
+        ) from None
 
 
 @dataclass(frozen=True)
@@ -443,10 +514,11 @@ class RobotSim:
         if self.noise:
             g = self._rng.standard_normal(4)
             self._bias += imu.gyro_bias_walk_radps_sqrt_s * math.sqrt(dt) * g[0]
-            gyro = w + self._bias + imu.gyro_sigma_radps * g[1]
-            ax = (v - v0) / dt + imu.acc_sigma_mps2 * g[2]
-            ay = v * w + imu.acc_sigma_mps2 * g[3]
-            az = GRAVITY + imu.acc_sigma_mps2 * float(self._rng.standard_normal())
+            sa = imu.acc_sample_sigma_mps2(dt)
+            gyro = w + self._bias + imu.gyro_sample_sigma_radps(dt) * g[1]
+            ax = (v - v0) / dt + sa * g[2]
+            ay = v * w + sa * g[3]
+            az = GRAVITY + sa * float(self._rng.standard_normal())
         else:
             gyro, ax, ay, az = w, (v - v0) / dt, v * w, GRAVITY
         self.pose, self.v, self.w = new_pose, v, w
