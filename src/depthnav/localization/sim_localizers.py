@@ -156,7 +156,7 @@ class FusionLocalizer:
         Q = np.diag([1e-6, 1e-6, 1e-8, acc_v ** 2, acc_w ** 2,
                      max(imu.gyro_bias_walk_radps_sqrt_s, 1e-6) ** 2, 1e-10, 1e-10])
         P0 = np.diag([1e-9, 1e-9, 1e-9, 1e-4, 1e-4,
-                      max(3 * abs(imu.gyro_bias_radps), 1e-6) ** 2, 0.1 ** 2, 0.02 ** 2])
+                      max(abs(imu.gyro_bias_radps), 1e-6) ** 2, 0.1 ** 2, 0.02 ** 2])
         return PlanarUKF(Q, P0)
 
     @property
