@@ -114,3 +114,41 @@ def test_depthnav_fusion_with_perfect_sensors_is_exact_and_learns_a_gyro_bias():
     e = _drive({"dn": loc}, sim, seconds=10.0)
     assert e["dn"][:, 1].max() < math.radians(0.5)
     # integrating that gyro alone would be 0.2 rad off after the 10 s drive
+
+
+def test_planar_noise_model_from_the_imu_spec_and_the_bias_kd_split():
+    # the gyro bias's prior is the spec's start-up calibration residual (1 sigma), the gyro
+    # variance the noise density at the sample interval; at a constant speed straight ahead
+    # the odometry's k_d v error and the gyro bias meet in one constraint, k_d v - b = c, and
+    # the filter splits c by its priors: b = -c Pb / (Pb + v^2 Pkd) (the linear-Gaussian
+    # minimum of b^2 / Pb + k_d^2 / Pkd) - the bias stays put, k_d takes the error
+    from dataclasses import replace
+
+    from depthnav.sim.robots import ImuSpec
+
+    base = robot_preset("remedi")
+    imu = replace(ImuSpec(), gyro_bias_walk_radps_sqrt_s=0.0)
+    e = base.odometry
+    spec = replace(base, imu=imu, odometry=replace(e, slip_per_m=0.0, slip_per_rad=0.0,
+                                                   track_frac=0.0))
+    sim = RobotSim(spec, None, (0.0, 0.0, 0.0), seed=4)
+    v, dt = 0.4, 0.02
+    for _ in range(100):  # up to speed first: no speed change for the filter to see
+        sim.step(v, 0.0, dt)
+    loc = FusionLocalizer(sim, sim.pose, model="depthnav")
+    assert loc.planar is not None
+    Pb, Pkd = float(loc.planar.P[5, 5]), float(loc.planar.P[7, 7])
+    assert Pb == pytest.approx(imu.gyro_bias_radps ** 2, rel=1e-9)
+    for _ in range(3000):  # 60 s
+        sim.step(v, 0.0, dt)
+        loc.pose(sim.t_s)
+    assert loc._gyro_var == pytest.approx(imu.gyro_noise_density_radps_sqrt_hz ** 2 / dt,
+                                          rel=1e-6)
+    # the odometry's yaw rate per m/s from the wheel radii (left +0.2 %, right -0.1 %)
+    kd = (1 / (1 + e.wheel_radius_right_frac) - 1 / (1 + e.wheel_radius_left_frac)) \
+        / spec.odom_track_width_m
+    c = kd * v - imu.gyro_bias_radps
+    b_cf = -c * Pb / (Pb + v * v * Pkd)
+    x = loc.planar.x
+    assert abs(x[5] - b_cf) < 5e-6  # b_cf = -1.5e-7: the prior holds (with a 1e-3 prior: -3.6e-5)
+    assert x[7] == pytest.approx((c + b_cf) / v, rel=0.02)

@@ -16,6 +16,7 @@ __all__ = ["plot_localization_errors"]
 
 #: one colour per method in every panel
 COLORS = {"odom": "tab:blue", "madgwick": "tab:olive", "ukf": "tab:orange",
+          "ukf_dn": "tab:cyan", "ukf_acc": "tab:brown",
           "amcl": "tab:green", "amcl_dn": "tab:red", "amcl2": "tab:purple"}
 
 
