@@ -31,6 +31,11 @@ from typing import Any
 
 import numpy as np
 
+from depthnav.apps.building_loops import (
+    BUILDING_LOOPS,
+    check_loop_clearance,
+    load_building_loop,
+)
 from depthnav.core.errors import ConfigError
 from depthnav.core.grid import OccupancyGrid
 from depthnav.geometry.se2 import yaw_from_quaternion
@@ -104,6 +109,25 @@ def loop_waypoints() -> np.ndarray:
     return np.array([[1.0, 1.0], [29.0, 1.0], [29.0, 21.0], [1.0, 21.0], [1.0, 1.0]])
 
 
+WORLDS = ("corridor", *BUILDING_LOOPS)
+
+
+def _world(world: str, data_dir: str | None, radius_m: float) -> tuple[
+        OccupancyGrid, Any, np.ndarray, tuple[float, float, float], int, float]:
+    """(AMCL's map, scene, loop, start pose, default laps, pursuit look-ahead m) of
+    ``world``; a building loop is checked against the robot's ``radius_m``."""
+    if world == "corridor":
+        grid = corridor_loop_grid()
+        return (grid, scene_from_grid(grid, wall_height_m=2.0, name="corridor_loop"),
+                loop_waypoints(), (1.0, 1.0, 0.0), 2, 1.0)
+    if world not in BUILDING_LOOPS:
+        raise ConfigError(f"unknown world {world!r}; choose from {', '.join(WORLDS)}")
+    loop, grid = load_building_loop(world, data_dir)
+    check_loop_clearance(grid, loop.waypoints, radius_m, name=f"world {world!r}")
+    return (grid, scene_from_grid(grid, wall_height_m=2.0, name=world), loop.waypoints,
+            loop.start, loop.laps, 0.6)
+
+
 @dataclass
 class LocalizationRun:
     """One drive: per method, times and (position error m, heading error rad)."""
@@ -114,6 +138,7 @@ class LocalizationRun:
     errors: dict[str, np.ndarray]  # method -> (T, 2)
     distance_m: float
     jumps: dict[str, int] = field(default_factory=dict)
+    collisions: int = 0  # physics steps refused by a footprint contact
 
 
 def _pursuit(pose: tuple[float, float, float], path: np.ndarray, seg: int,
@@ -155,11 +180,13 @@ def _scaled_camera_config(scale: int):
     return replace(base, camera=cam)
 
 
-def run_localization(robot: str = "remedi", seed: int = 0, laps: int = 2,
+def run_localization(robot: str = "remedi", seed: int = 0, laps: int | None = None,
                      methods: Sequence[str] = METHODS, speed_mps: float = 0.4,
                      physics_hz: float = 50.0, camera_scale: int = 4,
                      depth_rate_hz: float = 5.0,
-                     progress: Callable[[float], None] | None = None) -> LocalizationRun:
+                     progress: Callable[[float], None] | None = None,
+                     world: str = "corridor", data_dir: str | None = None,
+                     distance_m: float | None = None) -> LocalizationRun:
     """Drive ``laps`` laps with ``robot`` and localize with every method at once.
 
     Parameters
@@ -168,8 +195,9 @@ def run_localization(robot: str = "remedi", seed: int = 0, laps: int = 2,
         A robot preset (:func:`~depthnav.sim.robot_preset`).
     seed : int
         Seed of the simulator's noise and of the particle filters.
-    laps : int
-        Laps of the corridor loop (>= 1).
+    laps : int or None
+        Laps of the loop (>= 1); None: the world's own (2 for the corridor, about 190 m for
+        a building loop).
     methods : sequence of str
         Localizers to run, from :data:`METHODS`; the AMCL ones on the laser need a robot
         with a laser.
@@ -183,23 +211,30 @@ def run_localization(robot: str = "remedi", seed: int = 0, laps: int = 2,
         Rate of the depth scans ``amcl2`` updates on, Hz.
     progress : callable, optional
         Called with the share of the drive done, 0 to 1.
+    world : str
+        ``"corridor"`` (the built corridor block, :func:`corridor_loop_grid`) or a building
+        map of :data:`~depthnav.apps.building_loops.BUILDING_LOOPS` (``"willow"``,
+        ``"mit"``): its loop, its map extruded into 2 m walls and the same map for AMCL.
+    data_dir : str, optional
+        The shared data folder holding the building maps (default: ``../shared/data``).
+    distance_m : float, optional
+        Stop after this distance (m) instead of ``laps`` laps (short runs).
 
     Raises
     ------
     ConfigError
-        An unknown method or ``laps`` < 1.
+        An unknown method or world, ``laps`` < 1, or a building loop closer to a wall than
+        the robot's radius.
     """
 
     bad = [m for m in methods if m not in METHODS]
     if bad:
         raise ConfigError(f"unknown method(s) {bad}; choose from {', '.join(METHODS)}")
+    spec = robot_preset(robot)
+    grid, scene, path, start, world_laps, lookahead_m = _world(world, data_dir, spec.radius_m)
+    laps = world_laps if laps is None else laps
     if laps < 1:
         raise ConfigError(f"laps must be >= 1, got {laps}")
-    grid = corridor_loop_grid()
-    scene = scene_from_grid(grid, wall_height_m=2.0, name="corridor_loop")
-    spec = robot_preset(robot)
-    path = loop_waypoints()
-    start = (1.0, 1.0, 0.0)
     sim = RobotSim(spec, scene, start, seed=seed)
     amcl_cfg = AmclConfig.thesis(seed=seed)
     dn_cfg = AmclConfig.depthnav(seed=seed)
@@ -230,8 +265,8 @@ def run_localization(robot: str = "remedi", seed: int = 0, laps: int = 2,
     mad = MadgwickFilter() if "madgwick" in methods else None
     dt = 1.0 / physics_hz
     lap_len = float(np.sum(np.hypot(*np.diff(path, axis=0).T)))
-    total = laps * lap_len
-    seg, dist, k = 0, 0.0, 0
+    total = laps * lap_len if distance_m is None else float(distance_m)
+    seg, dist, k, n_coll = 0, 0.0, 0, 0
     times: list[float] = []
     errs: dict[str, list[tuple[float, float]]] = {m: [] for m in methods if
                                                   m in locs or m == "madgwick"}
@@ -239,9 +274,10 @@ def run_localization(robot: str = "remedi", seed: int = 0, laps: int = 2,
     prev = np.array(sim.pose)
     max_steps = int(total / (0.3 * speed_mps) * physics_hz)
     while dist < total and k < max_steps:
-        v, w, seg = _pursuit(sim.pose, path, seg, speed_mps)
+        v, w, seg = _pursuit(sim.pose, path, seg, speed_mps, lookahead_m)
         r = sim.step(v, w, dt)
         k += 1
+        n_coll += sim.last_collision is not None
         t = r.t_s
         cur = np.array(r.pose)
         dist += float(np.hypot(*(cur[:2] - prev[:2])))
@@ -267,7 +303,7 @@ def run_localization(robot: str = "remedi", seed: int = 0, laps: int = 2,
     jumps = {m: len(loc.jumps) for m, loc in locs.items() if hasattr(loc, "jumps")}
     return LocalizationRun(robot, seed, np.array(times),
                            {m: np.array(v).reshape(-1, 2) for m, v in errs.items()}, dist,
-                           jumps)
+                           jumps, n_coll)
 
 
 def _episodes(e: np.ndarray, threshold: float = EPISODE_M) -> int:
@@ -328,15 +364,27 @@ def run_cli(args: Any) -> int:
         if bad or not methods:
             raise ConfigError(f"--methods: unknown {bad or args.methods!r}; choose from "
                               f"{', '.join(METHODS)}")
+    world = getattr(args, "world", None) or "corridor"
+    if world not in WORLDS:
+        raise ConfigError(f"--world: unknown {world!r}; choose from {', '.join(WORLDS)}")
     runs = []
     for robot in robots:
         for seed in range(args.seeds):
-            r = run_localization(robot, seed, laps=2, methods=methods)
+            r = run_localization(robot, seed, laps=None, methods=methods, world=world)
             runs.append(r)
             if show:
                 print(f"  {robot} seed {seed}: {r.distance_m:.0f} m", file=sys.stderr)
-    print("experiment localization: two laps of a 96 m corridor loop (30 x 22 m block), "
-          f"{args.seeds} seed(s) per robot; error against the true pose, 5 Hz samples")
+    if world != "corridor":
+        print("collisions (physics steps refused): " + ", ".join(
+            f"{r.robot} seed {r.seed}: {r.collisions}" for r in runs))
+    if world == "corridor":
+        print("experiment localization: two laps of a 96 m corridor loop (30 x 22 m block), "
+              f"{args.seeds} seed(s) per robot; error against the true pose, 5 Hz samples")
+    else:
+        loop = BUILDING_LOOPS[world]
+        print(f"experiment localization: {loop.laps} laps of a {loop.length_m:.1f} m loop in "
+              f"the {world} map ({loop.map_path}), {args.seeds} seed(s) per robot; error "
+              "against the true pose, 5 Hz samples")
     print(format_localization_table(summarize_localization(runs)))
     if args.plot:
         from depthnav.viz.localization import plot_localization_errors

@@ -24,6 +24,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         epilog="examples:\n  depthnav experiment table\n"
         "  depthnav experiment table --seeds 3 --plot table.png\n"
         "  depthnav experiment mapping --seeds 3 --plot mapping.png\n"
+        "  depthnav experiment localization --world willow --seeds 3 --plot willow.png\n"
         "  depthnav experiment door --sensors laser+depth\n"
         "  depthnav experiment table --seeds 100 --workers 2\n"
         "  depthnav experiment door --seeds 20 --sweep costmap_common.inflation_radius=0.5,0.6 "
@@ -45,6 +46,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--methods", default=None, metavar="M1,M2",
                    help="localization experiment: only these methods (e.g. "
                         "odom,madgwick,ukf,ukf_dn,ukf_acc, the fast rows; default all)")
+    p.add_argument("--world", default="corridor", choices=("corridor", "willow", "mit"),
+                   help="localization experiment: the built corridor block (default) or a "
+                        "loop in a shared building map (willow, mit: MIT building 31)")
     p.add_argument("--sweep", action="append", default=[], metavar="PARAM=V1,V2",
                    help="repeat for every value (a run parameter such as camera_rate_hz, or "
                         "a dotted move_base path such as costmap_common.inflation_radius); "
