@@ -13,13 +13,13 @@ every occupied or unknown cell).
   around the west block, up the west corridor (x 7-7.5 m), east along the north corridor
   (y 46.5-47 m), down the corridor at x 15.5 m into the hall with the tables, through its
   diagonal passage to the south-west and back: 61.9 m, three laps (186 m, the thesis' total);
-  minimum clearance 0.50 m.  The map's bigger loops (around the central block, around the
-  hall) pass 0.7-0.8 m doorways or speckle in the SLAM map, too narrow for ReMeDi (0.66 m
-  wide).
+  minimum clearance 0.42 m (ReMeDi's radius: 0.36 m).  The map's bigger loops (around the
+  central block, around the hall) pass 0.7-0.8 m doorways or speckle in the SLAM map, too
+  narrow for ReMeDi (0.66 m wide).
 * ``mit`` - MIT building 31 (racecar_simulator's ``building_31``, 0.05 m cells): the loop
   around the north part of the west block of rooms, up its west corridor, along the north
   corridor, down the corridor between the two blocks and back west through the passage at
-  y = 1.5 m: 45.5 m, four laps (182 m); minimum clearance 0.43 m.  The corridors south of it
+  y = 1.5 m: 44.3 m, four laps (177 m); minimum clearance 0.39 m.  The corridors south of it
   narrow to below ReMeDi's radius.
 
 A map is cropped to the loop's bounding box plus a margin (the origin moved to the crop's

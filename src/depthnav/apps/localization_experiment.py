@@ -391,4 +391,15 @@ def run_cli(args: Any) -> int:
 
         plot_localization_errors(runs, args.plot)
         print(f"wrote {args.plot}")
+        if world != "corridor":
+            from pathlib import Path
+
+            from depthnav.viz.localization import plot_loop_map
+
+            loop, grid = load_building_loop(world)
+            out = Path(args.plot)
+            out = out.with_name(f"{out.stem}_loop{out.suffix}")
+            plot_loop_map(grid, loop.waypoints, out,
+                          f"{world}: {loop.map_path} (cropped), {loop.length_m:.1f} m loop")
+            print(f"wrote {out}")
     return 0

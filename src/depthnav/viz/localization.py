@@ -12,7 +12,7 @@ import numpy as np
 
 from depthnav.io.atomic import atomic_path
 
-__all__ = ["plot_localization_errors"]
+__all__ = ["plot_localization_errors", "plot_loop_map"]
 
 #: one colour per method in every panel
 COLORS = {"odom": "tab:blue", "madgwick": "tab:olive", "ukf": "tab:orange",
@@ -47,6 +47,50 @@ def plot_localization_errors(runs: Sequence[Any], path: str | Path) -> Path:
         axes[0, j].axhline(0.5, color="grey", ls=":", lw=0.8)
         axes[0, j].legend(fontsize=8, loc="upper left")
         axes[1, j].legend(fontsize=8, loc="upper left")
+    fig.tight_layout()
+    out = Path(path)
+    with atomic_path(out) as tmp:
+        fig.savefig(tmp, dpi=110, format=out.suffix.lstrip(".") or "png")
+    plt.close(fig)
+    return out
+
+
+def plot_loop_map(grid: Any, waypoints: np.ndarray, path: str | Path,
+                  title: str = "") -> Path:
+    """The map ``grid`` (an OccupancyGrid: free white, occupied black, unknown grey) with the
+    closed drive loop ``waypoints`` (K, 2; map frame, m), its start and direction; written
+    atomically to ``path`` (format from the suffix, titled ``title``), which is returned."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    d = np.asarray(grid.data)
+    img = np.where(d < 0, 0.6, np.where(d >= 65, 0.0, 1.0))
+    h, w = d.shape
+    res = float(grid.resolution_m)
+    ox, oy, oth = (float(v) for v in grid.origin)
+    fig, ax = plt.subplots(figsize=(6.5, 6.5 * min(2.0, max(0.5, h / w))))
+    # the image in the grid frame, placed by the origin (yaw about its corner)
+    from matplotlib.transforms import Affine2D
+
+    tr = Affine2D().rotate(oth).translate(ox, oy) + ax.transData
+    ax.imshow(img, origin="lower", cmap="gray", vmin=0, vmax=1, interpolation="nearest",
+              extent=(0, w * res, 0, h * res), transform=tr)
+    p = np.asarray(waypoints, dtype=np.float64)
+    ax.plot(p[:, 0], p[:, 1], "-", color="tab:blue", lw=1.5, label="loop")
+    ax.plot(p[0, 0], p[0, 1], "o", color="tab:red", label="start")
+    mid = p[0] + (p[1] - p[0]) * 0.5
+    ax.annotate("", xy=mid + (p[1] - p[0]) / max(np.hypot(*(p[1] - p[0])), 1e-9),
+                xytext=mid, arrowprops={"arrowstyle": "->", "color": "tab:red"})
+    corners = grid.geometry.corners_world()
+    ax.set_xlim(corners[:, 0].min(), corners[:, 0].max())
+    ax.set_ylim(corners[:, 1].min(), corners[:, 1].max())
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m, map frame)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=8, loc="upper right")
     fig.tight_layout()
     out = Path(path)
     with atomic_path(out) as tmp:
