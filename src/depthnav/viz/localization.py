@@ -16,6 +16,7 @@ __all__ = ["plot_localization_errors", "plot_loop_map"]
 
 #: one colour per method in every panel
 COLORS = {"odom": "tab:blue", "madgwick": "tab:olive", "ukf": "tab:orange",
+          "ukf_dn": "tab:brown", "ukf_acc": "tab:pink",
           "amcl": "tab:green", "amcl_dn": "tab:red", "amcl2": "tab:purple"}
 
 
