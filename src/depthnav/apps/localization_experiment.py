@@ -374,9 +374,6 @@ def run_cli(args: Any) -> int:
             runs.append(r)
             if show:
                 print(f"  {robot} seed {seed}: {r.distance_m:.0f} m", file=sys.stderr)
-    if world != "corridor":
-        print("collisions (physics steps refused): " + ", ".join(
-            f"{r.robot} seed {r.seed}: {r.collisions}" for r in runs))
     if world == "corridor":
         print("experiment localization: two laps of a 96 m corridor loop (30 x 22 m block), "
               f"{args.seeds} seed(s) per robot; error against the true pose, 5 Hz samples")
@@ -386,6 +383,9 @@ def run_cli(args: Any) -> int:
               f"the {world} map ({loop.map_path}), {args.seeds} seed(s) per robot; error "
               "against the true pose, 5 Hz samples")
     print(format_localization_table(summarize_localization(runs)))
+    if world != "corridor":
+        print("footprint contacts (physics steps refused): " + ", ".join(
+            f"{r.robot} seed {r.seed}: {r.collisions}" for r in runs))
     if args.plot:
         from depthnav.viz.localization import plot_localization_errors
 
