@@ -146,3 +146,14 @@ def test_short_drive_ground_truth_and_amcl(shared_data):
 def test_unknown_world():
     with pytest.raises(ConfigError, match="unknown world"):
         run_localization("remedi", 0, methods=("odom",), world="mars")
+
+
+def test_cli_missing_map_is_one_line_exit_2(tmp_path, capsys):
+    from depthnav.cli.main import main
+
+    plot = tmp_path / "e.png"
+    rc = main(["experiment", "localization", "--world", "willow", "--seeds", "1",
+               "--data-dir", str(tmp_path), "--plot", str(plot), "--quiet"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "not found" in err and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1 and not plot.exists()

@@ -20,7 +20,7 @@ every occupied or unknown cell).
   around the north part of the west block of rooms, up its west corridor, along the north
   corridor, down the corridor between the two blocks and back west through the passage at
   y = 1.5 m: 44.3 m, four laps (177 m); minimum clearance 0.39 m.  The corridors south of it
-  narrow to below ReMeDi's radius.
+  leave less than 0.42 m in places (the SLAM map's speckle).
 
 A map is cropped to the loop's bounding box plus a margin (the origin moved to the crop's
 corner, its yaw kept), which keeps the scene's box count and AMCL's map small.

@@ -370,7 +370,8 @@ def run_cli(args: Any) -> int:
     runs = []
     for robot in robots:
         for seed in range(args.seeds):
-            r = run_localization(robot, seed, laps=None, methods=methods, world=world)
+            r = run_localization(robot, seed, laps=None, methods=methods, world=world,
+                                 data_dir=getattr(args, "data_dir", None))
             runs.append(r)
             if show:
                 print(f"  {robot} seed {seed}: {r.distance_m:.0f} m", file=sys.stderr)
@@ -396,7 +397,7 @@ def run_cli(args: Any) -> int:
 
             from depthnav.viz.localization import plot_loop_map
 
-            loop, grid = load_building_loop(world)
+            loop, grid = load_building_loop(world, getattr(args, "data_dir", None))
             out = Path(args.plot)
             out = out.with_name(f"{out.stem}_loop{out.suffix}")
             plot_loop_map(grid, loop.waypoints, out,

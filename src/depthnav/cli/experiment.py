@@ -49,6 +49,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--world", default="corridor", choices=("corridor", "willow", "mit"),
                    help="localization experiment: the built corridor block (default) or a "
                         "loop in a shared building map (willow, mit: MIT building 31)")
+    p.add_argument("--data-dir", default=None, metavar="DIR",
+                   help="localization experiment: the shared data folder with maps/ "
+                        "(default: ../shared/data beside the checkout)")
     p.add_argument("--sweep", action="append", default=[], metavar="PARAM=V1,V2",
                    help="repeat for every value (a run parameter such as camera_rate_hz, or "
                         "a dotted move_base path such as costmap_common.inflation_radius); "
