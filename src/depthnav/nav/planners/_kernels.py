@@ -193,130 +193,337 @@ def clear_endpoint(data, lut, lethal, nx, ny, potential, gx, gy, s, quadratic, n
             potential[n] = _calc_potential(potential, c, n, nx, quadratic, prev)
 
 
-@njit(cache=True, nogil=True, boundscheck=False)
-def astar(data, lut, lethal, nx, ny, start, goal, neutral, potential, closed, diagonal):
-    """A* on the 8-connected (``diagonal``) or 4-connected grid, bucket priority queue.
+@njit(cache=True, nogil=True, inline="always")
+def _octile(ax, ay, k2):
+    """Octile (``k2 = sqrt(2) - 1``) or Manhattan (``k2 = 1``) distance in cells."""
+    return max(ax, ay) + k2 * min(ax, ay)
 
-    Entering cell n' from n costs ``lut[cost(n')]`` (straight) or ``sqrt(2)`` times that
+
+@njit(cache=True, nogil=True, boundscheck=False)
+def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touched, ntouched,
+          diagonal):
+    """Exact A* on the 8-connected (``diagonal``) or 4-connected grid, bucket priority queue.
+
+    Entering cell n' from n costs ``lut[data[n']]`` (straight) or ``sqrt(2)`` times that
     (diagonal; allowed only when both cells beside the diagonal are passable: no corner
-    cutting).  Heuristic: octile (8-connected) or Manhattan (4-connected) distance x
-    neutral (admissible and consistent: a straight step costs >= neutral).  The open
-    list is a circular array of buckets of width 1 cost unit (f is monotone with a
-    consistent heuristic), LIFO inside a bucket (ties go to the most recent, deepest
-    cell), popped entries recycled through a free list: O(1) push and pop, costs optimal to
-    within one unit (a free cell costs ``neutral`` = 50).  ``goal < 0`` expands every
-    reachable cell (Dijkstra order).  Returns (reached, cells_expanded).
+    cutting).  Heuristic: octile (8-connected) or Manhattan (4-connected) distance in cells x
+    ``hmin``, the lowest passable step cost (admissible and consistent).  ``goal < 0``
+    expands every reachable cell (Dijkstra order).
+
+    Open list: a circular array of buckets of width 1 cost unit (f = g + h is monotone with
+    a consistent heuristic), LIFO inside a bucket (ties go to the most recent, deepest
+    cell: good cache locality), entries recycled through a free list.  Exactness: inside a
+    bucket the order is not the f order, so a cell closed in the current bucket may still
+    get a lower g from a cell of the same bucket; ``closed`` holds the bucket stamp
+    (``0x80 | bucket & 0x7f``, 0 = open) so that exactly those cells are re-opened (a cell
+    closed in an earlier bucket has f below the current bucket's floor and cannot improve),
+    and the search stops at the first bucket whose floor is >= g(goal).  So the potential
+    of the goal is the optimal cost (up to float32 rounding of the stored g).
+
+    Work arrays, reused across calls: ``potential`` (float32, ns; POT_HIGH = not reached)
+    and ``closed`` (uint8, ns) must be POT_HIGH / 0 except at the first ``ntouched`` cells
+    listed in ``touched`` (int32, ns), which are reset here (or everything, when
+    ``ntouched`` is large); on return ``touched`` lists the cells this call reached.
+    Returns (reached, cells_expanded, ntouched).
     """
     ns = nx * ny
-    for i in range(ns):
-        potential[i] = POT_HIGH
-        closed[i] = False
-    gxc = goal % nx if goal >= 0 else 0
-    gyc = goal // nx if goal >= 0 else 0
+    if ntouched > ns // 8:
+        for i in range(ns):
+            potential[i] = POT_HIGH
+            closed[i] = 0
+    else:
+        for i in range(ntouched):
+            potential[touched[i]] = POT_HIGH
+            closed[touched[i]] = 0
     use_h = goal >= 0
+    gxc = goal % nx if use_h else 0
+    gyc = goal // nx if use_h else 0
+    hm = np.float64(hmin) if use_h else 0.0
     sq2 = math.sqrt(2.0)
-    k2 = sq2 - 1.0
+    k2 = sq2 - 1.0 if diagonal else 1.0
     nb_buckets = 1024
-    while nb_buckets < 2 * (lethal * sq2 + neutral * sq2 + 2):
+    while nb_buckets < 2 * (lethal * sq2 + hmin * sq2 + 2):
         nb_buckets *= 2
     mask = nb_buckets - 1
     head = np.full(nb_buckets, -1, np.int32)
     cap = 1 << 16
     e_idx = np.empty(cap, np.int32)
     e_next = np.empty(cap, np.int32)
-    m = 0
     potential[start] = 0.0
+    touched[0] = start
+    nt = 1
     e_idx[0] = start
     e_next[0] = -1
     m = 1
-    f0 = 0.0
-    if not diagonal:
-        k2 = 1.0  # Manhattan: max + min
-    nnb = 8 if diagonal else 4
-    if use_h:
-        ddx = abs(gxc - start % nx)
-        ddy = abs(gyc - start // nx)
-        f0 = neutral * (max(ddx, ddy) + k2 * min(ddx, ddy))
-    cur = int(f0)
+    cur = int(hm * _octile(abs(gxc - start % nx), abs(gyc - start // nx), k2))
     head[cur & mask] = 0
     count = 1
     expanded = 0
     free = -1
-    offs = np.array([1, -1, nx, -nx, nx + 1, nx - 1, -nx + 1, -nx - 1], np.int64)
-    ox = np.array([1, -1, 0, 0, 1, -1, 1, -1], np.int64)
-    oy = np.array([0, 0, 1, -1, 1, 1, -1, -1], np.int64)
+    reached = False
+    inv_nx = 1.0 / nx
     while count > 0:
         while head[cur & mask] < 0:
             cur += 1
+        if reached and potential[goal] <= cur:
+            break  # every open cell has f >= cur >= g(goal)
+        stamp = np.uint8(0x80 | (cur & 0x7F))
         e = head[cur & mask]
         head[cur & mask] = e_next[e]
         count -= 1
         n = e_idx[e]
         e_next[e] = free  # recycle the entry: the open list stays small and cache-hot
         free = e
-        if closed[n]:
-            continue
-        closed[n] = True
+        if closed[n] != 0:
+            continue  # a duplicate entry of a closed cell
+        closed[n] = stamp
         expanded += 1
         if n == goal:
-            return True, expanded
+            reached = True
+            continue
+        if m + 8 > cap:
+            cap *= 2
+            n1 = np.empty(cap, np.int32)
+            n2 = np.empty(cap, np.int32)
+            n1[:m] = e_idx[:m]
+            n2[:m] = e_next[:m]
+            e_idx = n1
+            e_next = n2
         gn = np.float64(potential[n])
-        x = n % nx
-        y = n // nx
+        y = int((n + 0.5) * inv_nx)
+        x = n - y * nx
         if x == 0 or y == 0 or x == nx - 1 or y == ny - 1:
             continue  # only a border start gets here; its neighbours may wrap
-        pe = lut[data[n + 1]] < lethal
+        dx = gxc - x
+        dy = gyc - y
+        # the eight neighbours written out: constant offsets, no inner loop (2x faster)
+        # east
+        nb = n + 1
+        s = closed[nb]
+        if s == 0 or s == stamp:
+            c = lut[data[nb]]
+            if c < lethal:
+                g = gn + c
+                p = potential[nb]
+                if g < p and (s == 0 or np.float32(g) < p):  # re-open on a float32 gain
+                    if p == POT_HIGH:
+                        touched[nt] = nb
+                        nt += 1
+                    potential[nb] = g
+                    closed[nb] = 0
+                    b = int(g + hm * _octile(abs(dx - 1), abs(dy), k2))
+                    if b < cur:
+                        b = cur
+                    if free >= 0:
+                        slot = free
+                        free = e_next[free]
+                    else:
+                        slot = m
+                        m += 1
+                    e_idx[slot] = nb
+                    e_next[slot] = head[b & mask]
+                    head[b & mask] = slot
+                    count += 1
+        # west
+        nb = n - 1
+        s = closed[nb]
+        if s == 0 or s == stamp:
+            c = lut[data[nb]]
+            if c < lethal:
+                g = gn + c
+                p = potential[nb]
+                if g < p and (s == 0 or np.float32(g) < p):  # re-open on a float32 gain
+                    if p == POT_HIGH:
+                        touched[nt] = nb
+                        nt += 1
+                    potential[nb] = g
+                    closed[nb] = 0
+                    b = int(g + hm * _octile(abs(dx + 1), abs(dy), k2))
+                    if b < cur:
+                        b = cur
+                    if free >= 0:
+                        slot = free
+                        free = e_next[free]
+                    else:
+                        slot = m
+                        m += 1
+                    e_idx[slot] = nb
+                    e_next[slot] = head[b & mask]
+                    head[b & mask] = slot
+                    count += 1
+        # north (+y)
+        nb = n + nx
+        s = closed[nb]
+        if s == 0 or s == stamp:
+            c = lut[data[nb]]
+            if c < lethal:
+                g = gn + c
+                p = potential[nb]
+                if g < p and (s == 0 or np.float32(g) < p):  # re-open on a float32 gain
+                    if p == POT_HIGH:
+                        touched[nt] = nb
+                        nt += 1
+                    potential[nb] = g
+                    closed[nb] = 0
+                    b = int(g + hm * _octile(abs(dx), abs(dy - 1), k2))
+                    if b < cur:
+                        b = cur
+                    if free >= 0:
+                        slot = free
+                        free = e_next[free]
+                    else:
+                        slot = m
+                        m += 1
+                    e_idx[slot] = nb
+                    e_next[slot] = head[b & mask]
+                    head[b & mask] = slot
+                    count += 1
+        # south
+        nb = n - nx
+        s = closed[nb]
+        if s == 0 or s == stamp:
+            c = lut[data[nb]]
+            if c < lethal:
+                g = gn + c
+                p = potential[nb]
+                if g < p and (s == 0 or np.float32(g) < p):  # re-open on a float32 gain
+                    if p == POT_HIGH:
+                        touched[nt] = nb
+                        nt += 1
+                    potential[nb] = g
+                    closed[nb] = 0
+                    b = int(g + hm * _octile(abs(dx), abs(dy + 1), k2))
+                    if b < cur:
+                        b = cur
+                    if free >= 0:
+                        slot = free
+                        free = e_next[free]
+                    else:
+                        slot = m
+                        m += 1
+                    e_idx[slot] = nb
+                    e_next[slot] = head[b & mask]
+                    head[b & mask] = slot
+                    count += 1
+        if not diagonal:
+            continue
+        pe = lut[data[n + 1]] < lethal  # the side cells of the diagonal steps (no corner cutting)
         pw = lut[data[n - 1]] < lethal
         pn = lut[data[n + nx]] < lethal
         ps = lut[data[n - nx]] < lethal
-        for k in range(nnb):
-            nb = n + offs[k]
-            if closed[nb]:
-                continue
-            c = lut[data[nb]]
-            if c >= lethal:
-                continue
-            if k >= 4:
-                if k == 4 and not (pe and pn):
-                    continue
-                if k == 5 and not (pw and pn):
-                    continue
-                if k == 6 and not (pe and ps):
-                    continue
-                if k == 7 and not (pw and ps):
-                    continue
-                g = gn + sq2 * c
-            else:
-                g = gn + c
-            if g < potential[nb]:
-                potential[nb] = g
-                h = 0.0
-                if use_h:
-                    ddx = abs(gxc - x - ox[k])
-                    ddy = abs(gyc - y - oy[k])
-                    h = neutral * (max(ddx, ddy) + k2 * min(ddx, ddy))
-                b = int(g + h)
-                if b < cur:
-                    b = cur
-                if free >= 0:
-                    slot = free
-                    free = e_next[free]
-                else:
-                    if m == cap:
-                        cap *= 2
-                        n1 = np.empty(cap, np.int32)
-                        n2 = np.empty(cap, np.int32)
-                        n1[:m] = e_idx[:m]
-                        n2[:m] = e_next[:m]
-                        e_idx = n1
-                        e_next = n2
-                    slot = m
-                    m += 1
-                e_idx[slot] = nb
-                e_next[slot] = head[b & mask]
-                head[b & mask] = slot
-                count += 1
-    return False, expanded
+        if pe and pn:
+            # north-east
+            nb = n + nx + 1
+            s = closed[nb]
+            if s == 0 or s == stamp:
+                c = lut[data[nb]]
+                if c < lethal:
+                    g = gn + sq2 * c
+                    p = potential[nb]
+                    if g < p and (s == 0 or np.float32(g) < p):  # re-open on a float32 gain
+                        if p == POT_HIGH:
+                            touched[nt] = nb
+                            nt += 1
+                        potential[nb] = g
+                        closed[nb] = 0
+                        b = int(g + hm * _octile(abs(dx - 1), abs(dy - 1), k2))
+                        if b < cur:
+                            b = cur
+                        if free >= 0:
+                            slot = free
+                            free = e_next[free]
+                        else:
+                            slot = m
+                            m += 1
+                        e_idx[slot] = nb
+                        e_next[slot] = head[b & mask]
+                        head[b & mask] = slot
+                        count += 1
+        if pw and pn:
+            # north-west
+            nb = n + nx - 1
+            s = closed[nb]
+            if s == 0 or s == stamp:
+                c = lut[data[nb]]
+                if c < lethal:
+                    g = gn + sq2 * c
+                    p = potential[nb]
+                    if g < p and (s == 0 or np.float32(g) < p):  # re-open on a float32 gain
+                        if p == POT_HIGH:
+                            touched[nt] = nb
+                            nt += 1
+                        potential[nb] = g
+                        closed[nb] = 0
+                        b = int(g + hm * _octile(abs(dx + 1), abs(dy - 1), k2))
+                        if b < cur:
+                            b = cur
+                        if free >= 0:
+                            slot = free
+                            free = e_next[free]
+                        else:
+                            slot = m
+                            m += 1
+                        e_idx[slot] = nb
+                        e_next[slot] = head[b & mask]
+                        head[b & mask] = slot
+                        count += 1
+        if pe and ps:
+            # south-east
+            nb = n - nx + 1
+            s = closed[nb]
+            if s == 0 or s == stamp:
+                c = lut[data[nb]]
+                if c < lethal:
+                    g = gn + sq2 * c
+                    p = potential[nb]
+                    if g < p and (s == 0 or np.float32(g) < p):  # re-open on a float32 gain
+                        if p == POT_HIGH:
+                            touched[nt] = nb
+                            nt += 1
+                        potential[nb] = g
+                        closed[nb] = 0
+                        b = int(g + hm * _octile(abs(dx - 1), abs(dy + 1), k2))
+                        if b < cur:
+                            b = cur
+                        if free >= 0:
+                            slot = free
+                            free = e_next[free]
+                        else:
+                            slot = m
+                            m += 1
+                        e_idx[slot] = nb
+                        e_next[slot] = head[b & mask]
+                        head[b & mask] = slot
+                        count += 1
+        if pw and ps:
+            # south-west
+            nb = n - nx - 1
+            s = closed[nb]
+            if s == 0 or s == stamp:
+                c = lut[data[nb]]
+                if c < lethal:
+                    g = gn + sq2 * c
+                    p = potential[nb]
+                    if g < p and (s == 0 or np.float32(g) < p):  # re-open on a float32 gain
+                        if p == POT_HIGH:
+                            touched[nt] = nb
+                            nt += 1
+                        potential[nb] = g
+                        closed[nb] = 0
+                        b = int(g + hm * _octile(abs(dx + 1), abs(dy + 1), k2))
+                        if b < cur:
+                            b = cur
+                        if free >= 0:
+                            slot = free
+                            free = e_next[free]
+                        else:
+                            slot = m
+                            m += 1
+                        e_idx[slot] = nb
+                        e_next[slot] = head[b & mask]
+                        head[b & mask] = slot
+                        count += 1
+    return reached, expanded, nt
 
 
 @njit(cache=True, nogil=True, boundscheck=False)

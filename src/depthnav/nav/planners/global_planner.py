@@ -144,6 +144,9 @@ class GlobalPlannerBase:
         self.config = config or GlobalPlannerConfig()
         self._lut = self.config.cost_lut()
         self._ilut = (1.0 / self._lut).astype(np.float32)  # the quadratic update's 1 / cost
+        # A*'s heuristic scale: the lowest step cost of a passable cell (neutral_cost with a
+        # non-negative cost_factor), so that octile distance x it is a lower bound
+        self._hmin = np.float32(self._lut[self._lut < self.config.lethal_cost].min())
         self._ws_shape: tuple[int, int] | None = None
         self.last_potential: Potential | None = None
         self.last_visited = 0
@@ -153,12 +156,18 @@ class GlobalPlannerBase:
         if self._ws_shape != shape:
             ns = shape[0] * shape[1]
             self._pot = np.empty(ns, np.float32)
-            self._flags = np.empty(ns, np.bool_)
             self._data = np.empty(shape, np.uint8)
             if self.use_dijkstra:
+                self._flags = np.empty(ns, np.bool_)
                 self._b1 = np.empty(ns, np.int32)
                 self._b2 = np.empty(ns, np.int32)
                 self._b3 = np.empty(ns, np.int32)
+            else:
+                # A*: closed stamps and the list of the cells the last search reached, so
+                # that the next one resets only those (ns = unknown: reset everything)
+                self._closed = np.empty(ns, np.uint8)
+                self._touched = np.empty(ns, np.int32)
+                self._ntouched = ns
             self._ws_shape = shape
 
     # -- cells ------------------------------------------------------------------------
@@ -192,9 +201,10 @@ class GlobalPlannerBase:
             return _kernels.dijkstra(data, self._lut, self._ilut, lethal, nx, ny, start, goal,
                                      cfg.use_quadratic, np.float32(cfg.neutral_cost), full,
                                      self._pot, self._flags, self._b1, self._b2, self._b3)
-        return _kernels.astar(data, self._lut, lethal, nx, ny, start, goal,
-                              np.float32(cfg.neutral_cost), self._pot, self._flags,
-                              cfg.connectivity == 8)
+        reached, expanded, self._ntouched = _kernels.astar(
+            data, self._lut, lethal, nx, ny, start, goal, self._hmin, self._pot, self._closed,
+            self._touched, self._ntouched, cfg.connectivity == 8)
+        return reached, expanded
 
     def _prepare(self, costmap: Costmap2D, start_pose) -> tuple[np.ndarray, tuple]:
         sx, sy, sfx, sfy = self._pose_cell(costmap, start_pose, "start")
