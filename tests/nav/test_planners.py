@@ -82,8 +82,8 @@ def test_astar_cost_equals_brute_force(seed, conn):
                 planner.plan(cm, _pose(cm, sx, sy), _pose(cm, gx, gy))
             continue
         path = planner.plan(cm, _pose(cm, sx, sy), _pose(cm, gx, gy))
-        # bucket queue: optimal to within one cost unit (a free cell costs 50)
-        assert path.cost == pytest.approx(ref[gy, gx], abs=1.0 + 1e-5 * ref[gy, gx])
+        # exact: the optimum up to the float32 storage of the potential
+        assert path.cost == pytest.approx(ref[gy, gx], rel=2e-6, abs=1e-3)
 
 
 def test_astar_full_expansion_equals_brute_force():
@@ -94,7 +94,7 @@ def test_astar_full_expansion_equals_brute_force():
     ref = brute_force_dijkstra(_step_costs(cm, cfg), (sx, sy), connectivity=8)
     reach = np.isfinite(ref)
     np.testing.assert_array_equal(pot < POT_HIGH, reach)
-    np.testing.assert_allclose(pot[reach], ref[reach], atol=1.0 + 1e-5 * ref[reach].max())
+    np.testing.assert_allclose(pot[reach], ref[reach], rtol=2e-6, atol=1e-3)
 
 
 def test_dijkstra_early_exit_goal_potential_is_close_to_optimal():

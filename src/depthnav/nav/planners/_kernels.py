@@ -301,7 +301,7 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
         nb = n + 1
         s = closed[nb]
         if s == 0 or s == stamp:
-            c = lut[data[nb]]
+            c = np.float64(lut[data[nb]])
             if c < lethal:
                 g = gn + c
                 p = potential[nb]
@@ -328,7 +328,7 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
         nb = n - 1
         s = closed[nb]
         if s == 0 or s == stamp:
-            c = lut[data[nb]]
+            c = np.float64(lut[data[nb]])
             if c < lethal:
                 g = gn + c
                 p = potential[nb]
@@ -355,7 +355,7 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
         nb = n + nx
         s = closed[nb]
         if s == 0 or s == stamp:
-            c = lut[data[nb]]
+            c = np.float64(lut[data[nb]])
             if c < lethal:
                 g = gn + c
                 p = potential[nb]
@@ -382,7 +382,7 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
         nb = n - nx
         s = closed[nb]
         if s == 0 or s == stamp:
-            c = lut[data[nb]]
+            c = np.float64(lut[data[nb]])
             if c < lethal:
                 g = gn + c
                 p = potential[nb]
@@ -416,7 +416,7 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
             nb = n + nx + 1
             s = closed[nb]
             if s == 0 or s == stamp:
-                c = lut[data[nb]]
+                c = np.float64(lut[data[nb]])
                 if c < lethal:
                     g = gn + sq2 * c
                     p = potential[nb]
@@ -444,7 +444,7 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
             nb = n + nx - 1
             s = closed[nb]
             if s == 0 or s == stamp:
-                c = lut[data[nb]]
+                c = np.float64(lut[data[nb]])
                 if c < lethal:
                     g = gn + sq2 * c
                     p = potential[nb]
@@ -472,7 +472,7 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
             nb = n - nx + 1
             s = closed[nb]
             if s == 0 or s == stamp:
-                c = lut[data[nb]]
+                c = np.float64(lut[data[nb]])
                 if c < lethal:
                     g = gn + sq2 * c
                     p = potential[nb]
@@ -500,7 +500,7 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
             nb = n - nx - 1
             s = closed[nb]
             if s == 0 or s == stamp:
-                c = lut[data[nb]]
+                c = np.float64(lut[data[nb]])
                 if c < lethal:
                     g = gn + sq2 * c
                     p = potential[nb]
