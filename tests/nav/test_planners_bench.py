@@ -27,3 +27,8 @@ def test_bench_planners_runs_on_a_small_map(tmp_path, capsys):
     md = (tmp_path / "t.md").read_text().splitlines()
     assert md[2] == "| case | median ms | p10 ms | note |"
     assert len(md) == 4 + 11
+
+
+def test_ratio_note_is_ours_over_theirs():
+    note = planning._ratio(np.array([30.0, 31.0, 29.0]), np.array([60.0, 58.0, 62.0]), "x 8")
+    assert note == "; time ratio 0.50 vs x 8 (2.0x its speed)"

@@ -89,7 +89,9 @@ def _time_round_robin(fns: dict[str, Callable[[], object]], repeats: int,
 
 
 def _ratio(mine: np.ndarray, theirs: np.ndarray, name: str) -> str:
-    return f"; {np.median(theirs) / np.median(mine):.1f}x the speed of {name}"
+    """Median time ratio (ours / theirs, same rounds) and the speed-up."""
+    r = float(np.median(mine) / np.median(theirs))
+    return f"; time ratio {r:.2f} vs {name} ({1 / r:.1f}x its speed)"
 
 
 def ray_cast_scan(blocked: np.ndarray, geometry, pose: tuple[float, float, float],
