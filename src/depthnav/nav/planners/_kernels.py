@@ -296,7 +296,9 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
             continue  # only a border start gets here; its neighbours may wrap
         dx = gxc - x
         dy = gyc - y
-        # the eight neighbours written out: constant offsets, no inner loop (2x faster)
+        # the eight neighbours written out: constant offsets, no inner loop (2x faster).
+        # A gain that leaves an open cell's bucket unchanged adds no entry: its queued
+        # entry is in that bucket already (entries carry no g; a pop reads the potential).
         # east
         nb = n + 1
         s = closed[nb]
@@ -311,19 +313,21 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
                         nt += 1
                     potential[nb] = g
                     closed[nb] = 0
-                    b = int(g + hm * _octile(abs(dx - 1), abs(dy), k2))
+                    hh = hm * _octile(abs(dx - 1), abs(dy), k2)
+                    b = int(g + hh)
                     if b < cur:
                         b = cur
-                    if free >= 0:
-                        slot = free
-                        free = e_next[free]
-                    else:
-                        slot = m
-                        m += 1
-                    e_idx[slot] = nb
-                    e_next[slot] = head[b & mask]
-                    head[b & mask] = slot
-                    count += 1
+                    if s != 0 or p == POT_HIGH or b != int(np.float64(p) + hh):
+                        if free >= 0:
+                            slot = free
+                            free = e_next[free]
+                        else:
+                            slot = m
+                            m += 1
+                        e_idx[slot] = nb
+                        e_next[slot] = head[b & mask]
+                        head[b & mask] = slot
+                        count += 1
         # west
         nb = n - 1
         s = closed[nb]
@@ -338,19 +342,21 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
                         nt += 1
                     potential[nb] = g
                     closed[nb] = 0
-                    b = int(g + hm * _octile(abs(dx + 1), abs(dy), k2))
+                    hh = hm * _octile(abs(dx + 1), abs(dy), k2)
+                    b = int(g + hh)
                     if b < cur:
                         b = cur
-                    if free >= 0:
-                        slot = free
-                        free = e_next[free]
-                    else:
-                        slot = m
-                        m += 1
-                    e_idx[slot] = nb
-                    e_next[slot] = head[b & mask]
-                    head[b & mask] = slot
-                    count += 1
+                    if s != 0 or p == POT_HIGH or b != int(np.float64(p) + hh):
+                        if free >= 0:
+                            slot = free
+                            free = e_next[free]
+                        else:
+                            slot = m
+                            m += 1
+                        e_idx[slot] = nb
+                        e_next[slot] = head[b & mask]
+                        head[b & mask] = slot
+                        count += 1
         # north (+y)
         nb = n + nx
         s = closed[nb]
@@ -365,19 +371,21 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
                         nt += 1
                     potential[nb] = g
                     closed[nb] = 0
-                    b = int(g + hm * _octile(abs(dx), abs(dy - 1), k2))
+                    hh = hm * _octile(abs(dx), abs(dy - 1), k2)
+                    b = int(g + hh)
                     if b < cur:
                         b = cur
-                    if free >= 0:
-                        slot = free
-                        free = e_next[free]
-                    else:
-                        slot = m
-                        m += 1
-                    e_idx[slot] = nb
-                    e_next[slot] = head[b & mask]
-                    head[b & mask] = slot
-                    count += 1
+                    if s != 0 or p == POT_HIGH or b != int(np.float64(p) + hh):
+                        if free >= 0:
+                            slot = free
+                            free = e_next[free]
+                        else:
+                            slot = m
+                            m += 1
+                        e_idx[slot] = nb
+                        e_next[slot] = head[b & mask]
+                        head[b & mask] = slot
+                        count += 1
         # south
         nb = n - nx
         s = closed[nb]
@@ -392,19 +400,21 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
                         nt += 1
                     potential[nb] = g
                     closed[nb] = 0
-                    b = int(g + hm * _octile(abs(dx), abs(dy + 1), k2))
+                    hh = hm * _octile(abs(dx), abs(dy + 1), k2)
+                    b = int(g + hh)
                     if b < cur:
                         b = cur
-                    if free >= 0:
-                        slot = free
-                        free = e_next[free]
-                    else:
-                        slot = m
-                        m += 1
-                    e_idx[slot] = nb
-                    e_next[slot] = head[b & mask]
-                    head[b & mask] = slot
-                    count += 1
+                    if s != 0 or p == POT_HIGH or b != int(np.float64(p) + hh):
+                        if free >= 0:
+                            slot = free
+                            free = e_next[free]
+                        else:
+                            slot = m
+                            m += 1
+                        e_idx[slot] = nb
+                        e_next[slot] = head[b & mask]
+                        head[b & mask] = slot
+                        count += 1
         if not diagonal:
             continue
         pe = lut[data[n + 1]] < lethal  # the side cells of the diagonal steps (no corner cutting)
@@ -426,19 +436,21 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
                             nt += 1
                         potential[nb] = g
                         closed[nb] = 0
-                        b = int(g + hm * _octile(abs(dx - 1), abs(dy - 1), k2))
+                        hh = hm * _octile(abs(dx - 1), abs(dy - 1), k2)
+                        b = int(g + hh)
                         if b < cur:
                             b = cur
-                        if free >= 0:
-                            slot = free
-                            free = e_next[free]
-                        else:
-                            slot = m
-                            m += 1
-                        e_idx[slot] = nb
-                        e_next[slot] = head[b & mask]
-                        head[b & mask] = slot
-                        count += 1
+                        if s != 0 or p == POT_HIGH or b != int(np.float64(p) + hh):
+                            if free >= 0:
+                                slot = free
+                                free = e_next[free]
+                            else:
+                                slot = m
+                                m += 1
+                            e_idx[slot] = nb
+                            e_next[slot] = head[b & mask]
+                            head[b & mask] = slot
+                            count += 1
         if pw and pn:
             # north-west
             nb = n + nx - 1
@@ -454,19 +466,21 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
                             nt += 1
                         potential[nb] = g
                         closed[nb] = 0
-                        b = int(g + hm * _octile(abs(dx + 1), abs(dy - 1), k2))
+                        hh = hm * _octile(abs(dx + 1), abs(dy - 1), k2)
+                        b = int(g + hh)
                         if b < cur:
                             b = cur
-                        if free >= 0:
-                            slot = free
-                            free = e_next[free]
-                        else:
-                            slot = m
-                            m += 1
-                        e_idx[slot] = nb
-                        e_next[slot] = head[b & mask]
-                        head[b & mask] = slot
-                        count += 1
+                        if s != 0 or p == POT_HIGH or b != int(np.float64(p) + hh):
+                            if free >= 0:
+                                slot = free
+                                free = e_next[free]
+                            else:
+                                slot = m
+                                m += 1
+                            e_idx[slot] = nb
+                            e_next[slot] = head[b & mask]
+                            head[b & mask] = slot
+                            count += 1
         if pe and ps:
             # south-east
             nb = n - nx + 1
@@ -482,19 +496,21 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
                             nt += 1
                         potential[nb] = g
                         closed[nb] = 0
-                        b = int(g + hm * _octile(abs(dx - 1), abs(dy + 1), k2))
+                        hh = hm * _octile(abs(dx - 1), abs(dy + 1), k2)
+                        b = int(g + hh)
                         if b < cur:
                             b = cur
-                        if free >= 0:
-                            slot = free
-                            free = e_next[free]
-                        else:
-                            slot = m
-                            m += 1
-                        e_idx[slot] = nb
-                        e_next[slot] = head[b & mask]
-                        head[b & mask] = slot
-                        count += 1
+                        if s != 0 or p == POT_HIGH or b != int(np.float64(p) + hh):
+                            if free >= 0:
+                                slot = free
+                                free = e_next[free]
+                            else:
+                                slot = m
+                                m += 1
+                            e_idx[slot] = nb
+                            e_next[slot] = head[b & mask]
+                            head[b & mask] = slot
+                            count += 1
         if pw and ps:
             # south-west
             nb = n - nx - 1
@@ -510,19 +526,21 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
                             nt += 1
                         potential[nb] = g
                         closed[nb] = 0
-                        b = int(g + hm * _octile(abs(dx + 1), abs(dy + 1), k2))
+                        hh = hm * _octile(abs(dx + 1), abs(dy + 1), k2)
+                        b = int(g + hh)
                         if b < cur:
                             b = cur
-                        if free >= 0:
-                            slot = free
-                            free = e_next[free]
-                        else:
-                            slot = m
-                            m += 1
-                        e_idx[slot] = nb
-                        e_next[slot] = head[b & mask]
-                        head[b & mask] = slot
-                        count += 1
+                        if s != 0 or p == POT_HIGH or b != int(np.float64(p) + hh):
+                            if free >= 0:
+                                slot = free
+                                free = e_next[free]
+                            else:
+                                slot = m
+                                m += 1
+                            e_idx[slot] = nb
+                            e_next[slot] = head[b & mask]
+                            head[b & mask] = slot
+                            count += 1
     return reached, expanded, nt
 
 
