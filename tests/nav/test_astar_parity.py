@@ -70,9 +70,11 @@ def _reference(p: np.ndarray, sx: int, sy: int, conn: int, lut=LUT) -> np.ndarra
 class _Work:
     """The kernel's work arrays, kept across calls as the planner keeps them."""
 
-    def __init__(self, ns: int, costs: str = "default") -> None:
+    def __init__(self, ns: int, costs: str = "default", dtype=np.float32) -> None:
         self.lut, self.hmin = LUTS[costs]
-        self.pot = np.empty(ns, np.float32)
+        self.pot = np.empty(ns, dtype)
+        # float64 potentials: exact (the reference's float64 sums); float32: its rounding
+        self.rtol = 1e-12 if dtype == np.float64 else 2e-6
         self.closed = np.empty(ns, np.uint8)
         self.touched = np.empty(ns, np.int32)
         self.nt = ns  # unknown contents: the first call resets everything
@@ -93,26 +95,26 @@ def _check_goal(work: _Work, p, sx, sy, gx, gy, conn, ref) -> None:
     assert expanded >= 1
     if reached:
         # optimal: the textbook Dijkstra's cost (float64) up to the float32 storage of g
-        assert float(work.pot[gx + w * gy]) == pytest.approx(want, rel=2e-6, abs=1e-3)
+        assert float(work.pot[gx + w * gy]) == pytest.approx(want, rel=work.rtol, abs=1e-9)
     # every reached cell holds the cost of a real path: never below the optimum
     pot = work.pot.reshape(h, w)
     hit = pot < POT_HIGH
     assert np.all(np.isfinite(ref[hit]))
-    assert np.all(pot[hit] >= ref[hit] * (1 - 2e-6) - 1e-3)
+    assert np.all(pot[hit] >= ref[hit] * (1 - work.rtol) - 1e-9)
 
 
 @settings(max_examples=120, deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), h=st.integers(3, 24), w=st.integers(3, 24),
        kind=st.sampled_from(["ties", "mixed", "corridor"]), conn=st.sampled_from([8, 4]),
-       costs=st.sampled_from(["default", "fine"]),
+       costs=st.sampled_from(["default", "fine"]), dtype=st.sampled_from([np.float32, np.float64]),
        ends=st.lists(st.tuples(st.floats(0, 1, exclude_max=True),
                                st.floats(0, 1, exclude_max=True)), min_size=2, max_size=5))
-def test_astar_kernel_goal_cost_equals_dijkstra(seed, h, w, kind, conn, ends, costs):
+def test_astar_kernel_goal_cost_equals_dijkstra(seed, h, w, kind, conn, ends, costs, dtype):
     d = _grid(seed, h, w, kind)
     cells = [(int(fx * w), int(fy * h)) for fx, fy in ends]
     (sx, sy), goals = cells[0], [*cells[1:], cells[0]]  # the last goal: start == goal
     p = _prepared(d, sx, sy)
-    work = _Work(h * w, costs)
+    work = _Work(h * w, costs, dtype)
     ref = _reference(p, sx, sy, conn, work.lut)
     for gx, gy in goals:  # the same work arrays for every goal (touched-cell reset)
         _check_goal(work, p, sx, sy, gx, gy, conn, ref)
@@ -123,13 +125,13 @@ def test_astar_kernel_goal_cost_equals_dijkstra(seed, h, w, kind, conn, ends, co
 @settings(max_examples=60, deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), h=st.integers(3, 20), w=st.integers(3, 20),
        kind=st.sampled_from(["ties", "mixed", "corridor"]), conn=st.sampled_from([8, 4]),
-       costs=st.sampled_from(["default", "fine"]),
+       costs=st.sampled_from(["default", "fine"]), dtype=st.sampled_from([np.float32, np.float64]),
        fs=st.floats(0, 1, exclude_max=True), gs=st.floats(0, 1, exclude_max=True))
-def test_astar_kernel_full_expansion_equals_dijkstra(seed, h, w, kind, conn, fs, gs, costs):
+def test_astar_kernel_full_expansion_equals_dijkstra(seed, h, w, kind, conn, fs, gs, costs, dtype):
     d = _grid(seed, h, w, kind)
     sx, sy = 1 + int(fs * (w - 2)), 1 + int(fs * (h - 2))  # interior (made free)
     p = _prepared(d, sx, sy)
-    work = _Work(h * w, costs)
+    work = _Work(h * w, costs, dtype)
     ref = _reference(p, sx, sy, conn, work.lut)
     # first a goal-directed search (leaves touched cells), then the full expansion
     gy, gx = int(gs * h), int(gs * w)
@@ -139,7 +141,7 @@ def test_astar_kernel_full_expansion_equals_dijkstra(seed, h, w, kind, conn, fs,
     pot = work.pot.reshape(h, w)
     reach = np.isfinite(ref)
     np.testing.assert_array_equal(pot < POT_HIGH, reach)
-    np.testing.assert_allclose(pot[reach], ref[reach], rtol=2e-6, atol=1e-3)
+    np.testing.assert_allclose(pot[reach], ref[reach], rtol=work.rtol, atol=1e-9)
     assert expanded >= int(reach.sum())  # every reachable cell, re-openings counted
 
 

@@ -218,12 +218,14 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
     (``0x80 | bucket & 0x7f``, 0 = open) so that exactly those cells are re-opened (a cell
     closed in an earlier bucket has f below the current bucket's floor and cannot improve),
     and the search stops at the first bucket whose floor is >= g(goal).  So the potential
-    of the goal is the optimal cost (up to float32 rounding of the stored g).
+    of the goal is the optimal cost: with a float64 ``potential`` that of a float64
+    Dijkstra (to ~1e-11 relative on a 2000 x 2000 map); with float32, up to the rounding
+    of the stored g (a cell is re-opened only when the stored value drops).
 
-    Work arrays, reused across calls: ``potential`` (float32, ns; POT_HIGH = not reached)
-    and ``closed`` (uint8, ns) must be POT_HIGH / 0 except at the first ``ntouched`` cells
-    listed in ``touched`` (int32, ns), which are reset here (or everything, when
-    ``ntouched`` is large); on return ``touched`` lists the cells this call reached.
+    Work arrays, reused across calls: ``potential`` (float32 or float64, ns; POT_HIGH = not
+    reached) and ``closed`` (uint8, ns) must be POT_HIGH / 0 except at the first
+    ``ntouched`` cells listed in ``touched`` (int32, ns), which are reset here (or
+    everything, when ``ntouched`` is large); on return ``touched`` lists the cells reached.
     Returns (reached, cells_expanded, ntouched).
     """
     ns = nx * ny
@@ -307,27 +309,28 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
             if c < lethal:
                 g = gn + c
                 p = potential[nb]
-                if g < p and (s == 0 or np.float32(g) < p):  # re-open on a float32 gain
-                    if p == POT_HIGH:
-                        touched[nt] = nb
-                        nt += 1
+                if g < p:
                     potential[nb] = g
-                    closed[nb] = 0
-                    hh = hm * _octile(abs(dx - 1), abs(dy), k2)
-                    b = int(g + hh)
-                    if b < cur:
-                        b = cur
-                    if s != 0 or p == POT_HIGH or b != int(np.float64(p) + hh):
-                        if free >= 0:
-                            slot = free
-                            free = e_next[free]
-                        else:
-                            slot = m
-                            m += 1
-                        e_idx[slot] = nb
-                        e_next[slot] = head[b & mask]
-                        head[b & mask] = slot
-                        count += 1
+                    if s == 0 or potential[nb] < p:  # re-open on a gain as stored
+                        if p == POT_HIGH:
+                            touched[nt] = nb
+                            nt += 1
+                        closed[nb] = 0
+                        hh = hm * _octile(abs(dx - 1), abs(dy), k2)
+                        b = int(g + hh)
+                        if b < cur:
+                            b = cur
+                        if s != 0 or p == POT_HIGH or b != int(np.float64(p) + hh):
+                            if free >= 0:
+                                slot = free
+                                free = e_next[free]
+                            else:
+                                slot = m
+                                m += 1
+                            e_idx[slot] = nb
+                            e_next[slot] = head[b & mask]
+                            head[b & mask] = slot
+                            count += 1
         # west
         nb = n - 1
         s = closed[nb]
@@ -336,27 +339,28 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
             if c < lethal:
                 g = gn + c
                 p = potential[nb]
-                if g < p and (s == 0 or np.float32(g) < p):  # re-open on a float32 gain
-                    if p == POT_HIGH:
-                        touched[nt] = nb
-                        nt += 1
+                if g < p:
                     potential[nb] = g
-                    closed[nb] = 0
-                    hh = hm * _octile(abs(dx + 1), abs(dy), k2)
-                    b = int(g + hh)
-                    if b < cur:
-                        b = cur
-                    if s != 0 or p == POT_HIGH or b != int(np.float64(p) + hh):
-                        if free >= 0:
-                            slot = free
-                            free = e_next[free]
-                        else:
-                            slot = m
-                            m += 1
-                        e_idx[slot] = nb
-                        e_next[slot] = head[b & mask]
-                        head[b & mask] = slot
-                        count += 1
+                    if s == 0 or potential[nb] < p:  # re-open on a gain as stored
+                        if p == POT_HIGH:
+                            touched[nt] = nb
+                            nt += 1
+                        closed[nb] = 0
+                        hh = hm * _octile(abs(dx + 1), abs(dy), k2)
+                        b = int(g + hh)
+                        if b < cur:
+                            b = cur
+                        if s != 0 or p == POT_HIGH or b != int(np.float64(p) + hh):
+                            if free >= 0:
+                                slot = free
+                                free = e_next[free]
+                            else:
+                                slot = m
+                                m += 1
+                            e_idx[slot] = nb
+                            e_next[slot] = head[b & mask]
+                            head[b & mask] = slot
+                            count += 1
         # north (+y)
         nb = n + nx
         s = closed[nb]
@@ -365,27 +369,28 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
             if c < lethal:
                 g = gn + c
                 p = potential[nb]
-                if g < p and (s == 0 or np.float32(g) < p):  # re-open on a float32 gain
-                    if p == POT_HIGH:
-                        touched[nt] = nb
-                        nt += 1
+                if g < p:
                     potential[nb] = g
-                    closed[nb] = 0
-                    hh = hm * _octile(abs(dx), abs(dy - 1), k2)
-                    b = int(g + hh)
-                    if b < cur:
-                        b = cur
-                    if s != 0 or p == POT_HIGH or b != int(np.float64(p) + hh):
-                        if free >= 0:
-                            slot = free
-                            free = e_next[free]
-                        else:
-                            slot = m
-                            m += 1
-                        e_idx[slot] = nb
-                        e_next[slot] = head[b & mask]
-                        head[b & mask] = slot
-                        count += 1
+                    if s == 0 or potential[nb] < p:  # re-open on a gain as stored
+                        if p == POT_HIGH:
+                            touched[nt] = nb
+                            nt += 1
+                        closed[nb] = 0
+                        hh = hm * _octile(abs(dx), abs(dy - 1), k2)
+                        b = int(g + hh)
+                        if b < cur:
+                            b = cur
+                        if s != 0 or p == POT_HIGH or b != int(np.float64(p) + hh):
+                            if free >= 0:
+                                slot = free
+                                free = e_next[free]
+                            else:
+                                slot = m
+                                m += 1
+                            e_idx[slot] = nb
+                            e_next[slot] = head[b & mask]
+                            head[b & mask] = slot
+                            count += 1
         # south
         nb = n - nx
         s = closed[nb]
@@ -394,27 +399,28 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
             if c < lethal:
                 g = gn + c
                 p = potential[nb]
-                if g < p and (s == 0 or np.float32(g) < p):  # re-open on a float32 gain
-                    if p == POT_HIGH:
-                        touched[nt] = nb
-                        nt += 1
+                if g < p:
                     potential[nb] = g
-                    closed[nb] = 0
-                    hh = hm * _octile(abs(dx), abs(dy + 1), k2)
-                    b = int(g + hh)
-                    if b < cur:
-                        b = cur
-                    if s != 0 or p == POT_HIGH or b != int(np.float64(p) + hh):
-                        if free >= 0:
-                            slot = free
-                            free = e_next[free]
-                        else:
-                            slot = m
-                            m += 1
-                        e_idx[slot] = nb
-                        e_next[slot] = head[b & mask]
-                        head[b & mask] = slot
-                        count += 1
+                    if s == 0 or potential[nb] < p:  # re-open on a gain as stored
+                        if p == POT_HIGH:
+                            touched[nt] = nb
+                            nt += 1
+                        closed[nb] = 0
+                        hh = hm * _octile(abs(dx), abs(dy + 1), k2)
+                        b = int(g + hh)
+                        if b < cur:
+                            b = cur
+                        if s != 0 or p == POT_HIGH or b != int(np.float64(p) + hh):
+                            if free >= 0:
+                                slot = free
+                                free = e_next[free]
+                            else:
+                                slot = m
+                                m += 1
+                            e_idx[slot] = nb
+                            e_next[slot] = head[b & mask]
+                            head[b & mask] = slot
+                            count += 1
         if not diagonal:
             continue
         pe = lut[data[n + 1]] < lethal  # the side cells of the diagonal steps (no corner cutting)
@@ -430,27 +436,28 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
                 if c < lethal:
                     g = gn + sq2 * c
                     p = potential[nb]
-                    if g < p and (s == 0 or np.float32(g) < p):  # re-open on a float32 gain
-                        if p == POT_HIGH:
-                            touched[nt] = nb
-                            nt += 1
+                    if g < p:
                         potential[nb] = g
-                        closed[nb] = 0
-                        hh = hm * _octile(abs(dx - 1), abs(dy - 1), k2)
-                        b = int(g + hh)
-                        if b < cur:
-                            b = cur
-                        if s != 0 or p == POT_HIGH or b != int(np.float64(p) + hh):
-                            if free >= 0:
-                                slot = free
-                                free = e_next[free]
-                            else:
-                                slot = m
-                                m += 1
-                            e_idx[slot] = nb
-                            e_next[slot] = head[b & mask]
-                            head[b & mask] = slot
-                            count += 1
+                        if s == 0 or potential[nb] < p:  # re-open on a gain as stored
+                            if p == POT_HIGH:
+                                touched[nt] = nb
+                                nt += 1
+                            closed[nb] = 0
+                            hh = hm * _octile(abs(dx - 1), abs(dy - 1), k2)
+                            b = int(g + hh)
+                            if b < cur:
+                                b = cur
+                            if s != 0 or p == POT_HIGH or b != int(np.float64(p) + hh):
+                                if free >= 0:
+                                    slot = free
+                                    free = e_next[free]
+                                else:
+                                    slot = m
+                                    m += 1
+                                e_idx[slot] = nb
+                                e_next[slot] = head[b & mask]
+                                head[b & mask] = slot
+                                count += 1
         if pw and pn:
             # north-west
             nb = n + nx - 1
@@ -460,27 +467,28 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
                 if c < lethal:
                     g = gn + sq2 * c
                     p = potential[nb]
-                    if g < p and (s == 0 or np.float32(g) < p):  # re-open on a float32 gain
-                        if p == POT_HIGH:
-                            touched[nt] = nb
-                            nt += 1
+                    if g < p:
                         potential[nb] = g
-                        closed[nb] = 0
-                        hh = hm * _octile(abs(dx + 1), abs(dy - 1), k2)
-                        b = int(g + hh)
-                        if b < cur:
-                            b = cur
-                        if s != 0 or p == POT_HIGH or b != int(np.float64(p) + hh):
-                            if free >= 0:
-                                slot = free
-                                free = e_next[free]
-                            else:
-                                slot = m
-                                m += 1
-                            e_idx[slot] = nb
-                            e_next[slot] = head[b & mask]
-                            head[b & mask] = slot
-                            count += 1
+                        if s == 0 or potential[nb] < p:  # re-open on a gain as stored
+                            if p == POT_HIGH:
+                                touched[nt] = nb
+                                nt += 1
+                            closed[nb] = 0
+                            hh = hm * _octile(abs(dx + 1), abs(dy - 1), k2)
+                            b = int(g + hh)
+                            if b < cur:
+                                b = cur
+                            if s != 0 or p == POT_HIGH or b != int(np.float64(p) + hh):
+                                if free >= 0:
+                                    slot = free
+                                    free = e_next[free]
+                                else:
+                                    slot = m
+                                    m += 1
+                                e_idx[slot] = nb
+                                e_next[slot] = head[b & mask]
+                                head[b & mask] = slot
+                                count += 1
         if pe and ps:
             # south-east
             nb = n - nx + 1
@@ -490,27 +498,28 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
                 if c < lethal:
                     g = gn + sq2 * c
                     p = potential[nb]
-                    if g < p and (s == 0 or np.float32(g) < p):  # re-open on a float32 gain
-                        if p == POT_HIGH:
-                            touched[nt] = nb
-                            nt += 1
+                    if g < p:
                         potential[nb] = g
-                        closed[nb] = 0
-                        hh = hm * _octile(abs(dx - 1), abs(dy + 1), k2)
-                        b = int(g + hh)
-                        if b < cur:
-                            b = cur
-                        if s != 0 or p == POT_HIGH or b != int(np.float64(p) + hh):
-                            if free >= 0:
-                                slot = free
-                                free = e_next[free]
-                            else:
-                                slot = m
-                                m += 1
-                            e_idx[slot] = nb
-                            e_next[slot] = head[b & mask]
-                            head[b & mask] = slot
-                            count += 1
+                        if s == 0 or potential[nb] < p:  # re-open on a gain as stored
+                            if p == POT_HIGH:
+                                touched[nt] = nb
+                                nt += 1
+                            closed[nb] = 0
+                            hh = hm * _octile(abs(dx - 1), abs(dy + 1), k2)
+                            b = int(g + hh)
+                            if b < cur:
+                                b = cur
+                            if s != 0 or p == POT_HIGH or b != int(np.float64(p) + hh):
+                                if free >= 0:
+                                    slot = free
+                                    free = e_next[free]
+                                else:
+                                    slot = m
+                                    m += 1
+                                e_idx[slot] = nb
+                                e_next[slot] = head[b & mask]
+                                head[b & mask] = slot
+                                count += 1
         if pw and ps:
             # south-west
             nb = n - nx - 1
@@ -520,27 +529,28 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
                 if c < lethal:
                     g = gn + sq2 * c
                     p = potential[nb]
-                    if g < p and (s == 0 or np.float32(g) < p):  # re-open on a float32 gain
-                        if p == POT_HIGH:
-                            touched[nt] = nb
-                            nt += 1
+                    if g < p:
                         potential[nb] = g
-                        closed[nb] = 0
-                        hh = hm * _octile(abs(dx + 1), abs(dy + 1), k2)
-                        b = int(g + hh)
-                        if b < cur:
-                            b = cur
-                        if s != 0 or p == POT_HIGH or b != int(np.float64(p) + hh):
-                            if free >= 0:
-                                slot = free
-                                free = e_next[free]
-                            else:
-                                slot = m
-                                m += 1
-                            e_idx[slot] = nb
-                            e_next[slot] = head[b & mask]
-                            head[b & mask] = slot
-                            count += 1
+                        if s == 0 or potential[nb] < p:  # re-open on a gain as stored
+                            if p == POT_HIGH:
+                                touched[nt] = nb
+                                nt += 1
+                            closed[nb] = 0
+                            hh = hm * _octile(abs(dx + 1), abs(dy + 1), k2)
+                            b = int(g + hh)
+                            if b < cur:
+                                b = cur
+                            if s != 0 or p == POT_HIGH or b != int(np.float64(p) + hh):
+                                if free >= 0:
+                                    slot = free
+                                    free = e_next[free]
+                                else:
+                                    slot = m
+                                    m += 1
+                                e_idx[slot] = nb
+                                e_next[slot] = head[b & mask]
+                                head[b & mask] = slot
+                                count += 1
     return reached, expanded, nt
 
 
