@@ -298,6 +298,10 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
             continue  # only a border start gets here; its neighbours may wrap
         dx = gxc - x
         dy = gyc - y
+        ce = np.float64(lut[data[n + 1]])  # the straight neighbours' step costs, also the
+        cw = np.float64(lut[data[n - 1]])  # side cells of the diagonal steps
+        cn = np.float64(lut[data[n + nx]])
+        cs = np.float64(lut[data[n - nx]])
         # the eight neighbours written out: constant offsets, no inner loop (2x faster).
         # A gain that leaves an open cell's bucket unchanged adds no entry: its queued
         # entry is in that bucket already (entries carry no g; a pop reads the potential).
@@ -305,7 +309,7 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
         nb = n + 1
         s = closed[nb]
         if s == 0 or s == stamp:
-            c = np.float64(lut[data[nb]])
+            c = ce
             if c < lethal:
                 g = gn + c
                 p = potential[nb]
@@ -335,7 +339,7 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
         nb = n - 1
         s = closed[nb]
         if s == 0 or s == stamp:
-            c = np.float64(lut[data[nb]])
+            c = cw
             if c < lethal:
                 g = gn + c
                 p = potential[nb]
@@ -365,7 +369,7 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
         nb = n + nx
         s = closed[nb]
         if s == 0 or s == stamp:
-            c = np.float64(lut[data[nb]])
+            c = cn
             if c < lethal:
                 g = gn + c
                 p = potential[nb]
@@ -395,7 +399,7 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
         nb = n - nx
         s = closed[nb]
         if s == 0 or s == stamp:
-            c = np.float64(lut[data[nb]])
+            c = cs
             if c < lethal:
                 g = gn + c
                 p = potential[nb]
@@ -423,10 +427,10 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
                             count += 1
         if not diagonal:
             continue
-        pe = lut[data[n + 1]] < lethal  # the side cells of the diagonal steps (no corner cutting)
-        pw = lut[data[n - 1]] < lethal
-        pn = lut[data[n + nx]] < lethal
-        ps = lut[data[n - nx]] < lethal
+        pe = ce < lethal  # no corner cutting: both side cells of a diagonal step passable
+        pw = cw < lethal
+        pn = cn < lethal
+        ps = cs < lethal
         if pe and pn:
             # north-east
             nb = n + nx + 1
