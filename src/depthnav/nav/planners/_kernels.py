@@ -2,7 +2,7 @@
 
 Transcriptions of ROS ``global_planner`` (DijkstraExpansion with its priority-threshold
 buffers, PotentialCalculator / QuadraticCalculator, GradientPath, GridPath) plus an exact
-A* with a binary heap.  Grids are flat, row-major, index ``n = x + nx * y``; a cell's
+A* with a bucket queue.  Grids are flat, row-major, index ``n = x + nx * y``; a cell's
 traversal cost is ``lut[costmap value]`` (``lethal`` means blocked), and the border
 row / column must be set to LETHAL by the caller (global_planner's ``outlineMap``).
 """
