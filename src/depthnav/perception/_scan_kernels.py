@@ -3,12 +3,15 @@
 Every pixel is reduced to one float32 *key*: its range in metres when it is an obstacle
 within [range_min, range_max], else one of the sentinels below, ordered so that a plain
 minimum gives REP 117's priority: a finite range beats "too close" (-Inf) beats "only
-floor / far" (+Inf) beats "no data" (NaN).
+floor / far" (+Inf) beats "no data" (NaN); the sentinels live in
+:mod:`depthnav.perception._scan_keys` (no numba there).
 
 The kernels are generic over the depth dtype (numba compiles one version for uint16 and one
 for float32): ``z = raw * inv_scale`` (``inv_scale = 1`` for metres); ``z > 0`` is a reading
 (false for 0, NaN, negatives and -Inf); -Inf means "too close"; +Inf falls out as "far".
-Fast-math is limited to flags that keep IEEE NaN / Inf semantics.
+Fast-math is limited to flags that change no value: IEEE NaN / Inf semantics, and no
+contraction into FMA or reassociation (each float32 operation rounds as written), so that
+:mod:`depthnav.perception._scan_numpy` reproduces every kernel bit for bit on any CPU.
 """
 
 from __future__ import annotations
@@ -16,12 +19,18 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-KEY_CLOSE = np.float32(1.0e36)
-KEY_FAR = np.float32(2.0e36)
-KEY_NONE = np.float32(3.0e36)
-KEY_NONE_BITS = np.uint32(KEY_NONE.view(np.uint32))  # the same key as an unsigned integer
+from depthnav.perception._scan_keys import (
+    FAR_DEPTH_M,
+    KEY_CLOSE,
+    KEY_FAR,
+    KEY_NONE,
+    KEY_NONE_BITS,
+    PAIR_BIN_MASK,
+    PAIR_SHIFT,
+)
 
-_FM = {"nsz", "arcp", "contract", "afn", "reassoc"}
+#: no "contract" (FMA) nor "reassoc": both change results in the last bit, differently per CPU
+_FM = {"nsz", "arcp", "afn"}
 
 
 @njit(fastmath=_FM, inline="always", nogil=True)
@@ -144,10 +153,6 @@ def _drop_unsupported(depth, v, buf, inv_scale, tol, min_n):
                     and not _supported(depth, v, u, inv_scale, tol, min_n):
                 buf[u] = KEY_NONE
 
-
-#: a flush pair packs (column << PAIR_SHIFT) | bin into one uint32 (one load, not two)
-PAIR_SHIFT = 17
-PAIR_BIN_MASK = (1 << PAIR_SHIFT) - 1
 
 
 @njit(fastmath=_FM, inline="always", nogil=True)
@@ -506,10 +511,6 @@ def scatter_columns(colkeys, colf, cb0, cb1, keys):
 # only, not to every bin of its footprint: a wide bottom-row pixel's floor point says
 # nothing about the bearings beside its ray, and along a wall seen at a grazing angle those
 # would cross the wall.  0 where nothing was seen.
-
-#: a +Inf depth ("too far") is taken at this depth (m): its ray saw nothing up to range_max
-FAR_DEPTH_M = np.float32(1.0e6)
-
 
 @njit(cache=True, fastmath=_FM, nogil=True, boundscheck=False)
 def free_columns(depth, rows, inv_scale, zlo, zhi, rowf, colf, xmax, row_rz, height_m, hi_h,

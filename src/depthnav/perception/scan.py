@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import logging
 import math
+import sys
 from dataclasses import dataclass
 from typing import Any
 
@@ -48,6 +49,7 @@ from depthnav.geometry.camera import CameraModel
 from depthnav.geometry.mount import SensorMount
 from depthnav.geometry.rays import floor_depth_m, floor_rays
 from depthnav.io.depth_image import infer_encoding
+from depthnav.perception import _scan_keys as SK
 
 log = logging.getLogger(__name__)
 
@@ -58,9 +60,13 @@ _SUPPORT_ROUNDS = 4
 _SUPPORT_RECHECK_MAX = 16
 _NO_WIN = np.empty(0, np.int32)
 
-__all__ = ["FLOOR_ONLY_POLICIES", "PROJECTIONS", "DepthToScan", "ScanConfig", "ScanTables"]
+__all__ = ["FLOOR_ONLY_POLICIES", "KERNELS", "PROJECTIONS", "DepthToScan", "ScanConfig",
+           "ScanTables"]
 
 PROJECTIONS = ("exact", "column")
+#: ``DepthToScan(kernels=...)``: which implementation converts a frame (same results)
+KERNELS = ("auto", "compiled", "numpy")
+_COMPILED_MODULE = "depthnav.perception._scan_kernels"
 #: ``ScanConfig.floor_only``: what a bin without an obstacle within range reports
 FLOOR_ONLY_POLICIES = ("nan", "inf")
 #: relative slack of "free out to range_max" (float32 rounding of the capped distance)
@@ -295,7 +301,7 @@ class ScanTables:
             width = self.b0.shape[-1]
             assert self.flush_pair is not None
             assert self.reset_ptr is not None and self.reset_col is not None
-            from depthnav.perception._scan_kernels import PAIR_SHIFT  # numba: kernel layout
+            from depthnav.perception._scan_keys import PAIR_SHIFT
 
             pair_col = self.flush_pair >> np.uint32(PAIR_SHIFT)
             pair_bin = self.flush_pair & np.uint32((1 << PAIR_SHIFT) - 1)
@@ -427,7 +433,7 @@ def _flush_tables(b0: np.ndarray, b1: np.ndarray) -> dict[str, np.ndarray]:
     bin ``b``, packed as ``flush_pair[f] = u << PAIR_SHIFT | b`` (one pair per bin of the
     finished span), then the columns ``reset_col[reset_ptr[i] .. reset_ptr[i + 1]]`` restart.
     """
-    from depthnav.perception._scan_kernels import PAIR_SHIFT  # numba: the kernels' layout
+    from depthnav.perception._scan_keys import PAIR_SHIFT
 
     n_rows, width = b0.shape
     if width >= 1 << (32 - PAIR_SHIFT) or MAX_BINS > 1 << PAIR_SHIFT:
@@ -585,6 +591,15 @@ class DepthToScan:
     camera : CameraModel
     config : ScanConfig
     mount : SensorMount
+    kernels : {"auto", "compiled", "numpy"}
+        Which implementation converts a frame; all give the same ranges, bit for bit.
+        ``"compiled"``: the numba kernels (~1-2 ms per 640x480 frame; loading them costs
+        ~0.5 s per process with numba's cache warm, seconds to compile it cold).
+        ``"numpy"``: their NumPy version (~10-30 ms per frame, no numba import).
+        ``"auto"`` (default): NumPy for this converter's first frame unless the compiled
+        kernels are loaded already in the process, compiled from its second frame on: a
+        single-frame conversion never imports numba, a stream pays the load on its second
+        frame.
 
     Examples
     --------
@@ -597,7 +612,10 @@ class DepthToScan:
     2.0
     """
 
-    def __init__(self, camera: CameraModel, config: ScanConfig, mount: SensorMount) -> None:
+    def __init__(self, camera: CameraModel, config: ScanConfig, mount: SensorMount,
+                 kernels: str = "auto") -> None:
+        if kernels not in KERNELS:
+            raise ConfigError(f"kernels must be one of {KERNELS}, got {kernels!r}")
         if config.scan_height is not None and config.scan_height > camera.height:
             raise ConfigError(
                 f"scan_height ({config.scan_height}) is larger than the image height "
@@ -606,6 +624,8 @@ class DepthToScan:
         self.camera = camera
         self.config = config
         self.mount = mount
+        self.kernels = kernels
+        self._converted = False  # "auto": the first frame took the NumPy kernels
         self.tables = build_tables(camera, config, mount)
 
     # ------------------------------------------------------------------ public API
@@ -615,7 +635,7 @@ class DepthToScan:
 
     def with_mount(self, mount: SensorMount) -> DepthToScan:
         """A converter for the same camera and config with another mount (tables rebuilt)."""
-        return DepthToScan(self.camera, self.config, mount)
+        return DepthToScan(self.camera, self.config, mount, self.kernels)
 
     def convert(
         self,
@@ -676,13 +696,14 @@ class DepthToScan:
         Exact projection: the floor-frame geometry of :mod:`depthnav.perception.scan`;
         column projection: the tilt-compensated forward distance times the column's range
         factor (as its ranges), a point above the band counting for nothing too.
-        Compiled kernels; :meth:`free_ranges_reference` is the NumPy reference.
+        The kernels (``kernels``); :meth:`free_ranges_reference` is the NumPy reference.
         ``depth``, ``encoding``, ``depth_scale``: as :meth:`convert`.
         """
         enc, inv_scale = self._check(depth, encoding, depth_scale)
         if enc == "32FC1":
             inv_scale = np.float32(1.0)
-        free = self._run_kernels(depth, inv_scale, None, want_free=True)[2]
+        free = self._run_kernels(self._kernel_module(), depth, inv_scale, None,
+                                 want_free=True)[2]
         assert free is not None
         return free
 
@@ -741,7 +762,7 @@ class DepthToScan:
     def keys(
         self, depth: np.ndarray, encoding: str | None = None, depth_scale: float | None = None
     ) -> np.ndarray:
-        """Per-bin keys (see ``_scan_kernels``) of one frame via the compiled kernels;
+        """Per-bin keys (see ``_scan_keys``) of one frame via the kernels (``kernels``);
         ``depth``, ``encoding``, ``depth_scale`` as :meth:`convert`."""
         return self._keys_and_free(depth, encoding, depth_scale)[0]
 
@@ -752,15 +773,14 @@ class DepthToScan:
         """Keys and (``want_free``) free ranges of one frame.  The free ranges come from the
         first pass over the frame as given: the minimum-support rounds only remove obstacle
         pixels, which are no free-space evidence either."""
-        from depthnav.perception import _scan_kernels as K  # numba: compiled on first use
-
         enc, inv_scale = self._check(depth, encoding, depth_scale)
         if enc == "32FC1":
             inv_scale = np.float32(1.0)
+        K = self._kernel_module()
         cfg = self.config
         t = self.tables
         if cfg.min_neighbors == 0:
-            keys, _, free = self._run_kernels(depth, inv_scale, None, want_free=want_free)
+            keys, _, free = self._run_kernels(K, depth, inv_scale, None, want_free=want_free)
             return keys, free
         # minimum support, checked on the winners only: a bin won by an unsupported pixel is
         # recomputed without it (on a copy), until every winner is supported.  The result is
@@ -775,7 +795,7 @@ class DepthToScan:
         free = None
         for _ in range(_SUPPORT_ROUNDS):
             win.fill(-1)
-            keys, wkeys, f = self._run_kernels(work, inv_scale, win,
+            keys, wkeys, f = self._run_kernels(K, work, inv_scale, win,
                                                want_free=want_free and free is None)
             free = f if free is None else free
             assert wkeys is not None
@@ -789,23 +809,38 @@ class DepthToScan:
                 work = depth.copy()
             work[out_v[:n], out_u[:n]] = 0
         # many unsupported winners (a very noisy frame): check every candidate pixel
-        return self._run_kernels(depth, inv_scale, None, filter_support=True)[0], free
+        return self._run_kernels(K, depth, inv_scale, None, filter_support=True)[0], free
 
-    def _run_kernels(self, depth: np.ndarray, inv_scale: np.float32,
+    def _kernel_module(self) -> Any:
+        """The kernels of the next frame: :mod:`._scan_kernels` (numba, imported here on
+        first use) or :mod:`._scan_numpy` (see ``kernels`` of :class:`DepthToScan`)."""
+        use_numpy = self.kernels == "numpy" or (
+            self.kernels == "auto" and not self._converted
+            and _COMPILED_MODULE not in sys.modules)
+        self._converted = True
+        if use_numpy:
+            from depthnav.perception import _scan_numpy
+
+            return _scan_numpy
+        from depthnav.perception import _scan_kernels  # numba: compiled / loaded on first use
+
+        return _scan_kernels
+
+    def _run_kernels(self, K: Any, depth: np.ndarray, inv_scale: np.float32,
                      win: np.ndarray | None, *, filter_support: bool = False,
                      want_free: bool = False
                      ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
         """``(keys, keys_of_win, free)`` of one frame: with ``win`` the per-bin (exact) or
         per-column (column) keys the winners were recorded for, else None; with
         ``want_free`` the per-bin free ranges (m, capped at range_max), else None.
-        ``filter_support`` checks the minimum support of every candidate pixel."""
-        from depthnav.perception import _scan_kernels as K  # numba: compiled on first use
+        ``filter_support`` checks the minimum support of every candidate pixel.  ``K``:
+        the kernel module (:meth:`_kernel_module`)."""
 
         t = self.tables
         track = _NO_WIN if win is None else win
         min_n = np.int64(self.config.min_neighbors if filter_support else 0)
         tol = np.float32(self.config.neighbor_tolerance)
-        keys = np.full(t.n_bins, K.KEY_NONE, dtype=np.float32)
+        keys = np.full(t.n_bins, SK.KEY_NONE, dtype=np.float32)
         if self.config.projection == "exact":
             buf = np.empty(self.camera.width + 1, np.float32)
             # thresholds in raw depth units: the kernel never scales a pixel
@@ -822,7 +857,7 @@ class DepthToScan:
             accrow = np.zeros(w, np.int32)
             free = np.zeros(t.n_bins + 2 if want_free else 0, np.float32)  # + guard slots
             fscratch = np.empty((2, w if want_free else 1), np.float32)
-            f = (want_free, np.float32(K.FAR_DEPTH_M / s), t.own_ptr, t.own_pair,
+            f = (want_free, np.float32(SK.FAR_DEPTH_M / s), t.own_ptr, t.own_pair,
                  t.own_reset_ptr, t.own_reset_col, free, fscratch[0], fscratch[1])
             if t.rays is None:
                 a, b = t.ray_a, t.ray_b
@@ -835,7 +870,7 @@ class DepthToScan:
                              rmin2, rmax2, keys, buf, acc, accrow, track, min_n, tol,
                              float_input, *f)
             wkeys = keys.copy() if win is not None else None
-            fin = keys < K.KEY_CLOSE
+            fin = keys < SK.KEY_CLOSE
             keys[fin] = np.sqrt(keys[fin]) * np.float32(inv_scale)
             if want_free:
                 fr = np.sqrt(free[1:-1]) * np.float32(inv_scale)
@@ -843,7 +878,7 @@ class DepthToScan:
                 return keys, wkeys, fr
             return keys, wkeys, None
         else:
-            colkeys = np.full(self.camera.width, K.KEY_NONE, dtype=np.float32)
+            colkeys = np.full(self.camera.width, SK.KEY_NONE, dtype=np.float32)
             if filter_support:
                 K.column_band_filtered(depth, t.rows, inv_scale, t.zlo, t.zhi, t.rowf, t.xmin,
                                        t.xmax, colkeys, min_n, tol)
@@ -877,8 +912,6 @@ class DepthToScan:
         that set each bin's range (-1 where the bin holds no finite range).  ``depth``,
         ``encoding``, ``stamp``, ``depth_scale``: as :meth:`convert`.
         """
-        from depthnav.perception import _scan_kernels as K  # numba: compiled on first use
-
         enc, inv_scale = self._check(depth, encoding, depth_scale)
         key = self._pixel_keys(depth, enc, inv_scale)
         t = self.tables
@@ -894,7 +927,7 @@ class DepthToScan:
         start = np.repeat(np.cumsum(span) - span, span)
         bins = b0.ravel().astype(np.int64)[pix] + (np.arange(pix.size) - start)
         k = key.ravel()[pix]
-        keys = np.full(t.n_bins, K.KEY_NONE, dtype=np.float32)
+        keys = np.full(t.n_bins, SK.KEY_NONE, dtype=np.float32)
         np.minimum.at(keys, bins, k)
         # the winner of each bin: the entry with the smallest key (ties: first pixel)
         order = np.lexsort((pix, k, bins))
@@ -990,8 +1023,7 @@ class DepthToScan:
         return z, obst, in_range, close, r, hz
 
     def _pixel_keys(self, depth: np.ndarray, enc: str, inv_scale: np.float32) -> np.ndarray:
-        from depthnav.perception import _scan_kernels as K  # numba: compiled on first use
-
+        K = SK
         z, obst, in_range, close, r, _ = self._band_terms(depth, enc, inv_scale)
         with np.errstate(invalid="ignore"):
             key = np.where(obst & in_range, r, K.KEY_FAR)
@@ -1057,10 +1089,8 @@ def support_mask_reference(depth: np.ndarray, rows: np.ndarray, inv_scale: float
 
 def decode_keys(keys: np.ndarray) -> np.ndarray:
     """Keys -> REP 117 ranges (float32)."""
-    from depthnav.perception import _scan_kernels as K  # numba: compiled on first use
-
     out = keys.astype(np.float32, copy=True)
-    out[keys == K.KEY_CLOSE] = -np.inf
-    out[keys == K.KEY_FAR] = np.inf
-    out[keys == K.KEY_NONE] = np.nan
+    out[keys == SK.KEY_CLOSE] = -np.inf
+    out[keys == SK.KEY_FAR] = np.inf
+    out[keys == SK.KEY_NONE] = np.nan
     return out

@@ -1,0 +1,25 @@
+"""Key sentinels and table layout shared by the scan kernels and their NumPy path (private).
+
+Kept apart from :mod:`depthnav.perception._scan_kernels` so that the tables, the NumPy
+reference and the NumPy kernels (:mod:`depthnav.perception._scan_numpy`) never import numba.
+Every pixel is reduced to one float32 *key*: its range when it is an obstacle within
+[range_min, range_max], else one of the sentinels below, ordered so that a plain minimum
+gives REP 117's priority: a finite range beats "too close" (-Inf) beats "only floor / far"
+(+Inf) beats "no data" (NaN).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+KEY_CLOSE = np.float32(1.0e36)
+KEY_FAR = np.float32(2.0e36)
+KEY_NONE = np.float32(3.0e36)
+KEY_NONE_BITS = np.uint32(KEY_NONE.view(np.uint32))  # the same key as an unsigned integer
+
+#: a flush pair packs (column << PAIR_SHIFT) | bin into one uint32 (one load, not two)
+PAIR_SHIFT = 17
+PAIR_BIN_MASK = (1 << PAIR_SHIFT) - 1
+
+#: a +Inf depth ("too far") is taken at this depth (m): its ray saw nothing up to range_max
+FAR_DEPTH_M = np.float32(1.0e6)

@@ -1,0 +1,319 @@
+"""NumPy versions of the scan kernels, bit for bit (private; see depthnav.perception.scan).
+
+Each function takes the arguments of the kernel of the same name in
+:mod:`depthnav.perception._scan_kernels` and writes the same outputs, with the same float32
+operations in the same order (the kernels use no fast-math flag that changes a value:
+no contraction into FMA, no reassociation), the same minimum / maximum on the keys' bits
+and the same tie-breaking of the winners (the first pixel in the kernel's visiting order).
+:class:`~depthnav.perception.scan.DepthToScan` runs them while the compiled kernels are
+not loaded yet (``kernels="auto"``: the first frame of a process needs no numba) or always
+(``kernels="numpy"``).  They cost ~10-30 ms per 640x480 frame, against ~1-2 ms compiled.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from depthnav.perception._scan_keys import (
+    FAR_DEPTH_M,
+    KEY_CLOSE,
+    KEY_FAR,
+    KEY_NONE,
+    PAIR_BIN_MASK,
+    PAIR_SHIFT,
+)
+
+__all__ = ["column_band", "column_band_filtered", "column_band_win", "exact_rays",
+           "exact_separable", "free_columns", "scatter_columns", "unsupported_winners"]
+
+_F0 = np.float32(0.0)
+_U32_MAX = np.uint64(0xFFFFFFFF)
+
+
+def _band(depth: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """The band rows as float32 (``np.float32(raw)``, exact for uint16)."""
+    return depth[rows].astype(np.float32)
+
+
+def _pixel_key_sq(z, rx, ry, rz, lo_rel, hi_rel, rmin2, rmax2, float_input):
+    """Kernel ``_pixel_key_sq`` over arrays."""
+    hz = z * rz
+    r2 = (z * z) * (rx * rx + ry * ry)
+    key = np.where(r2 <= rmax2, r2, KEY_FAR)
+    key = np.where(r2 < rmin2, KEY_CLOSE, key)
+    key = np.where((hz > lo_rel) & (hz < hi_rel), key, KEY_FAR)
+    key = np.where(z > 0.0, key, KEY_NONE)
+    if float_input:
+        key = np.where(z == -np.inf, KEY_CLOSE, key)
+    return key.astype(np.float32, copy=False)
+
+
+def _pixel_free_sq(z, rx, ry, rz, lo_rel, hi_rel, rmax2, far):
+    """Kernel ``_pixel_free_sq`` over arrays."""
+    zc = np.where(z < far, z, far)
+    hz = zc * rz
+    r2 = (zc * zc) * (rx * rx + ry * ry)
+    obst = (hz > lo_rel) & (hz < hi_rel)
+    f2 = np.where(r2 < rmax2, r2, rmax2)
+    f2 = np.where(hz >= hi_rel, _F0, f2)
+    f2 = np.where(obst & (r2 <= rmax2), _F0, f2)
+    return np.where(z > 0.0, np.abs(f2), _F0).astype(np.float32, copy=False)
+
+
+def _neighbour_counts(depth: np.ndarray, v: np.ndarray, u: np.ndarray, scale, tol,
+                      close_rule: bool) -> np.ndarray:
+    """Per pixel ``(v[k], u[k])``: how many of its 8 neighbours support it.
+
+    ``z = np.float32(raw) * scale`` (``scale`` None: the raw value), ``dz = tol * z``; a
+    neighbour inside the image supports when ``zn > 0``, ``zn < inf`` and
+    ``|zn - z| <= dz`` (kernel ``_supports``); with ``close_rule`` a -Inf pixel counts its
+    -Inf neighbours instead (kernel ``_supported``).
+    """
+    h, w = depth.shape
+    z = depth[v, u].astype(np.float32)
+    if scale is not None:
+        z = z * scale
+    dz = tol * z
+    close = z == -np.inf
+    n = np.zeros(v.shape, np.int64)
+    with np.errstate(invalid="ignore"):
+        for dv in (-1, 0, 1):
+            for du in (-1, 0, 1):
+                if dv == 0 and du == 0:
+                    continue
+                vv = v + dv
+                uu = u + du
+                inside = (vv >= 0) & (vv < h) & (uu >= 0) & (uu < w)
+                zn = depth[np.clip(vv, 0, h - 1), np.clip(uu, 0, w - 1)].astype(np.float32)
+                if scale is not None:
+                    zn = zn * scale
+                ok = (zn > 0.0) & (zn < np.inf) & (np.abs(zn - z) <= dz)
+                if close_rule:
+                    ok = np.where(close, zn == -np.inf, ok)
+                n += ok & inside
+    return n
+
+
+def _supported(depth, v, u, inv_scale, tol, min_n) -> np.ndarray:
+    """Kernel ``_supported`` for the pixels ``(v[k], u[k])``."""
+    return _neighbour_counts(depth, v, u, inv_scale, tol, True) >= min_n
+
+
+def _drop_unsupported(depth, rows, key, inv_scale, tol, min_n):
+    """Kernel ``_drop_unsupported`` for every band row: the keys (R, W) with each obstacle /
+    too-close pixel without support set to KEY_NONE (raw-unit test for interior pixels of
+    interior rows, the scaled ``_supported`` for -Inf pixels, border columns and rows)."""
+    h, w = depth.shape
+    cand = key <= KEY_CLOSE
+    iv, iu = np.nonzero(cand)
+    if iv.size == 0:
+        return key
+    v = rows[iv]
+    u = iu
+    scaled_ok = _supported(depth, v, u, inv_scale, tol, min_n)
+    border = (v == 0) | (v == h - 1) | (w < 3) | (u == 0) | (u == w - 1)
+    z = depth[v, u].astype(np.float32)
+    close = z == -np.inf
+    raw_ok = _neighbour_counts(depth, v, u, None, tol, False) >= min_n
+    ok = np.where(border | close, scaled_ok, raw_ok)
+    out = key.copy()
+    out[iv[~ok], iu[~ok]] = KEY_NONE
+    return out
+
+
+def _segments(reset_ptr: np.ndarray, reset_col: np.ndarray, n_rows: int, width: int):
+    """The runs of rows over which a column keeps its bins: sorted flat (column-major)
+    start indices ``u * R + i`` of every run (each column starts one at row 0)."""
+    n_per_row = np.diff(reset_ptr)
+    rr = np.repeat(np.arange(n_per_row.size, dtype=np.int64), n_per_row)
+    cc = reset_col.astype(np.int64)
+    starts = np.concatenate((np.arange(width, dtype=np.int64) * n_rows, cc * n_rows + rr))
+    starts.sort()
+    return starts
+
+
+def _pairs(ptr: np.ndarray, pair: np.ndarray, starts: np.ndarray, n_rows: int):
+    """Per flush pair (in the kernel's order): its bin and the run it hands over (the run of
+    its column that holds the row before the flush row)."""
+    n_per_row = np.diff(ptr)
+    row = np.repeat(np.arange(n_per_row.size, dtype=np.int64), n_per_row)
+    col = (pair >> np.uint32(PAIR_SHIFT)).astype(np.int64)
+    b = (pair & np.uint32(PAIR_BIN_MASK)).astype(np.int64)
+    seg = np.searchsorted(starts, col * n_rows + (row - 1), side="right") - 1
+    return b, seg
+
+
+def _exact(depth, rows, inv_scale, lo_rel, hi_rel, rx, ry, rz,
+           flush_ptr, flush_pair, reset_ptr, reset_col,
+           rmin2, rmax2, keys, win, min_n, tol, float_input,
+           want_free, far, own_ptr, own_pair, own_reset_ptr, own_reset_col, free):
+    """The exact kernels on per-pixel rays ``rx, ry, rz`` (R, W) float32."""
+    n_rows, width = rx.shape
+    z = _band(depth, rows)
+    with np.errstate(invalid="ignore", over="ignore"):
+        key = _pixel_key_sq(z, rx, ry, rz, lo_rel, hi_rel, rmin2, rmax2, float_input)
+        if min_n > 0:
+            key = _drop_unsupported(depth, rows, key, inv_scale, tol, min_n)
+        fpix = (_pixel_free_sq(z, rx, ry, rz, lo_rel, hi_rel, rmax2, far)
+                if want_free else None)
+    if n_rows == 0:
+        return
+    # the column minima over each run, then the runs into their bins (the flush pairs)
+    flat = np.ascontiguousarray(key.T).view(np.uint32).ravel()
+    starts = _segments(reset_ptr, reset_col, n_rows, width)
+    segmin = np.minimum.reduceat(flat, starts)
+    pb, pseg = _pairs(flush_ptr, flush_pair, starts, n_rows)
+    keysu = keys.view(np.uint32)
+    cand = segmin[pseg]
+    if win.shape[0] == 0:
+        np.minimum.at(keysu, pb, cand)
+    else:
+        # the winner of a run: its first row at the minimum; of a bin: the first pair (the
+        # kernel's flush order) holding the smallest key below the bin's key on entry
+        seglen = np.diff(np.append(starts, flat.size))
+        at_min = np.flatnonzero(flat == np.repeat(segmin, seglen))
+        first = at_min[np.searchsorted(at_min, starts)]
+        best = (keysu.astype(np.uint64) << np.uint64(32)) | _U32_MAX
+        np.minimum.at(best, pb, (cand.astype(np.uint64) << np.uint64(32))
+                      | np.arange(pb.size, dtype=np.uint64))
+        won = (best >> np.uint64(32)) < keysu
+        p = (best[won] & _U32_MAX).astype(np.int64)
+        f = first[pseg[p]]
+        u, i = f // n_rows, f % n_rows
+        win[np.flatnonzero(won)] = (i * (width + 1) + u).astype(win.dtype)
+        keysu[won] = cand[p]
+    if want_free:
+        assert fpix is not None
+        fflat = np.ascontiguousarray(fpix.T).view(np.uint32).ravel()
+        fstarts = _segments(own_reset_ptr, own_reset_col, n_rows, width)
+        segmax = np.maximum.reduceat(fflat, fstarts)
+        ob, oseg = _pairs(own_ptr, own_pair, fstarts, n_rows)
+        freeu = free.view(np.uint32)
+        np.maximum.at(freeu, ob, segmax[oseg])
+        np.maximum.at(freeu, ob + 1, segmax[oseg])
+
+
+def exact_separable(depth, rows, inv_scale, lo_rel, hi_rel, ax, ay, az, bx, by, bz,
+                    flush_ptr, flush_pair, reset_ptr, reset_col,
+                    rmin2, rmax2, keys, buf, acc, accrow, win, min_n, tol, float_input,
+                    want_free, far, own_ptr, own_pair, own_reset_ptr, own_reset_col, free,
+                    fbuf, facc):
+    """Kernel ``exact_separable`` (``buf``, ``acc``, ``accrow``, ``fbuf``, ``facc``: the
+    kernel's scratch, unused here)."""
+    rx = ax[None, :] + bx[:, None]
+    ry = ay[None, :] + by[:, None]
+    rz = az[None, :] + bz[:, None]
+    _exact(depth, rows, inv_scale, lo_rel, hi_rel, rx, ry, rz, flush_ptr, flush_pair,
+           reset_ptr, reset_col, rmin2, rmax2, keys, win, min_n, tol, float_input,
+           want_free, far, own_ptr, own_pair, own_reset_ptr, own_reset_col, free)
+
+
+def exact_rays(depth, rows, inv_scale, lo_rel, hi_rel, rays,
+               flush_ptr, flush_pair, reset_ptr, reset_col,
+               rmin2, rmax2, keys, buf, acc, accrow, win, min_n, tol, float_input,
+               want_free, far, own_ptr, own_pair, own_reset_ptr, own_reset_col, free,
+               fbuf, facc):
+    """Kernel ``exact_rays`` (scratch arguments unused)."""
+    _exact(depth, rows, inv_scale, lo_rel, hi_rel, rays[..., 0], rays[..., 1], rays[..., 2],
+           flush_ptr, flush_pair, reset_ptr, reset_col, rmin2, rmax2, keys, win, min_n, tol,
+           float_input, want_free, far, own_ptr, own_pair, own_reset_ptr, own_reset_col, free)
+
+
+def _column_keys(depth, rows, inv_scale, zlo, zhi, rowf, xmin, xmax):
+    """Kernel ``_column_key`` of every band pixel, (R, W) float32."""
+    z = _band(depth, rows) * inv_scale
+    with np.errstate(invalid="ignore", over="ignore"):
+        x = z * rowf[:, None]
+        key = np.where(x < xmin[None, :], KEY_CLOSE, x)
+        key = np.where(x > xmax[None, :], KEY_FAR, key)
+        key = np.where((z > zlo[:, None]) & (z < zhi[:, None]), key, KEY_FAR)
+        key = np.where(z > 0.0, key, KEY_NONE)
+        key = np.where(z == -np.inf, KEY_CLOSE, key)
+    return key.astype(np.float32, copy=False)
+
+
+def column_band(depth, rows, inv_scale, zlo, zhi, rowf, xmin, xmax, colkeys):
+    """Kernel ``column_band``."""
+    if rows.shape[0]:
+        np.minimum(colkeys, _column_keys(depth, rows, inv_scale, zlo, zhi, rowf, xmin,
+                                         xmax).min(axis=0), out=colkeys)
+
+
+def column_band_win(depth, rows, inv_scale, zlo, zhi, rowf, xmin, xmax, colkeys, colrow):
+    """Kernel ``column_band_win``: ``colrow[u]`` becomes the first band row holding the
+    column's minimum when that is below ``colkeys[u]`` on entry."""
+    if not rows.shape[0]:
+        return
+    key = _column_keys(depth, rows, inv_scale, zlo, zhi, rowf, xmin, xmax)
+    i = np.argmin(key, axis=0)
+    m = key[i, np.arange(key.shape[1])]
+    lt = m < colkeys
+    colrow[lt] = i[lt]
+    colkeys[lt] = m[lt]
+
+
+def column_band_filtered(depth, rows, inv_scale, zlo, zhi, rowf, xmin, xmax, colkeys, min_n,
+                         tol):
+    """Kernel ``column_band_filtered``."""
+    if not rows.shape[0]:
+        return
+    key = _column_keys(depth, rows, inv_scale, zlo, zhi, rowf, xmin, xmax)
+    iv, iu = np.nonzero(key <= KEY_CLOSE)
+    ok = _supported(depth, rows[iv], iu, inv_scale, tol, min_n)
+    key[iv[~ok], iu[~ok]] = KEY_NONE
+    np.minimum(colkeys, key.min(axis=0), out=colkeys)
+
+
+def unsupported_winners(depth, rows, keys, win, stride, inv_scale, tol, min_n, out_v, out_u):
+    """Kernel ``unsupported_winners``: returns the count, the pixels in ``out_v, out_u`` in
+    bin order."""
+    b = np.flatnonzero(~((keys > KEY_CLOSE) | (win < 0)))
+    w = win[b].astype(np.int64)
+    if stride > 0:
+        i = w // stride
+        u = w - i * stride
+    else:
+        i = w
+        u = b
+    v = rows[i]
+    bad = ~_supported(depth, v, u, inv_scale, tol, min_n)
+    n = int(bad.sum())
+    out_v[:n] = v[bad]
+    out_u[:n] = u[bad]
+    return n
+
+
+def scatter_columns(colkeys, colf, cb0, cb1, keys):
+    """Kernel ``scatter_columns``."""
+    key = np.where(colkeys < KEY_CLOSE, colkeys * colf, colkeys).astype(np.float32)
+    span = np.maximum(cb1.astype(np.int64) - cb0 + 1, 0)
+    col = np.repeat(np.arange(span.size), span)
+    start = np.repeat(np.cumsum(span) - span, span)
+    b = cb0.astype(np.int64)[col] + (np.arange(col.size) - start)
+    np.minimum.at(keys, b, key[col])
+
+
+def free_columns(depth, rows, inv_scale, zlo, zhi, rowf, colf, xmax, row_rz, height_m, hi_h,
+                 own_lo, own_hi, out, best):
+    """Kernel ``free_columns`` (``best``: scratch, unused)."""
+    width = depth.shape[1]
+    acc = np.zeros(width, np.float32)
+    if rows.shape[0]:
+        z = _band(depth, rows) * inv_scale
+        with np.errstate(invalid="ignore", over="ignore"):
+            obst = (z > zlo[:, None]) & (z < zhi[:, None])
+            zc = np.where(z < FAR_DEPTH_M, z, FAR_DEPTH_M)
+            x = zc * rowf[:, None]
+            xmx = xmax[None, :]
+            f = np.where(x < xmx, x, xmx)
+            f = np.where(obst & (x <= xmx), _F0, f)
+            f = np.where(~obst & (height_m + zc * row_rz[:, None] >= hi_h), _F0, f)
+            f = np.where((z > 0.0) & (f > 0.0), f, _F0)
+        fb = np.abs(f).astype(np.float32)
+        acc = fb.view(np.uint32).max(axis=0).view(np.float32)
+    val = (acc * colf).astype(np.float32)
+    span = np.maximum(own_hi.astype(np.int64) - own_lo + 1, 0)
+    col = np.repeat(np.arange(span.size), span)
+    start = np.repeat(np.cumsum(span) - span, span)
+    b = own_lo.astype(np.int64)[col] + (np.arange(col.size) - start)
+    np.maximum.at(out, b, val[col])
