@@ -12,8 +12,9 @@ from pathlib import Path
 import numpy as np
 
 from depthnav.core.errors import InputError
-from depthnav.io.atomic import atomic_path
-from depthnav.io.textfile import check_regular_file
+
+# depthnav.io.atomic and depthnav.io.textfile (yaml, ctypes) are imported where a file is
+# read or written: converting arrays (depthnav.perception.scan) needs neither
 
 __all__ = [
     "MAX_DEPTH_PIXELS",
@@ -128,6 +129,8 @@ def read_depth_file(path: str | Path, expected_shape: tuple[int, int] | None = N
     max_pixels : int
         Largest image accepted.
     """
+    from depthnav.io.textfile import check_regular_file  # yaml: not for array work
+
     p = Path(path)
     check_regular_file(p, "depth frame")
     suffix = p.suffix.lower()
@@ -173,6 +176,7 @@ def write_depth_png(path: str | Path, depth: np.ndarray) -> None:
     """Write the uint16 frame ``depth`` as a 16-bit greyscale PNG at ``path``, atomically."""
     from PIL import Image
 
+    from depthnav.io.atomic import atomic_path  # ctypes: not for array work
 
     if depth.dtype != np.uint16 or depth.ndim != 2:
         raise InputError(

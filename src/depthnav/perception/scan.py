@@ -50,6 +50,7 @@ from depthnav.geometry.mount import SensorMount
 from depthnav.geometry.rays import floor_depth_m, floor_rays
 from depthnav.io.depth_image import infer_encoding
 from depthnav.perception import _scan_keys as SK
+from depthnav.perception._scan_keys import PAIR_SHIFT
 
 log = logging.getLogger(__name__)
 
@@ -301,8 +302,6 @@ class ScanTables:
             width = self.b0.shape[-1]
             assert self.flush_pair is not None
             assert self.reset_ptr is not None and self.reset_col is not None
-            from depthnav.perception._scan_keys import PAIR_SHIFT
-
             pair_col = self.flush_pair >> np.uint32(PAIR_SHIFT)
             pair_bin = self.flush_pair & np.uint32((1 << PAIR_SHIFT) - 1)
 
@@ -433,8 +432,6 @@ def _flush_tables(b0: np.ndarray, b1: np.ndarray) -> dict[str, np.ndarray]:
     bin ``b``, packed as ``flush_pair[f] = u << PAIR_SHIFT | b`` (one pair per bin of the
     finished span), then the columns ``reset_col[reset_ptr[i] .. reset_ptr[i + 1]]`` restart.
     """
-    from depthnav.perception._scan_keys import PAIR_SHIFT
-
     n_rows, width = b0.shape
     if width >= 1 << (32 - PAIR_SHIFT) or MAX_BINS > 1 << PAIR_SHIFT:
         raise ConfigError(f"exact projection: images up to {(1 << (32 - PAIR_SHIFT)) - 1} "
@@ -819,7 +816,7 @@ class DepthToScan:
             and _COMPILED_MODULE not in sys.modules)
         self._converted = True
         if use_numpy:
-            from depthnav.perception import _scan_numpy
+            from depthnav.perception import _scan_numpy  # light; only when used
 
             return _scan_numpy
         from depthnav.perception import _scan_kernels  # numba: compiled / loaded on first use
