@@ -122,25 +122,25 @@ def _drop_unsupported(depth, rows, key, inv_scale, tol, min_n):
 
 
 def _segments(reset_ptr: np.ndarray, reset_col: np.ndarray, n_rows: int, width: int):
-    """The runs of rows over which a column keeps its bins: sorted flat (column-major)
-    start indices ``u * R + i`` of every run (each column starts one at row 0)."""
+    """The runs of rows over which a column keeps its bins, in the column-major flat index
+    ``u * R + i``: the sorted start of every run (each column starts one at row 0) and, per
+    flat index, the number of its run."""
     n_per_row = np.diff(reset_ptr)
     rr = np.repeat(np.arange(n_per_row.size, dtype=np.int64), n_per_row)
-    cc = reset_col.astype(np.int64)
-    starts = np.concatenate((np.arange(width, dtype=np.int64) * n_rows, cc * n_rows + rr))
-    starts.sort()
-    return starts
+    flag = np.zeros(n_rows * width, bool)
+    flag[::n_rows] = True
+    flag[reset_col.astype(np.int64) * n_rows + rr] = True
+    return np.flatnonzero(flag), np.cumsum(flag) - 1
 
 
-def _pairs(ptr: np.ndarray, pair: np.ndarray, starts: np.ndarray, n_rows: int):
-    """Per flush pair (in the kernel's order): its bin and the run it hands over (the run of
-    its column that holds the row before the flush row)."""
+def _pairs(ptr: np.ndarray, pair: np.ndarray, seg_id: np.ndarray, n_rows: int):
+    """Per flush pair (in the kernel's order): its bin, its column and the run it hands
+    over (the run of its column that holds the row before the flush row)."""
     n_per_row = np.diff(ptr)
     row = np.repeat(np.arange(n_per_row.size, dtype=np.int64), n_per_row)
     col = (pair >> np.uint32(PAIR_SHIFT)).astype(np.int64)
     b = (pair & np.uint32(PAIR_BIN_MASK)).astype(np.int64)
-    seg = np.searchsorted(starts, col * n_rows + (row - 1), side="right") - 1
-    return b, seg
+    return b, col, seg_id[col * n_rows + (row - 1)]
 
 
 def _exact(depth, rows, inv_scale, lo_rel, hi_rel, rx, ry, rz,
@@ -160,34 +160,31 @@ def _exact(depth, rows, inv_scale, lo_rel, hi_rel, rx, ry, rz,
         return
     # the column minima over each run, then the runs into their bins (the flush pairs)
     flat = np.ascontiguousarray(key.T).view(np.uint32).ravel()
-    starts = _segments(reset_ptr, reset_col, n_rows, width)
-    segmin = np.minimum.reduceat(flat, starts)
-    pb, pseg = _pairs(flush_ptr, flush_pair, starts, n_rows)
+    starts, seg_id = _segments(reset_ptr, reset_col, n_rows, width)
+    pb, pcol, pseg = _pairs(flush_ptr, flush_pair, seg_id, n_rows)
     keysu = keys.view(np.uint32)
-    cand = segmin[pseg]
     if win.shape[0] == 0:
-        np.minimum.at(keysu, pb, cand)
+        np.minimum.at(keysu, pb, np.minimum.reduceat(flat, starts)[pseg])
     else:
-        # the winner of a run: its first row at the minimum; of a bin: the first pair (the
-        # kernel's flush order) holding the smallest key below the bin's key on entry
-        seglen = np.diff(np.append(starts, flat.size))
-        at_min = np.flatnonzero(flat == np.repeat(segmin, seglen))
-        first = at_min[np.searchsorted(at_min, starts)]
+        # the winner of a run: its first row at the minimum (key and row in one uint64);
+        # of a bin: the first pair (the kernel's flush order) holding the smallest key
+        # below the bin's key on entry
+        rowidx = np.tile(np.arange(n_rows, dtype=np.uint64), width)
+        segc = np.minimum.reduceat((flat.astype(np.uint64) << np.uint64(32)) | rowidx, starts)
+        cand = segc[pseg] >> np.uint64(32)
         best = (keysu.astype(np.uint64) << np.uint64(32)) | _U32_MAX
-        np.minimum.at(best, pb, (cand.astype(np.uint64) << np.uint64(32))
-                      | np.arange(pb.size, dtype=np.uint64))
+        np.minimum.at(best, pb, (cand << np.uint64(32)) | np.arange(pb.size, dtype=np.uint64))
         won = (best >> np.uint64(32)) < keysu
         p = (best[won] & _U32_MAX).astype(np.int64)
-        f = first[pseg[p]]
-        u, i = f // n_rows, f % n_rows
-        win[np.flatnonzero(won)] = (i * (width + 1) + u).astype(win.dtype)
-        keysu[won] = cand[p]
+        i = (segc[pseg[p]] & _U32_MAX).astype(np.int64)
+        win[won] = (i * (width + 1) + pcol[p]).astype(win.dtype)
+        keysu[won] = cand[p].astype(np.uint32)
     if want_free:
         assert fpix is not None
         fflat = np.ascontiguousarray(fpix.T).view(np.uint32).ravel()
-        fstarts = _segments(own_reset_ptr, own_reset_col, n_rows, width)
+        fstarts, fseg_id = _segments(own_reset_ptr, own_reset_col, n_rows, width)
         segmax = np.maximum.reduceat(fflat, fstarts)
-        ob, oseg = _pairs(own_ptr, own_pair, fstarts, n_rows)
+        ob, _, oseg = _pairs(own_ptr, own_pair, fseg_id, n_rows)
         freeu = free.view(np.uint32)
         np.maximum.at(freeu, ob, segmax[oseg])
         np.maximum.at(freeu, ob + 1, segmax[oseg])

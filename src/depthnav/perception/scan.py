@@ -394,16 +394,27 @@ def _f32(x: np.ndarray) -> np.ndarray:
 
 def _footprint_bins(th_lo, th_hi, th_c, angle_min, inc, n):
     """Bins whose centre lies in [th_lo, th_hi); the centre's bin when there is none."""
-    b0 = np.ceil((th_lo - angle_min) / inc)
-    b1 = np.ceil((th_hi - angle_min) / inc) - 1
-    own = np.floor((th_c - angle_min) / inc + 0.5)
+    # in place (the same operations, fewer temporaries: this runs per converter)
+    b0 = np.subtract(th_lo, angle_min)
+    b0 /= inc
+    np.ceil(b0, out=b0)
+    b1 = np.subtract(th_hi, angle_min)
+    b1 /= inc
+    np.ceil(b1, out=b1)
+    b1 -= 1
+    own = np.subtract(th_c, angle_min)
+    own /= inc
+    own += 0.5
+    np.floor(own, out=own)
     empty = b1 < b0
-    b0 = np.where(empty, own, b0)
-    b1 = np.where(empty, own, b1)
+    np.copyto(b0, own, where=empty)
+    np.copyto(b1, own, where=empty)
     # a pixel without a ray (lens inverse undefined: NaN bearings) covers no bin
-    valid = np.isfinite(b0) & np.isfinite(b1)
-    b0 = np.where(valid, np.clip(b0, 0, n - 1), 1)
-    b1 = np.where(valid, np.clip(b1, 0, n - 1), 0)
+    invalid = ~(np.isfinite(b0) & np.isfinite(b1))
+    np.clip(b0, 0, n - 1, out=b0)
+    np.clip(b1, 0, n - 1, out=b1)
+    b0[invalid] = 1
+    b1[invalid] = 0
     return b0.astype(np.int32), b1.astype(np.int32)
 
 
@@ -480,6 +491,20 @@ def _own_flush_tables(bearing: np.ndarray, used: np.ndarray, angle_min: float, i
             "own_reset_ptr": f["reset_ptr"], "own_reset_col": f["reset_col"]}
 
 
+def _grid_rays(camera: CameraModel, mount: SensorMount, u: np.ndarray,
+               v: np.ndarray) -> np.ndarray:
+    """``floor_rays(camera, mount, *np.meshgrid(u, v))``, the same values: an undistorted
+    camera's normalised coordinates computed once per column and row, not per pixel."""
+    if camera.distortion is not None:
+        uu, vv = np.meshgrid(u, v)
+        return floor_rays(camera, mount, uu, vv)
+    cam = np.empty((v.size, u.size, 3))
+    cam[..., 0] = (u - camera.cx) / camera.fx
+    cam[..., 1] = ((v - camera.cy) / camera.fy)[:, None]
+    cam[..., 2] = 1.0
+    return cam @ mount.rotation_floor_from_optical().T
+
+
 def build_tables(camera: CameraModel, config: ScanConfig, mount: SensorMount) -> ScanTables:
     """Compute the conversion tables for one camera, mount and config."""
     rows = band_rows(camera, config)
@@ -490,12 +515,10 @@ def build_tables(camera: CameraModel, config: ScanConfig, mount: SensorMount) ->
     rv = rows.astype(np.float64)
     if config.projection == "exact":
         R = mount.rotation_floor_from_optical()
-        uu, vv = np.meshgrid(np.arange(w, dtype=np.float64), rv)
-        rays = floor_rays(camera, mount, uu, vv)
+        rays = _grid_rays(camera, mount, np.arange(w, dtype=np.float64), rv)
         bearing = np.arctan2(rays[..., 1], rays[..., 0])
         _warn_rayless(int((~np.isfinite(bearing)).sum()), bearing.size)
-        ue, ve = np.meshgrid(np.arange(w + 1, dtype=np.float64) - 0.5, rv)
-        edges = floor_rays(camera, mount, ue, ve)
+        edges = _grid_rays(camera, mount, np.arange(w + 1, dtype=np.float64) - 0.5, rv)
         theta_e = np.arctan2(edges[..., 1], edges[..., 0])
         forward = (rays[..., 0] > 1e-6) & (edges[..., :-1, 0] > 1e-6) & (edges[..., 1:, 0] > 1e-6)
         if not forward.any():
