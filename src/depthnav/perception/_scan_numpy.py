@@ -35,29 +35,38 @@ def _band(depth: np.ndarray, rows: np.ndarray) -> np.ndarray:
     return depth[rows].astype(np.float32)
 
 
-def _pixel_key_sq(z, rx, ry, rz, lo_rel, hi_rel, rmin2, rmax2, float_input):
-    """Kernel ``_pixel_key_sq`` over arrays."""
+def _pixel_key_sq(z, s2, rz, lo_rel, hi_rel, rmin2, rmax2, float_input):
+    """Kernel ``_pixel_key_sq`` over arrays (``s2 = rx * rx + ry * ry``); each select of
+    the kernel is one masked store, in the kernel's order, its test on the inputs."""
     hz = z * rz
-    r2 = (z * z) * (rx * rx + ry * ry)
-    key = np.where(r2 <= rmax2, r2, KEY_FAR)
-    key = np.where(r2 < rmin2, KEY_CLOSE, key)
-    key = np.where((hz > lo_rel) & (hz < hi_rel), key, KEY_FAR)
-    key = np.where(z > 0.0, key, KEY_NONE)
+    key = z * z
+    key *= s2  # r2 = (z * z) * (rx * rx + ry * ry)
+    far = ~(key <= rmax2)
+    close = key < rmin2
+    np.copyto(key, KEY_FAR, where=far)
+    np.copyto(key, KEY_CLOSE, where=close)
+    np.copyto(key, KEY_FAR, where=~((hz > lo_rel) & (hz < hi_rel)))
+    np.copyto(key, KEY_NONE, where=~(z > 0.0))
     if float_input:
-        key = np.where(z == -np.inf, KEY_CLOSE, key)
-    return key.astype(np.float32, copy=False)
+        np.copyto(key, KEY_CLOSE, where=z == -np.inf)
+    return key
 
 
-def _pixel_free_sq(z, rx, ry, rz, lo_rel, hi_rel, rmax2, far):
-    """Kernel ``_pixel_free_sq`` over arrays."""
-    zc = np.where(z < far, z, far)
+def _pixel_free_sq(z, s2, rz, lo_rel, hi_rel, rmax2, far):
+    """Kernel ``_pixel_free_sq`` over arrays (``s2`` as :func:`_pixel_key_sq`)."""
+    zc = z.copy()
+    np.copyto(zc, far, where=~(z < far))
     hz = zc * rz
-    r2 = (zc * zc) * (rx * rx + ry * ry)
+    f2 = zc * zc
+    f2 *= s2  # r2
+    within = f2 <= rmax2
     obst = (hz > lo_rel) & (hz < hi_rel)
-    f2 = np.where(r2 < rmax2, r2, rmax2)
-    f2 = np.where(hz >= hi_rel, _F0, f2)
-    f2 = np.where(obst & (r2 <= rmax2), _F0, f2)
-    return np.where(z > 0.0, np.abs(f2), _F0).astype(np.float32, copy=False)
+    np.copyto(f2, rmax2, where=~(f2 < rmax2))
+    np.copyto(f2, _F0, where=hz >= hi_rel)
+    np.copyto(f2, _F0, where=obst & within)
+    np.abs(f2, out=f2)
+    np.copyto(f2, _F0, where=~(z > 0.0))
+    return f2
 
 
 def _neighbour_counts(depth: np.ndarray, v: np.ndarray, u: np.ndarray, scale, tol,
@@ -151,10 +160,12 @@ def _exact(depth, rows, inv_scale, lo_rel, hi_rel, rx, ry, rz,
     n_rows, width = rx.shape
     z = _band(depth, rows)
     with np.errstate(invalid="ignore", over="ignore"):
-        key = _pixel_key_sq(z, rx, ry, rz, lo_rel, hi_rel, rmin2, rmax2, float_input)
+        s2 = rx * rx
+        s2 += ry * ry
+        key = _pixel_key_sq(z, s2, rz, lo_rel, hi_rel, rmin2, rmax2, float_input)
         if min_n > 0:
             key = _drop_unsupported(depth, rows, key, inv_scale, tol, min_n)
-        fpix = (_pixel_free_sq(z, rx, ry, rz, lo_rel, hi_rel, rmax2, far)
+        fpix = (_pixel_free_sq(z, s2, rz, lo_rel, hi_rel, rmax2, far)
                 if want_free else None)
     if n_rows == 0:
         return
@@ -217,16 +228,20 @@ def exact_rays(depth, rows, inv_scale, lo_rel, hi_rel, rays,
 
 
 def _column_keys(depth, rows, inv_scale, zlo, zhi, rowf, xmin, xmax):
-    """Kernel ``_column_key`` of every band pixel, (R, W) float32."""
-    z = _band(depth, rows) * inv_scale
+    """Kernel ``_column_key`` of every band pixel, (R, W) float32 (masked stores in the
+    kernel's order, as :func:`_pixel_key_sq`)."""
+    z = _band(depth, rows)
+    z *= inv_scale
     with np.errstate(invalid="ignore", over="ignore"):
-        x = z * rowf[:, None]
-        key = np.where(x < xmin[None, :], KEY_CLOSE, x)
-        key = np.where(x > xmax[None, :], KEY_FAR, key)
-        key = np.where((z > zlo[:, None]) & (z < zhi[:, None]), key, KEY_FAR)
-        key = np.where(z > 0.0, key, KEY_NONE)
-        key = np.where(z == -np.inf, KEY_CLOSE, key)
-    return key.astype(np.float32, copy=False)
+        key = z * rowf[:, None]  # x
+        close = key < xmin[None, :]
+        far = key > xmax[None, :]
+        np.copyto(key, KEY_CLOSE, where=close)
+        np.copyto(key, KEY_FAR, where=far)
+        np.copyto(key, KEY_FAR, where=~((z > zlo[:, None]) & (z < zhi[:, None])))
+        np.copyto(key, KEY_NONE, where=~(z > 0.0))
+        np.copyto(key, KEY_CLOSE, where=z == -np.inf)
+    return key
 
 
 def column_band(depth, rows, inv_scale, zlo, zhi, rowf, xmin, xmax, colkeys):
@@ -242,7 +257,7 @@ def column_band_win(depth, rows, inv_scale, zlo, zhi, rowf, xmin, xmax, colkeys,
     if not rows.shape[0]:
         return
     key = _column_keys(depth, rows, inv_scale, zlo, zhi, rowf, xmin, xmax)
-    i = np.argmin(key, axis=0)
+    i = np.ascontiguousarray(key.T).argmin(axis=1)  # the first row at the minimum
     m = key[i, np.arange(key.shape[1])]
     lt = m < colkeys
     colrow[lt] = i[lt]
@@ -296,18 +311,24 @@ def free_columns(depth, rows, inv_scale, zlo, zhi, rowf, colf, xmax, row_rz, hei
     width = depth.shape[1]
     acc = np.zeros(width, np.float32)
     if rows.shape[0]:
-        z = _band(depth, rows) * inv_scale
+        z = _band(depth, rows)
+        z *= inv_scale
         with np.errstate(invalid="ignore", over="ignore"):
             obst = (z > zlo[:, None]) & (z < zhi[:, None])
-            zc = np.where(z < FAR_DEPTH_M, z, FAR_DEPTH_M)
-            x = zc * rowf[:, None]
+            zc = z.copy()
+            np.copyto(zc, FAR_DEPTH_M, where=~(z < FAR_DEPTH_M))
+            f = zc * rowf[:, None]  # x
             xmx = xmax[None, :]
-            f = np.where(x < xmx, x, xmx)
-            f = np.where(obst & (x <= xmx), _F0, f)
-            f = np.where(~obst & (height_m + zc * row_rz[:, None] >= hi_h), _F0, f)
-            f = np.where((z > 0.0) & (f > 0.0), f, _F0)
-        fb = np.abs(f).astype(np.float32)
-        acc = fb.view(np.uint32).max(axis=0).view(np.float32)
+            within = f <= xmx
+            np.copyto(f, np.broadcast_to(xmx, f.shape), where=~(f < xmx))
+            np.copyto(f, _F0, where=obst & within)
+            hz = zc
+            hz *= row_rz[:, None]
+            hz += height_m  # height_m + zc * rz
+            np.copyto(f, _F0, where=~obst & (hz >= hi_h))
+            np.copyto(f, _F0, where=~((z > 0.0) & (f > 0.0)))
+        np.abs(f, out=f)
+        acc = f.view(np.uint32).max(axis=0).view(np.float32)
     val = (acc * colf).astype(np.float32)
     span = np.maximum(own_hi.astype(np.int64) - own_lo + 1, 0)
     col = np.repeat(np.arange(span.size), span)
