@@ -29,6 +29,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """Add the options of this bench to ``p`` (its ``depthnav bench`` subcommand parser)."""
     p.add_argument("--frames", type=int, default=300, help="frames timed per case (300)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--first-scan-runs", type=int, default=10, metavar="N",
+                   help="new processes per first-scan row (10; the cold row: 1)")
 
 
 def synthetic_frames(camera: CameraModel, mount: SensorMount, n: int, seed: int = 0):
@@ -129,30 +131,85 @@ import numpy as np
 from depthnav import CameraModel, DepthToScan, ScanConfig, SensorMount
 t1 = time.perf_counter()
 conv = DepthToScan(CameraModel.kinect_v1(), ScanConfig(projection="{projection}"),
-                   SensorMount.from_degrees(1.25, 30.0))
-conv.convert(np.full((480, 640), 2000, np.uint16))
+                   SensorMount.from_degrees(1.25, 30.0), kernels="{kernels}")
+depth = np.full((480, 640), 2000, np.uint16)
+conv.convert(depth)
 t2 = time.perf_counter()
-print(t1 - t0, t2 - t1)
+at_scan = time.time()
+t3 = t2
+if {second}:
+    conv.convert(depth)
+    t3 = time.perf_counter()
+print(t1 - t0, t2 - t1, t3 - t2, at_scan)
 """
 
+#: issue 15: wall time from process start to the first scan, numba's cache warm
+FIRST_SCAN_TARGET_S = 0.3
 
-def first_scan_in_new_process(projection: str, cache_dir: str | None = None
-                              ) -> tuple[float, float, float]:
-    """``(wall s from process start to the first scan, import s, first convert s)`` of a new
-    Python process; ``cache_dir`` set: numba's cache there (empty: the cold, compiling run)."""
+
+def first_scan_in_new_process(projection: str, cache_dir: str | None = None,
+                              kernels: str = "auto", second: bool = False
+                              ) -> tuple[float, float, float, float, float]:
+    """One new Python process converting one 640 x 480 frame with ``DepthToScan(...,
+    kernels=kernels)`` (with ``second``, a second frame after it).
+
+    Returns ``(wall s from process start to the first scan, import s, first convert s incl.
+    the tables, second convert s (0 without second), wall s of the whole process)``.
+    ``cache_dir`` set: numba's cache there (empty: the cold, compiling run).  The child
+    writes and reads Python's bytecode cache as an installed package does, even when
+    PYTHONDONTWRITEBYTECODE is set here.
+    """
     import os
     import subprocess
     import sys
 
     env = dict(os.environ)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
     if cache_dir is not None:
         env["NUMBA_CACHE_DIR"] = cache_dir
+    code = _FIRST_SCAN.format(projection=projection, kernels=kernels, second=bool(second))
+    start = time.time()
     t0 = time.perf_counter()
-    out = subprocess.run([sys.executable, "-c", _FIRST_SCAN.format(projection=projection)],
-                         capture_output=True, text=True, env=env, check=True, timeout=600)
-    wall = time.perf_counter() - t0
-    imp, conv = (float(x) for x in out.stdout.split())
-    return wall, imp, conv
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=env, check=True, timeout=600)
+    whole = time.perf_counter() - t0
+    imp, conv, conv2, at_scan = (float(x) for x in out.stdout.split())
+    return at_scan - start, imp, conv, conv2, whole
+
+
+def _first_scan_rows(n_runs: int) -> None:
+    """Print the first-scan rows: medians (and min-max) of ``n_runs`` new processes."""
+    import tempfile
+
+    def stats(xs: list[float]) -> str:
+        a = np.asarray(xs)
+        return f"{np.median(a):5.2f} ({a.min():.2f}-{a.max():.2f})"
+
+    print(f"first scan in a new Python process, 640x480, median (min-max) of {n_runs} runs, "
+          "wall s; target <= 0.3 s to the first scan, numba's cache warm (issue 15):")
+    print(f"  {'kernels':34s} {'to first scan':>17s} {'whole process':>17s} {'import':>6s} "
+          f"{'convert':>7s} {'x target':>8s}")
+    for proj in ("column", "exact"):
+        for label, kernels, runs, cold in (
+                (f"{proj} auto (NumPy first frame)", "auto", n_runs, False),
+                (f"{proj} compiled, numba cache warm", "compiled", max(3, n_runs // 2), False),
+                (f"{proj} compiled, cold (compiles)", "compiled", 1, True)):
+            rows = []
+            for _ in range(runs):
+                if cold:
+                    with tempfile.TemporaryDirectory(prefix="depthnav-cold-") as d:
+                        rows.append(first_scan_in_new_process(proj, d, kernels))
+                else:
+                    rows.append(first_scan_in_new_process(proj, None, kernels))
+            first = [r[0] for r in rows]
+            print(f"  {label:34s} {stats(first):>17s} {stats([r[4] for r in rows]):>17s} "
+                  f"{np.median([r[1] for r in rows]):6.2f} "
+                  f"{np.median([r[2] for r in rows]):7.3f} "
+                  f"{np.median(first) / FIRST_SCAN_TARGET_S:7.2f}x")
+        second = [first_scan_in_new_process(proj, None, "auto", second=True)[3]
+                  for _ in range(3)]
+        print(f"  {proj} auto: its second frame loads the compiled kernels (warm cache): "
+              f"{np.median(second):.2f} s (median of 3)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -227,18 +284,14 @@ def run(args: argparse.Namespace) -> int:
           f"{med[cases[9][0]] / full:.2f}x; without both {med[cases[10][0]] / full:.2f}x; "
           "issue 15's target <= 2x)")
     print("  (the defaults include minimum support and, floor_only='nan', the free ranges)")
-    print(f"set-up incl. tables and first call (JIT or cache load): (a) {first_a * 1e3:.0f} ms, "
-          f"(b) {first_b * 1e3:.0f} ms")
-    import tempfile
-
-    print("first scan in a new Python process (wall s: total / import / first convert):")
-    for proj in ("column", "exact"):
-        warm = [first_scan_in_new_process(proj) for _ in range(3)]
-        best = min(warm)
-        print(f"  {proj:6s} warm numba cache (best of 3): {best[0]:.2f} / {best[1]:.2f} / "
-              f"{best[2]:.2f}   (issue 15's target: <= 0.3 s total)")
-        with tempfile.TemporaryDirectory(prefix="depthnav-cold-") as cold_dir:
-            cold = first_scan_in_new_process(proj, cold_dir)
-        print(f"  {proj:6s} cold (empty numba cache, compiles): {cold[0]:.2f} / {cold[1]:.2f} / "
-              f"{cold[2]:.2f}")
+    print(f"set-up incl. tables and first call (kernels='auto': the NumPy kernels unless the "
+          f"compiled ones are loaded): (a) {first_a * 1e3:.0f} ms, (b) {first_b * 1e3:.0f} ms")
+    # the NumPy kernels the first frame of a process takes (DepthToScan(kernels="auto"))
+    np_a = DepthToScan(camera, cfg_a, mount, kernels="numpy")
+    np_b = DepthToScan(camera, cfg_b, mount, kernels="numpy")
+    for name, t in (("(a) NumPy kernels (a process's first frame)", _time(np_a.convert, frames)),
+                    ("(b) NumPy kernels (a process's first frame)", _time(np_b.convert, frames))):
+        print(f"{name:52s} {float(np.median(t)):9.3f} {np.percentile(t, 10):8.3f} "
+              f"{np.percentile(t, 90):8.3f} {1e3 / float(np.median(t)):9.0f}")
+    _first_scan_rows(args.first_scan_runs)
     return 0
