@@ -632,6 +632,9 @@ class DepthToScan:
     2.0
     """
 
+    kernels: str = "auto"
+    _converted: bool = False
+
     def __init__(self, camera: CameraModel, config: ScanConfig, mount: SensorMount,
                  kernels: str = "auto") -> None:
         if kernels not in KERNELS:
