@@ -7,7 +7,8 @@ no contraction into FMA, no reassociation), the same minimum / maximum on the ke
 and the same tie-breaking of the winners (the first pixel in the kernel's visiting order).
 :class:`~depthnav.perception.scan.DepthToScan` runs them while the compiled kernels are
 not loaded yet (``kernels="auto"``: the first frame of a process needs no numba) or always
-(``kernels="numpy"``).  They cost ~10-30 ms per 640x480 frame, against ~1-2 ms compiled.
+(``kernels="numpy"``).  They cost ~4 ms (column) / ~14 ms (exact) per 640x480 frame,
+against ~0.3 / ~0.8 ms compiled (``depthnav bench scan``).
 """
 
 from __future__ import annotations

@@ -613,9 +613,10 @@ class DepthToScan:
     mount : SensorMount
     kernels : {"auto", "compiled", "numpy"}
         Which implementation converts a frame; all give the same ranges, bit for bit.
-        ``"compiled"``: the numba kernels (~1-2 ms per 640x480 frame; loading them costs
-        ~0.5 s per process with numba's cache warm, seconds to compile it cold).
-        ``"numpy"``: their NumPy version (~10-30 ms per frame, no numba import).
+        ``"compiled"``: the numba kernels (~0.3 ms column / ~0.8 ms exact per 640x480
+        frame; loading them costs ~0.65 s per process with numba's cache warm, seconds to
+        compile them cold).  ``"numpy"``: their NumPy version (~4 / ~14 ms per frame, no
+        numba import).
         ``"auto"`` (default): NumPy for this converter's first frame unless the compiled
         kernels are loaded already in the process, compiled from its second frame on: a
         single-frame conversion never imports numba, a stream pays the load on its second
