@@ -92,3 +92,41 @@ def test_weighted_moments_give_the_numpy_weighted_fit(n_pts, seed):
     n_got, d_got = _ransac.plane_from_moments(c, s)
     assert abs(d_got - d_ref) < 1e-9 * max(1.0, abs(d_ref))
     assert min(np.abs(n_got - n_ref).max(), np.abs(n_got + n_ref).max()) < 1e-7
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.floats(0.4, 1.6), st.floats(10.0, 50.0), st.floats(0.0, 0.02), st.floats(0.0, 0.5),
+       st.integers(0, 1000))
+def test_numpy_kernels_calibrate_as_the_compiled_ones(height_m, tilt_deg, noise_m, holes, seed):
+    """kernels='numpy' (the mount check's path, no numba) gives the compiled fit: the same
+    status and inlier count, height / tilt / roll equal to rounding."""
+    from depthnav.geometry.rays import floor_rays
+    from depthnav.perception.floor_calibration import calibrate_floor
+
+    mount = SensorMount.from_degrees(height_m, tilt_deg)
+    rays = floor_rays(CAM, mount)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(rays[..., 2] < 0, height_m / -rays[..., 2], 0.0)
+    rng = np.random.default_rng(seed)
+    z = np.where((t > 0.5) & (t < 6.0), t + noise_m * rng.standard_normal(t.shape), 0.0)
+    z[rng.random(z.shape) < holes] = 0.0
+    depth = np.clip(np.rint(z * 1000), 0, 65535).astype(np.uint16)
+    fast = calibrate_floor(depth, CAM, seed=seed)
+    ref = calibrate_floor(depth, CAM, seed=seed, kernels="numpy")
+    assert fast.status == ref.status
+    if fast.has_estimate:
+        assert ref.inlier_count == fast.inlier_count
+        assert abs(ref.height_m - fast.height_m) < 1e-9
+        assert abs(ref.tilt_rad - fast.tilt_rad) < 1e-9
+        assert abs(ref.roll_rad - fast.roll_rad) < 1e-9
+        if noise_m == 0.0 and holes == 0.0:  # and both are the true mount
+            assert abs(ref.height_m - height_m) < 2e-3
+
+
+def test_unknown_kernels_are_a_config_error():
+    import pytest
+
+    from depthnav.core.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="kernels"):
+        FloorCalibrator(CAM, kernels="fast")

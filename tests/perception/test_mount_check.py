@@ -129,3 +129,44 @@ def test_likely_depth_scale_for_calibrate():
     assert mount.height_m == pytest.approx(H_M, abs=0.01)
     assert mount.tilt_deg == pytest.approx(TILT_DEG, abs=0.2)
     assert likely_depth_scale(floor_frame(wall_m=1.0), CAM, FloorPrior.none()) is None
+
+
+def test_the_check_fits_the_real_floor_without_numba_as_the_compiled_calibration(tum):
+    """The mount check's floor fit (plain-NumPy kernels) equals `depthnav calibrate`'s
+    compiled one on the real TUM frame (to rounding), so its verdicts are the calibration's."""
+    from depthnav.perception.floor_calibration import calibrate_floor
+
+    cam, depth = tum
+    fast = calibrate_floor(depth, cam, depth_scale=5000)
+    ref = calibrate_floor(depth, cam, depth_scale=5000, kernels="numpy")
+    assert fast.ok and ref.ok and ref.inlier_count == fast.inlier_count
+    assert abs(ref.height_m - fast.height_m) < 1e-9
+    assert abs(ref.tilt_rad - fast.tilt_rad) < 1e-9 and abs(ref.roll_rad - fast.roll_rad) < 1e-9
+    assert abs(fast.height_m - 1.737) < 0.01  # and both are the frame's known mount
+
+
+def test_a_one_frame_scan_with_a_mount_check_does_not_load_numba(tum, tmp_path):
+    """`depthnav scan frame.png` with a mount: the conversion's first frame and the mount
+    check both run without numba (its ~0.5 s load is the one-frame command's start-up)."""
+    import subprocess
+    import sys
+
+    from depthnav.io.camera_info import save_camera_info_yaml
+    from depthnav.io.depth_image import write_depth_png
+
+    cam, depth = tum
+    save_camera_info_yaml(cam, tmp_path / "tum.yaml")
+    write_depth_png(tmp_path / "f.png", depth)
+    code = (
+        "import sys\n"
+        "from depthnav.cli.main import main\n"
+        f"rc = main(['scan', {str(tmp_path / 'f.png')!r}, '--camera-info', "
+        f"{str(tmp_path / 'tum.yaml')!r}, '--depth-scale', '5000', '--height', '1.737', "
+        f"'--tilt', '27.55', '-o', {str(tmp_path / 's.json')!r}])\n"
+        "print('RESULT', rc, 'numba' in sys.modules)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=300, check=True)
+    last = out.stdout.strip().splitlines()[-1]
+    assert last.split() == ["RESULT", "0", "False"], out.stderr
+    assert (tmp_path / "s.json").is_file()

@@ -731,19 +731,27 @@ class FloorCalibrator:
     prior : FloorPrior, optional
         Default :meth:`FloorPrior.none`.
     config : FloorCalibrationConfig, optional
+    kernels : {"compiled", "numpy"}
+        numba's kernels (default) or their plain-NumPy references (no numba import; see
+        :func:`calibrate_floor`).
     """
 
     def __init__(self, camera: CameraModel, prior: FloorPrior | None = None,
-                 config: FloorCalibrationConfig | None = None) -> None:
+                 config: FloorCalibrationConfig | None = None, *,
+                 kernels: str = "compiled") -> None:
+        if kernels not in _CALIB_KERNELS:
+            raise ConfigError(f"kernels must be one of {', '.join(_CALIB_KERNELS)}, "
+                              f"got {kernels!r}")
         self.camera = camera
         self.prior = prior if prior is not None else FloorPrior.none()
         self.config = config if config is not None else FloorCalibrationConfig()
+        self.kernels = kernels
         self._threads = ThreadLimiter(self.config.threads)
         self._build_tables()
 
     def with_prior(self, prior: FloorPrior) -> FloorCalibrator:
         """The same calibrator with another ``prior``."""
-        return FloorCalibrator(self.camera, prior, self.config)
+        return FloorCalibrator(self.camera, prior, self.config, kernels=self.kernels)
 
     # -------------------------------------------------------------- tables
     def _build_tables(self) -> None:
@@ -974,6 +982,8 @@ class FloorCalibrator:
     def _score(self, c: _Candidates, fit: _Fit) -> _Score:
         """Stage 6: every candidate against the final plane (counts, the debug mask) and
         the valid grid pixels clearly below it (compiled; :meth:`_score_reference`)."""
+        if self.kernels == "numpy":
+            return self._score_reference(c, fit)
         from depthnav.perception import _calib_kernels as K  # numba: compiled on first use
 
         cfg, n, d = self.config, np.ascontiguousarray(fit.normal, np.float64), float(fit.d)
@@ -1068,9 +1078,10 @@ class FloorCalibrator:
         """Noise-weighted TLS refit on the inliers, inliers re-selected between rounds
         (among ``allowed`` points only, when given); stops early once the plane moves less
         than 0.1 mm and 1e-4 rad."""
-        from depthnav.perception import _calib_kernels as K  # numba: compiled on first use
-
         cfg = self.config
+        numpy_kernels = self.kernels == "numpy"
+        if not numpy_kernels:
+            from depthnav.perception import _calib_kernels as K  # numba: compiled on first use
         idx = np.empty(pts.shape[0], dtype=np.int64)
         centroid = np.empty(3)
         scatter = np.empty((3, 3))
@@ -1078,17 +1089,25 @@ class FloorCalibrator:
             use = inl
             if use.size > cfg.ground_max_points:  # an even, deterministic subset
                 use = use[:: math.ceil(use.size / cfg.ground_max_points)]
-            K.weighted_moments(pts, rays, sig, use, np.ascontiguousarray(n, np.float64),
-                               centroid, scatter)
+            nc = np.ascontiguousarray(n, np.float64)
+            if numpy_kernels:
+                centroid, scatter = _weighted_moments_reference(pts, rays, sig, use, nc)
+            else:
+                K.weighted_moments(pts, rays, sig, use, nc, centroid, scatter)
             n_new, d_new = _ransac.plane_from_moments(centroid, scatter)
             if not self._accept(n_new[None, :], np.array([d_new]))[0]:
                 break  # the refit left the prior (degenerate inlier set): keep the plane
             # re-select the inliers with the refitted plane and the noise expected along its
             # normal: keeps the bottom of vertical faces (chair legs, cabinet fronts) out
-            m = K.reselect(pts, rays, sig, thr, np.ascontiguousarray(n_new, np.float64),
-                           float(d_new), cfg.refit_dist_m, cfg.refit_sigmas,
-                           allowed if allowed is not None else _NO_MASK, idx)
-            inl_new = idx[:m].copy()
+            nn = np.ascontiguousarray(n_new, np.float64)
+            if numpy_kernels:
+                inl_new = _reselect_reference(pts, rays, sig, thr, nn, float(d_new),
+                                              cfg.refit_dist_m, cfg.refit_sigmas, allowed)
+            else:
+                m = K.reselect(pts, rays, sig, thr, nn, float(d_new), cfg.refit_dist_m,
+                               cfg.refit_sigmas, allowed if allowed is not None else _NO_MASK,
+                               idx)
+                inl_new = idx[:m].copy()
             if inl_new.size < 3:
                 break
             moved = abs(d_new - d) < 1e-4 and float(np.linalg.norm(n_new - n)) < 1e-4
@@ -1102,6 +1121,8 @@ class FloorCalibrator:
         """Grid pixels (flat grid index) with a reading above the plane (beyond its inlier
         band) within ``foot_px`` image rows above them, bool (G,) (compiled;
         :meth:`_below_objects_reference`)."""
+        if self.kernels == "numpy":
+            return self._below_objects_reference(zg, n, d, quantum)
         from depthnav.perception import _calib_kernels as K  # numba: compiled on first use
 
         cfg = self.config
@@ -1231,6 +1252,37 @@ class FloorCalibrator:
         return (float(sd[0]), float(sd[1]), float(sd[2]))
 
 
+#: the kernels a :class:`FloorCalibrator` runs: numba's (fast; loading numba costs ~0.5 s
+#: once per process) or their plain-NumPy references (no numba; a few times slower)
+_CALIB_KERNELS = ("compiled", "numpy")
+
+
+def _weighted_moments_reference(pts: np.ndarray, rays: np.ndarray, sig: np.ndarray,
+                                use: np.ndarray, n: np.ndarray
+                                ) -> tuple[np.ndarray, np.ndarray]:
+    """Plain-NumPy ``_calib_kernels.weighted_moments``: the weighted centroid (3,) and
+    scatter (3, 3) of ``pts[use]``, weights ``1 / max(|n . rays| sig, 1e-6)^2`` normalised."""
+    p = pts[use]
+    w = 1.0 / np.maximum(np.abs(rays[use] @ n) * sig[use], 1e-6) ** 2
+    w = w / w.sum()
+    centroid = w @ p
+    q = p - centroid
+    return centroid, (q * w[:, None]).T @ q
+
+
+def _reselect_reference(pts: np.ndarray, rays: np.ndarray, sig: np.ndarray, thr: np.ndarray,
+                        n: np.ndarray, d: float, refit_dist_m: float, refit_sigmas: float,
+                        allowed: np.ndarray | None) -> np.ndarray:
+    """Plain-NumPy ``_calib_kernels.reselect``: the indices (int64, ascending) of the points
+    within ``min(thr, refit_dist_m + refit_sigmas |n . rays| sig)`` of the plane."""
+    res = np.abs(pts @ n + d)
+    tight = refit_dist_m + refit_sigmas * np.abs(rays @ n) * sig
+    ok = res <= np.minimum(thr, tight)
+    if allowed is not None:
+        ok &= allowed
+    return np.flatnonzero(ok).astype(np.int64)
+
+
 def calibrate_floor(
     depth: np.ndarray,
     camera: CameraModel,
@@ -1241,6 +1293,7 @@ def calibrate_floor(
     encoding: str | None = None,
     rng: np.random.Generator | None = None,
     seed: int | None = 0,
+    kernels: str = "compiled",
 ) -> FloorCalibration:
     """Estimate the camera's height, tilt and roll from the floor in one depth frame.
 
@@ -1258,6 +1311,10 @@ def calibrate_floor(
     rng : numpy Generator, optional
     seed : int or None
         Seed of RANSAC's generator when ``rng`` is not given (default 0: reproducible).
+    kernels : {"compiled", "numpy"}
+        numba's kernels (the default) or their plain-NumPy references: no numba import
+        (~0.5 s once per process) for a one-off fit, a few times slower per frame, and
+        equal to the compiled fit up to floating-point rounding.
 
     Returns
     -------
@@ -1281,6 +1338,6 @@ def calibrate_floor(
     cfg = config if config is not None else FloorCalibrationConfig()
     # a new calibrator per call (no cached shared instance); reuse a FloorCalibrator for
     # many frames of one camera
-    return FloorCalibrator(camera, pr, cfg).calibrate(depth, depth_scale, encoding=encoding,
-                                                      rng=rng, seed=seed)
+    return FloorCalibrator(camera, pr, cfg, kernels=kernels).calibrate(
+        depth, depth_scale, encoding=encoding, rng=rng, seed=seed)
 

@@ -68,6 +68,11 @@ def check_mount_values(mount: SensorMount) -> list[MountDiagnostic]:
     return out
 
 
+#: the check's floor fits run on the plain-NumPy kernels: a one-off diagnostic must not load
+#: numba (~0.5 s, the start-up of a one-frame `depthnav scan`), and its verdict must not depend
+#: on what else the process has loaded
+_KERNELS = "numpy"
+
 #: depth-scale mistakes users make: TUM's 5000 read as millimetres, metres as millimetres...
 _SCALE_FACTORS = (5.0, 0.2, 1000.0, 0.001, 10.0, 0.1, 2.0, 0.5)
 
@@ -75,7 +80,7 @@ _SCALE_FACTORS = (5.0, 0.2, 1000.0, 0.001, 10.0, 0.1, 2.0, 0.5)
 def _fit(z_m: np.ndarray, camera: CameraModel) -> FloorCalibration | None:
     """The floor fit with the wide prior, or None when there is no floor plane."""
     try:
-        fit = calibrate_floor(z_m, camera, _WIDE_PRIOR)
+        fit = calibrate_floor(z_m, camera, _WIDE_PRIOR, kernels=_KERNELS)
     except CalibrationError:  # e.g. a wall facing the camera fits as a 90 deg "floor"
         return None
     return fit if fit.has_estimate else None
@@ -210,7 +215,8 @@ def likely_depth_scale(depth: np.ndarray, camera: CameraModel, prior: FloorPrior
     z = depth_to_metres(np.asarray(depth), None, scale)
     for f in _SCALE_FACTORS:
         try:
-            fit = calibrate_floor((z / np.float32(f)).astype(np.float32), camera, prior)
+            fit = calibrate_floor((z / np.float32(f)).astype(np.float32), camera, prior,
+                                  kernels=_KERNELS)
         except CalibrationError:
             continue
         if fit.ok:
