@@ -302,7 +302,10 @@ def astar(data, lut, lethal, nx, ny, start, goal, hmin, potential, closed, touch
         cw = np.float64(lut[data[n - 1]])  # side cells of the diagonal steps
         cn = np.float64(lut[data[n + nx]])
         cs = np.float64(lut[data[n - nx]])
-        # the eight neighbours written out: constant offsets, no inner loop (2x faster).
+        # the eight neighbours written out, on purpose: constant offsets, no inner loop (2x
+        # faster than a loop over offset arrays); a helper called per neighbour was 12-15x
+        # slower, inlined or not (same-process A/B on the bench map: numba refcounts its
+        # array arguments at every call), and a tuple of offsets is no compile-time unroll.
         # A gain that leaves an open cell's bucket unchanged adds no entry: its queued
         # entry is in that bucket already (entries carry no g; a pop reads the potential).
         # east
