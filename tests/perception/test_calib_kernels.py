@@ -13,8 +13,8 @@ from depthnav.perception.floor_calibration import FloorCalibrator, FloorPrior
 CAM = CameraModel(64, 48, 57.0, 57.0, 31.5, 23.5)
 
 
-def _calibrator_and_stages(height_m, tilt_deg, noise_m, holes, seed):
-    """A calibrator and the (candidates, fit) its scoring stage received on a floor frame."""
+def _floor_depth(height_m, tilt_deg, noise_m, holes, seed):
+    """A 16UC1 frame (mm) of a flat floor seen from the mount, with noise and holes."""
     from depthnav.geometry.rays import floor_rays
 
     mount = SensorMount.from_degrees(height_m, tilt_deg)
@@ -24,7 +24,12 @@ def _calibrator_and_stages(height_m, tilt_deg, noise_m, holes, seed):
     rng = np.random.default_rng(seed)
     z = np.where((t > 0.5) & (t < 6.0), t + noise_m * rng.standard_normal(t.shape), 0.0)
     z[rng.random(z.shape) < holes] = 0.0
-    depth = np.clip(np.rint(z * 1000), 0, 65535).astype(np.uint16)
+    return np.clip(np.rint(z * 1000), 0, 65535).astype(np.uint16)
+
+
+def _calibrator_and_stages(height_m, tilt_deg, noise_m, holes, seed):
+    """A calibrator and the (candidates, fit) its scoring stage received on a floor frame."""
+    depth = _floor_depth(height_m, tilt_deg, noise_m, holes, seed)
     calib = FloorCalibrator(CAM, FloorPrior.none())
     seen = []
     real = calib._score
@@ -100,17 +105,9 @@ def test_weighted_moments_give_the_numpy_weighted_fit(n_pts, seed):
 def test_numpy_kernels_calibrate_as_the_compiled_ones(height_m, tilt_deg, noise_m, holes, seed):
     """kernels='numpy' (the mount check's path, no numba) gives the compiled fit: the same
     status and inlier count, height / tilt / roll equal to rounding."""
-    from depthnav.geometry.rays import floor_rays
     from depthnav.perception.floor_calibration import calibrate_floor
 
-    mount = SensorMount.from_degrees(height_m, tilt_deg)
-    rays = floor_rays(CAM, mount)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.where(rays[..., 2] < 0, height_m / -rays[..., 2], 0.0)
-    rng = np.random.default_rng(seed)
-    z = np.where((t > 0.5) & (t < 6.0), t + noise_m * rng.standard_normal(t.shape), 0.0)
-    z[rng.random(z.shape) < holes] = 0.0
-    depth = np.clip(np.rint(z * 1000), 0, 65535).astype(np.uint16)
+    depth = _floor_depth(height_m, tilt_deg, noise_m, holes, seed)
     fast = calibrate_floor(depth, CAM, seed=seed)
     ref = calibrate_floor(depth, CAM, seed=seed, kernels="numpy")
     assert fast.status == ref.status
