@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from depthnav.io.atomic import atomic_path
+from depthnav.viz.figures import save_figure
 
 __all__ = ["save_calibration_overview"]
 
@@ -76,6 +76,4 @@ def save_calibration_overview(path: str | Path, series: Sequence[dict[str, Any]]
     fig.suptitle(title or f"camera calibration per recording over time ({len(series)} inputs; "
                  "line: tracker, marker: final +-1 sigma)")
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, format=Path(path).suffix.lstrip(".") or "png")
-    plt.close(fig)
+    save_figure(fig, path, close=True)

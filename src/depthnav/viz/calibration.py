@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from depthnav.io.atomic import atomic_path
 from depthnav.io.depth_image import depth_to_metres
+from depthnav.viz.figures import save_figure
 
 __all__ = [
     "CANDIDATE_TINT",
@@ -126,9 +126,7 @@ def save_tracker_plot(path: str | Path, estimates: Sequence[Any], title: str = "
     axes[-1].set_xlabel("frame")
     fig.suptitle(title or "floor calibration over time (red: jump)")
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format=Path(path).suffix.lstrip(".") or "png", dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, close=True)
 
 
 def save_cliff_plot(path: str | Path, depth: np.ndarray, result: Any,
@@ -166,6 +164,4 @@ def save_cliff_plot(path: str | Path, depth: np.ndarray, result: Any,
     a1.legend(loc="best", fontsize=8)
     fig.suptitle(title or f"{len(result)} cliff points, nearest {result.nearest_m:.2f} m")
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format=Path(path).suffix.lstrip(".") or "png", dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, close=True)

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from depthnav.io.atomic import atomic_path
+from depthnav.viz.figures import save_figure
 from depthnav.viz.scan_plots import depth_view_rgb
 
 if TYPE_CHECKING:
@@ -103,9 +103,7 @@ def save_demo_figures(result: DemoResult, out_dir: Path) -> list[Path]:
     written += [out / "debug.png", out / "depth_view.png"]
 
     def save(fig, name: str) -> None:
-        with atomic_path(out / name) as tmp:
-            fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
-        plt.close(fig)
+        save_figure(fig, out / name, tight=True, fmt="png", close=True)
         written.append(out / name)
 
     det = {"laser": ("k", "laser (0.25 m plane)"), "exact": ("tab:blue", "depth scan (exact)")}

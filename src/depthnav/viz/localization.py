@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from depthnav.io.atomic import atomic_path
+from depthnav.viz.figures import save_figure
 
 __all__ = ["plot_localization_errors", "plot_loop_map"]
 
@@ -49,11 +49,7 @@ def plot_localization_errors(runs: Sequence[Any], path: str | Path) -> Path:
         axes[0, j].legend(fontsize=8, loc="upper left")
         axes[1, j].legend(fontsize=8, loc="upper left")
     fig.tight_layout()
-    out = Path(path)
-    with atomic_path(out) as tmp:
-        fig.savefig(tmp, dpi=110, format=out.suffix.lstrip(".") or "png")
-    plt.close(fig)
-    return out
+    return save_figure(fig, path, close=True)
 
 
 def plot_loop_map(grid: Any, waypoints: np.ndarray, path: str | Path,
@@ -93,8 +89,4 @@ def plot_loop_map(grid: Any, waypoints: np.ndarray, path: str | Path,
     ax.set_title(title, fontsize=9)
     ax.legend(fontsize=8, loc="upper right")
     fig.tight_layout()
-    out = Path(path)
-    with atomic_path(out) as tmp:
-        fig.savefig(tmp, dpi=110, format=out.suffix.lstrip(".") or "png")
-    plt.close(fig)
-    return out
+    return save_figure(fig, path, close=True)

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from depthnav.io.atomic import atomic_path
+from depthnav.viz import figures
 
 __all__ = ["costmap_rgba", "occupancy_grey", "plot_costmap", "plot_map", "plot_path",
            "save_figure"]
@@ -117,9 +117,6 @@ def plot_path(path: Any, ax: Any, *, color: str = "tab:green", label: str | None
 
 def save_figure(fig: Any, path: str | Path, dpi: int = 100) -> Path:
     """Save the figure ``fig`` to ``path`` at ``dpi``, atomically (the format from the
-    suffix, PNG without one); returns the path."""
-
-    p = Path(path)
-    with atomic_path(p) as tmp:
-        fig.savefig(tmp, dpi=dpi, format=p.suffix.lstrip(".") or "png", bbox_inches="tight")
-    return p
+    suffix, PNG without one), cropped to the drawing; returns the path
+    (:func:`depthnav.viz.figures.save_figure`)."""
+    return figures.save_figure(fig, path, dpi, tight=True)

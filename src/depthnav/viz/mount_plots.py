@@ -10,7 +10,7 @@ import numpy as np
 from depthnav.geometry import placement as pl
 from depthnav.geometry.camera import CameraModel
 from depthnav.geometry.mount import SensorMount
-from depthnav.io.atomic import atomic_path
+from depthnav.viz.figures import save_figure
 
 __all__ = ["save_side_view"]
 
@@ -68,6 +68,4 @@ def save_side_view(
     ax.set_ylabel("height [m]")
     ax.grid(True, lw=0.3)
     ax.legend(loc="upper right", fontsize=8)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    save_figure(fig, path, tight=True, fmt="png", close=True)

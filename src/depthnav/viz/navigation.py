@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from depthnav.io.atomic import atomic_path
 from depthnav.nav.footprint import footprint_polygons
+from depthnav.viz.figures import save_figure
 
 __all__ = ["plot_experiment", "plot_navigation"]
 
@@ -108,8 +108,7 @@ def plot_navigation(result: Any, path: str | Path | None = None, *, dpi: int = 9
     _draw(ax, result)
     fig.tight_layout()
     if path is not None:
-        _save(fig, path, dpi)
-        plt.close(fig)
+        save_figure(fig, path, dpi, close=True)
     return fig
 
 
@@ -137,13 +136,6 @@ def plot_experiment(results: Sequence[Sequence[Any]], titles: Sequence[str],
                 ax.plot(c[:1, 0], c[:1, 1], "x", color="red", ms=8, mew=2)
     fig.tight_layout()
     if path is not None:
-        _save(fig, path, dpi)
-        plt.close(fig)
+        save_figure(fig, path, dpi, close=True)
     return fig
 
-
-def _save(fig: Any, path: str | Path, dpi: int) -> None:
-
-    p = Path(path)
-    with atomic_path(p) as tmp:
-        fig.savefig(tmp, dpi=dpi, format=p.suffix.lstrip(".") or "png")

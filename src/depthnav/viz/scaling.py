@@ -6,7 +6,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from depthnav.io.atomic import atomic_path
+from depthnav.viz.figures import save_figure
 
 __all__ = ["save_scaling_plot"]
 
@@ -43,6 +43,4 @@ def save_scaling_plot(path: str | Path, studies: Sequence[dict[str, Any]]) -> No
     for ax in axes.ravel()[n:]:
         ax.axis("off")
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
+    save_figure(fig, path, fmt="png", close=True)

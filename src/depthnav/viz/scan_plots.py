@@ -17,6 +17,7 @@ from depthnav.core.laserscan import LaserScan
 from depthnav.io.atomic import atomic_path
 from depthnav.io.depth_image import depth_to_metres
 from depthnav.perception import scan as _scan
+from depthnav.viz.figures import save_figure
 
 __all__ = ["debug_image", "depth_view_rgb", "plot_scan_topdown", "save_rgb_png", "save_scan_plot"]
 
@@ -137,9 +138,7 @@ def save_scan_plot(path: str | Path, scans: dict[str, LaserScan], title: str = "
     ax.grid(True, lw=0.3)
     ax.legend(loc="upper right")
     ax.set_title(title or "scan (top-down, scan frame)")
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    save_figure(fig, path, tight=True, fmt="png", close=True)
 
 
 def depth_view_rgb(depth: np.ndarray, zmax_m: float = 6.0) -> np.ndarray:
