@@ -228,6 +228,23 @@ def exact_rays(depth, rows, inv_scale, lo_rel, hi_rel, rays,
            float_input, want_free, far, own_ptr, own_pair, own_reset_ptr, own_reset_col, free)
 
 
+def exact_fused(depth, rows, lo_rel, hi_rel, ax, ay, az, bx, by, bz, rays,
+                flush_ptr, flush_pair, reset_ptr, reset_col, rmin2, rmax2, keys, acc, accrow,
+                win, float_input, want_free, far, own_ptr, own_pair, own_reset_ptr,
+                own_reset_col, free, facc, pen):
+    """Kernel ``exact_fused``: ``exact_separable`` / ``exact_rays`` without minimum support
+    (``rays`` empty: the separable rays; scratch arguments unused)."""
+    if rays.shape[0] == 0:
+        rx = ax[None, :] + bx[:, None]
+        ry = ay[None, :] + by[:, None]
+        rz = az[None, :] + bz[:, None]
+    else:
+        rx, ry, rz = rays[..., 0], rays[..., 1], rays[..., 2]
+    _exact(depth, rows, np.float32(1.0), lo_rel, hi_rel, rx, ry, rz, flush_ptr, flush_pair,
+           reset_ptr, reset_col, rmin2, rmax2, keys, win, 0, np.float32(0.0), float_input,
+           want_free, far, own_ptr, own_pair, own_reset_ptr, own_reset_col, free)
+
+
 def _column_keys(depth, rows, inv_scale, zlo, zhi, rowf, xmin, xmax):
     """Kernel ``_column_key`` of every band pixel, (R, W) float32 (masked stores in the
     kernel's order, as :func:`_pixel_key_sq`)."""

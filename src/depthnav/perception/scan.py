@@ -60,6 +60,9 @@ _SUPPORT_ROUNDS = 4
 #: pass with the vectorised support count costs about two rounds; speckle needs 3-4 rounds)
 _SUPPORT_RECHECK_MAX = 16
 _NO_WIN = np.empty(0, np.int32)
+#: no per-pixel ray table (an undistorted camera) / no separable ray axes (a distorted one)
+_NO_RAYS = np.empty((0, 0, 3), np.float32)
+_NO_RAY_AXES = np.empty((3, 0), np.float32)
 
 __all__ = ["FLOOR_ONLY_POLICIES", "KERNELS", "PROJECTIONS", "DepthToScan", "ScanConfig",
            "ScanTables"]
@@ -883,7 +886,18 @@ class DepthToScan:
             fscratch = np.empty((2, w if want_free else 1), np.float32)
             f = (want_free, np.float32(SK.FAR_DEPTH_M / s), t.own_ptr, t.own_pair,
                  t.own_reset_ptr, t.own_reset_col, free, fscratch[0], fscratch[1])
-            if t.rays is None:
+            if min_n == 0:  # one pass per pixel (the compiled kernels' fast path)
+                if t.rays is None:
+                    a, b = t.ray_a, t.ray_b
+                    assert a is not None and b is not None
+                    rays = _NO_RAYS
+                else:
+                    a = b = _NO_RAY_AXES
+                    rays = t.rays
+                K.exact_fused(depth, t.rows, lo, hi, a[0], a[1], a[2], b[0], b[1], b[2], rays,
+                              *g, rmin2, rmax2, keys, acc, accrow, track, float_input,
+                              *f[:-2], fscratch[1], np.empty(w, np.float32))
+            elif t.rays is None:
                 a, b = t.ray_a, t.ray_b
                 assert a is not None and b is not None
                 K.exact_separable(depth, t.rows, inv_scale, lo, hi, a[0], a[1], a[2],
