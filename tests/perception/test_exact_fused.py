@@ -38,8 +38,7 @@ def _run(conv: DepthToScan, depth: np.ndarray, track: bool, want_free: bool, fus
     if fused:
         K.exact_fused(depth, t.rows, lo, hi, a[0], a[1], a[2], b[0], b[1], b[2],
                       np.empty((0, 0, 3), np.float32) if sep else t.rays, *g, rmin2, rmax2,
-                      keys, acc, accrow, win, fl, want_free, far, *own, free, fs[1],
-                      np.empty(w, np.float32))
+                      keys, acc, accrow, win, fl, want_free, far, *own, free, fs[1])
     elif sep:
         K.exact_separable(depth, t.rows, s, lo, hi, a[0], a[1], a[2], b[0], b[1], b[2], *g,
                           rmin2, rmax2, keys, np.empty(w + 1, np.float32), acc, accrow, win,

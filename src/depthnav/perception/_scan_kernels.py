@@ -554,26 +554,22 @@ def free_columns(depth, rows, inv_scale, zlo, zhi, rowf, colf, xmax, row_rz, hei
 def exact_fused(depth, rows, lo_rel, hi_rel, ax, ay, az, bx, by, bz, rays,
                 flush_ptr, flush_pair, reset_ptr, reset_col, rmin2, rmax2, keys, acc, accrow,
                 win, float_input, want_free, far, own_ptr, own_pair, own_reset_ptr,
-                own_reset_col, free, facc, pen):
+                own_reset_col, free, facc):
     """Exact projection without minimum support, in one pass per pixel: the results of
     :func:`exact_separable` / :func:`exact_rays` with ``min_n = 0``, bit for bit.
 
     The rays are ``a[u] + b[i]`` (undistorted camera) or, when ``rays`` is not empty,
-    ``rays[i, u]``; ``pen`` (W, float32) is scratch; other arguments as
-    :func:`exact_separable`.  What makes it faster (same-process A/B on the bench frames,
-    thread CPU time: keys only 0.44 -> 0.23 ms, with winners 0.39 -> 0.25 ms, with free
-    ranges 0.49 -> 0.37 ms, both 0.56 -> 0.41 ms):
+    ``rays[i, u]``; other arguments as :func:`exact_separable`.  What makes it faster (same-process A/B on the bench frames,
+    thread CPU time, the variants' order shuffled per frame: keys only 0.44 -> 0.21-0.24 ms,
+    with winners 0.39 -> 0.25-0.31 ms, with free ranges 0.49 -> 0.37 ms, both 0.56 ->
+    0.41 ms):
 
     * each pixel's key goes straight into its column's running minimum (and the minimum's
       row) and its free distance into the running maximum: float selects (keys and free
       distances are never NaN nor -0.0, so float and unsigned order agree), no row buffer;
-    * a column whose bin span changes at row ``i`` starts afresh there.  Keys only (no
-      winners, no free ranges): its mark (``pen[u] = KEY_NONE``, set before the row's
-      hand-overs) makes the row's loop read ``max(old minimum, KEY_NONE)`` and is cleared
-      by the same loop; resetting the minima by scalar stores just before the row's
-      vector loads cost ~0.08 ms more per frame (stalled store-to-load forwarding).  With
-      winners or free ranges the extrema are reset by stores (marks measured 2-5 %
-      slower there);
+    * a column whose bin span changes at row ``i`` starts afresh there (minimum KEY_NONE,
+      free maximum 0) before the row is folded in: the same extrema as a restart after
+      the row from its keys;
     * the hand-overs to the bins are written out here, not in helpers taking arrays: numba
       counts the references of every array argument at each call (~0.06 ms per frame at a
       call per row).
@@ -582,19 +578,14 @@ def exact_fused(depth, rows, lo_rel, hi_rel, ax, ay, az, bx, by, bz, rays,
     track = win.shape[0] > 0
     stride = width + 1
     separable = rays.shape[0] == 0
-    plain = not track and not want_free  # keys only: the fastest loop, with restart marks
     accu = acc.view(np.uint32)
     keysu = keys.view(np.uint32)
     faccu = facc.view(np.uint32)
     freeu = free.view(np.uint32)
     accu[:] = KEY_NONE_BITS
     faccu[:] = 0
-    pen[:] = 0.0
     n_rows = rows.shape[0]
     for i in range(n_rows + 1):
-        if i < n_rows and plain:  # mark row i's restarts, ahead of the hand-overs
-            for r in range(reset_ptr[i], reset_ptr[i + 1]):
-                pen[reset_col[r]] = KEY_NONE
         # the column minima whose bin set ended before row i into their bins
         if track:
             for f in range(flush_ptr[i], flush_ptr[i + 1]):
@@ -620,12 +611,12 @@ def exact_fused(depth, rows, lo_rel, hi_rel, ax, ay, az, bx, by, bz, rays,
                 freeu[b + 1] = max(freeu[b + 1], a)
         if i == n_rows:
             break
-        if not plain:  # restarts by stores (marks measured no faster here)
-            for r in range(reset_ptr[i], reset_ptr[i + 1]):
-                acc[reset_col[r]] = KEY_NONE
-            if want_free:
-                for r in range(own_reset_ptr[i], own_reset_ptr[i + 1]):
-                    facc[own_reset_col[r]] = np.float32(0.0)
+        # ... and those columns start afresh at row i
+        for r in range(reset_ptr[i], reset_ptr[i + 1]):
+            acc[reset_col[r]] = KEY_NONE
+        if want_free:
+            for r in range(own_reset_ptr[i], own_reset_ptr[i + 1]):
+                facc[own_reset_col[r]] = np.float32(0.0)
         row = depth[rows[i]]
         if not separable:
             for u in range(width):
@@ -637,10 +628,6 @@ def exact_fused(depth, rows, lo_rel, hi_rel, ax, ay, az, bx, by, bz, rays,
                     fv = _pixel_free_sq(z, rx, ry, rz, lo_rel, hi_rel, rmax2, far)
                     fo = facc[u]
                     facc[u] = fv if fv > fo else fo
-                elif plain:
-                    pu = pen[u]
-                    o = pu if pu > o else o
-                    pen[u] = 0.0
                 lt = k < o
                 acc[u] = k if lt else o
                 accrow[u] = i if lt else accrow[u]
@@ -672,7 +659,4 @@ def exact_fused(depth, rows, lo_rel, hi_rel, ax, ay, az, bx, by, bz, rays,
                     k = _pixel_key_sq(np.float32(row[u]), ax[u] + cx, ay[u] + cy, az[u] + cz,
                                       lo_rel, hi_rel, rmin2, rmax2, float_input)
                     o = acc[u]
-                    pu = pen[u]
-                    o = pu if pu > o else o
-                    pen[u] = 0.0
                     acc[u] = k if k < o else o

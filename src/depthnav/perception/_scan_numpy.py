@@ -231,7 +231,7 @@ def exact_rays(depth, rows, inv_scale, lo_rel, hi_rel, rays,
 def exact_fused(depth, rows, lo_rel, hi_rel, ax, ay, az, bx, by, bz, rays,
                 flush_ptr, flush_pair, reset_ptr, reset_col, rmin2, rmax2, keys, acc, accrow,
                 win, float_input, want_free, far, own_ptr, own_pair, own_reset_ptr,
-                own_reset_col, free, facc, pen):
+                own_reset_col, free, facc):
     """Kernel ``exact_fused``: ``exact_separable`` / ``exact_rays`` without minimum support
     (``rays`` empty: the separable rays; scratch arguments unused)."""
     if rays.shape[0] == 0:

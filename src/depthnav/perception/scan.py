@@ -896,7 +896,7 @@ class DepthToScan:
                     rays = t.rays
                 K.exact_fused(depth, t.rows, lo, hi, a[0], a[1], a[2], b[0], b[1], b[2], rays,
                               *g, rmin2, rmax2, keys, acc, accrow, track, float_input,
-                              *f[:-2], fscratch[1], np.empty(w, np.float32))
+                              *f[:-2], fscratch[1])
             elif t.rays is None:
                 a, b = t.ray_a, t.ray_b
                 assert a is not None and b is not None
