@@ -559,10 +559,10 @@ def exact_fused(depth, rows, lo_rel, hi_rel, ax, ay, az, bx, by, bz, rays,
     :func:`exact_separable` / :func:`exact_rays` with ``min_n = 0``, bit for bit.
 
     The rays are ``a[u] + b[i]`` (undistorted camera) or, when ``rays`` is not empty,
-    ``rays[i, u]``; other arguments as :func:`exact_separable`.  What makes it faster (same-process A/B on the bench frames,
-    thread CPU time, the variants' order shuffled per frame: keys only 0.44 -> 0.21-0.24 ms,
-    with winners 0.39 -> 0.25-0.31 ms, with free ranges 0.49 -> 0.37 ms, both 0.56 ->
-    0.41 ms):
+    ``rays[i, u]``; other arguments as :func:`exact_separable`.  What makes it faster
+    (same-process A/B on the bench frames, thread CPU time, the variants' order shuffled
+    per frame: keys only 0.44 -> 0.21-0.24 ms, with winners 0.39 -> 0.25-0.31 ms, with
+    free ranges 0.49 -> 0.37 ms, both 0.56 -> 0.41 ms):
 
     * each pixel's key goes straight into its column's running minimum (and the minimum's
       row) and its free distance into the running maximum: float selects (keys and free
