@@ -869,7 +869,6 @@ class DepthToScan:
         tol = np.float32(self.config.neighbor_tolerance)
         keys = np.full(t.n_bins, SK.KEY_NONE, dtype=np.float32)
         if self.config.projection == "exact":
-            buf = np.empty(self.camera.width + 1, np.float32)
             # thresholds in raw depth units: the kernel never scales a pixel
             s = np.float64(inv_scale)
             h = self.mount.height_m
@@ -883,9 +882,9 @@ class DepthToScan:
             acc = np.empty(w, np.float32)
             accrow = np.zeros(w, np.int32)
             free = np.zeros(t.n_bins + 2 if want_free else 0, np.float32)  # + guard slots
-            fscratch = np.empty((2, w if want_free else 1), np.float32)
+            facc = np.empty(w if want_free else 1, np.float32)  # the free maxima (scratch)
             f = (want_free, np.float32(SK.FAR_DEPTH_M / s), t.own_ptr, t.own_pair,
-                 t.own_reset_ptr, t.own_reset_col, free, fscratch[0], fscratch[1])
+                 t.own_reset_ptr, t.own_reset_col, free)
             if min_n == 0:  # one pass per pixel (the compiled kernels' fast path)
                 if t.rays is None:
                     a, b = t.ray_a, t.ray_b
@@ -896,17 +895,20 @@ class DepthToScan:
                     rays = t.rays
                 K.exact_fused(depth, t.rows, lo, hi, a[0], a[1], a[2], b[0], b[1], b[2], rays,
                               *g, rmin2, rmax2, keys, acc, accrow, track, float_input,
-                              *f[:-2], fscratch[1])
-            elif t.rays is None:
-                a, b = t.ray_a, t.ray_b
-                assert a is not None and b is not None
-                K.exact_separable(depth, t.rows, inv_scale, lo, hi, a[0], a[1], a[2],
-                                  b[0], b[1], b[2], *g, rmin2, rmax2, keys, buf, acc, accrow,
-                                  track, min_n, tol, float_input, *f)
-            else:
-                K.exact_rays(depth, t.rows, inv_scale, lo, hi, t.rays, *g,
-                             rmin2, rmax2, keys, buf, acc, accrow, track, min_n, tol,
-                             float_input, *f)
+                              *f, facc)
+            else:  # minimum support on every candidate: keys per row into a buffer first
+                buf = np.empty(w + 1, np.float32)
+                fbuf = np.empty_like(facc)
+                if t.rays is None:
+                    a, b = t.ray_a, t.ray_b
+                    assert a is not None and b is not None
+                    K.exact_separable(depth, t.rows, inv_scale, lo, hi, a[0], a[1], a[2],
+                                      b[0], b[1], b[2], *g, rmin2, rmax2, keys, buf, acc,
+                                      accrow, track, min_n, tol, float_input, *f, fbuf, facc)
+                else:
+                    K.exact_rays(depth, t.rows, inv_scale, lo, hi, t.rays, *g, rmin2, rmax2,
+                                 keys, buf, acc, accrow, track, min_n, tol, float_input, *f,
+                                 fbuf, facc)
             wkeys = keys.copy() if win is not None else None
             fin = keys < SK.KEY_CLOSE
             keys[fin] = np.sqrt(keys[fin]) * np.float32(inv_scale)
