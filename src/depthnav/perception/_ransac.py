@@ -19,6 +19,7 @@ __all__ = [
     "ransac_iterations",
     "ransac_plane",
     "score_hypotheses",
+    "weighted_moments",
     "weighted_plane_fit",
 ]
 
@@ -125,10 +126,16 @@ def weighted_plane_fit(points: np.ndarray, weights: np.ndarray) -> tuple[np.ndar
     The weighted centroid lies on the plane; ``n`` is the eigenvector of the weighted
     scatter matrix with the smallest eigenvalue, oriented so that ``d >= 0``.
     """
+    return plane_from_moments(*weighted_moments(points, weights))
+
+
+def weighted_moments(points: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The weighted centroid (3,) and scatter matrix (3, 3) of ``points`` (N, 3), the
+    weights normalised to sum 1."""
     w = weights / weights.sum()
     c = w @ points
     q = points - c
-    return plane_from_moments(c, (q * w[:, None]).T @ q)
+    return c, (q * w[:, None]).T @ q
 
 
 def plane_from_moments(centroid: np.ndarray, scatter: np.ndarray) -> tuple[np.ndarray, float]:

@@ -1261,13 +1261,9 @@ def _weighted_moments_reference(pts: np.ndarray, rays: np.ndarray, sig: np.ndarr
                                 use: np.ndarray, n: np.ndarray
                                 ) -> tuple[np.ndarray, np.ndarray]:
     """Plain-NumPy ``_calib_kernels.weighted_moments``: the weighted centroid (3,) and
-    scatter (3, 3) of ``pts[use]``, weights ``1 / max(|n . rays| sig, 1e-6)^2`` normalised."""
-    p = pts[use]
+    scatter (3, 3) of ``pts[use]``, weights ``1 / max(|n . rays| sig, 1e-6)^2``."""
     w = 1.0 / np.maximum(np.abs(rays[use] @ n) * sig[use], 1e-6) ** 2
-    w = w / w.sum()
-    centroid = w @ p
-    q = p - centroid
-    return centroid, (q * w[:, None]).T @ q
+    return _ransac.weighted_moments(pts[use], w)
 
 
 def _reselect_reference(pts: np.ndarray, rays: np.ndarray, sig: np.ndarray, thr: np.ndarray,
