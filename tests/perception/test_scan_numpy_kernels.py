@@ -49,7 +49,8 @@ def _assert_same(conv_c: DepthToScan, conv_n: DepthToScan, depth: np.ndarray,
     np.testing.assert_array_equal(_bits(conv_n.convert(depth, depth_scale=depth_scale).ranges),
                                   _bits(conv_c.convert(depth, depth_scale=depth_scale).ranges))
     inv = np.float32(1.0 if depth.dtype.kind == "f" else 1.0 / (depth_scale or 1000.0))
-    n_win = conv_c.n_bins if conv_c.config.projection == "exact" else conv_c.camera.width
+    # exact: a slot per bin and the one-pass kernel's guard bin
+    n_win = conv_c.n_bins + 1 if conv_c.config.projection == "exact" else conv_c.camera.width
     # one pass with the winners tracked (the minimum-support rounds' input), and the pass
     # that filters every candidate pixel (their fall-back)
     wc = np.full(n_win, -1, np.int32)
@@ -59,7 +60,7 @@ def _assert_same(conv_c: DepthToScan, conv_n: DepthToScan, depth: np.ndarray,
     np.testing.assert_array_equal(_bits(kn), _bits(kc))
     assert wkc is not None and wkn is not None and frc is not None and frn is not None
     np.testing.assert_array_equal(_bits(wkn), _bits(wkc))
-    np.testing.assert_array_equal(wn, wc)
+    np.testing.assert_array_equal(wn[:wkc.size], wc[:wkc.size])  # the guard is scratch
     np.testing.assert_array_equal(_bits(frn), _bits(frc))
     if conv_c.config.min_neighbors:
         kc = conv_c._run_kernels(_scan_kernels, depth, inv, None, filter_support=True)[0]
@@ -71,6 +72,7 @@ def _assert_same(conv_c: DepthToScan, conv_n: DepthToScan, depth: np.ndarray,
         stride = conv_c.camera.width + 1 if conv_c.config.projection == "exact" else 0
         tol = np.float32(conv_c.config.neighbor_tolerance)
         m = conv_c.config.min_neighbors
+        wc = wc[:wkc.size]  # without the guard
         n_c = _scan_kernels.unsupported_winners(depth, conv_c.tables.rows, wkc, wc, stride,
                                                 inv, tol, m, v, u)
         n_n = _scan_numpy.unsupported_winners(depth, conv_c.tables.rows, wkc, wc, stride, inv,

@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from depthnav.core._prefetch import prefetch_line, prefetch_row
 from depthnav.perception._scan_keys import (
     FAR_DEPTH_M,
     KEY_CLOSE,
@@ -27,6 +28,10 @@ from depthnav.perception._scan_keys import (
     KEY_NONE_BITS,
     PAIR_BIN_MASK,
     PAIR_SHIFT,
+    RUN_BIN_MASK,
+    RUN_COL_SHIFT,
+    RUN_KEEP_SHIFT,
+    RUN_SPAN_SHIFT,
 )
 
 #: no "contract" (FMA) nor "reassoc": both change results in the last bit, differently per CPU
@@ -319,6 +324,8 @@ def exact_separable(depth, rows, inv_scale, lo_rel, hi_rel, ax, ay, az, bx, by, 
         _flush_both(i, flush_ptr, flush_pair, accu, accrow, keysu, win, stride, track,
                     want_free, own_ptr, own_pair, faccu, freeu)
         row = depth[rows[i]]
+        if i + 1 < n_rows:
+            prefetch_row(depth[rows[i + 1]])  # see exact_fused
         cx, cy, cz = bx[i], by[i], bz[i]
         if want_free:
             for u in range(width):
@@ -354,6 +361,11 @@ def exact_rays(depth, rows, inv_scale, lo_rel, hi_rel, rays,
         _flush_both(i, flush_ptr, flush_pair, accu, accrow, keysu, win, stride, track,
                     want_free, own_ptr, own_pair, faccu, freeu)
         row = depth[rows[i]]
+        if i + 1 < n_rows:
+            prefetch_row(depth[rows[i + 1]])  # and the rays' next row, as exact_fused
+            nxt = rays[i + 1, :, 0]
+            for j in range(0, width, 5):
+                prefetch_line(nxt, j)
         for u in range(width):
             z = np.float32(row[u])
             rx, ry, rz = rays[i, u, 0], rays[i, u, 1], rays[i, u, 2]
@@ -383,7 +395,8 @@ def column_band(depth, rows, inv_scale, zlo, zhi, rowf, xmin, xmax, colkeys):
 
     A pixel is an obstacle when ``zlo[i] < z < zhi[i]`` (per-row floor / height test) and in
     range when ``xmin[u] <= x <= xmax[u]`` (``x = z rowf[i]``; range = ``x colf[u]``).
-    Four rows per pass so each column's running minimum is loaded and stored once per four.
+    Four rows per pass so each column's running minimum is loaded and stored once per four
+    (four rows at a time stream well: a prefetch of the next four measured no faster).
     """
     width = depth.shape[1]
     n = rows.shape[0]
@@ -489,6 +502,26 @@ def unsupported_winners(depth, rows, keys, win, stride, inv_scale, tol, min_n, o
     return n
 
 
+@njit(cache=True, fastmath=_FM, nogil=True, boundscheck=False)
+def finish_keys(keys, scale):
+    """In place: each finite key (a squared range in raw units) -> its range in metres,
+    ``sqrt(key) * scale`` (float32, rounded as ``np.sqrt(key) * scale``)."""
+    for b in range(keys.shape[0]):
+        k = keys[b]
+        keys[b] = np.sqrt(k) * scale if k < KEY_CLOSE else k
+
+
+@njit(cache=True, fastmath=_FM, nogil=True, boundscheck=False)
+def decode_ranges(keys, out):
+    """``out`` = the REP 117 ranges of ``keys`` (as ``scan.decode_keys``): finite keys as
+    they are, "too close" -Inf, "far / floor only" +Inf, "no data" NaN."""
+    for b in range(keys.shape[0]):
+        k = keys[b]
+        r = -np.inf if k == KEY_CLOSE else k
+        r = np.inf if k == KEY_FAR else r
+        out[b] = np.nan if k == KEY_NONE else r
+
+
 @njit(cache=True, nogil=True, boundscheck=False)
 def scatter_columns(colkeys, colf, cb0, cb1, keys):
     """Spread each column's key over the bins it spans; finite x becomes range x colf[u]."""
@@ -552,27 +585,32 @@ def free_columns(depth, rows, inv_scale, zlo, zhi, rowf, colf, xmax, row_rz, hei
 
 @njit(cache=True, fastmath=_FM, nogil=True, boundscheck=False)
 def exact_fused(depth, rows, lo_rel, hi_rel, ax, ay, az, bx, by, bz, rays,
-                flush_ptr, flush_pair, reset_ptr, reset_col, rmin2, rmax2, keys, acc, accrow,
-                win, float_input, want_free, far, own_ptr, own_pair, own_reset_ptr,
-                own_reset_col, free, facc):
+                run_ptr, run_end, rmin2, rmax2, keys, acc, accrow, win, float_input,
+                want_free, far, own_run_ptr, own_run_end, free, facc):
     """Exact projection without minimum support, in one pass per pixel: the results of
     :func:`exact_separable` / :func:`exact_rays` with ``min_n = 0``, bit for bit.
 
     The rays are ``a[u] + b[i]`` (undistorted camera) or, when ``rays`` is not empty,
-    ``rays[i, u]``; other arguments as :func:`exact_separable`.  What makes it faster
-    (same-process A/B on the bench frames, thread CPU time, the variants' order shuffled
-    per frame: keys only 0.44 -> 0.21-0.24 ms, with winners 0.39 -> 0.25-0.31 ms, with
-    free ranges 0.49 -> 0.37 ms, both 0.56 -> 0.41 ms):
+    ``rays[i, u]``.  The hand-overs are the run ends ``run_ptr`` / ``run_end`` (see
+    ``scan._run_tables``): ``keys`` (and ``win``, when tracked) hold one guard slot past
+    the scan's bins, ``free`` three (one before, two after).  ``own_run_ptr`` /
+    ``own_run_end``: the own bins' run ends (the free distances).  Other arguments as
+    :func:`exact_separable`.  What makes it fast (``depthnav bench scan``, frames streamed
+    from memory; keys only, 640x480: 0.27 ms with the two-pass kernels' flush pairs and
+    restarts, 0.18 ms now):
 
     * each pixel's key goes straight into its column's running minimum (and the minimum's
       row) and its free distance into the running maximum: float selects (keys and free
       distances are never NaN nor -0.0, so float and unsigned order agree), no row buffer;
-    * a column whose bin span changes at row ``i`` starts afresh there (minimum KEY_NONE,
-      free maximum 0) before the row is folded in: the same extrema as a restart after
-      the row from its keys;
-    * the hand-overs to the bins are written out here, not in helpers taking arrays: numba
-      counts the references of every array argument at each call (~0.06 ms per frame at a
-      call per row).
+    * the next band row is prefetched while this one is folded in (0.185 -> 0.105 ms for
+      the keys alone: the CPU's own prefetchers stop at each 4 KiB page);
+    * one entry per finished run (of up to two bins; more take more entries) hands the
+      column's minimum to its bins and restarts the column (minimum KEY_NONE, free maximum
+      0; an own run is always one entry), both bins read before either is written: the
+      same extrema as restarts after the row from its keys;
+    * the hand-overs are written out here, not in helpers taking arrays: numba counts the
+      references of every array argument at each call (~0.06 ms per frame at a call per
+      row).
     """
     width = depth.shape[1]
     track = win.shape[0] > 0
@@ -586,38 +624,57 @@ def exact_fused(depth, rows, lo_rel, hi_rel, ax, ay, az, bx, by, bz, rays,
     faccu[:] = 0
     n_rows = rows.shape[0]
     for i in range(n_rows + 1):
-        # the column minima whose bin set ended before row i into their bins
+        # the runs that ended before row i: their minima into their bins, and a restart
         if track:
-            for f in range(flush_ptr[i], flush_ptr[i + 1]):
-                pk = flush_pair[f]
-                u = pk >> PAIR_SHIFT
-                b = pk & PAIR_BIN_MASK
+            for e in range(run_ptr[i], run_ptr[i + 1]):
+                p = run_end[e]
+                u = p >> RUN_COL_SHIFT
+                b = p & RUN_BIN_MASK
                 v = accu[u]
+                w = accrow[u] * stride + u
                 cur = keysu[b]
                 lt = v < cur
                 keysu[b] = v if lt else cur
-                win[b] = accrow[u] * stride + u if lt else win[b]
+                win[b] = w if lt else win[b]
+                b += (p >> RUN_SPAN_SHIFT) & 1  # the second bin (or the first again)
+                cur = keysu[b]
+                lt = v < cur
+                keysu[b] = v if lt else cur
+                win[b] = w if lt else win[b]
+                if (p >> RUN_KEEP_SHIFT) & 1 == 0:
+                    accu[u] = KEY_NONE_BITS
         else:
-            for f in range(flush_ptr[i], flush_ptr[i + 1]):
-                pk = flush_pair[f]
-                b = pk & PAIR_BIN_MASK
-                keysu[b] = min(keysu[b], accu[pk >> PAIR_SHIFT])
+            for e in range(run_ptr[i], run_ptr[i + 1]):
+                p = run_end[e]
+                u = p >> RUN_COL_SHIFT
+                b = p & RUN_BIN_MASK
+                b2 = b + ((p >> RUN_SPAN_SHIFT) & 1)
+                v = accu[u]
+                c1 = keysu[b]
+                c2 = keysu[b2]  # before the store to b: b2 == b stores the same value twice
+                keysu[b] = min(c1, v)
+                keysu[b2] = min(c2, v)
+                accu[u] = v if (p >> RUN_KEEP_SHIFT) & 1 else KEY_NONE_BITS
         if want_free:
-            for f in range(own_ptr[i], own_ptr[i + 1]):
-                pk = own_pair[f]
-                b = pk & PAIR_BIN_MASK
-                a = faccu[pk >> PAIR_SHIFT]
-                freeu[b] = max(freeu[b], a)
-                freeu[b + 1] = max(freeu[b + 1], a)
+            for e in range(own_run_ptr[i], own_run_ptr[i + 1]):
+                p = own_run_end[e]
+                u = p >> RUN_COL_SHIFT
+                b = p & RUN_BIN_MASK
+                a = faccu[u]
+                c1 = freeu[b]
+                c2 = freeu[b + 1]
+                freeu[b] = max(c1, a)
+                freeu[b + 1] = max(c2, a)
+                faccu[u] = 0
         if i == n_rows:
             break
-        # ... and those columns start afresh at row i
-        for r in range(reset_ptr[i], reset_ptr[i + 1]):
-            acc[reset_col[r]] = KEY_NONE
-        if want_free:
-            for r in range(own_reset_ptr[i], own_reset_ptr[i + 1]):
-                facc[own_reset_col[r]] = np.float32(0.0)
         row = depth[rows[i]]
+        if i + 1 < n_rows:
+            prefetch_row(depth[rows[i + 1]])
+            if not separable:  # and the next row's rays: 12 bytes a pixel, a line per 5
+                nxt = rays[i + 1, :, 0]
+                for j in range(0, width, 5):
+                    prefetch_line(nxt, j)
         if not separable:
             for u in range(width):
                 z = np.float32(row[u])

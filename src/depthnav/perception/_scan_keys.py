@@ -21,5 +21,15 @@ KEY_NONE_BITS = np.uint32(KEY_NONE.view(np.uint32))  # the same key as an unsign
 PAIR_SHIFT = 17
 PAIR_BIN_MASK = (1 << PAIR_SHIFT) - 1
 
+#: a run end packs (column << RUN_COL_SHIFT) | (keep << RUN_KEEP_SHIFT)
+#: | (second bin << RUN_SPAN_SHIFT) | first bin into one uint32: the column's minimum goes
+#: to the first bin and, when its bit is set, to the next one too; then the column
+#: restarts, unless ``keep`` is set (a run over more than two bins hands its minimum over
+#: in several entries); a run whose pixels cover no bin names the guard bin (``n_bins``)
+RUN_COL_SHIFT = 19
+RUN_KEEP_SHIFT = 18
+RUN_SPAN_SHIFT = 17
+RUN_BIN_MASK = (1 << RUN_SPAN_SHIFT) - 1
+
 #: a +Inf depth ("too far") is taken at this depth (m): its ray saw nothing up to range_max
 FAR_DEPTH_M = np.float32(1.0e6)

@@ -22,10 +22,15 @@ from depthnav.perception._scan_keys import (
     KEY_NONE,
     PAIR_BIN_MASK,
     PAIR_SHIFT,
+    RUN_BIN_MASK,
+    RUN_COL_SHIFT,
+    RUN_KEEP_SHIFT,
+    RUN_SPAN_SHIFT,
 )
 
-__all__ = ["column_band", "column_band_filtered", "column_band_win", "exact_rays",
-           "exact_separable", "free_columns", "scatter_columns", "unsupported_winners"]
+__all__ = ["column_band", "column_band_filtered", "column_band_win", "decode_ranges",
+           "exact_fused", "exact_rays", "exact_separable", "finish_keys", "free_columns",
+           "scatter_columns", "unsupported_winners"]
 
 _F0 = np.float32(0.0)
 _U32_MAX = np.uint64(0xFFFFFFFF)
@@ -228,21 +233,63 @@ def exact_rays(depth, rows, inv_scale, lo_rel, hi_rel, rays,
            float_input, want_free, far, own_ptr, own_pair, own_reset_ptr, own_reset_col, free)
 
 
+def _flush_lists(run_ptr: np.ndarray, run_end: np.ndarray, n_rows: int, guard: int,
+                 second: bool):
+    """The flush pairs and restarts (``scan._flush_tables``' layout) of the run ends
+    ``run_ptr`` / ``run_end`` (``scan._run_tables``), in the kernel's order: per run, its
+    first bin and (``second`` and its bit set) the next one, none for the ``guard`` bin;
+    a restart per entry without its ``keep`` bit."""
+    n_per_row = np.diff(run_ptr)
+    row = np.repeat(np.arange(n_per_row.size, dtype=np.int64), n_per_row)
+    col = (run_end >> np.uint32(RUN_COL_SHIFT)).astype(np.int64)
+    first = (run_end & np.uint32(RUN_BIN_MASK)).astype(np.int64)
+    two = ((run_end >> np.uint32(RUN_SPAN_SHIFT)) & np.uint32(1)).astype(np.int64)
+    keep = ((run_end >> np.uint32(RUN_KEEP_SHIFT)) & np.uint32(1)).astype(bool)
+    n_pairs = np.where(first == guard, 0, 1 + (two if second else 0))
+    pair_row = np.repeat(row, n_pairs)
+    pair_col = np.repeat(col, n_pairs)
+    starts = np.cumsum(n_pairs) - n_pairs
+    pair_bin = np.repeat(first, n_pairs) + (np.arange(int(n_pairs.sum()))
+                                            - np.repeat(starts, n_pairs))
+    restart = (row < n_rows) & ~keep
+    return (np.concatenate(([0], np.cumsum(np.bincount(pair_row, minlength=n_rows + 1)))),
+            (pair_col.astype(np.uint32) << np.uint32(PAIR_SHIFT)) | pair_bin.astype(np.uint32),
+            np.concatenate(([0], np.cumsum(np.bincount(row[restart], minlength=n_rows + 1)))),
+            col[restart].astype(np.int32))
+
+
 def exact_fused(depth, rows, lo_rel, hi_rel, ax, ay, az, bx, by, bz, rays,
-                flush_ptr, flush_pair, reset_ptr, reset_col, rmin2, rmax2, keys, acc, accrow,
-                win, float_input, want_free, far, own_ptr, own_pair, own_reset_ptr,
-                own_reset_col, free, facc):
+                run_ptr, run_end, rmin2, rmax2, keys, acc, accrow, win, float_input,
+                want_free, far, own_run_ptr, own_run_end, free, facc):
     """Kernel ``exact_fused``: ``exact_separable`` / ``exact_rays`` without minimum support
-    (``rays`` empty: the separable rays; scratch arguments unused)."""
+    (``rays`` empty: the separable rays; ``keys`` with the guard bin, ``free`` with its
+    three guard slots; scratch arguments unused)."""
     if rays.shape[0] == 0:
         rx = ax[None, :] + bx[:, None]
         ry = ay[None, :] + by[:, None]
         rz = az[None, :] + bz[:, None]
     else:
         rx, ry, rz = rays[..., 0], rays[..., 1], rays[..., 2]
-    _exact(depth, rows, np.float32(1.0), lo_rel, hi_rel, rx, ry, rz, flush_ptr, flush_pair,
-           reset_ptr, reset_col, rmin2, rmax2, keys, win, 0, np.float32(0.0), float_input,
-           want_free, far, own_ptr, own_pair, own_reset_ptr, own_reset_col, free)
+    n_rows = rows.shape[0]
+    flush = _flush_lists(run_ptr, run_end, n_rows, keys.shape[0] - 1, True)
+    own = (_flush_lists(own_run_ptr, own_run_end, n_rows, free.shape[0] - 2, False)
+           if want_free else (None, None, None, None))
+    _exact(depth, rows, np.float32(1.0), lo_rel, hi_rel, rx, ry, rz, *flush, rmin2, rmax2,
+           keys, win, 0, np.float32(0.0), float_input, want_free, far, *own, free)
+
+
+def finish_keys(keys, scale):
+    """Kernel ``finish_keys``: finite keys (squared, raw units) -> ranges in metres."""
+    fin = keys < KEY_CLOSE
+    keys[fin] = np.sqrt(keys[fin]) * scale
+
+
+def decode_ranges(keys, out):
+    """Kernel ``decode_ranges``: keys -> REP 117 ranges into ``out``."""
+    out[:] = keys
+    out[keys == KEY_CLOSE] = -np.inf
+    out[keys == KEY_FAR] = np.inf
+    out[keys == KEY_NONE] = np.nan
 
 
 def _column_keys(depth, rows, inv_scale, zlo, zhi, rowf, xmin, xmax):

@@ -50,7 +50,13 @@ from depthnav.geometry.mount import SensorMount
 from depthnav.geometry.rays import floor_depth_m, floor_rays
 from depthnav.io.depth_image import infer_encoding
 from depthnav.perception import _scan_keys as SK
-from depthnav.perception._scan_keys import PAIR_SHIFT
+from depthnav.perception._scan_keys import (
+    PAIR_SHIFT,
+    RUN_BIN_MASK,
+    RUN_COL_SHIFT,
+    RUN_KEEP_SHIFT,
+    RUN_SPAN_SHIFT,
+)
 
 log = logging.getLogger(__name__)
 
@@ -234,6 +240,10 @@ class ScanTables:
         Exact: where each column's bin span changes from one band row to the next (CSR per
         row, see :func:`_flush_tables`): the kernel's running per-column minima are handed
         to the bins there.
+    run_ptr, run_end, own_run_ptr, own_run_end : ndarray or None
+        Exact: the same changes as one entry per finished run, for the one-pass kernel
+        (CSR per row, see :func:`_run_tables`); None when the image is 8192 pixels wide or
+        more (the two-pass kernels then convert).
     height_lo_m, height_hi_m : float
         Exact: a pixel is an obstacle when its height lies in (lo, hi).  Column: ``hi`` is
         the band's top (a point above it gives no free range).
@@ -270,6 +280,10 @@ class ScanTables:
     own_reset_col: np.ndarray | None = None
     reset_ptr: np.ndarray | None = None
     reset_col: np.ndarray | None = None
+    run_ptr: np.ndarray | None = None
+    run_end: np.ndarray | None = None
+    own_run_ptr: np.ndarray | None = None
+    own_run_end: np.ndarray | None = None
     height_lo_m: float = 0.0
     height_hi_m: float = np.inf
     zlo: np.ndarray | None = None
@@ -328,6 +342,18 @@ class ScanTables:
                              and csr_ok(self.own_reset_ptr, self.own_reset_col.size)
                              and within(own_col, width) and within(self.own_reset_col, width)
                              and within(own_bin, n + 1))  # (first bin + 1 of two)
+            for ptr, end, top in ((self.run_ptr, self.run_end, n + 1),
+                                  (self.own_run_ptr, self.own_run_end, n + 3)):
+                if ptr is None or end is None:
+                    continue
+                first = end & np.uint32(RUN_BIN_MASK)
+                last = first + ((end >> np.uint32(RUN_SPAN_SHIFT)) & np.uint32(1))
+                if end is self.own_run_end:
+                    last = first + np.uint32(1)  # the kernel writes an own run's bin + 1
+                # keys: n bins + a guard; free: a guard slot each side + the empty runs' two
+                ok = ok and (csr_ok(ptr, end.size) and within(end >> np.uint32(RUN_COL_SHIFT),
+                                                               width)
+                             and within(last, top))
             if not ok:
                 raise ConfigError("scan tables: a flush index is out of bounds (internal error)")
 
@@ -474,8 +500,53 @@ def _flush_tables(b0: np.ndarray, b1: np.ndarray) -> dict[str, np.ndarray]:
     }
 
 
+def _run_tables(b0: np.ndarray, b1: np.ndarray, guard: int) -> dict[str, np.ndarray | None]:
+    """The one-pass kernel's run ends from the per-pixel bin spans (R, W); None for both
+    when the image is too wide for the packing (8192 pixels or more).
+
+    A run is a column's stretch of rows with the same span (as in :func:`_flush_tables`).
+    Before band row ``i`` (0..R; row ``R`` is the end) the entries ``run_ptr[i] <= e <
+    run_ptr[i + 1]`` each hand column ``u``'s minimum to one or two bins of a finished run
+    and restart the column (the last entry of the run), packed as ``u << RUN_COL_SHIFT |
+    keep << RUN_KEEP_SHIFT | two << RUN_SPAN_SHIFT | b``: bins ``b`` and, when ``two``,
+    ``b + 1``; ``keep`` on every entry of a run but its last (a run over k bins takes
+    ceil(k / 2) entries); a run that covers no bin names bin ``guard``, a slot past the
+    scan's bins.  One entry per run of at most two bins instead of a flush pair per bin
+    plus a restart: the kernel's hand-over loop does a third of the memory operations.
+    Within a row the entries come in column order and hand over their bins in increasing
+    order, as the flush pairs do, so a tie between two runs' minima goes to the same one.
+    """
+    n_rows, width = b0.shape
+    if width >= 1 << (32 - RUN_COL_SHIFT) or guard > RUN_BIN_MASK:
+        return {"run_ptr": None, "run_end": None}
+    change = np.zeros((n_rows + 1, width), bool)
+    change[1:n_rows] = (b0[1:] != b0[:-1]) | (b1[1:] != b1[:-1])
+    change[n_rows] = True
+    row, col = np.nonzero(change)
+    keep = row > 0
+    row, col = row[keep], col[keep]
+    first = b0[row - 1, col].astype(np.int64)
+    n_bins = b1[row - 1, col].astype(np.int64) - first + 1
+    empty = n_bins <= 0
+    first[empty] = guard
+    n_bins[empty] = 1
+    n_entries = (n_bins + 1) // 2
+    run = np.repeat(np.arange(row.size), n_entries)
+    j = np.arange(run.size) - np.repeat(np.cumsum(n_entries) - n_entries, n_entries)
+    b = first[run] + 2 * j
+    two = (b + 1 < first[run] + n_bins[run]).astype(np.uint32)
+    keep_on = (j < n_entries[run] - 1).astype(np.uint32)
+    return {
+        "run_ptr": np.concatenate(([0], np.cumsum(np.bincount(row[run],
+                                                              minlength=n_rows + 1)))),
+        "run_end": (col[run].astype(np.uint32) << np.uint32(RUN_COL_SHIFT))
+        | (keep_on << np.uint32(RUN_KEEP_SHIFT)) | (two << np.uint32(RUN_SPAN_SHIFT))
+        | b.astype(np.uint32),
+    }
+
+
 def _own_flush_tables(bearing: np.ndarray, used: np.ndarray, angle_min: float, inc: float,
-                      n: int) -> dict[str, np.ndarray]:
+                      n: int) -> dict[str, np.ndarray | None]:
     """The kernel's flush lists of the own bins (see :func:`_own_bins`), one pair per run.
 
     A pixel's own bins are always ``floor(pos)`` and the next one, clipped to the scan; the
@@ -488,10 +559,15 @@ def _own_flush_tables(bearing: np.ndarray, used: np.ndarray, angle_min: float, i
         pos = (bearing - angle_min) / inc
     ok = used & np.isfinite(pos)
     start = np.clip(np.floor(np.nan_to_num(pos)), -1, n - 1).astype(np.int64) + 1
-    f = _flush_tables(np.where(ok, start, 1).astype(np.int32),
-                      np.where(ok, start, 0).astype(np.int32))
+    lo = np.where(ok, start, 1).astype(np.int32)
+    hi = np.where(ok, start, 0).astype(np.int32)
+    f = _flush_tables(lo, hi)
+    # the one-pass kernel's run ends (:func:`_run_tables`): a run without own bins names
+    # guard slot n + 1 (the kernel writes it and n + 2)
+    r = _run_tables(lo, hi, n + 1)
     return {"own_ptr": f["flush_ptr"], "own_pair": f["flush_pair"],
-            "own_reset_ptr": f["reset_ptr"], "own_reset_col": f["reset_col"]}
+            "own_reset_ptr": f["reset_ptr"], "own_reset_col": f["reset_col"],
+            "own_run_ptr": r["run_ptr"], "own_run_end": r["run_end"]}
 
 
 def _grid_rays(camera: CameraModel, mount: SensorMount, u: np.ndarray,
@@ -540,7 +616,7 @@ def build_tables(camera: CameraModel, config: ScanConfig, mount: SensorMount) ->
         common: dict[str, Any] = dict(
             rows=rows, b0=b0, b1=b1, bearing=bearing, angle_min=amin, angle_increment=inc,
             n_bins=n, height_lo_m=float(lo_h), height_hi_m=float(hi_h),
-            **own, **_flush_tables(b0, b1),
+            **own, **_flush_tables(b0, b1), **_run_tables(b0, b1, n),
             **_own_flush_tables(bearing, b0 <= b1, amin, inc, n))
         if camera.distortion is None:
             xn = (np.arange(w, dtype=np.float64) - camera.cx) / camera.fx
@@ -686,7 +762,8 @@ class DepthToScan:
             Units per metre of integer depth (TUM PNGs: 5000).
         """
         if self.config.floor_only == "inf":  # no free ranges needed
-            return self._make_scan(decode_keys(self.keys(depth, encoding, depth_scale)), stamp)
+            ranges = self._keys_and_free(depth, encoding, depth_scale, decode=True)[0]
+            return self._make_scan(ranges, stamp)
         return self.convert_with_free_range(depth, encoding, stamp, depth_scale)[0]
 
     def convert_with_free_range(
@@ -703,9 +780,10 @@ class DepthToScan:
         ``range_max``.  ``depth``, ``encoding``, ``stamp``, ``depth_scale``: as
         :meth:`convert`.
         """
-        keys, free = self._keys_and_free(depth, encoding, depth_scale, want_free=True)
+        ranges, free = self._keys_and_free(depth, encoding, depth_scale, want_free=True,
+                                           decode=True)
         assert free is not None
-        return self._make_scan(self._apply_floor_only(decode_keys(keys), free), stamp), free
+        return self._make_scan(self._apply_floor_only(ranges, free), stamp), free
 
     def free_ranges(
         self, depth: np.ndarray, encoding: str | None = None, depth_scale: float | None = None
@@ -795,11 +873,12 @@ class DepthToScan:
 
     def _keys_and_free(
         self, depth: np.ndarray, encoding: str | None = None,
-        depth_scale: float | None = None, *, want_free: bool = False
+        depth_scale: float | None = None, *, want_free: bool = False, decode: bool = False
     ) -> tuple[np.ndarray, np.ndarray | None]:
-        """Keys and (``want_free``) free ranges of one frame.  The free ranges come from the
-        first pass over the frame as given: the minimum-support rounds only remove obstacle
-        pixels, which are no free-space evidence either."""
+        """Keys (``decode``: their REP 117 ranges, see :func:`decode_keys`) and
+        (``want_free``) free ranges of one frame.  The free ranges come from the first pass
+        over the frame as given: the minimum-support rounds only remove obstacle pixels,
+        which are no free-space evidence either."""
         enc, inv_scale = self._check(depth, encoding, depth_scale)
         if enc == "32FC1":
             inv_scale = np.float32(1.0)
@@ -808,12 +887,13 @@ class DepthToScan:
         t = self.tables
         if cfg.min_neighbors == 0:
             keys, _, free = self._run_kernels(K, depth, inv_scale, None, want_free=want_free)
-            return keys, free
+            return _decoded(K, keys) if decode else keys, free
         # minimum support, checked on the winners only: a bin won by an unsupported pixel is
         # recomputed without it (on a copy), until every winner is supported.  The result is
         # the minimum over the supported pixels, as convert_reference computes it.
         tol = np.float32(cfg.neighbor_tolerance)
-        win = np.full(t.n_bins if cfg.projection == "exact" else self.camera.width, -1,
+        # exact: a slot per bin + the one-pass kernel's guard bin
+        win = np.full(t.n_bins + 1 if cfg.projection == "exact" else self.camera.width, -1,
                       np.int32)
         stride = self.camera.width + 1 if cfg.projection == "exact" else 0
         out_v = np.empty(win.size, np.int64)
@@ -826,17 +906,18 @@ class DepthToScan:
                                                want_free=want_free and free is None)
             free = f if free is None else free
             assert wkeys is not None
-            n = K.unsupported_winners(depth, t.rows, wkeys, win, stride, inv_scale, tol,
-                                      cfg.min_neighbors, out_v, out_u)
+            n = K.unsupported_winners(depth, t.rows, wkeys, win[:wkeys.size], stride, inv_scale,
+                                      tol, cfg.min_neighbors, out_v, out_u)
             if n == 0:
-                return keys, free
+                return _decoded(K, keys) if decode else keys, free
             if n > _SUPPORT_RECHECK_MAX:
                 break  # many stray winners (a speckled frame): one filtered pass is cheaper
             if work is depth:
                 work = depth.copy()
             work[out_v[:n], out_u[:n]] = 0
         # many unsupported winners (a very noisy frame): check every candidate pixel
-        return self._run_kernels(K, depth, inv_scale, None, filter_support=True)[0], free
+        keys = self._run_kernels(K, depth, inv_scale, None, filter_support=True)[0]
+        return _decoded(K, keys) if decode else keys, free
 
     def _kernel_module(self) -> Any:
         """The kernels of the next frame: :mod:`._scan_kernels` (numba, imported here on
@@ -865,9 +946,13 @@ class DepthToScan:
 
         t = self.tables
         track = _NO_WIN if win is None else win
+        n_win = t.n_bins + 1 if self.config.projection == "exact" else self.camera.width
+        if win is not None and (win.shape != (n_win,) or win.dtype != np.int32):
+            # the kernels skip bounds checks: a short array would be written past its end
+            raise ValueError(f"win must be int32 of shape ({n_win},) (exact: a slot per bin "
+                             f"and a guard), got {win.dtype} {win.shape}")
         min_n = np.int64(self.config.min_neighbors if filter_support else 0)
         tol = np.float32(self.config.neighbor_tolerance)
-        keys = np.full(t.n_bins, SK.KEY_NONE, dtype=np.float32)
         if self.config.projection == "exact":
             # thresholds in raw depth units: the kernel never scales a pixel
             s = np.float64(inv_scale)
@@ -877,15 +962,18 @@ class DepthToScan:
             rmin2 = np.float32((self.config.range_min_m / s) ** 2)
             rmax2 = np.float32((self.config.range_max_m / s) ** 2)
             float_input = depth.dtype.kind == "f"
-            g = (t.flush_ptr, t.flush_pair, t.reset_ptr, t.reset_col)
             w = self.camera.width
+            n = t.n_bins
+            keys_g = np.full(n + 1, SK.KEY_NONE, dtype=np.float32)  # + the runs' guard bin
+            keys = keys_g[:n]
             acc = np.empty(w, np.float32)
             accrow = np.zeros(w, np.int32)
-            free = np.zeros(t.n_bins + 2 if want_free else 0, np.float32)  # + guard slots
+            # + a guard slot before and two after (see _own_flush_tables)
+            free = np.zeros(n + 3 if want_free else 0, np.float32)
             facc = np.empty(w if want_free else 1, np.float32)  # the free maxima (scratch)
-            f = (want_free, np.float32(SK.FAR_DEPTH_M / s), t.own_ptr, t.own_pair,
-                 t.own_reset_ptr, t.own_reset_col, free)
-            if min_n == 0:  # one pass per pixel (the compiled kernels' fast path)
+            far = np.float32(SK.FAR_DEPTH_M / s)
+            if min_n == 0 and t.run_ptr is not None and t.own_run_ptr is not None:
+                # one pass per pixel (the compiled kernels' fast path)
                 if t.rays is None:
                     a, b = t.ray_a, t.ray_b
                     assert a is not None and b is not None
@@ -894,30 +982,34 @@ class DepthToScan:
                     a = b = _NO_RAY_AXES
                     rays = t.rays
                 K.exact_fused(depth, t.rows, lo, hi, a[0], a[1], a[2], b[0], b[1], b[2], rays,
-                              *g, rmin2, rmax2, keys, acc, accrow, track, float_input,
-                              *f, facc)
+                              t.run_ptr, t.run_end, rmin2, rmax2, keys_g, acc, accrow, track,
+                              float_input, want_free, far, t.own_run_ptr, t.own_run_end, free,
+                              facc)
             else:  # minimum support on every candidate: keys per row into a buffer first
+                g = (t.flush_ptr, t.flush_pair, t.reset_ptr, t.reset_col)
+                f = (want_free, far, t.own_ptr, t.own_pair, t.own_reset_ptr, t.own_reset_col,
+                     free)
                 buf = np.empty(w + 1, np.float32)
                 fbuf = np.empty_like(facc)
                 if t.rays is None:
                     a, b = t.ray_a, t.ray_b
                     assert a is not None and b is not None
                     K.exact_separable(depth, t.rows, inv_scale, lo, hi, a[0], a[1], a[2],
-                                      b[0], b[1], b[2], *g, rmin2, rmax2, keys, buf, acc,
+                                      b[0], b[1], b[2], *g, rmin2, rmax2, keys_g, buf, acc,
                                       accrow, track, min_n, tol, float_input, *f, fbuf, facc)
                 else:
                     K.exact_rays(depth, t.rows, inv_scale, lo, hi, t.rays, *g, rmin2, rmax2,
-                                 keys, buf, acc, accrow, track, min_n, tol, float_input, *f,
+                                 keys_g, buf, acc, accrow, track, min_n, tol, float_input, *f,
                                  fbuf, facc)
             wkeys = keys.copy() if win is not None else None
-            fin = keys < SK.KEY_CLOSE
-            keys[fin] = np.sqrt(keys[fin]) * np.float32(inv_scale)
+            K.finish_keys(keys, np.float32(inv_scale))
             if want_free:
-                fr = np.sqrt(free[1:-1]) * np.float32(inv_scale)
+                fr = np.sqrt(free[1:n + 1]) * np.float32(inv_scale)
                 np.minimum(fr, np.float32(self.config.range_max_m), out=fr)
                 return keys, wkeys, fr
             return keys, wkeys, None
         else:
+            keys = np.full(t.n_bins, SK.KEY_NONE, dtype=np.float32)
             colkeys = np.full(self.camera.width, SK.KEY_NONE, dtype=np.float32)
             if filter_support:
                 K.column_band_filtered(depth, t.rows, inv_scale, t.zlo, t.zhi, t.rowf, t.xmin,
@@ -1125,6 +1217,13 @@ def support_mask_reference(depth: np.ndarray, rows: np.ndarray, inv_scale: float
                 same |= (centre == -np.inf) & (nb == -np.inf)
                 count += same
     return count >= min_neighbors
+
+
+def _decoded(K: Any, keys: np.ndarray) -> np.ndarray:
+    """:func:`decode_keys` by the kernel module ``K`` that computed ``keys``."""
+    out = np.empty(keys.shape[0], np.float32)
+    K.decode_ranges(keys, out)
+    return out
 
 
 def decode_keys(keys: np.ndarray) -> np.ndarray:
