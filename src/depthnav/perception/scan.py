@@ -692,7 +692,7 @@ class DepthToScan:
     mount : SensorMount
     kernels : {"auto", "compiled", "numpy"}
         Which implementation converts a frame; all give the same ranges, bit for bit.
-        ``"compiled"``: the numba kernels (~0.3 ms column / ~0.8 ms exact per 640x480
+        ``"compiled"``: the numba kernels (~0.3 ms column / ~0.5 ms exact per 640x480
         frame; loading them costs ~0.65 s per process with numba's cache warm, seconds to
         compile them cold).  ``"numpy"``: their NumPy version (~4 / ~14 ms per frame, no
         numba import).
