@@ -26,7 +26,7 @@ def test_bench_planners_runs_on_a_small_map(tmp_path, capsys):
         assert case in out
     md = (tmp_path / "t.md").read_text().splitlines()
     assert md[2] == "| case | median ms | p10 ms | note |"
-    assert len(md) == 4 + 11
+    assert len(md) == 4 + 11  # (--no-alternatives: no pyastar2d, no busy rows)
 
 
 def test_ratio_note_is_ours_over_theirs():

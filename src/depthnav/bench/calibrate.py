@@ -19,7 +19,6 @@ plane; |error| <= 3 sigma in >= 99% of all cases; <= 10 ms per frame.  Open3D's
 from __future__ import annotations
 
 import argparse
-import contextlib
 import math
 import platform
 import sys
@@ -29,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from depthnav.bench._load import BusyProcesses
 from depthnav.core.deprecation import renamed_fields
 from depthnav.core.threads import usable_cpus
 from depthnav.geometry.camera import CameraModel
@@ -388,28 +388,6 @@ def numpy_segment_plane_ms(camera: CameraModel, depth: np.ndarray, mask: np.ndar
 LOADS = (("alone", 0), ("beside a busy process", 1), ("with every core busy", -1))
 
 
-class _BusyProcess:
-    """``n`` other processes spinning, one core each, while the block runs (the loaded
-    cases)."""
-
-    def __init__(self, n: int = 1) -> None:
-        self.n = n
-        self.procs: list[Any] = []
-
-    def __enter__(self) -> _BusyProcess:
-        import subprocess
-
-        self.procs = [subprocess.Popen([sys.executable, "-c", "while True: pass"])
-                      for _ in range(self.n)]
-        time.sleep(0.3)  # let them start spinning
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        for p in self.procs:
-            p.kill()
-            p.wait()
-
-
 def speed_pair(calls: int = 30, seed: int = 0) -> list[tuple[str, dict[str, float]]]:
     """Median / p90 ms per calibration of three frames under each of :data:`LOADS`, with
     the BLAS pool as numpy leaves it (a thread per core: the old behaviour), with depthnav's
@@ -446,7 +424,7 @@ def speed_pair(calls: int = 30, seed: int = 0) -> list[tuple[str, dict[str, floa
     rows: list[tuple[str, dict[str, float]]] = []
     for load, n_busy in LOADS:
         n = usable_cpus() if n_busy < 0 else n_busy
-        with _BusyProcess(n) if n else contextlib.nullcontext():
+        with BusyProcesses(n):
             rows.append((f"{load}: BLAS a thread per core ({usable_cpus()})",
                          timed(lambda f: unlimited.calibrate(f, seed=seed))))
             rows.append((f"{load}: depthnav default (threads=1)",

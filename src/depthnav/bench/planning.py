@@ -34,6 +34,8 @@ from typing import Any
 
 import numpy as np
 
+from depthnav.bench._load import BusyProcesses
+
 __all__ = ["add_arguments", "run", "ray_cast_scan"]
 
 DEFAULT_MAP = "maps/nav2/100by100_20.yaml"
@@ -265,6 +267,13 @@ def run(args: argparse.Namespace) -> int:
                                                                "pyastar2d 8"))
     for key, ms in times.items():
         rows.append(_row(notes[key][0], ms, notes[key][1]))
+    if have_pyastar:  # the same A* / pyastar2d rounds again beside one busy process
+        with BusyProcesses(1):
+            busy = _time_round_robin({k: group[k] for k in ("a8", "py8", "a4", "py4")}, reps)
+        for mine, theirs, name in (("a8", "py8", "pyastar2d 8"), ("a4", "py4", "pyastar2d 4")):
+            rows.append(_row(f"beside a busy process: {notes[mine][0]}", busy[mine],
+                             _ratio(busy[mine], busy[theirs], name).lstrip("; ")))
+            rows.append(_row(f"beside a busy process: {notes[theirs][0]}", busy[theirs]))
     astar_cost = p8.cost
     if not args.no_alternatives and not have_pyastar:
         rows.append(_row("pyastar2d", None, "not installed (pip install pyastar2d)"))

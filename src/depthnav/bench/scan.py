@@ -17,6 +17,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from depthnav.bench._load import BusyProcesses
 from depthnav.geometry.camera import CameraModel
 from depthnav.geometry.mount import SensorMount
 from depthnav.geometry.rays import floor_depth_m, floor_rays, tilt_compensation_factor
@@ -30,7 +31,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--frames", type=int, default=300, help="frames timed per case (300)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--first-scan-runs", type=int, default=10, metavar="N",
-                   help="new processes per first-scan row (10; the cold row: 1)")
+                   help="new processes per first-scan row (10; the cold row: 1; 0: no "
+                        "first-scan rows)")
+    p.add_argument("--alone-only", action="store_true",
+                   help="skip the second timing of every case beside a busy process")
 
 
 def synthetic_frames(camera: CameraModel, mount: SensorMount, n: int, seed: int = 0):
@@ -122,6 +126,27 @@ def _time(fn, frames) -> np.ndarray:
         fn(f)
         out[i] = time.thread_time_ns() - t0
     return out * 1e-6
+
+
+def _print_cases(load: str, timed: list[tuple[str, np.ndarray]]) -> None:
+    """The table of one load (``timed``: the cases of :func:`run` in its order) and the
+    costs as multiples of reading the frame once, measured in the same run."""
+    print(f"{load}:")
+    print(f"{'case':52s} {'median ms':>9s} {'p10 ms':>8s} {'p90 ms':>8s} {'frames/s':>9s}")
+    for name, t in timed:
+        m = float(np.median(t))
+        print(f"{name:52s} {m:9.3f} {np.percentile(t, 10):8.3f} {np.percentile(t, 90):8.3f} "
+              f"{1e3 / m:9.0f}")
+    med = [float(np.median(t)) for _, t in timed]
+    print(f"speed-up of (a) over the NumPy reference: {med[1] / med[0]:.1f}x")
+    band, full = med[3], med[4]
+    print(f"cost as multiples of reading the frame once (the limit; same run, {load}):")
+    print(f"  (a) column / band read: {med[0] / band:.2f}x (without minimum support "
+          f"{med[5] / band:.2f}x; without free ranges {med[8] / band:.2f}x)")
+    print(f"  (b) exact / full-frame read: {med[2] / full:.2f}x (without minimum support "
+          f"{med[6] / full:.2f}x; without free ranges {med[9] / full:.2f}x; without both "
+          f"{med[10] / full:.2f}x; issue 15's target <= 2x)")
+    print("  (the defaults include minimum support and, floor_only='nan', the free ranges)")
 
 
 _FIRST_SCAN = """
@@ -246,44 +271,31 @@ def run(args: argparse.Namespace) -> int:
     conv_bn = DepthToScan(camera, replace(cfg_b, floor_only="inf", min_neighbors=0), mount)
     speckled = _with_speckle(frames, args.seed)
     ref = NumpyColumnReference(camera, cfg_a, mount)
-    read = _time(lambda f: f[39:439].sum(dtype=np.uint64), frames)
-    read_full = _time(lambda f: f.sum(dtype=np.uint64), frames)
     cases = [
-        ("(a) column, floor removal + tilt comp., 400 rows", _time(conv_a.convert, frames)),
-        ("(a) plain NumPy reference, per-row tables", _time(ref.convert, frames)),
-        ("(b) exact, floor removal + height band, 480 rows", _time(conv_b.convert, frames)),
-        ("reading the 400-row band once (sum)", read),
-        ("reading the full 640x480 frame once (sum)", read_full),
-        ("(a) without minimum support (min_neighbors 0)", _time(conv_a0.convert, frames)),
-        ("(b) without minimum support (min_neighbors 0)", _time(conv_b0.convert, frames)),
-        ("(b) frames with 200 stray pixels each", _time(conv_b.convert, speckled)),
-        ("(a) floor_only='inf' (no free ranges)", _time(conv_ai.convert, frames)),
-        ("(b) floor_only='inf' (no free ranges)", _time(conv_bi.convert, frames)),
-        ("(b) neither minimum support nor free ranges", _time(conv_bn.convert, frames)),
+        ("(a) column, floor removal + tilt comp., 400 rows", conv_a.convert, frames),
+        ("(a) plain NumPy reference, per-row tables", ref.convert, frames),
+        ("(b) exact, floor removal + height band, 480 rows", conv_b.convert, frames),
+        ("reading the 400-row band once (sum)", lambda f: f[39:439].sum(dtype=np.uint64),
+         frames),
+        ("reading the full 640x480 frame once (sum)", lambda f: f.sum(dtype=np.uint64),
+         frames),
+        ("(a) without minimum support (min_neighbors 0)", conv_a0.convert, frames),
+        ("(b) without minimum support (min_neighbors 0)", conv_b0.convert, frames),
+        ("(b) frames with 200 stray pixels each", conv_b.convert, speckled),
+        ("(a) floor_only='inf' (no free ranges)", conv_ai.convert, frames),
+        ("(b) floor_only='inf' (no free ranges)", conv_bi.convert, frames),
+        ("(b) neither minimum support nor free ranges", conv_bn.convert, frames),
     ]
     print(f"depthnav bench scan: {args.frames} frames 640x480 16UC1, Kinect at 1.25 m, "
           f"30 deg down; {platform.processor() or platform.machine()}, "
           f"Python {platform.python_version()}, numpy {np.__version__}")
-    print("times: thread CPU time per frame, one core")
-    print(f"{'case':52s} {'median ms':>9s} {'p10 ms':>8s} {'p90 ms':>8s} {'frames/s':>9s}")
-    for name, t in cases:
-        m = float(np.median(t))
-        print(f"{name:52s} {m:9.3f} {np.percentile(t, 10):8.3f} {np.percentile(t, 90):8.3f} "
-              f"{1e3 / m:9.0f}")
-    med = {name: float(np.median(t)) for name, t in cases}
-    ratio = med[cases[1][0]] / med[cases[0][0]]
-    print(f"speed-up of (a) over the NumPy reference: {ratio:.1f}x")
-    full = med["reading the full 640x480 frame once (sum)"]
-    band = med["reading the 400-row band once (sum)"]
-    print("cost as multiples of reading the frame once (the limit; same run):")
-    print(f"  (a) column / band read: {med[cases[0][0]] / band:.2f}x "
-          f"(without minimum support {med[cases[5][0]] / band:.2f}x; without free ranges "
-          f"{med[cases[8][0]] / band:.2f}x)")
-    print(f"  (b) exact / full-frame read: {med[cases[2][0]] / full:.2f}x "
-          f"(without minimum support {med[cases[6][0]] / full:.2f}x; without free ranges "
-          f"{med[cases[9][0]] / full:.2f}x; without both {med[cases[10][0]] / full:.2f}x; "
-          "issue 15's target <= 2x)")
-    print("  (the defaults include minimum support and, floor_only='nan', the free ranges)")
+    print("times: thread CPU time per frame, one core; every case alone, then again beside "
+          "one busy process (python -c 'while True: pass') unless --alone-only")
+    loads = [("alone", 0)] + ([] if args.alone_only else [("beside a busy process", 1)])
+    for load, n_busy in loads:
+        with BusyProcesses(n_busy):
+            timed = [(name, _time(fn, fs)) for name, fn, fs in cases]
+        _print_cases(load, timed)
     print(f"set-up incl. tables and first call (kernels='auto': the NumPy kernels unless the "
           f"compiled ones are loaded): (a) {first_a * 1e3:.0f} ms, (b) {first_b * 1e3:.0f} ms")
     # the NumPy kernels the first frame of a process takes (DepthToScan(kernels="auto"))
@@ -293,5 +305,6 @@ def run(args: argparse.Namespace) -> int:
                     ("(b) NumPy kernels (a process's first frame)", _time(np_b.convert, frames))):
         print(f"{name:52s} {float(np.median(t)):9.3f} {np.percentile(t, 10):8.3f} "
               f"{np.percentile(t, 90):8.3f} {1e3 / float(np.median(t)):9.0f}")
-    _first_scan_rows(args.first_scan_runs)
+    if args.first_scan_runs > 0:
+        _first_scan_rows(args.first_scan_runs)
     return 0
