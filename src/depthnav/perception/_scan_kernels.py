@@ -690,7 +690,7 @@ def exact_fused(depth, rows, lo_rel, hi_rel, ax, ay, az, bx, by, bz, rays,
                 accrow[u] = i if lt else accrow[u]
         else:
             cx, cy, cz = bx[i], by[i], bz[i]
-            if want_free:
+            if want_free and track:
                 for u in range(width):
                     z = np.float32(row[u])
                     rx, ry, rz = ax[u] + cx, ay[u] + cy, az[u] + cz
@@ -701,6 +701,17 @@ def exact_fused(depth, rows, lo_rel, hi_rel, ax, ay, az, bx, by, bz, rays,
                     lt = k < o
                     acc[u] = k if lt else o
                     accrow[u] = i if lt else accrow[u]
+                    fo = facc[u]
+                    facc[u] = fv if fv > fo else fo
+            elif want_free:  # no winners to track: no row store
+                for u in range(width):
+                    z = np.float32(row[u])
+                    rx, ry, rz = ax[u] + cx, ay[u] + cy, az[u] + cz
+                    k = _pixel_key_sq(z, rx, ry, rz, lo_rel, hi_rel, rmin2, rmax2,
+                                      float_input)
+                    fv = _pixel_free_sq(z, rx, ry, rz, lo_rel, hi_rel, rmax2, far)
+                    o = acc[u]
+                    acc[u] = k if k < o else o
                     fo = facc[u]
                     facc[u] = fv if fv > fo else fo
             elif track:
