@@ -462,6 +462,18 @@ def _own_bins(bearing: np.ndarray, used: np.ndarray, angle_min: float, inc: floa
             "own_hi": np.where(ok, hi, 0).astype(np.int32)}
 
 
+def _run_ends(b0: np.ndarray, b1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Where the runs of the per-pixel bin spans (R, W) end: ``(row, col)`` of each change,
+    the row (1..R, row R = the end of every column) before which column ``col``'s span
+    changes, in row-major order (columns increasing within a row)."""
+    n_rows, width = b0.shape
+    change = np.zeros((n_rows + 1, width), bool)
+    change[1:n_rows] = (b0[1:] != b0[:-1]) | (b1[1:] != b1[:-1])
+    change[n_rows] = True
+    row, col = np.nonzero(change[1:])
+    return row + 1, col
+
+
 def _flush_tables(b0: np.ndarray, b1: np.ndarray) -> dict[str, np.ndarray]:
     """The kernel's flush lists from the per-pixel bin spans (R, W).
 
@@ -476,12 +488,7 @@ def _flush_tables(b0: np.ndarray, b1: np.ndarray) -> dict[str, np.ndarray]:
     if width >= 1 << (32 - PAIR_SHIFT) or MAX_BINS > 1 << PAIR_SHIFT:
         raise ConfigError(f"exact projection: images up to {(1 << (32 - PAIR_SHIFT)) - 1} "
                           f"pixels wide, got {width}")
-    change = np.zeros((n_rows + 1, width), bool)
-    change[1:n_rows] = (b0[1:] != b0[:-1]) | (b1[1:] != b1[:-1])
-    change[n_rows] = True
-    row, col = np.nonzero(change)
-    keep = row > 0
-    row, col = row[keep], col[keep]
+    row, col = _run_ends(b0, b1)
     prev_b0 = b0[row - 1, col].astype(np.int64)
     span = np.maximum(b1[row - 1, col].astype(np.int64) - prev_b0 + 1, 0)
     pair_row = np.repeat(row, span)
@@ -519,12 +526,7 @@ def _run_tables(b0: np.ndarray, b1: np.ndarray, guard: int) -> dict[str, np.ndar
     n_rows, width = b0.shape
     if width >= 1 << (32 - RUN_COL_SHIFT) or guard > RUN_BIN_MASK:
         return {"run_ptr": None, "run_end": None}
-    change = np.zeros((n_rows + 1, width), bool)
-    change[1:n_rows] = (b0[1:] != b0[:-1]) | (b1[1:] != b1[:-1])
-    change[n_rows] = True
-    row, col = np.nonzero(change)
-    keep = row > 0
-    row, col = row[keep], col[keep]
+    row, col = _run_ends(b0, b1)
     first = b0[row - 1, col].astype(np.int64)
     n_bins = b1[row - 1, col].astype(np.int64) - first + 1
     empty = n_bins <= 0
