@@ -33,3 +33,18 @@ RUN_BIN_MASK = (1 << RUN_SPAN_SHIFT) - 1
 
 #: a +Inf depth ("too far") is taken at this depth (m): its ray saw nothing up to range_max
 FAR_DEPTH_M = np.float32(1.0e6)
+
+
+def expand_counts(counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``counts[i]`` entries per item -> ``(owner, rank)``, one element per entry: the item
+    it belongs to and its place among that item's entries (0, 1, ...), both int64."""
+    counts = np.asarray(counts, dtype=np.int64)
+    owner = np.repeat(np.arange(counts.size, dtype=np.int64), counts)
+    rank = np.arange(owner.size, dtype=np.int64) - np.repeat(np.cumsum(counts) - counts, counts)
+    return owner, rank
+
+
+def csr_ptr(row: np.ndarray, n_rows: int) -> np.ndarray:
+    """Row pointers (``n_rows + 2`` of them) of entries sorted by their ``row`` in
+    ``[0, n_rows]``: the entries of row ``i`` are ``ptr[i] .. ptr[i + 1] - 1``."""
+    return np.concatenate(([0], np.cumsum(np.bincount(row, minlength=n_rows + 1))))

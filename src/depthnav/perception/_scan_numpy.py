@@ -26,6 +26,8 @@ from depthnav.perception._scan_keys import (
     RUN_COL_SHIFT,
     RUN_KEEP_SHIFT,
     RUN_SPAN_SHIFT,
+    csr_ptr,
+    expand_counts,
 )
 
 __all__ = ["column_band", "column_band_filtered", "column_band_win", "decode_ranges",
@@ -140,8 +142,7 @@ def _segments(reset_ptr: np.ndarray, reset_col: np.ndarray, n_rows: int, width: 
     """The runs of rows over which a column keeps its bins, in the column-major flat index
     ``u * R + i``: the sorted start of every run (each column starts one at row 0) and, per
     flat index, the number of its run."""
-    n_per_row = np.diff(reset_ptr)
-    rr = np.repeat(np.arange(n_per_row.size, dtype=np.int64), n_per_row)
+    rr = expand_counts(np.diff(reset_ptr))[0]
     flag = np.zeros(n_rows * width, bool)
     flag[::n_rows] = True
     flag[reset_col.astype(np.int64) * n_rows + rr] = True
@@ -151,8 +152,7 @@ def _segments(reset_ptr: np.ndarray, reset_col: np.ndarray, n_rows: int, width: 
 def _pairs(ptr: np.ndarray, pair: np.ndarray, seg_id: np.ndarray, n_rows: int):
     """Per flush pair (in the kernel's order): its bin, its column and the run it hands
     over (the run of its column that holds the row before the flush row)."""
-    n_per_row = np.diff(ptr)
-    row = np.repeat(np.arange(n_per_row.size, dtype=np.int64), n_per_row)
+    row = expand_counts(np.diff(ptr))[0]
     col = (pair >> np.uint32(PAIR_SHIFT)).astype(np.int64)
     b = (pair & np.uint32(PAIR_BIN_MASK)).astype(np.int64)
     return b, col, seg_id[col * n_rows + (row - 1)]
@@ -239,23 +239,18 @@ def _flush_lists(run_ptr: np.ndarray, run_end: np.ndarray, n_rows: int, guard: i
     ``run_ptr`` / ``run_end`` (``scan._run_tables``), in the kernel's order: per run, its
     first bin and (``second`` and its bit set) the next one, none for the ``guard`` bin;
     a restart per entry without its ``keep`` bit."""
-    n_per_row = np.diff(run_ptr)
-    row = np.repeat(np.arange(n_per_row.size, dtype=np.int64), n_per_row)
+    row = expand_counts(np.diff(run_ptr))[0]
     col = (run_end >> np.uint32(RUN_COL_SHIFT)).astype(np.int64)
     first = (run_end & np.uint32(RUN_BIN_MASK)).astype(np.int64)
     two = ((run_end >> np.uint32(RUN_SPAN_SHIFT)) & np.uint32(1)).astype(np.int64)
     keep = ((run_end >> np.uint32(RUN_KEEP_SHIFT)) & np.uint32(1)).astype(bool)
     n_pairs = np.where(first == guard, 0, 1 + (two if second else 0))
-    pair_row = np.repeat(row, n_pairs)
-    pair_col = np.repeat(col, n_pairs)
-    starts = np.cumsum(n_pairs) - n_pairs
-    pair_bin = np.repeat(first, n_pairs) + (np.arange(int(n_pairs.sum()))
-                                            - np.repeat(starts, n_pairs))
+    e, j = expand_counts(n_pairs)
     restart = (row < n_rows) & ~keep
-    return (np.concatenate(([0], np.cumsum(np.bincount(pair_row, minlength=n_rows + 1)))),
-            (pair_col.astype(np.uint32) << np.uint32(PAIR_SHIFT)) | pair_bin.astype(np.uint32),
-            np.concatenate(([0], np.cumsum(np.bincount(row[restart], minlength=n_rows + 1)))),
-            col[restart].astype(np.int32))
+    return (csr_ptr(row[e], n_rows),
+            (col[e].astype(np.uint32) << np.uint32(PAIR_SHIFT))
+            | (first[e] + j).astype(np.uint32),
+            csr_ptr(row[restart], n_rows), col[restart].astype(np.int32))
 
 
 def exact_fused(depth, rows, lo_rel, hi_rel, ax, ay, az, bx, by, bz, rays,
@@ -364,9 +359,8 @@ def scatter_columns(colkeys, colf, cb0, cb1, keys):
     """Kernel ``scatter_columns``."""
     key = np.where(colkeys < KEY_CLOSE, colkeys * colf, colkeys).astype(np.float32)
     span = np.maximum(cb1.astype(np.int64) - cb0 + 1, 0)
-    col = np.repeat(np.arange(span.size), span)
-    start = np.repeat(np.cumsum(span) - span, span)
-    b = cb0.astype(np.int64)[col] + (np.arange(col.size) - start)
+    col, rank = expand_counts(span)
+    b = cb0.astype(np.int64)[col] + rank
     np.minimum.at(keys, b, key[col])
 
 
@@ -396,7 +390,6 @@ def free_columns(depth, rows, inv_scale, zlo, zhi, rowf, colf, xmax, row_rz, hei
         acc = f.view(np.uint32).max(axis=0).view(np.float32)
     val = (acc * colf).astype(np.float32)
     span = np.maximum(own_hi.astype(np.int64) - own_lo + 1, 0)
-    col = np.repeat(np.arange(span.size), span)
-    start = np.repeat(np.cumsum(span) - span, span)
-    b = own_lo.astype(np.int64)[col] + (np.arange(col.size) - start)
+    col, rank = expand_counts(span)
+    b = own_lo.astype(np.int64)[col] + rank
     np.maximum.at(out, b, val[col])

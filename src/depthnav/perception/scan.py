@@ -56,6 +56,8 @@ from depthnav.perception._scan_keys import (
     RUN_COL_SHIFT,
     RUN_KEEP_SHIFT,
     RUN_SPAN_SHIFT,
+    csr_ptr,
+    expand_counts,
 )
 
 log = logging.getLogger(__name__)
@@ -342,15 +344,15 @@ class ScanTables:
                              and csr_ok(self.own_reset_ptr, self.own_reset_col.size)
                              and within(own_col, width) and within(self.own_reset_col, width)
                              and within(own_bin, n + 1))  # (first bin + 1 of two)
-            for ptr, end, top in ((self.run_ptr, self.run_end, n + 1),
-                                  (self.own_run_ptr, self.own_run_end, n + 3)):
+            # keys: n bins + a guard; free: a guard slot each side + the empty runs' two; the
+            # kernel writes an own run's first bin and the next, a key run's second on its bit
+            for ptr, end, top, always_two in ((self.run_ptr, self.run_end, n + 1, False),
+                                              (self.own_run_ptr, self.own_run_end, n + 3, True)):
                 if ptr is None or end is None:
                     continue
                 first = end & np.uint32(RUN_BIN_MASK)
-                last = first + ((end >> np.uint32(RUN_SPAN_SHIFT)) & np.uint32(1))
-                if end is self.own_run_end:
-                    last = first + np.uint32(1)  # the kernel writes an own run's bin + 1
-                # keys: n bins + a guard; free: a guard slot each side + the empty runs' two
+                last = first + (np.uint32(1) if always_two
+                                else (end >> np.uint32(RUN_SPAN_SHIFT)) & np.uint32(1))
                 ok = ok and (csr_ok(ptr, end.size) and within(end >> np.uint32(RUN_COL_SHIFT),
                                                                width)
                              and within(last, top))
@@ -491,18 +493,14 @@ def _flush_tables(b0: np.ndarray, b1: np.ndarray) -> dict[str, np.ndarray]:
     row, col = _run_ends(b0, b1)
     prev_b0 = b0[row - 1, col].astype(np.int64)
     span = np.maximum(b1[row - 1, col].astype(np.int64) - prev_b0 + 1, 0)
-    pair_row = np.repeat(row, span)
-    pair_col = np.repeat(col, span)
-    starts = np.cumsum(span) - span
-    pair_bin = np.repeat(prev_b0, span) + (np.arange(int(span.sum())) - np.repeat(starts, span))
+    run, j = expand_counts(span)
+    pair_bin = prev_b0[run] + j
     resets = row < n_rows  # the end needs no restart
     return {
-        "flush_ptr": np.concatenate(([0], np.cumsum(np.bincount(pair_row,
-                                                                minlength=n_rows + 1)))),
-        "flush_pair": (pair_col.astype(np.uint32) << np.uint32(PAIR_SHIFT))
+        "flush_ptr": csr_ptr(row[run], n_rows),
+        "flush_pair": (col[run].astype(np.uint32) << np.uint32(PAIR_SHIFT))
         | pair_bin.astype(np.uint32),
-        "reset_ptr": np.concatenate(([0], np.cumsum(np.bincount(row[resets],
-                                                                minlength=n_rows + 1)))),
+        "reset_ptr": csr_ptr(row[resets], n_rows),
         "reset_col": col[resets].astype(np.int32),
     }
 
@@ -533,14 +531,12 @@ def _run_tables(b0: np.ndarray, b1: np.ndarray, guard: int) -> dict[str, np.ndar
     first[empty] = guard
     n_bins[empty] = 1
     n_entries = (n_bins + 1) // 2
-    run = np.repeat(np.arange(row.size), n_entries)
-    j = np.arange(run.size) - np.repeat(np.cumsum(n_entries) - n_entries, n_entries)
+    run, j = expand_counts(n_entries)
     b = first[run] + 2 * j
     two = (b + 1 < first[run] + n_bins[run]).astype(np.uint32)
     keep_on = (j < n_entries[run] - 1).astype(np.uint32)
     return {
-        "run_ptr": np.concatenate(([0], np.cumsum(np.bincount(row[run],
-                                                              minlength=n_rows + 1)))),
+        "run_ptr": csr_ptr(row[run], n_rows),
         "run_end": (col[run].astype(np.uint32) << np.uint32(RUN_COL_SHIFT))
         | (keep_on << np.uint32(RUN_KEEP_SHIFT)) | (two << np.uint32(RUN_SPAN_SHIFT))
         | b.astype(np.uint32),
@@ -885,11 +881,17 @@ class DepthToScan:
         if enc == "32FC1":
             inv_scale = np.float32(1.0)
         K = self._kernel_module()
+        keys, free = self._supported_keys(K, depth, inv_scale, want_free)
+        return (_decoded(K, keys) if decode else keys), free
+
+    def _supported_keys(self, K: Any, depth: np.ndarray, inv_scale: np.float32,
+                        want_free: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        """:meth:`_keys_and_free` by the kernel module ``K`` (its keys, not decoded)."""
         cfg = self.config
         t = self.tables
         if cfg.min_neighbors == 0:
             keys, _, free = self._run_kernels(K, depth, inv_scale, None, want_free=want_free)
-            return _decoded(K, keys) if decode else keys, free
+            return keys, free
         # minimum support, checked on the winners only: a bin won by an unsupported pixel is
         # recomputed without it (on a copy), until every winner is supported.  The result is
         # the minimum over the supported pixels, as convert_reference computes it.
@@ -911,15 +913,14 @@ class DepthToScan:
             n = K.unsupported_winners(depth, t.rows, wkeys, win[:wkeys.size], stride, inv_scale,
                                       tol, cfg.min_neighbors, out_v, out_u)
             if n == 0:
-                return _decoded(K, keys) if decode else keys, free
+                return keys, free
             if n > _SUPPORT_RECHECK_MAX:
                 break  # many stray winners (a speckled frame): one filtered pass is cheaper
             if work is depth:
                 work = depth.copy()
             work[out_v[:n], out_u[:n]] = 0
         # many unsupported winners (a very noisy frame): check every candidate pixel
-        keys = self._run_kernels(K, depth, inv_scale, None, filter_support=True)[0]
-        return _decoded(K, keys) if decode else keys, free
+        return self._run_kernels(K, depth, inv_scale, None, filter_support=True)[0], free
 
     def _kernel_module(self) -> Any:
         """The kernels of the next frame: :mod:`._scan_kernels` (numba, imported here on
@@ -1057,9 +1058,8 @@ class DepthToScan:
             b1 = np.broadcast_to(t.b1, key.shape)
         # one entry per (pixel, bin it covers)
         span = np.maximum(b1 - b0 + 1, 0).astype(np.int64).ravel()
-        pix = np.repeat(np.arange(span.size, dtype=np.int64), span)
-        start = np.repeat(np.cumsum(span) - span, span)
-        bins = b0.ravel().astype(np.int64)[pix] + (np.arange(pix.size) - start)
+        pix, rank = expand_counts(span)
+        bins = b0.ravel().astype(np.int64)[pix] + rank
         k = key.ravel()[pix]
         keys = np.full(t.n_bins, SK.KEY_NONE, dtype=np.float32)
         np.minimum.at(keys, bins, k)
@@ -1230,8 +1230,6 @@ def _decoded(K: Any, keys: np.ndarray) -> np.ndarray:
 
 def decode_keys(keys: np.ndarray) -> np.ndarray:
     """Keys -> REP 117 ranges (float32)."""
-    out = keys.astype(np.float32, copy=True)
-    out[keys == SK.KEY_CLOSE] = -np.inf
-    out[keys == SK.KEY_FAR] = np.inf
-    out[keys == SK.KEY_NONE] = np.nan
-    return out
+    from depthnav.perception import _scan_numpy  # light (no numba)
+
+    return _decoded(_scan_numpy, keys)
